@@ -1,0 +1,41 @@
+cmake_minimum_required(VERSION 3.25)
+project(cdpr_tune VERSION 0.1 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)  # ISO C++: no implicit FMA contraction, so results are reproducible
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(CDPR_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(CDPR_BUILD_BENCHMARKS "Build the Google Benchmark suite" ON)
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(OpenMP REQUIRED)
+
+add_compile_options(-Wall -Wextra)
+
+# Model code: no I/O (plant/, controller/, rollout/).
+add_library(cdpr_model
+  plant/frame.cpp plant/tension_distribution.cpp plant/dynamics.cpp
+  controller/fuzzy_compensator.cpp controller/controller.cpp
+  rollout/trajectory.cpp rollout/metrics.cpp rollout/rollout.cpp)
+target_include_directories(cdpr_model PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(cdpr_model PUBLIC Eigen3::Eigen)
+
+# The job document and its JSON/CSV renderings, shared by the CLI and the service.
+add_library(cdpr_job job/json_reader.cpp job/job_document.cpp job/report.cpp)
+target_link_libraries(cdpr_job PUBLIC cdpr_model nlohmann_json::nlohmann_json)
+
+add_executable(cdpr-tune cli/main.cpp)
+target_link_libraries(cdpr-tune PRIVATE cdpr_job)
+
+if(CDPR_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(CDPR_BUILD_BENCHMARKS)
+  add_subdirectory(benchmarks)
+endif()

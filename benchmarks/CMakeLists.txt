@@ -1,0 +1,10 @@
+find_package(benchmark REQUIRED)
+
+add_executable(cdpr_benchmarks rollout_benchmark.cpp)
+target_link_libraries(cdpr_benchmarks PRIVATE cdpr_job benchmark::benchmark)
+
+# `cmake --build build --target run-benchmarks` builds and runs the whole suite.
+add_custom_target(run-benchmarks
+  COMMAND cdpr_benchmarks --benchmark_counters_tabular=true
+  DEPENDS cdpr_benchmarks
+  USES_TERMINAL)

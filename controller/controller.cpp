@@ -1,0 +1,65 @@
+#include "controller/controller.hpp"
+
+#include <algorithm>
+
+namespace cdpr {
+namespace {
+
+// F̂_n = φ_nᵀ z_n for each axis, then φ_n ← φ_n + Ts·Γ·σ_n·z_n (model.md §3, eq. 21 and 26).
+// `sigma` is the quantity the adaptation follows: σ for AFSC, s for AFSMC.
+Vec3 fuzzy_compensation(const ControllerModel& m, ControllerState& state, const Vec3& e, const Vec3& e_dot,
+                        const Vec3& sigma) {
+  Vec3 f_hat;
+  RuleVector z;
+  const double gain = m.control_period * m.fuzzy.adaptation_rate;
+  for (int n = 0; n < 3; ++n) {
+    fuzzy_basis(m.fuzzy, e(n), e_dot(n), z);
+    RuleVector& phi = state.phi[n];
+    double out = 0.0;
+    for (int r = 0; r < kRules; ++r) out += phi[r] * z[r];
+    f_hat(n) = out;
+    const double step = gain * sigma(n);
+    for (int r = 0; r < kRules; ++r) phi[r] += step * z[r];
+  }
+  return f_hat;
+}
+
+}  // namespace
+
+void reset(const ControllerModel& model, ControllerState& state) {
+  const RuleVector phi0 = initial_weights(model.fuzzy);
+  state.phi.fill(phi0);
+}
+
+Vec3 control(const ControllerModel& m, ControllerState& state, const Reference& ref, const Vec3& position,
+             const Vec3& velocity) {
+  const Vec3 e = ref.position - position;      // e = P_d − P
+  const Vec3 e_dot = ref.velocity - velocity;  // ė = Ṗ_d − Ṗ
+  const Vec3 gravity_compensation(0.0, 0.0, m.nominal_mass * m.gravity);  // m̂ g e_z
+  switch (m.type) {
+    case ControllerType::pd:
+      return m.pd.kp.cwiseProduct(e) + m.pd.kd.cwiseProduct(e_dot) + gravity_compensation;
+    case ControllerType::synergetic:
+    case ControllerType::afsc: {
+      const Vec3 sigma = e_dot + m.v.cwiseProduct(e);  // eq. 10
+      const Vec3 reaching = m.gain_convention == GainConvention::rate ? Vec3(m.w.cwiseProduct(sigma))
+                                                                      : Vec3(sigma.cwiseQuotient(m.w));
+      // eq. 14: τ = m̂ (w∘σ + P̈_d + v∘ė) + m̂ g e_z
+      Vec3 tau = m.nominal_mass * (reaching + ref.acceleration + m.v.cwiseProduct(e_dot)) + gravity_compensation;
+      if (m.type == ControllerType::afsc) tau += fuzzy_compensation(m, state, e, e_dot, sigma);  // eq. 21
+      return tau;
+    }
+    case ControllerType::afsmc: {
+      const SlidingModeOptions& o = m.sliding;
+      const Vec3 s = e_dot + o.lambda.cwiseProduct(e);
+      const Vec3 sat = (s / o.boundary_layer).cwiseMax(-1.0).cwiseMin(1.0);
+      Vec3 tau = m.nominal_mass * (ref.acceleration + o.lambda.cwiseProduct(e_dot) + o.reaching_gain.cwiseProduct(s) +
+                                   o.switching_gain.cwiseProduct(sat)) +
+                 gravity_compensation;
+      return tau + fuzzy_compensation(m, state, e, e_dot, s);
+    }
+  }
+  return gravity_compensation;
+}
+
+}  // namespace cdpr

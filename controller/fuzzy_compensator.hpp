@@ -1,0 +1,43 @@
+#pragma once
+// model.md §3, AFSC: the adaptive fuzzy compensator F̂_n = φ_nᵀ z_n of one axis n ∈ {x, y, z}.
+// Inputs (e_n, ė_n), 5 Gaussian MFs each, 25 product rules, normalised basis z (eq. 18),
+// initial weights from the rule base of Table 3, adaptation φ_n ← φ_n + Ts·Γ·σ_n·z_n (eq. 26).
+#include <array>
+
+namespace cdpr {
+
+inline constexpr int kMembership = 5;                       // MFs per input: NL NS Z PS PL
+inline constexpr int kRules = kMembership * kMembership;    // 25 rules, index r = 5·j + k
+
+using RuleVector = std::array<double, kRules>;
+
+struct FuzzyOptions {
+  std::array<double, kMembership> centers = {-0.6, -0.3, 0.0, 0.3, 0.6};         // c_j
+  double width = 0.1;                                                           // MF standard deviation
+  std::array<double, kMembership> output_centers = {-0.6, -0.3, 0.0, 0.3, 0.6};  // singletons NL..PL [N]
+  double input_scale = 1.0;                                                     // s in μ_j(s·x)
+  /// Γ ≥ 0 [N/m = (N/s)/(m/s)]: the adaptation rate of eq. 26. The paper gives none; the default is
+  /// chosen in results/adaptation-rate.md (paper gains, sweep of Γ): 7× lower RMSE than Γ = 0 under
+  /// the paper's disturbance, and 10× below Γ ≈ 1e5, where the x-axis adaptation loop starts to
+  /// oscillate and saturate the cables.
+  double adaptation_rate = 1.0e4;
+};
+
+/// Table 3, row e (NL..PL), column ė (NL..PL) → output label index (0 = NL … 4 = PL).
+inline constexpr std::array<std::array<int, kMembership>, kMembership> kRuleBase = {{
+    {0, 0, 0, 1, 2},  // e = NL
+    {0, 0, 1, 2, 3},  // e = NS
+    {0, 1, 2, 3, 4},  // e = Z
+    {1, 2, 3, 4, 4},  // e = PS
+    {2, 3, 4, 4, 4},  // e = PL
+}};
+
+/// The initial weights φ⁰_{jk} = output_centers[Table3(j, k)].
+RuleVector initial_weights(const FuzzyOptions& options);
+
+/// z_{jk} = q_{jk} / Σ q with q_{jk} = μ_j(e) μ_k(ė) (eq. 18), computed in the log domain: because q
+/// factorises, z_{jk} = a_j b_k with a = softmax_j(−(s e − c_j)²/(2 width²)) and b likewise for ė.
+/// This equals eq. 18 wherever eq. 18 is defined and stays defined where every q underflows.
+void fuzzy_basis(const FuzzyOptions& options, double e, double e_dot, RuleVector& z);
+
+}  // namespace cdpr

@@ -1,0 +1,87 @@
+#pragma once
+// Strict reading of JSON values with errors that name the JSON path, the expectation and what was
+// found. Used by the job document and by the HTTP service for its own request bodies.
+#include <nlohmann/json.hpp>
+#include <initializer_list>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+#include "plant/frame.hpp"
+
+namespace cdpr {
+
+/// A caller's mistake in a document: `path` is the JSON path ("plant.anchors[2]"), what() the
+/// one-line message "<path>: expected …, found …".
+class JobError : public std::runtime_error {
+ public:
+  JobError(std::string path, const std::string& message)
+      : std::runtime_error((path.empty() ? std::string("document") : path) + ": " + message), path_(std::move(path)) {}
+  const std::string& path() const { return path_; }
+
+ private:
+  std::string path_;
+};
+
+/// Parses JSON text, rejecting malformed JSON and duplicate keys (which would silently drop a value).
+nlohmann::json parse_json_strict(std::string_view text);
+
+/// A short rendering of a JSON value for messages ("[1,2]", "\"cable\"", "null").
+std::string describe(const nlohmann::json& value);
+
+std::string join_path(const std::string& parent, std::string_view key);
+std::string index_path(const std::string& parent, std::size_t index);
+
+[[noreturn]] void fail(const std::string& path, const std::string& expected, const nlohmann::json& found);
+
+/// Reads the fields of one JSON object; finish() rejects any field that was not asked for.
+class ObjectReader {
+ public:
+  ObjectReader(const nlohmann::json& value, std::string path);
+
+  /// The field, or nullptr when absent or null (absent and null both mean "use the default").
+  const nlohmann::json* get(std::string_view key);
+  bool has(std::string_view key) const;
+  std::string path(std::string_view key) const { return join_path(path_, key); }
+  const std::string& path() const { return path_; }
+  void finish() const;
+
+  double number(std::string_view key, double fallback);
+  double positive(std::string_view key, double fallback);
+  double non_negative(std::string_view key, double fallback);
+  int integer(std::string_view key, int fallback, int min, int max);
+  Vec3 vec3(std::string_view key, const Vec3& fallback);
+  std::string string(std::string_view key, const std::string& fallback);
+
+  /// One of `names` (index into `names`), else an error listing them.
+  template <class Enum>
+  Enum choice(std::string_view key, Enum fallback, std::initializer_list<std::pair<const char*, Enum>> names);
+
+ private:
+  const nlohmann::json& value_;
+  std::string path_;
+  std::vector<std::string> known_;
+};
+
+double read_number(const nlohmann::json& value, const std::string& path);
+Vec3 read_vec3(const nlohmann::json& value, const std::string& path);
+std::vector<double> read_numbers(const nlohmann::json& value, const std::string& path, std::size_t min_size,
+                                 std::size_t max_size);
+
+template <class Enum>
+Enum ObjectReader::choice(std::string_view key, Enum fallback,
+                          std::initializer_list<std::pair<const char*, Enum>> names) {
+  const nlohmann::json* v = get(key);
+  if (!v) return fallback;
+  std::string expected;
+  for (const auto& [name, e] : names) {
+    if (v->is_string() && v->get_ref<const std::string&>() == name) return e;
+    expected += (expected.empty() ? "one of \"" : ", \"") + std::string(name) + "\"";
+  }
+  fail(path(key), expected, *v);
+}
+
+}  // namespace cdpr

@@ -1,0 +1,20 @@
+#pragma once
+// JSON and CSV renderings of results, shared by the CLI and the HTTP service.
+#include <nlohmann/json.hpp>
+#include <ostream>
+#include <vector>
+
+#include "job/job_document.hpp"
+
+namespace cdpr {
+
+/// model.md §6 metrics as JSON; min/max_tension are null under ideal actuation.
+nlohmann::json metrics_json(const Metrics& m);
+
+/// `cdpr-tune simulate`'s output: {"scenarios": [{"name", "metrics"}]} for the document's own gains.
+nlohmann::json simulate_json(const JobDocument& job, std::vector<Sample>* first_series = nullptr);
+
+/// The time series as CSV: t, x, y, z, xd, yd, zd, ex, ey, ez, error, T1..TN, infeasible.
+void write_series_csv(std::ostream& out, const std::vector<Sample>& series, int cables);
+
+}  // namespace cdpr

@@ -1,0 +1,43 @@
+#pragma once
+// model.md §1: frame, cables, end-effector. The Frame is immutable model data; CableGeometry is a
+// workspace that cable_geometry() fills without allocating (Eigen fixed-capacity storage).
+#include <Eigen/Core>
+#include <vector>
+
+namespace cdpr {
+
+using Vec3 = Eigen::Vector3d;
+
+/// Largest number of cables a frame may have. Fixed capacity keeps every per-step matrix on the stack.
+inline constexpr int kMaxCables = 16;
+
+using TensionVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxCables, 1>;            // T ∈ R^N
+using JacobianMatrix = Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor, kMaxCables, 3>;  // J, N × 3
+using StructureMatrix = Eigen::Matrix<double, 3, Eigen::Dynamic, 0, 3, kMaxCables>;          // W, 3 × N
+
+/// "cables": tension distribution with limits (model.md §3); "ideal": F = τ, the paper's own model.
+enum class Actuation { cables, ideal };
+
+/// The robot as designed: anchors A_i (pulley exits), nominal EE mass m̂, gravity, tension limits.
+struct Frame {
+  std::vector<Vec3> anchors = {{0, 0, 3}, {0, 4, 3}, {4, 0, 3}, {4, 4, 3}};  // [m], paper Table 2
+  double mass = 5.0;       // m̂ [kg], what the controller believes
+  double gravity = 9.81;   // g [m/s²]
+  Actuation actuation = Actuation::cables;
+  double tension_min = 0.0;      // T_min [N]
+  double tension_max = 10000.0;  // T_max [N]
+
+  int cables() const { return static_cast<int>(anchors.size()); }
+};
+
+/// Per-pose cable quantities: l_i = ‖P − A_i‖, u_i = (P − A_i)/l_i, J = [u_1ᵀ; …; u_Nᵀ], W = −Jᵀ.
+struct CableGeometry {
+  TensionVector lengths;
+  JacobianMatrix jacobian;
+  StructureMatrix structure;
+};
+
+/// Fills `out` for the EE at `position` (model.md §1, eq. 5). Allocates nothing.
+void cable_geometry(const Frame& frame, const Vec3& position, CableGeometry& out);
+
+}  // namespace cdpr

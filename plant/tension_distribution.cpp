@@ -1,0 +1,237 @@
+#include "plant/tension_distribution.hpp"
+
+#include <Eigen/Dense>
+#include <Eigen/QR>
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+
+namespace cdpr {
+namespace {
+
+using FreeMatrix = Eigen::Matrix<double, 3, Eigen::Dynamic, 0, 3, kMaxCables>;
+using FreeMatrixT = Eigen::Matrix<double, Eigen::Dynamic, 3, 0, kMaxCables, 3>;
+using FreeVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxCables, 1>;
+
+enum class Bound : unsigned char { lower, upper, free };
+
+// Columns of W whose index is free, packed left to right.
+int gather_free(const StructureMatrix& W, const std::array<Bound, kMaxCables>& state, FreeMatrix& WF,
+                std::array<int, kMaxCables>& index) {
+  const int n = static_cast<int>(W.cols());
+  int f = 0;
+  for (int i = 0; i < n; ++i)
+    if (state[i] == Bound::free) index[f++] = i;
+  WF.resize(3, f);
+  for (int j = 0; j < f; ++j) WF.col(j) = W.col(index[j]);
+  return f;
+}
+
+// Minimum-norm least-squares solution of A x = b (complete orthogonal decomposition).
+template <class Matrix, class Rhs, class Out>
+void min_norm_solve(const Matrix& A, const Rhs& b, Out& x) {
+  Eigen::CompleteOrthogonalDecomposition<Matrix> cod(A);
+  x = cod.solve(b);
+}
+
+// N = 3: W is square; the unique T = W⁻¹ τ is the answer when it lies in the box.
+bool closed_form_three(const StructureMatrix& W, const Vec3& tau, double lo, double hi, TensionVector& T) {
+  const Eigen::Matrix3d W3 = W;
+  const Eigen::FullPivLU<Eigen::Matrix3d> lu(W3);
+  if (!lu.isInvertible()) return false;
+  T = lu.solve(tau);
+  return (T.array() >= lo).all() && (T.array() <= hi).all();
+}
+
+// N = 4: T = T0 + λ n with T0 = Wᵀ(W Wᵀ)⁻¹ τ (the least-norm solution, orthogonal to the null space)
+// and n spanning null(W), so ‖T‖² = ‖T0‖² + λ²‖n‖²: the answer is the feasible λ of least |λ|.
+bool closed_form_four(const StructureMatrix& W, const Vec3& tau, double lo, double hi, TensionVector& T) {
+  const Eigen::Matrix3d WWt = W * W.transpose();
+  const Eigen::LDLT<Eigen::Matrix3d> ldlt(WWt);
+  if (ldlt.info() != Eigen::Success || !(ldlt.vectorD().array() > 1e-12 * WWt.trace()).all()) return false;
+  const Eigen::Vector4d T0 = W.transpose() * ldlt.solve(tau);
+  // null(W) by cofactors: n_i = (−1)^i det(W without column i), so W n = 0 (Laplace expansion).
+  Eigen::Vector4d n;
+  for (int i = 0; i < 4; ++i) {
+    Eigen::Matrix3d minor;
+    for (int j = 0, c = 0; j < 4; ++j)
+      if (j != i) minor.col(c++) = W.col(j);
+    n(i) = ((i % 2) ? -1.0 : 1.0) * minor.determinant();
+  }
+  n /= n.norm();
+  double lam_lo = -std::numeric_limits<double>::infinity();
+  double lam_hi = std::numeric_limits<double>::infinity();
+  for (int i = 0; i < 4; ++i) {
+    if (std::abs(n(i)) < 1e-14) {
+      if (T0(i) < lo || T0(i) > hi) return false;
+      continue;
+    }
+    const double a = (lo - T0(i)) / n(i);
+    const double b = (hi - T0(i)) / n(i);
+    lam_lo = std::max(lam_lo, std::min(a, b));
+    lam_hi = std::min(lam_hi, std::max(a, b));
+  }
+  if (lam_lo > lam_hi) return false;
+  const double lambda = std::clamp(0.0, lam_lo, lam_hi);
+  T = T0 + lambda * n;
+  T = T.cwiseMax(lo).cwiseMin(hi);  // only round-off can put a component outside
+  return true;
+}
+
+}  // namespace
+
+double nearest_feasible_tensions(const StructureMatrix& W, const Vec3& tau, double lo, double hi,
+                                 TensionVector& T) {
+  const int n = static_cast<int>(W.cols());
+  std::array<Bound, kMaxCables> state{};
+  std::array<int, kMaxCables> index{};
+  T.setConstant(n, lo);
+  for (int i = 0; i < n; ++i) state[i] = Bound::lower;
+  const double tol = 1e-12 * std::max(1.0, tau.norm()) * std::max(1.0, W.norm());
+  unsigned blocked = 0;  // variables that just failed to move off their bound at this point
+  FreeMatrix WF;
+  FreeVector z;
+  for (int outer = 0; outer < 4 * n + 16; ++outer) {
+    // Negative gradient of ½‖W T − τ‖²; a bound variable whose gradient points into the box may move.
+    const TensionVector g = W.transpose() * (tau - W * T);
+    int t = -1;
+    double best = tol;
+    for (int i = 0; i < n; ++i) {
+      const Bound s = state[i];
+      if (s == Bound::free || (blocked >> i) & 1u) continue;
+      const double push = (s == Bound::lower) ? g(i) : -g(i);
+      if (push > best) best = push, t = i;
+    }
+    if (t < 0) break;  // Kuhn–Tucker conditions hold
+    state[t] = Bound::free;
+    for (int inner = 0; inner <= n; ++inner) {
+      const int f = gather_free(W, state, WF, index);
+      Vec3 rhs = tau;
+      for (int i = 0; i < n; ++i)
+        if (state[i] != Bound::free) rhs -= W.col(i) * T(i);
+      min_norm_solve(WF, rhs, z);
+      bool inside = true;
+      double alpha = 1.0;
+      for (int j = 0; j < f; ++j) {
+        const int i = index[j];
+        if (z(j) < lo || z(j) > hi) {
+          inside = false;
+          const double bound = z(j) < lo ? lo : hi;
+          alpha = std::min(alpha, (bound - T(i)) / (z(j) - T(i)));
+        }
+      }
+      if (inside) {
+        for (int j = 0; j < f; ++j) T(index[j]) = z(j);
+        blocked = 0;
+        break;
+      }
+      alpha = std::max(alpha, 0.0);
+      for (int j = 0; j < f; ++j) {
+        const int i = index[j];
+        T(i) += alpha * (z(j) - T(i));
+        if (T(i) <= lo) T(i) = lo, state[i] = Bound::lower;
+        else if (T(i) >= hi) T(i) = hi, state[i] = Bound::upper;
+      }
+      if (alpha == 0.0 && state[t] != Bound::free) {
+        blocked |= 1u << t;  // no progress: try another candidate before this one again
+        break;
+      }
+      if (alpha > 0.0) blocked = 0;
+    }
+  }
+  return (W * T - tau).norm();
+}
+
+void minimum_norm_tensions(const StructureMatrix& W, double lo, double hi, TensionVector& T) {
+  const int n = static_cast<int>(W.cols());
+  std::array<Bound, kMaxCables> state{};
+  std::array<int, kMaxCables> index{};
+  for (int i = 0; i < n; ++i)
+    state[i] = T(i) <= lo ? Bound::lower : T(i) >= hi ? Bound::upper : Bound::free;
+  FreeMatrix WF;
+  FreeVector TF, p, proj;
+  Vec3 y;
+  const double tol = 1e-12 * std::max(1.0, T.norm());
+  for (int iter = 0; iter < 4 * n + 16; ++iter) {
+    const int f = gather_free(W, state, WF, index);
+    TF.resize(f);
+    for (int j = 0; j < f; ++j) TF(j) = T(index[j]);
+    // Step to the minimiser of ½‖T_F‖² on {W_F T_F = const}: p = −(I − W_F⁺ W_F) T_F.
+    if (f > 0) {
+      min_norm_solve(WF, WF * TF, proj);
+      p = proj - TF;
+    } else {
+      p.resize(0);
+    }
+    if (p.norm() <= tol) {
+      // Stationary on this face: y solves W_Fᵀ y = T_F; bound multipliers μ = ±(T_i − (Wᵀy)_i) ≥ 0.
+      if (f > 0) {
+        const FreeMatrixT WFt = WF.transpose();
+        min_norm_solve(WFt, TF, y);
+      } else {
+        y.setZero();
+      }
+      int release = -1;
+      double worst = -tol;
+      for (int i = 0; i < n; ++i) {
+        const Bound s = state[i];
+        if (s == Bound::free) continue;
+        const double g = T(i) - W.col(i).dot(y);
+        const double mu = (s == Bound::lower) ? g : -g;
+        if (mu < worst) worst = mu, release = i;
+      }
+      if (release < 0) return;
+      state[release] = Bound::free;
+      continue;
+    }
+    double alpha = 1.0;
+    int block = -1;
+    bool block_lower = true;
+    for (int j = 0; j < f; ++j) {
+      const int i = index[j];
+      if (p(j) < 0 && T(i) + p(j) < lo) {
+        const double a = (lo - T(i)) / p(j);
+        if (a < alpha) alpha = a, block = i, block_lower = true;
+      } else if (p(j) > 0 && T(i) + p(j) > hi) {
+        const double a = (hi - T(i)) / p(j);
+        if (a < alpha) alpha = a, block = i, block_lower = false;
+      }
+    }
+    for (int j = 0; j < f; ++j) T(index[j]) += alpha * p(j);
+    if (block >= 0) {
+      T(block) = block_lower ? lo : hi;
+      state[block] = block_lower ? Bound::lower : Bound::upper;
+    }
+  }
+}
+
+void tension_distribution(const StructureMatrix& W, const Vec3& tau, double lo, double hi,
+                          TensionDistribution& out, TensionMethod method) {
+  const int n = static_cast<int>(W.cols());
+  out.tensions.resize(n);
+  if (method == TensionMethod::automatic && (n == 3 || n == 4)) {
+    const bool ok = n == 3 ? closed_form_three(W, tau, lo, hi, out.tensions)
+                           : closed_form_four(W, tau, lo, hi, out.tensions);
+    if (ok) {
+      out.feasible = true;
+      out.force = W * out.tensions;
+      return;
+    }
+    // Outside the wrench-feasible set: nearest force, then (N = 4) the least-norm tensions giving it.
+    nearest_feasible_tensions(W, tau, lo, hi, out.tensions);
+    out.feasible = false;
+    out.force = W * out.tensions;
+    if (n == 4) {
+      TensionVector T4;
+      if (closed_form_four(W, out.force, lo, hi, T4)) out.tensions = T4;
+    }
+    return;
+  }
+  const double residual = nearest_feasible_tensions(W, tau, lo, hi, out.tensions);
+  out.feasible = residual <= 1e-9 * std::max(1.0, tau.norm());
+  minimum_norm_tensions(W, lo, hi, out.tensions);
+  out.force = W * out.tensions;
+}
+
+}  // namespace cdpr

@@ -1,0 +1,33 @@
+#pragma once
+// model.md §3, "Tension distribution": minimum 2-norm tensions T with W T = τ and
+// T_min ≤ T ≤ T_max; where none exists, the feasible force nearest to τ
+// (T = argmin ‖W T − τ‖₂ over the box, the minimum-norm such T) and the step is infeasible.
+#include "plant/frame.hpp"
+
+namespace cdpr {
+
+/// Which method solves the distribution. `automatic` picks the closed form for N = 3 and N = 4 and
+/// the general active-set method otherwise; `general` forces the general method (a slow reference
+/// path that tests compare the closed forms against).
+enum class TensionMethod { automatic, general };
+
+struct TensionDistribution {
+  TensionVector tensions;  // T [N]
+  Vec3 force;              // F = W T, the force the cables actually apply [N]
+  bool feasible = true;    // false: τ is outside the wrench-feasible set and F is its nearest point
+};
+
+/// Solves the distribution for W (3 × N, N ≤ kMaxCables) and command τ into `out`. Allocates nothing.
+void tension_distribution(const StructureMatrix& W, const Vec3& tau, double t_min, double t_max,
+                          TensionDistribution& out, TensionMethod method = TensionMethod::automatic);
+
+/// Box-constrained least squares, argmin ‖W T − τ‖₂ over [t_min, t_max]^N (Stark & Parker's BVLS;
+/// free-set subproblems solved in the minimum-norm sense). Returns the residual ‖W T − τ‖₂.
+double nearest_feasible_tensions(const StructureMatrix& W, const Vec3& tau, double t_min, double t_max,
+                                 TensionVector& T);
+
+/// Minimum 2-norm T over {T : W T = W T_start, t_min ≤ T ≤ t_max} by a primal active-set method,
+/// starting from the feasible T_start (overwritten with the answer).
+void minimum_norm_tensions(const StructureMatrix& W, double t_min, double t_max, TensionVector& T);
+
+}  // namespace cdpr

@@ -1,0 +1,23 @@
+#!/usr/bin/env bash
+# Installs everything cdpr-tune needs to build, test and run, from Debian 12 packages only.
+# Idempotent: apt-get skips what is already installed. Used by the README commands and by .ci/run.
+set -euo pipefail
+packages=(
+  g++ cmake make pkg-config python3   # python3: scripts/ that regenerate results/
+  libeigen3-dev          # fixed-size linear algebra (cable geometry, tension distribution)
+  libomp-dev             # OpenMP runtime headers (g++ ships libgomp; this keeps clang builds working too)
+  libnlopt-cxx-dev       # baseline optimizers (issue 4)
+  libcpp-httplib-dev     # HTTP service (issue 5)
+  nlohmann-json3-dev     # the job document and every JSON output
+  libgtest-dev           # unit tests
+  libbenchmark-dev       # benchmarks/
+)
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -gt 0 ]; then
+  SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+fi

@@ -1,0 +1,19 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+add_library(cdpr_test_support INTERFACE)
+target_include_directories(cdpr_test_support INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
+
+function(cdpr_test name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE cdpr_job cdpr_test_support GTest::gtest_main)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
+endfunction()
+
+cdpr_test(plant_tests plant/frame_test.cpp plant/tension_distribution_test.cpp plant/dynamics_test.cpp)
+cdpr_test(controller_tests controller/fuzzy_compensator_test.cpp controller/controller_test.cpp)
+cdpr_test(rollout_tests rollout/trajectory_test.cpp rollout/rollout_test.cpp)
+cdpr_test(job_tests job/job_document_test.cpp)
+cdpr_test(cli_tests cli/cli_test.cpp)
+target_compile_definitions(cli_tests PRIVATE CDPR_TUNE_BINARY="$<TARGET_FILE:cdpr-tune>")
+add_dependencies(cli_tests cdpr-tune)

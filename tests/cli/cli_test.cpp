@@ -1,0 +1,107 @@
+// The command line, run as a user runs it: a real process, its stdout, stderr and exit code.
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+#include <sys/wait.h>
+
+#include <cctype>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+namespace {
+
+struct Outcome {
+  int code;
+  std::string out, err;
+};
+
+std::string slurp(const std::filesystem::path& p) {
+  std::ifstream in(p);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+Outcome run(const std::string& args, const std::string& input) {
+  const auto dir = std::filesystem::temp_directory_path() / ("cdpr-cli-" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  std::ofstream(dir / "in.json") << input;
+  const std::string cmd = std::string(CDPR_TUNE_BINARY) + " " + args + " < " + (dir / "in.json").string() + " > " +
+                          (dir / "out").string() + " 2> " + (dir / "err").string();
+  const int status = std::system(cmd.c_str());
+  Outcome r{WIFEXITED(status) ? WEXITSTATUS(status) : -1, slurp(dir / "out"), slurp(dir / "err")};
+  std::filesystem::remove_all(dir);
+  return r;
+}
+
+TEST(Cli, SimulatePrintsOneEntryPerScenario) {
+  const Outcome r = run("simulate -", R"({"simulation": {"duration": 1},
+      "scenarios": [{"name": "one"}, {"name": "two", "disturbance": {"type": "sinusoid"}}]})");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  ASSERT_EQ(j["scenarios"].size(), 2u);
+  EXPECT_EQ(j["scenarios"][1]["name"], "two");
+  for (const char* key : {"itae", "iae", "ise", "rmse", "mae", "min_tension", "max_tension", "infeasible_fraction",
+                          "diverged"})
+    EXPECT_TRUE(j["scenarios"][0]["metrics"].contains(key)) << key;
+  EXPECT_TRUE(r.err.empty());
+}
+
+TEST(Cli, SeriesWritesTheFirstScenariosTimeSeries) {
+  const auto csv = std::filesystem::temp_directory_path() / ("cdpr-series-" + std::to_string(::getpid()) + ".csv");
+  const Outcome r = run("simulate - --series " + csv.string(), R"({"simulation": {"duration": 0.01}})");
+  ASSERT_EQ(r.code, 0) << r.err;
+  std::ifstream in(csv);
+  std::string header, line;
+  std::getline(in, header);
+  EXPECT_EQ(header, "t,x,y,z,xd,yd,zd,ex,ey,ez,error,T1,T2,T3,T4,infeasible");
+  int rows = 0;
+  while (std::getline(in, line)) ++rows;
+  EXPECT_EQ(rows, 11);
+  std::filesystem::remove(csv);
+}
+
+class CliRejects : public ::testing::TestWithParam<std::pair<const char*, const char*>> {};
+
+TEST_P(CliRejects, WithExitTwoAndOneLineOnStderrAndNothingOnStdout) {
+  const auto& [document, path] = GetParam();
+  const Outcome r = run("simulate -", document);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_TRUE(r.out.empty()) << r.out;
+  ASSERT_FALSE(r.err.empty());
+  EXPECT_EQ(r.err.find('\n'), r.err.size() - 1) << "exactly one line: " << r.err;
+  EXPECT_NE(r.err.find(path), std::string::npos) << r.err;
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Cli, CliRejects,
+    ::testing::Values(std::pair{R"({"plant": {"anchors": [[0,0,3],[4,4,3]]}})", "plant.anchors"},
+                      std::pair{R"({"plant": {"anchors": [[0,0,3],[2,2,3],[4,4,3]]}})", "plant.anchors"},
+                      std::pair{R"({"initial_state": {"position": [2, 2, 3.5]}})", "initial_state.position"},
+                      std::pair{R"({"initial_state": {"position": [-1, 2, 1]}})", "initial_state.position"},
+                      std::pair{R"({"plant": {"mass": 0}})", "plant.mass"},
+                      std::pair{R"({"plant": {"mass": "5"}})", "plant.mass"},
+                      std::pair{R"({"simulation": {"control_period": -0.001}})", "simulation.control_period"},
+                      std::pair{R"({"simulation": {"duration": 1e5}})", "simulation"},
+                      std::pair{R"({"plant": {"tension_limits": [5, 1]}})", "plant.tension_limits"},
+                      std::pair{R"({"controller": {"gain_convention": "rates"}})", "controller.gain_convention"},
+                      std::pair{R"({"controler": {}})", "controler"},
+                      std::pair{R"({"controller": {"w": [1, 2, 3, 4]}})", "controller.w"},
+                      std::pair{R"({"plant": {"mass": 1e400}})", "plant.mass"},
+                      std::pair{R"({"plant": )", "malformed JSON"}),
+    [](const auto& info) {
+      std::string name = "case" + std::to_string(info.index) + "_";
+      for (const char* c = info.param.second; *c; ++c) name += std::isalnum(static_cast<unsigned char>(*c)) ? *c : '_';
+      return name;
+    });
+
+TEST(Cli, UnknownCommandAndMissingFileAreUsageErrors) {
+  EXPECT_EQ(run("frobnicate", "{}").code, 2);
+  const Outcome r = run("simulate /nonexistent/job.json", "");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_TRUE(r.out.empty());
+}
+
+}  // namespace

@@ -1,0 +1,124 @@
+#include "job/job_document.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cctype>
+
+namespace cdpr {
+namespace {
+
+TEST(JobDocument, EmptyDocumentIsThePapersScenarioOne) {
+  const JobDocument j = parse_job_text("{}");
+  EXPECT_EQ(j.model.frame.cables(), 4);
+  EXPECT_EQ(j.model.frame.anchors[3], Vec3(4, 4, 3));
+  EXPECT_EQ(j.model.frame.mass, 5.0);
+  EXPECT_EQ(j.model.frame.actuation, Actuation::cables);
+  EXPECT_EQ(j.model.frame.tension_max, 10000.0);
+  EXPECT_EQ(j.controller.type, ControllerType::afsc);
+  EXPECT_EQ(j.controller.gain_convention, GainConvention::rate);
+  EXPECT_EQ(j.controller.w, Vec3(14.6230, 149.4794, 200.0));
+  EXPECT_EQ(j.model.initial_state.position, Vec3(2.6, 2.0, 1.5));
+  EXPECT_EQ(j.model.simulation.steps(), 20000);
+  ASSERT_EQ(j.scenarios.size(), 1u);
+  EXPECT_EQ(j.scenarios[0].name, "nominal");
+  EXPECT_FALSE(j.scenarios[0].disturbed);
+  EXPECT_EQ(j.cost.metric, Metric::itae);
+}
+
+TEST(JobDocument, FullSpecExampleParses) {
+  const JobDocument j = parse_job_text(R"({
+    "plant": {"anchors": [[0,0,3],[0,4,3],[4,0,3],[4,4,3]], "mass": 5.0, "gravity": 9.81,
+              "actuation": "ideal", "tension_limits": [0.0, 10000.0]},
+    "trajectory": {"type": "circle", "center": [1.8, 2.0, 1.5], "radius": 0.8,
+                   "angular_rate": 0.3141592653589793, "phase": 0.0},
+    "initial_state": {"position": [2.6, 2.0, 1.5], "velocity": [0, 0, 0]},
+    "simulation": {"duration": 20.0, "control_period": 0.001, "substeps": 2},
+    "controller": {"type": "afsc", "gain_convention": "time_constant",
+                   "v": [12.4861, 5.8431, 11.6797], "w": [14.6230, 149.4794, 200.0],
+                   "fuzzy": {"centers": [-0.6, -0.3, 0, 0.3, 0.6], "width": 0.1,
+                             "output_centers": [-0.6, -0.3, 0, 0.3, 0.6], "input_scale": 1.0,
+                             "adaptation_rate": 50}},
+    "scenarios": [{"name": "nominal", "mass_scale": 1.0, "disturbance": null},
+                  {"name": "two", "mass_scale": 1.1,
+                   "disturbance": {"type": "sinusoid", "amplitude": [4,2,4], "frequency": 10, "phase": 0}}],
+    "cost": {"metric": "rmse", "aggregate": "max"}})");
+  EXPECT_EQ(j.model.frame.actuation, Actuation::ideal);
+  EXPECT_EQ(j.model.simulation.substeps, 2);
+  EXPECT_EQ(j.controller.gain_convention, GainConvention::time_constant);
+  EXPECT_EQ(j.controller.fuzzy.adaptation_rate, 50.0);
+  ASSERT_EQ(j.scenarios.size(), 2u);
+  EXPECT_TRUE(j.scenarios[1].disturbed);
+  EXPECT_EQ(j.scenarios[1].mass_scale, 1.1);
+  EXPECT_EQ(j.cost.aggregate, Aggregate::max);
+}
+
+struct Rejected {
+  const char* what;
+  const char* document;
+  const char* path;
+  const char* message;  // a part of the message
+};
+
+class RejectedDocument : public ::testing::TestWithParam<Rejected> {};
+
+TEST_P(RejectedDocument, NamesThePathAndWhatWasExpected) {
+  const Rejected& r = GetParam();
+  try {
+    parse_job_text(r.document);
+    FAIL() << r.what << ": accepted";
+  } catch (const JobError& e) {
+    EXPECT_EQ(e.path(), r.path) << r.what << ": " << e.what();
+    EXPECT_NE(std::string(e.what()).find(r.message), std::string::npos) << r.what << ": " << e.what();
+    EXPECT_EQ(std::string(e.what()).find('\n'), std::string::npos) << "one line";
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    JobDocument, RejectedDocument,
+    ::testing::Values(
+        Rejected{"two anchors", R"({"plant": {"anchors": [[0,0,3],[4,4,3]]}})", "plant.anchors", "3 to 16"},
+        Rejected{"collinear anchors", R"({"plant": {"anchors": [[0,0,3],[2,2,3],[4,4,3]]}})", "plant.anchors",
+                 "collinear"},
+        Rejected{"start above the anchors", R"({"initial_state": {"position": [2, 2, 3.5]}})",
+                 "initial_state.position", "below the anchors"},
+        Rejected{"start outside the hull", R"({"initial_state": {"position": [5, 2, 1]}})", "initial_state.position",
+                 "convex hull"},
+        Rejected{"zero mass", R"({"plant": {"mass": 0}})", "plant.mass", "> 0"},
+        Rejected{"negative mass", R"({"plant": {"mass": -5}})", "plant.mass", "found -5"},
+        Rejected{"mass not a number", R"({"plant": {"mass": "five"}})", "plant.mass", "a number"},
+        Rejected{"zero control period", R"({"simulation": {"control_period": 0}})", "simulation.control_period",
+                 "> 0"},
+        Rejected{"too many steps", R"({"simulation": {"duration": 20000, "control_period": 0.001}})", "simulation",
+                 "at most 10000000"},
+        Rejected{"T_min > T_max", R"({"plant": {"tension_limits": [100, 10]}})", "plant.tension_limits",
+                 "T_min <= T_max"},
+        Rejected{"unknown actuation", R"({"plant": {"actuation": "cable"}})", "plant.actuation",
+                 R"(one of "cables", "ideal", found "cable")"},
+        Rejected{"unknown controller", R"({"controller": {"type": "pid"}})", "controller.type", "\"afsmc\""},
+        Rejected{"unknown field", R"({"plant": {"mas": 5}})", "plant.mas", "unknown field"},
+        Rejected{"unknown top-level field", R"({"planet": {}})", "planet", "unknown field"},
+        Rejected{"short gain vector", R"({"controller": {"v": [1, 2]}})", "controller.v", "3 numbers"},
+        Rejected{"anchor of two numbers", R"({"plant": {"anchors": [[0,0,3],[0,4,3],[4,0],[4,4,3]]}})",
+                 "plant.anchors[2]", "3 numbers"},
+        Rejected{"non-finite number", R"({"plant": {"gravity": 1e999}})", "plant.gravity", "finite"},
+        Rejected{"malformed JSON", R"({"plant": {"mass": 5,}})", "", "malformed JSON"},
+        Rejected{"duplicate key", R"({"plant": {"mass": 5, "mass": 6}})", "plant.mass", "duplicate"},
+        Rejected{"fractional substeps", R"({"simulation": {"substeps": 1.5}})", "simulation.substeps", "integer"},
+        Rejected{"empty scenarios", R"({"scenarios": []})", "scenarios", "non-empty"},
+        Rejected{"duplicate scenario name", R"({"scenarios": [{"name": "a"}, {"name": "a"}]})", "scenarios[1].name",
+                 "no other scenario"},
+        Rejected{"non-positive gain", R"({"controller": {"w": [1, 0, 1]}})", "controller.w[1]", "> 0"},
+        Rejected{"unknown disturbance field", R"({"scenarios": [{"disturbance": {"amplitud": [1,1,1]}}]})",
+                 "scenarios[0].disturbance.amplitud", "unknown field"},
+        Rejected{"document not an object", R"([1, 2])", "", "an object"},
+        Rejected{"waypoint durations of wrong length",
+                 R"({"trajectory": {"type": "waypoints", "points": [[2,2,1],[2,2.5,1]], "durations": [1, 2]}})",
+                 "trajectory.durations", "1 numbers"}),
+    [](const ::testing::TestParamInfo<Rejected>& info) {
+      std::string name;
+      for (const char* c = info.param.what; *c; ++c) name += std::isalnum(static_cast<unsigned char>(*c)) ? *c : '_';
+      return name;
+    });
+
+}  // namespace
+}  // namespace cdpr
