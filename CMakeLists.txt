@@ -25,9 +25,15 @@ add_library(cdpr_model
 target_include_directories(cdpr_model PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(cdpr_model PUBLIC Eigen3::Eigen)
 
-# The job document and its JSON/CSV renderings, shared by the CLI and the service.
-add_library(cdpr_job job/json_reader.cpp job/job_document.cpp job/report.cpp)
-target_link_libraries(cdpr_job PUBLIC cdpr_model nlohmann_json::nlohmann_json)
+# Optimizers: a box-bounded problem and batch evaluation; nothing about robots, no I/O.
+add_library(cdpr_optimizer optimizer/problem.cpp optimizer/dragonfly.cpp optimizer/test_functions.cpp)
+target_include_directories(cdpr_optimizer PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(cdpr_optimizer PUBLIC OpenMP::OpenMP_CXX)
+
+# The job document, the adapter that binds it to an optimizer problem, and the JSON/CSV renderings,
+# shared by the CLI and the service.
+add_library(cdpr_job job/json_reader.cpp job/job_document.cpp job/tuning_problem.cpp job/report.cpp job/optimize.cpp)
+target_link_libraries(cdpr_job PUBLIC cdpr_model cdpr_optimizer nlohmann_json::nlohmann_json)
 
 add_executable(cdpr-tune cli/main.cpp)
 target_link_libraries(cdpr-tune PRIVATE cdpr_job)

@@ -6,13 +6,19 @@
 #include <string>
 #include <vector>
 
+#include <unistd.h>
+
+#include <cstdio>
+
+#include "job/optimize.hpp"
 #include "job/report.hpp"
 
 namespace {
 
 constexpr const char* kUsage =
     "usage: cdpr-tune <command> [options]\n"
-    "  simulate [FILE|-] [--series out.csv]   closed-loop rollouts of the document's gains\n";
+    "  simulate [FILE|-] [--series out.csv]   closed-loop rollouts of the document's gains\n"
+    "  optimize [FILE|-] [--curve out.csv]    tune the gains (or minimise the test function)\n";
 
 struct UsageError : std::runtime_error {
   using std::runtime_error::runtime_error;
@@ -25,14 +31,48 @@ std::string read_input(const std::string& file) {
   return std::string(std::istreambuf_iterator<char>(in), {});
 }
 
-int simulate(const std::vector<std::string>& args) {
-  std::string file = "-", series_path;
+// [FILE|-] plus one optional "--flag value"; returns the file.
+std::string parse_args(const char* command, const std::vector<std::string>& args, const char* flag, std::string& value) {
+  std::string file = "-";
   bool have_file = false;
   for (std::size_t i = 0; i < args.size(); ++i) {
-    if (args[i] == "--series" && i + 1 < args.size()) series_path = args[++i];
+    if (args[i] == flag && i + 1 < args.size()) value = args[++i];
     else if (!have_file && (args[i] == "-" || args[i].rfind("--", 0) != 0)) file = args[i], have_file = true;
-    else throw UsageError("simulate: unexpected argument " + args[i]);
+    else throw UsageError(std::string(command) + ": unexpected argument " + args[i]);
   }
+  return file;
+}
+
+int optimize(const std::vector<std::string>& args) {
+  std::string curve_path;
+  const std::string file = parse_args("optimize", args, "--curve", curve_path);
+  const cdpr::JobDocument job = cdpr::parse_job_text(read_input(file));
+  cdpr::OptimizeHooks hooks;
+  if (::isatty(STDERR_FILENO)) {
+    const int iterations = job.optimizer.dragonfly.iterations;
+    hooks.control.on_iteration = [iterations](const cdpr::opt::ConvergencePoint& p) {
+      std::fprintf(stderr, "\riteration %d/%d  evaluations %lld  best %.6g  %.1f s   ", p.iteration, iterations,
+                   p.evaluations, p.best_cost, p.elapsed_s);
+      if (p.iteration == iterations) std::fputc('\n', stderr);
+    };
+  }
+  const auto out = cdpr::run_optimize(job, hooks);
+  if (!curve_path.empty()) {
+    std::vector<cdpr::opt::ConvergencePoint> curve;
+    for (const auto& p : out["convergence"])
+      curve.push_back({p["iteration"].get<int>(), p["evaluations"].get<long long>(), p["best_cost"].get<double>(),
+                       p["elapsed_s"].get<double>()});
+    std::ofstream csv(curve_path);
+    if (!csv) throw UsageError("cannot write " + curve_path);
+    cdpr::write_curve_csv(csv, curve);
+  }
+  std::cout << out.dump(2) << '\n';
+  return 0;
+}
+
+int simulate(const std::vector<std::string>& args) {
+  std::string series_path;
+  const std::string file = parse_args("simulate", args, "--series", series_path);
   const cdpr::JobDocument job = cdpr::parse_job_text(read_input(file));
   std::vector<cdpr::Sample> series;
   const auto out = cdpr::simulate_json(job, series_path.empty() ? nullptr : &series);
@@ -57,6 +97,7 @@ int main(int argc, char** argv) {
   args.erase(args.begin());
   try {
     if (command == "simulate") return simulate(args);
+    if (command == "optimize") return optimize(args);
     throw UsageError("unknown command " + command);
   } catch (const cdpr::JobError& e) {
     std::cerr << "cdpr-tune: " << e.what() << '\n';

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <set>
+#include <tuple>
 
 namespace cdpr {
 
@@ -228,6 +229,155 @@ void check_start_pose(const JobDocument& job, const std::string& path) {
   if (lu.rank() < 3) fail(path, "a start position where W has rank 3 (the cables span every direction)", found);
 }
 
+
+// A tunable controller parameter: its group (the key of optimizer.bounds), default bounds, the
+// controller types it acts on, and where it lives in the ControllerModel.
+struct ParameterInfo {
+  const char* group;
+  int axis;  // 0..2 for per-axis gains, -1 for scalars
+  double lower, upper;
+  std::vector<ControllerType> types;
+  double* (*slot)(ControllerModel&, int axis);
+};
+
+const std::vector<std::pair<std::string, ParameterInfo>>& parameter_registry() {
+  using T = ControllerType;
+  static const std::vector<std::pair<std::string, ParameterInfo>> registry = [] {
+    std::vector<std::pair<std::string, ParameterInfo>> r;
+    auto per_axis = [&r](const char* group, double lo, double hi, std::vector<T> types,
+                         double* (*slot)(ControllerModel&, int)) {
+      for (int a = 0; a < 3; ++a) r.push_back({std::string(group) + std::to_string(a + 1), {group, a, lo, hi, types, slot}});
+    };
+    per_axis("v", 0.1, 100, {T::synergetic, T::afsc}, [](ControllerModel& c, int a) { return &c.v(a); });
+    per_axis("w", 0.1, 100, {T::synergetic, T::afsc}, [](ControllerModel& c, int a) { return &c.w(a); });
+    r.push_back({"adaptation_rate", {"adaptation_rate", -1, 0, 1e5, {T::afsc, T::afsmc},
+                                     [](ControllerModel& c, int) { return &c.fuzzy.adaptation_rate; }}});
+    per_axis("lambda", 0.1, 100, {T::afsmc}, [](ControllerModel& c, int a) { return &c.sliding.lambda(a); });
+    per_axis("reaching_gain", 0, 100, {T::afsmc}, [](ControllerModel& c, int a) { return &c.sliding.reaching_gain(a); });
+    per_axis("switching_gain", 0, 10, {T::afsmc}, [](ControllerModel& c, int a) { return &c.sliding.switching_gain(a); });
+    r.push_back({"boundary_layer", {"boundary_layer", -1, 1e-3, 1, {T::afsmc},
+                                    [](ControllerModel& c, int) { return &c.sliding.boundary_layer; }}});
+    per_axis("kp", 0, 20000, {T::pd}, [](ControllerModel& c, int a) { return &c.pd.kp(a); });
+    per_axis("kd", 0, 2000, {T::pd}, [](ControllerModel& c, int a) { return &c.pd.kd(a); });
+    return r;
+  }();
+  return registry;
+}
+
+const ParameterInfo* find_parameter(const std::string& name) {
+  for (const auto& [n, info] : parameter_registry())
+    if (n == name) return &info;
+  return nullptr;
+}
+
+const char* type_name(ControllerType t) {
+  switch (t) {
+    case ControllerType::synergetic: return "synergetic";
+    case ControllerType::afsc: return "afsc";
+    case ControllerType::afsmc: return "afsmc";
+    case ControllerType::pd: return "pd";
+  }
+  return "afsc";
+}
+
+std::pair<double, double> read_interval(const json& v, const std::string& path) {
+  const auto b = read_numbers(v, path, 2, 2);
+  if (!(b[0] < b[1])) fail(path, "[lower, upper] with lower < upper", v);
+  return {b[0], b[1]};
+}
+
+void parse_optimizer(ObjectReader r, JobDocument& job) {
+  OptimizerSpec& o = job.optimizer;
+  o.algorithm = r.choice("algorithm", std::string("da"), {{"da", std::string("da")}});
+  opt::DragonflyOptions& d = o.dragonfly;
+  d.population = r.integer("population", d.population, 2, 1'000'000);
+  d.iterations = r.integer("iterations", d.iterations, 1, 100'000'000);
+  if (const json* seed = r.get("seed")) {
+    if (!seed->is_number_integer() || (seed->is_number_integer() && !seed->is_number_unsigned() && seed->get<long long>() < 0))
+      fail(r.path("seed"), "an integer >= 0", *seed);
+    d.seed = seed->get<std::uint64_t>();
+  }
+  d.variant = r.choice("variant", d.variant,
+                       {{"standard", opt::DragonflyVariant::standard},
+                        {"reference-code", opt::DragonflyVariant::reference_code}});
+  if (const json* m = r.get("max_evaluations")) {
+    if (!m->is_number_integer() || m->get<long long>() < 1) fail(r.path("max_evaluations"), "an integer >= 1 or null", *m);
+    d.stop.max_evaluations = m->get<long long>();
+  }
+  if (const json* t = r.get("target_cost")) d.stop.target_cost = read_number(*t, r.path("target_cost"));
+  if (const json* m = r.get("max_seconds")) {
+    d.stop.max_seconds = read_number(*m, r.path("max_seconds"));
+    if (!(*d.stop.max_seconds > 0)) fail(r.path("max_seconds"), "a number > 0 or null", *m);
+  }
+  o.threads = r.integer("threads", o.threads, 0, 1024);
+
+  // Parameters: names valid for this controller type; bounds by group ("v") or by name ("v2").
+  std::vector<std::string> names = default_parameters(job.controller.type);
+  if (const json* p = r.get("parameters")) {
+    const std::string path = r.path("parameters");
+    if (!p->is_array() || p->empty()) fail(path, "a non-empty array of parameter names", *p);
+    names.clear();
+    std::string valid;
+    for (const auto& [n, info] : parameter_registry())
+      if (std::find(info.types.begin(), info.types.end(), job.controller.type) != info.types.end())
+        valid += (valid.empty() ? "" : ", ") + n;
+    for (std::size_t i = 0; i < p->size(); ++i) {
+      const json& v = (*p)[i];
+      const ParameterInfo* info = v.is_string() ? find_parameter(v.get<std::string>()) : nullptr;
+      if (!info || std::find(info->types.begin(), info->types.end(), job.controller.type) == info->types.end())
+        fail(index_path(path, i), std::string("a parameter of the ") + type_name(job.controller.type) +
+                                      " controller (" + valid + ")", v);
+      if (std::find(names.begin(), names.end(), v.get<std::string>()) != names.end())
+        fail(index_path(path, i), "each parameter once", v);
+      names.push_back(v.get<std::string>());
+    }
+  }
+  o.parameters.clear();
+  for (const std::string& n : names) {
+    const ParameterInfo* info = find_parameter(n);
+    o.parameters.push_back(TunedParameter{n, info->lower, info->upper});
+  }
+  if (const json* b = r.get("bounds")) {
+    ObjectReader br(*b, r.path("bounds"));
+    for (TunedParameter& t : o.parameters) {
+      const ParameterInfo* info = find_parameter(t.name);
+      if (const json* g = br.get(info->group)) std::tie(t.lower, t.upper) = read_interval(*g, br.path(info->group));
+      if (info->axis >= 0)
+        if (const json* one = br.get(t.name)) std::tie(t.lower, t.upper) = read_interval(*one, br.path(t.name));
+    }
+    br.finish();
+  }
+  r.finish();
+}
+
+void parse_problem(ObjectReader r, ProblemSpec& p) {
+  enum class Kind { tuning, function };
+  p.function = r.choice("type", Kind::tuning, {{"tuning", Kind::tuning}, {"function", Kind::function}}) == Kind::function;
+  if (!p.function) {
+    r.finish();
+    return;
+  }
+  const json* name = r.get("name");
+  std::string expected;
+  for (const auto& [n, f] : opt::test_function_names()) expected += (expected.empty() ? "one of \"" : ", \"") + n + "\"";
+  bool found = false;
+  for (const auto& [n, f] : opt::test_function_names())
+    if (name && name->is_string() && name->get<std::string>() == n) p.name = f, found = true;
+  if (!found) fail(r.path("name"), expected, name ? *name : json());
+  p.dim = r.integer("dim", 10, 1, 1000);
+  std::tie(p.lower, p.upper) = opt::default_bounds(p.name);
+  if (const json* b = r.get("bounds")) std::tie(p.lower, p.upper) = read_interval(*b, r.path("bounds"));
+  p.shift.assign(p.dim, 0.0);
+  if (const json* s = r.get("shift")) {
+    if (s->is_number()) p.shift.assign(p.dim, read_number(*s, r.path("shift")));
+    else {
+      const auto v = read_numbers(*s, r.path("shift"), p.dim, p.dim);
+      p.shift = v;
+    }
+  }
+  r.finish();
+}
+
 }  // namespace
 
 JobDocument parse_job_text(std::string_view text) { return parse_job_document(parse_json_strict(text)); }
@@ -272,8 +422,29 @@ JobDocument parse_job_document(const json& document) {
     job.cost.aggregate = cr.choice("aggregate", job.cost.aggregate, {{"mean", Aggregate::mean}, {"max", Aggregate::max}});
     cr.finish();
   }
+  if (const json* p = root.get("problem")) parse_problem(ObjectReader(*p, "problem"), job.problem);
+  if (const json* o = root.get("optimizer")) parse_optimizer(ObjectReader(*o, "optimizer"), job);
+  else parse_optimizer(ObjectReader(json::object(), "optimizer"), job);
   root.finish();
   return job;
+}
+
+
+std::vector<std::string> default_parameters(ControllerType type) {
+  switch (type) {
+    case ControllerType::afsmc:
+      return {"lambda1", "lambda2", "lambda3", "reaching_gain1", "reaching_gain2", "reaching_gain3"};
+    case ControllerType::pd: return {"kp1", "kp2", "kp3", "kd1", "kd2", "kd3"};
+    default: return {"v1", "v2", "v3", "w1", "w2", "w3"};
+  }
+}
+
+void apply_parameters(const std::vector<TunedParameter>& parameters, std::span<const double> x,
+                      ControllerModel& controller) {
+  for (std::size_t i = 0; i < parameters.size(); ++i) {
+    const ParameterInfo* info = find_parameter(parameters[i].name);
+    *info->slot(controller, info->axis) = x[i];
+  }
 }
 
 }  // namespace cdpr

@@ -2,10 +2,13 @@
 // The job document (shared/spec/job-document.md): parsed and validated in one place for the CLI and
 // the HTTP service. Every field is optional and defaults to the paper's setup (scenario one).
 #include <nlohmann/json.hpp>
+#include <span>
 #include <string_view>
 #include <vector>
 
 #include "job/json_reader.hpp"
+#include "optimizer/dragonfly.hpp"
+#include "optimizer/test_functions.hpp"
 #include "rollout/rollout.hpp"
 
 namespace cdpr {
@@ -18,13 +21,44 @@ struct CostOptions {
   Aggregate aggregate = Aggregate::mean;
 };
 
+/// One controller parameter the optimizer searches, with its bounds (optimizer.parameters/bounds).
+struct TunedParameter {
+  std::string name;  // "v2", "adaptation_rate", "kp1", …
+  double lower = 0.1, upper = 100.0;
+};
+
+struct OptimizerSpec {
+  std::string algorithm = "da";
+  opt::DragonflyOptions dragonfly;       // population, iterations, seed, variant and stop conditions
+  std::vector<TunedParameter> parameters;  // resolved against the controller type, bounds applied
+  int threads = 0;                       // 0 = all cores
+};
+
+/// `problem`: the tuning problem (default) or a standard test function.
+struct ProblemSpec {
+  bool function = false;
+  opt::TestFunction name = opt::TestFunction::sphere;
+  int dim = 10;
+  std::vector<double> shift;  // dim values
+  double lower = -100, upper = 100;
+};
+
 struct JobDocument {
   RolloutModel model;             // plant, trajectory, initial state, simulation
   ControllerModel controller;     // bound to the model (nominal mass, gravity, Ts)
   std::vector<Scenario> scenarios = {Scenario{}};
   CostOptions cost;
+  OptimizerSpec optimizer;
+  ProblemSpec problem;
   nlohmann::json source;          // the document as submitted
 };
+
+/// The parameters `optimize` searches for a controller type when the document names none.
+std::vector<std::string> default_parameters(ControllerType type);
+
+/// Sets the named parameters of `controller` to x (same order as `parameters`).
+void apply_parameters(const std::vector<TunedParameter>& parameters, std::span<const double> x,
+                      ControllerModel& controller);
 
 /// Parses and validates a job document. Throws JobError naming the JSON path of the first problem.
 JobDocument parse_job_text(std::string_view text);

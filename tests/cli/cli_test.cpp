@@ -97,6 +97,42 @@ INSTANTIATE_TEST_SUITE_P(
       return name;
     });
 
+TEST(Cli, OptimizePrintsGainsMetricsAndTheCurve) {
+  const auto csv = std::filesystem::temp_directory_path() / ("cdpr-curve-" + std::to_string(::getpid()) + ".csv");
+  const Outcome r = run("optimize - --curve " + csv.string(), R"({"simulation": {"duration": 0.5},
+      "optimizer": {"population": 6, "iterations": 3, "parameters": ["v2", "w2", "adaptation_rate"]}})");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_TRUE(r.err.empty()) << "no progress lines when stderr is not a terminal: " << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  for (const char* key : {"best_cost", "gains", "metrics", "evaluations", "wall_s", "threads", "termination", "convergence"})
+    EXPECT_TRUE(j.contains(key)) << key;
+  EXPECT_EQ(j["evaluations"], 18);
+  EXPECT_EQ(j["termination"], "iterations");
+  ASSERT_EQ(j["gains"]["v"].size(), 3u);
+  EXPECT_EQ(j["gains"]["v"][0].size(), 3u);
+  EXPECT_EQ(j["gains"]["v"][0][1], 0.0);
+  EXPECT_EQ(j["gains"]["v"][0][0], 12.4861);  // not tuned: the document's value
+  EXPECT_TRUE(j["gains"].contains("adaptation_rate"));
+  ASSERT_EQ(j["convergence"].size(), 3u);
+  EXPECT_EQ(j["convergence"][2]["evaluations"], 18);
+  EXPECT_EQ(j["metrics"][0]["metrics"]["itae"], j["best_cost"]);
+  std::ifstream in(csv);
+  std::string header;
+  std::getline(in, header);
+  EXPECT_EQ(header, "iteration,evaluations,best_cost,elapsed_s");
+  std::filesystem::remove(csv);
+
+  const Outcome f = run("optimize -", R"({"problem": {"type": "function", "name": "rastrigin", "dim": 4, "shift": 1},
+      "optimizer": {"population": 10, "iterations": 20}})");
+  ASSERT_EQ(f.code, 0) << f.err;
+  const auto fj = nlohmann::json::parse(f.out);
+  EXPECT_EQ(fj["best_x"].size(), 4u);
+  EXPECT_FALSE(fj.contains("gains"));
+  const Outcome bad = run("optimize -", R"({"optimizer": {"population": 1}})");
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.err.find("optimizer.population"), std::string::npos) << bad.err;
+}
+
 TEST(Cli, UnknownCommandAndMissingFileAreUsageErrors) {
   EXPECT_EQ(run("frobnicate", "{}").code, 2);
   const Outcome r = run("simulate /nonexistent/job.json", "");

@@ -1,0 +1,80 @@
+#include "job/optimize.hpp"
+
+#include <iomanip>
+#include <ostream>
+
+#include "job/report.hpp"
+#include "job/tuning_problem.hpp"
+
+namespace cdpr {
+
+using nlohmann::json;
+
+namespace {
+
+json diagonal(const Vec3& d) {
+  return json::array({json::array({d(0), 0.0, 0.0}), json::array({0.0, d(1), 0.0}), json::array({0.0, 0.0, d(2)})});
+}
+
+}  // namespace
+
+json convergence_json(const std::vector<opt::ConvergencePoint>& curve) {
+  json points = json::array();
+  for (const auto& p : curve)
+    points.push_back({{"iteration", p.iteration}, {"evaluations", p.evaluations}, {"best_cost", p.best_cost},
+                      {"elapsed_s", p.elapsed_s}});
+  return points;
+}
+
+void write_curve_csv(std::ostream& out, const std::vector<opt::ConvergencePoint>& curve) {
+  out << "iteration,evaluations,best_cost,elapsed_s\n" << std::setprecision(17);
+  for (const auto& p : curve) out << p.iteration << ',' << p.evaluations << ',' << p.best_cost << ',' << p.elapsed_s << '\n';
+}
+
+json optimize_json(const JobDocument& job, const opt::Summary& s, int threads) {
+  json out = {{"best_cost", s.best_cost},
+              {"evaluations", s.evaluations},
+              {"iterations", s.iterations},
+              {"wall_s", s.wall_s},
+              {"threads", threads},
+              {"termination", opt::to_string(s.termination)},
+              {"message", s.message}};
+  if (job.problem.function) {
+    out["best_x"] = s.best_x;
+  } else {
+    const TuningProblem problem(job);
+    const ControllerModel best = problem.controller_at(s.best_x);
+    json gains = {{"v", diagonal(best.v)}, {"w", diagonal(best.w)}};
+    for (std::size_t i = 0; i < job.optimizer.parameters.size(); ++i) {
+      const std::string& name = job.optimizer.parameters[i].name;
+      if (name.size() != 2 || (name[0] != 'v' && name[0] != 'w')) gains[name] = s.best_x[i];
+    }
+    out["gains"] = gains;
+    json metrics = json::array();
+    RolloutWorkspace ws;
+    for (const Scenario& sc : job.scenarios)
+      metrics.push_back({{"name", sc.name}, {"metrics", metrics_json(rollout(job.model, best, sc, ws))}});
+    out["metrics"] = metrics;
+  }
+  out["convergence"] = convergence_json(s.convergence);
+  return out;
+}
+
+json run_optimize(const JobDocument& job, const OptimizeHooks& hooks, opt::Summary* summary_out) {
+  const auto problem = make_problem(job);
+  opt::Dragonfly da(*problem, job.optimizer.dragonfly);
+  if (hooks.resume) da.restore(*hooks.resume);
+  opt::BatchEvaluator evaluator(job.optimizer.threads);
+  opt::RunControl control = hooks.control;
+  if (hooks.checkpoint) {
+    control.on_iteration = [&](const opt::ConvergencePoint& p) {
+      if (hooks.control.on_iteration) hooks.control.on_iteration(p);
+      hooks.checkpoint(da.state());
+    };
+  }
+  const opt::Summary summary = da.run(evaluator, control);
+  if (summary_out) *summary_out = summary;
+  return optimize_json(job, summary, evaluator.threads());
+}
+
+}  // namespace cdpr

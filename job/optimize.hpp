@@ -1,0 +1,31 @@
+#pragma once
+// `optimize`: runs the document's optimizer on its problem and renders the result, for the CLI and
+// the HTTP service alike.
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <optional>
+
+#include "job/job_document.hpp"
+#include "optimizer/dragonfly.hpp"
+
+namespace cdpr {
+
+struct OptimizeHooks {
+  opt::RunControl control;  // cancel token and per-iteration progress
+  /// Called after every iteration with the optimizer's state (to checkpoint it).
+  std::function<void(const opt::DragonflyState&)> checkpoint;
+  /// Resume from a saved state instead of starting afresh.
+  std::optional<opt::DragonflyState> resume;
+};
+
+/// Runs the optimization; returns `cdpr-tune optimize`'s JSON (best_cost, gains or best_x, metrics,
+/// evaluations, wall_s, threads, termination, convergence) and, if asked, the summary.
+nlohmann::json run_optimize(const JobDocument& job, const OptimizeHooks& hooks = {}, opt::Summary* summary = nullptr);
+
+/// The JSON of a finished run (also used to render a run that was resumed elsewhere).
+nlohmann::json optimize_json(const JobDocument& job, const opt::Summary& summary, int threads);
+
+nlohmann::json convergence_json(const std::vector<opt::ConvergencePoint>& curve);
+void write_curve_csv(std::ostream& out, const std::vector<opt::ConvergencePoint>& curve);
+
+}  // namespace cdpr

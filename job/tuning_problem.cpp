@@ -1,0 +1,41 @@
+#include "job/tuning_problem.hpp"
+
+namespace cdpr {
+
+TuningProblem::TuningProblem(const JobDocument& job)
+    : model_(job.model), controller_(job.controller), scenarios_(job.scenarios), cost_(job.cost),
+      parameters_(job.optimizer.parameters) {}
+
+std::vector<double> TuningProblem::lower_bounds() const {
+  std::vector<double> lb;
+  for (const auto& p : parameters_) lb.push_back(p.lower);
+  return lb;
+}
+
+std::vector<double> TuningProblem::upper_bounds() const {
+  std::vector<double> ub;
+  for (const auto& p : parameters_) ub.push_back(p.upper);
+  return ub;
+}
+
+ControllerModel TuningProblem::controller_at(std::span<const double> x) const {
+  ControllerModel c = controller_;
+  apply_parameters(parameters_, x, c);
+  return c;
+}
+
+double TuningProblem::evaluate_term(std::span<const double> x, int term) const {
+  const ControllerModel c = controller_at(x);
+  RolloutWorkspace ws;  // fixed-capacity storage: on the stack, one per evaluation
+  const Metrics m = rollout(model_, c, scenarios_[static_cast<std::size_t>(term)], ws);
+  return rollout_cost(m, cost_.metric, model_.simulation.divergence_limit, model_.simulation.duration);
+}
+
+std::unique_ptr<opt::Problem> make_problem(const JobDocument& job) {
+  if (job.problem.function)
+    return std::make_unique<opt::FunctionProblem>(job.problem.name, job.problem.dim, job.problem.shift,
+                                                  job.problem.lower, job.problem.upper, job.optimizer.dragonfly.seed);
+  return std::make_unique<TuningProblem>(job);
+}
+
+}  // namespace cdpr

@@ -1,0 +1,252 @@
+#include "optimizer/dragonfly.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+namespace cdpr::opt {
+
+const char* to_string(Termination t) {
+  switch (t) {
+    case Termination::iterations: return "iterations";
+    case Termination::max_evaluations: return "max_evaluations";
+    case Termination::target_cost: return "target_cost";
+    case Termination::max_seconds: return "max_seconds";
+    case Termination::cancelled: return "cancelled";
+  }
+  return "iterations";
+}
+
+std::optional<OptionError> DragonflyOptions::validate() const {
+  if (population < 2) return OptionError{"population", "expected an integer >= 2, found " + std::to_string(population)};
+  if (iterations < 1) return OptionError{"iterations", "expected an integer >= 1, found " + std::to_string(iterations)};
+  if (stop.max_evaluations && *stop.max_evaluations < 1)
+    return OptionError{"max_evaluations", "expected an integer >= 1, found " + std::to_string(*stop.max_evaluations)};
+  if (stop.max_seconds && !(*stop.max_seconds > 0)) return OptionError{"max_seconds", "expected a number > 0"};
+  if (stop.target_cost && !std::isfinite(*stop.target_cost)) return OptionError{"target_cost", "expected a finite number"};
+  return std::nullopt;
+}
+
+namespace {
+
+// Lévy flight scale of DA.m's Levy.m: σ = (Γ(1+β) sin(πβ/2) / (Γ((1+β)/2) β 2^((β−1)/2)))^(1/β), β = 3/2.
+const double kBeta = 1.5;
+const double kLevySigma = std::pow(std::tgamma(1 + kBeta) * std::sin(M_PI * kBeta / 2) /
+                                       (std::tgamma((1 + kBeta) / 2) * kBeta * std::pow(2.0, (kBeta - 1) / 2)),
+                                   1 / kBeta);
+
+}  // namespace
+
+Dragonfly::Dragonfly(const Problem& problem, DragonflyOptions options)
+    : problem_(problem), options_(options), q_(problem.dimension()), lb_(problem.lower_bounds()),
+      ub_(problem.upper_bounds()), random_(options.seed) {
+  if (const auto err = options_.validate()) throw std::invalid_argument(err->field + ": " + err->message);
+  if (q_ < 1 || static_cast<int>(lb_.size()) != q_ || static_cast<int>(ub_.size()) != q_)
+    throw std::invalid_argument("bounds: expected " + std::to_string(q_) + " lower and upper bounds");
+  for (int j = 0; j < q_; ++j)
+    if (!std::isfinite(lb_[j]) || !std::isfinite(ub_[j]) || !(lb_[j] < ub_[j]))
+      throw std::invalid_argument("bounds[" + std::to_string(j) + "]: expected finite lb < ub, found [" +
+                                  std::to_string(lb_[j]) + ", " + std::to_string(ub_[j]) + "]");
+  const int n = options_.population;
+  for (int j = 0; j < q_; ++j) delta_max_.push_back((ub_[j] - lb_[j]) / 10.0);
+  // Initialisation: X ~ U[lb, ub]; ΔX ~ U[lb, ub] as DA.m draws it (clamped to ±Δmax at first use).
+  state_.positions.resize(static_cast<std::size_t>(n) * q_);
+  state_.steps.resize(state_.positions.size());
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < q_; ++j) state_.positions[i * q_ + j] = random_.uniform(lb_[j], ub_[j]);
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < q_; ++j) state_.steps[i * q_ + j] = random_.uniform(lb_[j], ub_[j]);
+  state_.food.assign(q_, 0.0);
+  state_.enemy.assign(q_, 0.0);
+  state_.food_cost = std::numeric_limits<double>::infinity();
+  state_.enemy_cost = -std::numeric_limits<double>::infinity();
+  state_.random = random_.state();
+  state_.convergence.reserve(options_.iterations);
+  fitness_.resize(n);
+  for (auto* v : {&radius_, &sum_x_, &sum_dx_, &separation_, &alignment_, &cohesion_, &food_term_, &enemy_term_, &levy_})
+    v->resize(q_);
+}
+
+void Dragonfly::restore(DragonflyState state) {
+  const std::size_t size = static_cast<std::size_t>(options_.population) * q_;
+  if (state.positions.size() != size || state.steps.size() != size || state.food.size() != static_cast<std::size_t>(q_) ||
+      state.enemy.size() != static_cast<std::size_t>(q_) || state.stale_neighbours.size() % q_ != 0 ||
+      state.iteration < 0 || state.iteration > options_.iterations)
+    throw std::invalid_argument("state: does not fit this problem (dimension " + std::to_string(q_) +
+                                ") and population " + std::to_string(options_.population));
+  state_ = std::move(state);
+  random_.set_state(state_.random);
+}
+
+void Dragonfly::levy(std::vector<double>& out) {
+  // step = 0.01 · u / |v|^(1/β), u ~ N(0, σ²), v ~ N(0, 1); DA.m draws all of u, then all of v.
+  for (int j = 0; j < q_; ++j) out[j] = random_.normal() * kLevySigma;
+  for (int j = 0; j < q_; ++j) out[j] = 0.01 * out[j] / std::pow(std::abs(random_.normal()), 1.0 / kBeta);
+}
+
+void Dragonfly::move_agent(int i, double w, double s, double a, double c, double f, double e,
+                           const std::vector<double>& r) {
+  const int n = options_.population;
+  double* X = state_.positions.data();
+  double* dX = state_.steps.data();
+  double* xi = X + i * q_;
+  double* dxi = dX + i * q_;
+  const bool reference = options_.variant == DragonflyVariant::reference_code;
+
+  // Neighbours: |X_j − X_i| ≤ r and X_j ≠ X_i in every dimension (in place: j < i have moved).
+  std::fill(separation_.begin(), separation_.end(), 0.0);
+  std::fill(sum_x_.begin(), sum_x_.end(), 0.0);
+  std::fill(sum_dx_.begin(), sum_dx_.end(), 0.0);
+  int count = 0;
+  for (int jdx = 0; jdx < n; ++jdx) {
+    const double* xj = X + jdx * q_;
+    bool near = true;
+    for (int d = 0; d < q_ && near; ++d) {
+      const double dist = std::abs(xi[d] - xj[d]);
+      near = dist <= r[d] && dist != 0.0;
+    }
+    if (!near) continue;
+    for (int d = 0; d < q_; ++d) {
+      separation_[d] += xj[d] - xi[d];
+      sum_x_[d] += xj[d];
+      sum_dx_[d] += dX[jdx * q_ + d];
+    }
+    if (reference) {  // DA.m: Neighbours_X(:, index) = X(:, j), a buffer that only ever grows
+      const std::size_t at = static_cast<std::size_t>(count) * q_;
+      if (state_.stale_neighbours.size() < at + q_) state_.stale_neighbours.resize(at + q_);
+      std::copy(xj, xj + q_, state_.stale_neighbours.begin() + static_cast<std::ptrdiff_t>(at));
+    }
+    ++count;
+  }
+  const bool flock = count > 1;  // DA.m needs two neighbours (the paper says one)
+  if (flock && reference) {
+    // Cohesion over every column of the buffer, stale ones of earlier agents included, / count.
+    const int columns = static_cast<int>(state_.stale_neighbours.size()) / q_;
+    if (columns > count && state_.first_stale_iteration == 0) state_.first_stale_iteration = state_.iteration + 1;
+    std::fill(sum_x_.begin(), sum_x_.end(), 0.0);
+    for (int col = 0; col < columns; ++col)
+      for (int d = 0; d < q_; ++d) sum_x_[d] += state_.stale_neighbours[col * q_ + d];
+  }
+  bool food_near = true, enemy_near = true;
+  for (int d = 0; d < q_; ++d) {
+    separation_[d] = flock ? -separation_[d] : 0.0;                 // S, eq. 3.1
+    alignment_[d] = flock ? sum_dx_[d] / count : dxi[d];            // A, eq. 3.2
+    cohesion_[d] = flock ? sum_x_[d] / count - xi[d] : 0.0;         // C, eq. 3.3
+    food_near = food_near && std::abs(xi[d] - state_.food[d]) <= r[d];
+    enemy_near = enemy_near && std::abs(xi[d] - state_.enemy[d]) <= r[d];
+  }
+  for (int d = 0; d < q_; ++d) {
+    food_term_[d] = food_near ? state_.food[d] - xi[d] : 0.0;       // F, eq. 3.4
+    enemy_term_[d] = enemy_near ? state_.enemy[d] + xi[d] : 0.0;    // E, eq. 3.5 (the paper's sign)
+  }
+  if (!food_near) {
+    if (flock) {
+      for (int d = 0; d < q_; ++d) {
+        const double ra = random_.uniform(), rc = random_.uniform(), rs = random_.uniform();
+        dxi[d] = std::clamp(w * dxi[d] + ra * alignment_[d] + rc * cohesion_[d] + rs * separation_[d], -delta_max_[d],
+                            delta_max_[d]);
+        xi[d] += dxi[d];
+      }
+    } else {
+      levy(levy_);  // eq. 3.8: X ← X + Levy(q)∘X, ΔX ← 0
+      for (int d = 0; d < q_; ++d) {
+        xi[d] += levy_[d] * xi[d];
+        dxi[d] = 0.0;
+      }
+    }
+  } else {
+    for (int d = 0; d < q_; ++d) {  // eq. 3.6, in DA.m's order of terms
+      const double step = (a * alignment_[d] + c * cohesion_[d] + s * separation_[d] + f * food_term_[d] +
+                           e * enemy_term_[d]) + w * dxi[d];
+      dxi[d] = std::clamp(step, -delta_max_[d], delta_max_[d]);
+      xi[d] += dxi[d];
+    }
+  }
+  for (int d = 0; d < q_; ++d) xi[d] = std::clamp(xi[d], lb_[d], ub_[d]);  // ΔX is left as it is
+}
+
+void Dragonfly::iterate(BatchEvaluator& evaluator) {
+  const int n = options_.population;
+  const int k = state_.iteration + 1;
+  const double T = options_.iterations;
+  // Schedules (dragonfly.md step 1), drawn once per iteration.
+  for (int d = 0; d < q_; ++d) radius_[d] = (ub_[d] - lb_[d]) * (0.25 + 2.0 * k / T);
+  const double w = 0.9 - 0.5 * k / T;
+  const double mc = std::max(0.0, 0.1 - 0.2 * k / T);
+  const double s = 2 * random_.uniform() * mc;
+  const double a = 2 * random_.uniform() * mc;
+  const double c = 2 * random_.uniform() * mc;
+  const double f = 2 * random_.uniform();
+  const double e = mc;
+
+  evaluator.evaluate(problem_, state_.positions, fitness_);  // step 2: one batch, all agents
+  state_.evaluations += n;
+  for (int i = 0; i < n; ++i) {
+    const double* xi = state_.positions.data() + i * q_;
+    if (fitness_[i] < state_.food_cost) {
+      state_.food_cost = fitness_[i];
+      std::copy(xi, xi + q_, state_.food.begin());
+    }
+    if (fitness_[i] > state_.enemy_cost) {
+      bool inside = true;
+      for (int d = 0; d < q_; ++d) inside = inside && xi[d] < ub_[d] && xi[d] > lb_[d];
+      if (inside) {
+        state_.enemy_cost = fitness_[i];
+        std::copy(xi, xi + q_, state_.enemy.begin());
+      }
+    }
+  }
+  for (int i = 0; i < n; ++i) move_agent(i, w, s, a, c, f, e, radius_);  // step 3, in place
+  state_.iteration = k;
+  state_.random = random_.state();
+}
+
+Summary Dragonfly::run(BatchEvaluator& evaluator, const RunControl& control) {
+  using clock = std::chrono::steady_clock;
+  const auto start = clock::now();
+  const double before = state_.elapsed_s;
+  auto elapsed = [&] { return before + std::chrono::duration<double>(clock::now() - start).count(); };
+  const StopOptions& stop = options_.stop;
+  Summary summary;
+  summary.termination = Termination::iterations;
+  auto reached_target = [&] { return stop.target_cost && state_.food_cost <= *stop.target_cost; };
+  while (true) {
+    if (state_.iteration >= options_.iterations) break;
+    if (reached_target()) {
+      summary.termination = Termination::target_cost;
+      break;
+    }
+    if (stop.max_evaluations && state_.evaluations + options_.population > *stop.max_evaluations) {
+      summary.termination = Termination::max_evaluations;
+      break;
+    }
+    if (stop.max_seconds && elapsed() >= *stop.max_seconds) {
+      summary.termination = Termination::max_seconds;
+      break;
+    }
+    if (control.cancel && control.cancel->load()) {
+      summary.termination = Termination::cancelled;
+      break;
+    }
+    iterate(evaluator);
+    state_.convergence.push_back(ConvergencePoint{state_.iteration, state_.evaluations, state_.food_cost, elapsed()});
+    state_.elapsed_s = elapsed();
+    if (control.on_iteration) control.on_iteration(state_.convergence.back());
+  }
+  if (summary.termination == Termination::iterations && reached_target()) summary.termination = Termination::target_cost;
+  state_.elapsed_s = elapsed();
+  summary.best_x = state_.food;
+  summary.best_cost = state_.food_cost;
+  summary.evaluations = state_.evaluations;
+  summary.iterations = state_.iteration;
+  summary.wall_s = state_.elapsed_s;
+  summary.convergence = state_.convergence;
+  summary.message = std::string("DA stopped (") + to_string(summary.termination) + ") after " +
+                    std::to_string(state_.iteration) + " iterations, " + std::to_string(state_.evaluations) +
+                    " evaluations";
+  return summary;
+}
+
+}  // namespace cdpr::opt

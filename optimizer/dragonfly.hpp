@@ -1,0 +1,76 @@
+#pragma once
+// The Dragonfly Algorithm (shared/spec/dragonfly.md; Mirjalili 2016 and the author's DA.m).
+#include <optional>
+#include <vector>
+
+#include "optimizer/problem.hpp"
+#include "optimizer/random.hpp"
+#include "optimizer/run.hpp"
+
+namespace cdpr::opt {
+
+enum class DragonflyVariant {
+  standard,        // dragonfly.md's default: the stale-cohesion defect of DA.m fixed
+  reference_code,  // DA.m exactly, defect included: cohesion sums a neighbour buffer never cleared
+};
+
+struct DragonflyOptions {
+  int population = 100;   // n ≥ 2 agents
+  int iterations = 250;   // T ≥ 1; the schedules of dragonfly.md run over k = 1..T
+  std::uint64_t seed = 1;
+  DragonflyVariant variant = DragonflyVariant::standard;
+  StopOptions stop;
+
+  /// The first invalid field, if any (population ≥ 2, iterations ≥ 1, max_evaluations ≥ 1,
+  /// max_seconds > 0, target_cost finite).
+  std::optional<OptionError> validate() const;
+};
+
+/// Everything a run carries from one iteration to the next. Saving it after an iteration and
+/// restoring it later continues the run bit-identically.
+struct DragonflyState {
+  int iteration = 0;                 // iterations completed
+  long long evaluations = 0;
+  std::vector<double> positions;     // X, n × q row-major
+  std::vector<double> steps;         // ΔX, n × q
+  std::vector<double> food;          // best position ever evaluated
+  double food_cost = 0;              // +∞ before the first evaluation
+  std::vector<double> enemy;         // worst position strictly inside the bounds
+  double enemy_cost = 0;             // −∞ until one qualifies
+  Random::State random{};
+  std::vector<double> stale_neighbours;  // reference_code only: DA.m's Neighbours_X buffer (columns × q)
+  int first_stale_iteration = 0;         // iteration of the first cohesion that read a stale column (0: none)
+  std::vector<ConvergencePoint> convergence;
+  double elapsed_s = 0;              // wall time spent before this state was saved
+};
+
+class Dragonfly {
+ public:
+  /// Throws std::invalid_argument for invalid options or bounds (lb < ub, finite), naming the field.
+  Dragonfly(const Problem& problem, DragonflyOptions options);
+
+  /// Runs from the current state (fresh, or restored) until a stop condition.
+  Summary run(BatchEvaluator& evaluator, const RunControl& control = {});
+
+  const DragonflyState& state() const { return state_; }
+  /// Throws std::invalid_argument when the state does not fit this problem and population.
+  void restore(DragonflyState state);
+
+  const DragonflyOptions& options() const { return options_; }
+
+ private:
+  void iterate(BatchEvaluator& evaluator);
+  void move_agent(int i, double w, double s, double a, double c, double f, double e, const std::vector<double>& r);
+  void levy(std::vector<double>& out);
+
+  const Problem& problem_;
+  DragonflyOptions options_;
+  int q_;
+  std::vector<double> lb_, ub_, delta_max_;
+  DragonflyState state_;
+  Random random_;
+  // Work buffers, allocated once.
+  std::vector<double> fitness_, radius_, sum_x_, sum_dx_, separation_, alignment_, cohesion_, food_term_, enemy_term_, levy_;
+};
+
+}  // namespace cdpr::opt

@@ -1,0 +1,47 @@
+#pragma once
+// What an optimizer sees: a box-bounded problem and a batch evaluation. Nothing here knows about
+// robots (pagmo2's split of problem and batch evaluator).
+#include <cstddef>
+#include <span>
+#include <vector>
+
+namespace cdpr::opt {
+
+/// A box-bounded minimisation problem. One evaluation of a candidate x is `terms()` independent
+/// pieces (for a tuning problem: one rollout per scenario) that `combine` reduces to the cost.
+/// evaluate_term must be safe to call concurrently from many threads.
+class Problem {
+ public:
+  virtual ~Problem() = default;
+  virtual int dimension() const = 0;
+  virtual std::vector<double> lower_bounds() const = 0;
+  virtual std::vector<double> upper_bounds() const = 0;
+  virtual int terms() const { return 1; }
+  virtual double evaluate_term(std::span<const double> x, int term) const = 0;
+  virtual double combine(std::span<const double> term_values) const { return term_values[0]; }
+};
+
+/// Evaluates batches of candidates in parallel with OpenMP over (candidate × term) pairs. Each pair
+/// writes its own slot and the terms are combined in order afterwards, so the costs are
+/// bit-identical for any thread count.
+class BatchEvaluator {
+ public:
+  /// threads = 0: all cores.
+  explicit BatchEvaluator(int threads = 0);
+
+  int threads() const { return threads_; }
+
+  /// costs[i] = cost of the candidate xs[i·d .. i·d + d) (row-major, d = problem.dimension()).
+  /// An exception thrown by an evaluation is rethrown here after the batch.
+  void evaluate(const Problem& problem, std::span<const double> xs, std::span<double> costs);
+
+  /// Candidates evaluated by this evaluator so far.
+  long long evaluations() const { return evaluations_; }
+
+ private:
+  int threads_;
+  long long evaluations_ = 0;
+  std::vector<double> term_values_;
+};
+
+}  // namespace cdpr::opt

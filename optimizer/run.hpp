@@ -1,0 +1,54 @@
+#pragma once
+// What every optimizer run shares: stop conditions, run control (cancel, progress) and the summary.
+#include <atomic>
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace cdpr::opt {
+
+/// Stops after `iterations`, or at the first of the optional limits.
+struct StopOptions {
+  std::optional<long long> max_evaluations;  // never evaluate more candidates than this
+  std::optional<double> target_cost;         // stop once best cost <= target
+  std::optional<double> max_seconds;         // stop once wall time >= this (checked between batches)
+};
+
+enum class Termination { iterations, max_evaluations, target_cost, max_seconds, cancelled };
+
+const char* to_string(Termination t);
+
+/// One point of the convergence curve, recorded after each iteration (batch).
+struct ConvergencePoint {
+  int iteration = 0;
+  long long evaluations = 0;
+  double best_cost = 0;
+  double elapsed_s = 0;  // wall time since the run started (not part of the deterministic result)
+};
+
+struct RunControl {
+  /// Checked between batches; set it to stop the run with Termination::cancelled.
+  const std::atomic<bool>* cancel = nullptr;
+  /// Called after every iteration with the new convergence point.
+  std::function<void(const ConvergencePoint&)> on_iteration;
+};
+
+struct Summary {
+  std::vector<double> best_x;
+  double best_cost = 0;
+  long long evaluations = 0;
+  int iterations = 0;
+  double wall_s = 0;
+  Termination termination = Termination::iterations;
+  std::string message;  // one line for people
+  std::vector<ConvergencePoint> convergence;
+};
+
+/// An options field that failed validation: `field` names it ("population"), `message` says why.
+struct OptionError {
+  std::string field;
+  std::string message;
+};
+
+}  // namespace cdpr::opt
