@@ -1,5 +1,7 @@
 #include "controller/controller.hpp"
 
+#include "controller/fuzzy_axis.hpp"
+
 #include <algorithm>
 
 namespace cdpr {
@@ -10,17 +12,11 @@ namespace {
 Vec3 fuzzy_compensation(const ControllerModel& m, ControllerState& state, const Vec3& e, const Vec3& e_dot,
                         const Vec3& sigma) {
   Vec3 f_hat;
-  RuleVector z;
   const double gain = m.control_period * m.fuzzy.adaptation_rate;
-  for (int n = 0; n < 3; ++n) {
-    fuzzy_basis(m.fuzzy, e(n), e_dot(n), z);
-    RuleVector& phi = state.phi[n];
-    double out = 0.0;
-    for (int r = 0; r < kRules; ++r) out += phi[r] * z[r];
-    f_hat(n) = out;
-    const double step = gain * sigma(n);
-    for (int r = 0; r < kRules; ++r) phi[r] += step * z[r];
-  }
+  for (int n = 0; n < 3; ++n)
+    f_hat(n) = state.basis.recurrence
+                   ? fuzzy_axis<1, true>(state.basis, e(n), e_dot(n), sigma(n), gain, state.phi[n].data())
+                   : fuzzy_axis<1, false>(state.basis, e(n), e_dot(n), sigma(n), gain, state.phi[n].data());
   return f_hat;
 }
 
@@ -29,6 +25,7 @@ Vec3 fuzzy_compensation(const ControllerModel& m, ControllerState& state, const 
 void reset(const ControllerModel& model, ControllerState& state) {
   const RuleVector phi0 = initial_weights(model.fuzzy);
   state.phi.fill(phi0);
+  state.basis = membership_constants(model.fuzzy);
 }
 
 Vec3 control(const ControllerModel& m, ControllerState& state, const Reference& ref, const Vec3& position,

@@ -51,9 +51,11 @@ struct ControllerModel {
   bool adaptive() const { return type == ControllerType::afsc || type == ControllerType::afsmc; }
 };
 
-/// What evolves during one rollout: the fuzzy weights φ_n of each axis.
+/// What evolves during one rollout: the fuzzy weights φ_n of each axis; and, derived once per
+/// rollout by reset(), the membership constants of the basis.
 struct ControllerState {
   std::array<RuleVector, 3> phi{};
+  MembershipConstants basis;
 };
 
 /// Reference at the sample time: P_d, Ṗ_d, P̈_d.

@@ -1,31 +1,10 @@
 #include "controller/fuzzy_compensator.hpp"
 
-#include <algorithm>
+#include "controller/fuzzy_axis.hpp"
+
 #include <cmath>
 
 namespace cdpr {
-namespace {
-
-// softmax over the five log-memberships of one input.
-void membership_softmax(const FuzzyOptions& o, double x, std::array<double, kMembership>& a) {
-  const double inv_two_var = 1.0 / (2.0 * o.width * o.width);
-  std::array<double, kMembership> log_mu{};
-  double peak = -INFINITY;
-  for (int j = 0; j < kMembership; ++j) {
-    const double d = o.input_scale * x - o.centers[j];
-    log_mu[j] = -d * d * inv_two_var;
-    peak = std::max(peak, log_mu[j]);
-  }
-  double sum = 0.0;
-  for (int j = 0; j < kMembership; ++j) {
-    a[j] = std::exp(log_mu[j] - peak);
-    sum += a[j];
-  }
-  for (double& v : a) v /= sum;
-}
-
-}  // namespace
-
 RuleVector initial_weights(const FuzzyOptions& options) {
   RuleVector phi{};
   for (int j = 0; j < kMembership; ++j)
@@ -35,10 +14,34 @@ RuleVector initial_weights(const FuzzyOptions& options) {
   return phi;
 }
 
+MembershipConstants membership_constants(const FuzzyOptions& o) {
+  MembershipConstants k;
+  k.scale = o.input_scale;
+  k.inv_two_var = 1.0 / (2.0 * o.width * o.width);
+  for (int j = 0; j < kMembership; ++j) k.centers[j] = o.centers[j];
+  const double spacing = (o.centers[4] - o.centers[0]) / 4.0;
+  bool equal = spacing > 0;
+  for (int j = 0; j < kMembership; ++j)
+    equal = equal && std::abs(o.centers[j] - (o.centers[0] + j * spacing)) <= 1e-12 * (1.0 + std::abs(spacing));
+  const double gamma = k.inv_two_var * spacing * spacing;
+  k.recurrence = equal && gamma <= 16.0;
+  k.center = o.centers[2];
+  k.beta_per_unit = 2.0 * k.inv_two_var * spacing;
+  k.g1 = std::exp(-gamma);
+  k.g0 = std::exp(-4.0 * gamma);
+  return k;
+}
+
 void fuzzy_basis(const FuzzyOptions& options, double e, double e_dot, RuleVector& z) {
-  std::array<double, kMembership> a{}, b{};
-  membership_softmax(options, e, a);
-  membership_softmax(options, e_dot, b);
+  const MembershipConstants k = membership_constants(options);
+  double a[kMembership], b[kMembership];
+  if (k.recurrence) {
+    membership_softmax<true>(k, e, a);
+    membership_softmax<true>(k, e_dot, b);
+  } else {
+    membership_softmax<false>(k, e, a);
+    membership_softmax<false>(k, e_dot, b);
+  }
   for (int j = 0; j < kMembership; ++j)
     for (int k = 0; k < kMembership; ++k)
       z[kMembership * j + k] = a[j] * b[k];

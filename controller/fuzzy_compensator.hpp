@@ -32,6 +32,21 @@ inline constexpr std::array<std::array<int, kMembership>, kMembership> kRuleBase
     {2, 3, 4, 4, 4},  // e = PL
 }};
 
+/// What the memberships of one input need, derived once per rollout from FuzzyOptions.
+/// With equally spaced centres c_j = c_2 + (j − 2)Δ, log μ_j = −κ(d − (j − 2)Δ)² with κ = 1/(2 width²)
+/// and d = s·x − c_2, so up to a factor common to all j, μ_j = R^{j−2} G_j with R = exp(β), β = 2κΔd,
+/// G_j = exp(−κΔ²(j − 2)²): one exp per input instead of five. β is clamped to ±150, which only changes
+/// weights already below e^-100 of the dominant one (γ = κΔ² ≤ 16 is required for that, else the
+/// direct form is used).
+struct MembershipConstants {
+  bool recurrence = false;
+  double scale = 1, inv_two_var = 50;  // s, κ
+  double centers[kMembership] = {};
+  double center = 0, beta_per_unit = 0, g1 = 0, g0 = 0;  // c_2, 2κΔ, exp(−γ), exp(−4γ)
+};
+
+MembershipConstants membership_constants(const FuzzyOptions& o);
+
 /// The initial weights φ⁰_{jk} = output_centers[Table3(j, k)].
 RuleVector initial_weights(const FuzzyOptions& options);
 

@@ -1,10 +1,14 @@
 #include "job/tuning_problem.hpp"
 
+#include <array>
+
 namespace cdpr {
 
 TuningProblem::TuningProblem(const JobDocument& job)
     : model_(job.model), controller_(job.controller), scenarios_(job.scenarios), cost_(job.cost),
-      parameters_(job.optimizer.parameters) {}
+      parameters_(job.optimizer.parameters) {
+  for (const Scenario& s : scenarios_) tables_.push_back(make_tables(model_, s));
+}
 
 std::vector<double> TuningProblem::lower_bounds() const {
   std::vector<double> lb;
@@ -29,6 +33,17 @@ double TuningProblem::evaluate_term(std::span<const double> x, int term) const {
   RolloutWorkspace ws;  // fixed-capacity storage: on the stack, one per evaluation
   const Metrics m = rollout(model_, c, scenarios_[static_cast<std::size_t>(term)], ws);
   return rollout_cost(m, cost_.metric, model_.simulation.divergence_limit, model_.simulation.duration);
+}
+
+void TuningProblem::evaluate_term_batch(std::span<const double> xs, int count, int term, std::span<double> out) const {
+  std::array<ControllerModel, kLanes> controllers;
+  std::array<Metrics, kLanes> metrics;
+  const int d = dimension();
+  for (int i = 0; i < count; ++i) controllers[i] = controller_at(xs.subspan(static_cast<std::size_t>(i) * d, d));
+  rollout_batch(model_, tables_[static_cast<std::size_t>(term)], std::span(controllers).first(count),
+                std::span(metrics).first(count));
+  for (int i = 0; i < count; ++i)
+    out[i] = rollout_cost(metrics[i], cost_.metric, model_.simulation.divergence_limit, model_.simulation.duration);
 }
 
 std::unique_ptr<opt::Problem> make_problem(const JobDocument& job) {

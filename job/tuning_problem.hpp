@@ -5,6 +5,7 @@
 #include <memory>
 
 #include "job/job_document.hpp"
+#include "rollout/batch_rollout.hpp"
 #include "optimizer/problem.hpp"
 
 namespace cdpr {
@@ -20,6 +21,10 @@ class TuningProblem : public opt::Problem {
   /// One rollout of scenario `term` with the candidate's gains. Allocates nothing.
   double evaluate_term(std::span<const double> x, int term) const override;
   double combine(std::span<const double> costs) const override { return aggregate_costs(costs, cost_.aggregate); }
+  /// The batched rollout (rollout/batch_rollout.hpp): up to kLanes candidates of one scenario in
+  /// lockstep, each with exactly the cost evaluate_term gives it.
+  int batch_width() const override { return kLanes; }
+  void evaluate_term_batch(std::span<const double> xs, int count, int term, std::span<double> out) const override;
 
   /// The controller with the candidate's gains.
   ControllerModel controller_at(std::span<const double> x) const;
@@ -30,6 +35,7 @@ class TuningProblem : public opt::Problem {
   std::vector<Scenario> scenarios_;
   CostOptions cost_;
   std::vector<TunedParameter> parameters_;
+  std::vector<ScenarioTables> tables_;  // one per scenario, shared by every evaluation
 };
 
 /// The problem a document describes: its test function, or the tuning problem.

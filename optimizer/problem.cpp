@@ -2,6 +2,7 @@
 
 #include <omp.h>
 
+#include <algorithm>
 #include <exception>
 #include <stdexcept>
 
@@ -14,18 +15,32 @@ void BatchEvaluator::evaluate(const Problem& problem, std::span<const double> xs
   const int terms = problem.terms();
   const long long count = static_cast<long long>(costs.size());
   if (static_cast<long long>(xs.size()) != count * d) throw std::invalid_argument("batch: xs.size() != count * dimension");
-  const long long pairs = count * terms;
-  term_values_.resize(static_cast<std::size_t>(pairs));
+  const int width = std::max(1, problem.batch_width());
+  term_values_.resize(static_cast<std::size_t>(count * terms));
+  // Even shares per thread, each cut into chunks of at most `width` candidates.
+  chunks_.clear();
+  for (int share = 0; share < threads_; ++share) {
+    const int first = static_cast<int>(count * share / threads_), last = static_cast<int>(count * (share + 1) / threads_);
+    for (int c = first; c < last; c += width) chunks_.emplace_back(c, std::min(last, c + width));
+  }
+  const long long items = static_cast<long long>(chunks_.size()) * terms;
   std::exception_ptr failure;
-#pragma omp parallel for schedule(dynamic, 1) num_threads(threads_)
-  for (long long p = 0; p < pairs; ++p) {
-    const long long i = p / terms;
-    const int t = static_cast<int>(p % terms);
-    try {
-      term_values_[static_cast<std::size_t>(p)] = problem.evaluate_term(xs.subspan(static_cast<std::size_t>(i * d), d), t);
-    } catch (...) {
+#pragma omp parallel num_threads(threads_)
+  {
+    std::vector<double> out(static_cast<std::size_t>(width));
+#pragma omp for schedule(dynamic, 1)
+    for (long long item = 0; item < items; ++item) {
+      const auto [first, last] = chunks_[static_cast<std::size_t>(item / terms)];
+      const int t = static_cast<int>(item % terms);
+      try {
+        problem.evaluate_term_batch(xs.subspan(static_cast<std::size_t>(first) * d, static_cast<std::size_t>(last - first) * d),
+                                    last - first, t, out);
+        for (int i = first; i < last; ++i)
+          term_values_[static_cast<std::size_t>(i) * terms + t] = out[static_cast<std::size_t>(i - first)];
+      } catch (...) {
 #pragma omp critical(cdpr_batch_failure)
-      if (!failure) failure = std::current_exception();
+        if (!failure) failure = std::current_exception();
+      }
     }
   }
   if (failure) std::rethrow_exception(failure);

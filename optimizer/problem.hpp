@@ -19,11 +19,21 @@ class Problem {
   virtual int terms() const { return 1; }
   virtual double evaluate_term(std::span<const double> x, int term) const = 0;
   virtual double combine(std::span<const double> term_values) const { return term_values[0]; }
+
+  /// How many candidates evaluate_term_batch takes at once (SIMD lanes); 1: one at a time.
+  virtual int batch_width() const { return 1; }
+  /// out[i] = evaluate_term(candidate i, term) for i < count ≤ batch_width(); xs is count × dimension.
+  /// A problem that overrides it must give every candidate the same result it gives alone.
+  virtual void evaluate_term_batch(std::span<const double> xs, int count, int term, std::span<double> out) const {
+    const int d = dimension();
+    for (int i = 0; i < count; ++i) out[i] = evaluate_term(xs.subspan(static_cast<std::size_t>(i) * d, d), term);
+  }
 };
 
-/// Evaluates batches of candidates in parallel with OpenMP over (candidate × term) pairs. Each pair
-/// writes its own slot and the terms are combined in order afterwards, so the costs are
-/// bit-identical for any thread count.
+/// Evaluates batches of candidates in parallel with OpenMP over (chunk of candidates × term) items.
+/// The candidates are split evenly among the threads and each share into chunks of at most
+/// batch_width(); every item writes its own slots and the terms are combined in order afterwards,
+/// so the costs are bit-identical for any thread count.
 class BatchEvaluator {
  public:
   /// threads = 0: all cores.
@@ -42,6 +52,7 @@ class BatchEvaluator {
   int threads_;
   long long evaluations_ = 0;
   std::vector<double> term_values_;
+  std::vector<std::pair<int, int>> chunks_;  // [first, last) candidate ranges
 };
 
 }  // namespace cdpr::opt

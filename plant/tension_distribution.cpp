@@ -1,5 +1,7 @@
 #include "plant/tension_distribution.hpp"
 
+#include "plant/closed_form_four.hpp"
+
 #include <Eigen/Dense>
 #include <Eigen/QR>
 #include <algorithm>
@@ -44,38 +46,16 @@ bool closed_form_three(const StructureMatrix& W, const Vec3& tau, double lo, dou
   return (T.array() >= lo).all() && (T.array() <= hi).all();
 }
 
-// N = 4: T = T0 + λ n with T0 = Wᵀ(W Wᵀ)⁻¹ τ (the least-norm solution, orthogonal to the null space)
-// and n spanning null(W), so ‖T‖² = ‖T0‖² + λ²‖n‖²: the answer is the feasible λ of least |λ|.
-bool closed_form_four(const StructureMatrix& W, const Vec3& tau, double lo, double hi, TensionVector& T) {
-  const Eigen::Matrix3d WWt = W * W.transpose();
-  const Eigen::LDLT<Eigen::Matrix3d> ldlt(WWt);
-  if (ldlt.info() != Eigen::Success || !(ldlt.vectorD().array() > 1e-12 * WWt.trace()).all()) return false;
-  const Eigen::Vector4d T0 = W.transpose() * ldlt.solve(tau);
-  // null(W) by cofactors: n_i = (−1)^i det(W without column i), so W n = 0 (Laplace expansion).
-  Eigen::Vector4d n;
-  for (int i = 0; i < 4; ++i) {
-    Eigen::Matrix3d minor;
-    for (int j = 0, c = 0; j < 4; ++j)
-      if (j != i) minor.col(c++) = W.col(j);
-    n(i) = ((i % 2) ? -1.0 : 1.0) * minor.determinant();
-  }
-  n /= n.norm();
-  double lam_lo = -std::numeric_limits<double>::infinity();
-  double lam_hi = std::numeric_limits<double>::infinity();
-  for (int i = 0; i < 4; ++i) {
-    if (std::abs(n(i)) < 1e-14) {
-      if (T0(i) < lo || T0(i) > hi) return false;
-      continue;
-    }
-    const double a = (lo - T0(i)) / n(i);
-    const double b = (hi - T0(i)) / n(i);
-    lam_lo = std::max(lam_lo, std::min(a, b));
-    lam_hi = std::min(lam_hi, std::max(a, b));
-  }
-  if (lam_lo > lam_hi) return false;
-  const double lambda = std::clamp(0.0, lam_lo, lam_hi);
-  T = T0 + lambda * n;
-  T = T.cwiseMax(lo).cwiseMin(hi);  // only round-off can put a component outside
+// N = 4: the closed form shared with the batched rollout (plant/closed_form_four.hpp).
+bool closed_form_four(const StructureMatrix& W, const Vec3& tau, double lo, double hi, TensionVector& T,
+                      Vec3& force) {
+  double u[4][3], t4[4], f[3];
+  for (int i = 0; i < 4; ++i)
+    for (int c = 0; c < 3; ++c) u[i][c] = -W(c, i);  // W = −[u_0 … u_3]
+  if (!four_cable_tensions(u, tau(0), tau(1), tau(2), lo, hi, t4, f)) return false;
+  T.resize(4);
+  for (int i = 0; i < 4; ++i) T(i) = t4[i];
+  force = Vec3(f[0], f[1], f[2]);
   return true;
 }
 
@@ -210,10 +190,14 @@ void tension_distribution(const StructureMatrix& W, const Vec3& tau, double lo, 
                           TensionDistribution& out, TensionMethod method) {
   const int n = static_cast<int>(W.cols());
   out.tensions.resize(n);
+  if (method == TensionMethod::automatic && n == 4) {
+    if (closed_form_four(W, tau, lo, hi, out.tensions, out.force)) {
+      out.feasible = true;
+      return;
+    }
+  }
   if (method == TensionMethod::automatic && (n == 3 || n == 4)) {
-    const bool ok = n == 3 ? closed_form_three(W, tau, lo, hi, out.tensions)
-                           : closed_form_four(W, tau, lo, hi, out.tensions);
-    if (ok) {
+    if (n == 3 && closed_form_three(W, tau, lo, hi, out.tensions)) {
       out.feasible = true;
       out.force = W * out.tensions;
       return;
@@ -224,7 +208,8 @@ void tension_distribution(const StructureMatrix& W, const Vec3& tau, double lo, 
     out.force = W * out.tensions;
     if (n == 4) {
       TensionVector T4;
-      if (closed_form_four(W, out.force, lo, hi, T4)) out.tensions = T4;
+      Vec3 f4;
+      if (closed_form_four(W, out.force, lo, hi, T4, f4)) out.tensions = T4;
     }
     return;
   }

@@ -1,0 +1,294 @@
+#include "rollout/batch_rollout.hpp"
+
+#include "controller/fuzzy_axis.hpp"
+#include "plant/closed_form_four.hpp"
+
+#include <algorithm>
+#include <bit>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <stdexcept>
+
+namespace cdpr {
+
+ScenarioTables make_tables(const RolloutModel& model, const Scenario& scenario) {
+  ScenarioTables t;
+  const SimulationOptions& sim = model.simulation;
+  t.steps = sim.steps();
+  t.mass = scenario.mass_scale * model.frame.mass;
+  t.reference.resize(static_cast<std::size_t>(t.steps + 1) * 9);
+  for (int k = 0; k <= t.steps; ++k) {
+    const Reference r = model.trajectory.at(k * sim.control_period);
+    double* out = &t.reference[static_cast<std::size_t>(k) * 9];
+    for (int i = 0; i < 3; ++i) out[i] = r.position(i), out[3 + i] = r.velocity(i), out[6 + i] = r.acceleration(i);
+  }
+  if (!scenario.disturbed) return t;
+  const int S = sim.substeps;
+  t.disturbance.resize(static_cast<std::size_t>(t.steps) * S * 9);
+  const double h = sim.control_period / S;
+  for (int k = 0; k < t.steps; ++k) {
+    const double tk = k * sim.control_period;  // the same stage times integrate_held_force uses
+    for (int s = 0; s < S; ++s) {
+      const double t0 = tk + s * h;
+      const Vec3 d[3] = {scenario.disturbance.at(t0), scenario.disturbance.at(t0 + 0.5 * h),
+                         scenario.disturbance.at(t0 + h)};
+      double* out = &t.disturbance[(static_cast<std::size_t>(k) * S + s) * 9];
+      for (int st = 0; st < 3; ++st)
+        for (int i = 0; i < 3; ++i) out[3 * st + i] = d[st](i);
+    }
+  }
+  return t;
+}
+
+namespace {
+
+#define CDPR_LANES _Pragma("omp simd") for (int l = 0; l < L; ++l)
+
+template <int L>
+struct alignas(64) LaneState {
+  double P[3][L], V[3][L];
+  double phi[3][kRules][L];
+  double v[3][L], w[3][L], gain[L];  // gain = Ts·Γ
+  double lambda[3][L], reach[3][L], eta[3][L], inv_layer[L];
+  double kp[3][L], kd[3][L];
+  double itae[L], iae[L], ise[L], sumsq[L], mae[L], prev_eps[L];
+  double tmin[L], tmax[L], diverged_at[L];
+  double on[L];  // 1 while the lane has not diverged
+  int samples[L], steps[L], infeasible[L];
+  // per-step scratch
+  double e[3][L], ed[3][L], tau[3][L], F[3][L], sig[3][L], eps[L];
+  double u[4][3][L], T[4][L], ok[L];
+};
+
+template <int L>
+[[gnu::target_clones("avx512f", "avx2", "default")]] void kernel(const RolloutModel& model, const ScenarioTables& tab,
+                                                                 const ControllerModel* ctrl, int n, Metrics* out,
+                                                                 LaneState<L>& s) {
+  const Frame& frame = model.frame;
+  const SimulationOptions& sim = model.simulation;
+  const ControllerModel& c0 = ctrl[0];
+  const FuzzyOptions& fz = c0.fuzzy;
+  const int K = tab.steps, S = sim.substeps;
+  const double Ts = sim.control_period, h = Ts / S;
+  const bool cables = frame.actuation == Actuation::cables;
+  const bool four = cables && frame.cables() == 4;
+  const double mhat = c0.nominal_mass, g = c0.gravity, m = tab.mass, limit = sim.divergence_limit;
+  const double lo = frame.tension_min, hi = frame.tension_max;
+  const ControllerType type = c0.type;
+  const bool fuzzy = c0.adaptive();
+  const bool rate = c0.gain_convention == GainConvention::rate;
+  const bool disturbed = !tab.disturbance.empty();
+
+  const RuleVector phi0 = initial_weights(fz);
+  const MembershipConstants basis = membership_constants(fz);
+  for (int l = 0; l < L; ++l) {
+    const ControllerModel& c = ctrl[std::min(l, n - 1)];  // padding lanes repeat the last candidate
+    for (int ax = 0; ax < 3; ++ax) {
+      s.P[ax][l] = model.initial_state.position(ax);
+      s.V[ax][l] = model.initial_state.velocity(ax);
+      s.v[ax][l] = c.v(ax), s.w[ax][l] = c.w(ax);
+      s.lambda[ax][l] = c.sliding.lambda(ax), s.reach[ax][l] = c.sliding.reaching_gain(ax);
+      s.eta[ax][l] = c.sliding.switching_gain(ax);
+      s.kp[ax][l] = c.pd.kp(ax), s.kd[ax][l] = c.pd.kd(ax);
+      for (int r = 0; r < kRules; ++r) s.phi[ax][r][l] = phi0[r];
+    }
+    s.gain[l] = c.control_period * c.fuzzy.adaptation_rate;
+    s.inv_layer[l] = 1.0 / c.sliding.boundary_layer;
+    s.itae[l] = s.iae[l] = s.ise[l] = s.sumsq[l] = s.mae[l] = s.prev_eps[l] = 0.0;
+    s.tmin[l] = std::numeric_limits<double>::infinity();
+    s.tmax[l] = -std::numeric_limits<double>::infinity();
+    s.diverged_at[l] = 0.0;
+    s.on[l] = 1.0;
+    s.samples[l] = s.steps[l] = s.infeasible[l] = 0;
+  }
+  CableGeometry geometry;
+  TensionDistribution dist;
+  double prev_t = 0.0;
+
+  for (int k = 0; k <= K; ++k) {
+    const double t = k * Ts;
+    const double* ref = &tab.reference[static_cast<std::size_t>(k) * 9];
+    // ε_k exactly as rollout() computes it: e = P_d − P, sqrt((e0² + e1²) + e2²).
+    for (int ax = 0; ax < 3; ++ax) {
+      const double pd = ref[ax];
+      CDPR_LANES s.e[ax][l] = pd - s.P[ax][l];
+    }
+    CDPR_LANES s.eps[l] = std::sqrt(s.e[0][l] * s.e[0][l] + s.e[1][l] * s.e[1][l] + s.e[2][l] * s.e[2][l]);
+    int alive = 0;
+    for (int l = 0; l < L; ++l) {
+      if (s.on[l] == 0.0) continue;
+      const bool finite = std::isfinite(s.P[0][l]) && std::isfinite(s.P[1][l]) && std::isfinite(s.P[2][l]) &&
+                          std::isfinite(s.V[0][l]) && std::isfinite(s.V[1][l]) && std::isfinite(s.V[2][l]);
+      if (!finite || !(s.eps[l] <= limit)) {
+        s.on[l] = 0.0;
+        s.diverged_at[l] = t;
+      } else {
+        ++alive;
+      }
+    }
+    if (alive == 0) break;
+    // model.md §6, trapezoid rule; a diverged lane keeps its metrics.
+    const double half = 0.5 * Ts, w_prev = k > 0 ? 1.0 : 0.0;
+    CDPR_LANES {
+      const bool on = s.on[l] != 0.0;
+      const double ep = s.eps[l], pe = s.prev_eps[l];
+      const double di = 0.5 * Ts * (prev_t * pe + t * ep), da = half * (pe + ep), ds = half * (pe * pe + ep * ep);
+      s.itae[l] = on && w_prev != 0.0 ? s.itae[l] + di : s.itae[l];
+      s.iae[l] = on && w_prev != 0.0 ? s.iae[l] + da : s.iae[l];
+      s.ise[l] = on && w_prev != 0.0 ? s.ise[l] + ds : s.ise[l];
+      s.sumsq[l] = on ? s.sumsq[l] + ep * ep : s.sumsq[l];
+      s.mae[l] = on && ep > s.mae[l] ? ep : s.mae[l];
+      s.prev_eps[l] = on ? ep : pe;
+    }
+    for (int l = 0; l < L; ++l) s.samples[l] += s.on[l] != 0.0;
+    prev_t = t;
+    if (k == K) break;
+
+    // model.md §3: the control law at t_k, in rollout()'s order of operations.
+    for (int ax = 0; ax < 3; ++ax) {
+      const double vd = ref[3 + ax], acc = ref[6 + ax];
+      const double grav = ax == 2 ? mhat * g : 0.0;
+      if (type == ControllerType::pd) {
+        CDPR_LANES {
+          s.ed[ax][l] = vd - s.V[ax][l];
+          s.tau[ax][l] = (s.kp[ax][l] * s.e[ax][l] + s.kd[ax][l] * s.ed[ax][l]) + grav;
+        }
+      } else if (type == ControllerType::afsmc) {
+        CDPR_LANES {
+          const double edr = vd - s.V[ax][l];
+          const double sl = edr + s.lambda[ax][l] * s.e[ax][l];
+          double sat = sl / (1.0 / s.inv_layer[l]);
+          sat = sat < -1.0 ? -1.0 : (sat > 1.0 ? 1.0 : sat);
+          s.ed[ax][l] = edr;
+          s.sig[ax][l] = sl;
+          s.tau[ax][l] =
+              mhat * (((acc + s.lambda[ax][l] * edr) + s.reach[ax][l] * sl) + s.eta[ax][l] * sat) + grav;
+        }
+      } else {
+        CDPR_LANES {
+          const double edr = vd - s.V[ax][l];
+          const double sg = edr + s.v[ax][l] * s.e[ax][l];  // eq. 10
+          const double reaching = rate ? s.w[ax][l] * sg : sg / s.w[ax][l];
+          s.ed[ax][l] = edr;
+          s.sig[ax][l] = sg;
+          s.tau[ax][l] = mhat * ((reaching + acc) + s.v[ax][l] * edr) + grav;  // eq. 14
+        }
+      }
+    }
+    // eq. 18, 21, 26: the shared per-axis compensator, lane by lane.
+    for (int ax = 0; fuzzy && ax < 3; ++ax) {
+      if (basis.recurrence)
+        CDPR_LANES s.tau[ax][l] += fuzzy_axis<L, true>(basis, s.e[ax][l], s.ed[ax][l], s.sig[ax][l], s.gain[l], &s.phi[ax][0][l]);
+      else
+        CDPR_LANES s.tau[ax][l] += fuzzy_axis<L, false>(basis, s.e[ax][l], s.ed[ax][l], s.sig[ax][l], s.gain[l], &s.phi[ax][0][l]);
+    }
+
+    // model.md §3: tension distribution; N = 4 closed form across lanes, the scalar method elsewhere.
+    if (!cables) {
+      for (int ax = 0; ax < 3; ++ax) CDPR_LANES s.F[ax][l] = s.tau[ax][l];
+    } else if (four) {
+      for (int i = 0; i < 4; ++i) {
+        const Vec3& A = frame.anchors[i];
+        const double ax0 = A.x(), ay0 = A.y(), az0 = A.z();
+        CDPR_LANES {
+          const double rx = s.P[0][l] - ax0, ry = s.P[1][l] - ay0, rz = s.P[2][l] - az0;
+          const double inv = 1.0 / std::sqrt(rx * rx + ry * ry + rz * rz);  // as cable_geometry computes u
+          s.u[i][0][l] = rx * inv, s.u[i][1][l] = ry * inv, s.u[i][2][l] = rz * inv;
+        }
+      }
+      CDPR_LANES {
+        double u[4][3], T[4], F[3];
+#pragma GCC unroll 4
+        for (int i = 0; i < 4; ++i)
+#pragma GCC unroll 3
+          for (int c = 0; c < 3; ++c) u[i][c] = s.u[i][c][l];
+        s.ok[l] = four_cable_tensions(u, s.tau[0][l], s.tau[1][l], s.tau[2][l], lo, hi, T, F) ? 1.0 : 0.0;
+#pragma GCC unroll 4
+        for (int i = 0; i < 4; ++i) s.T[i][l] = T[i];
+#pragma GCC unroll 3
+        for (int c = 0; c < 3; ++c) s.F[c][l] = F[c];
+      }
+      for (int l = 0; l < L; ++l) {
+        if (s.on[l] == 0.0) continue;
+        double tmn = s.T[0][l], tmx = s.T[0][l];
+        if (s.ok[l] == 0.0) {  // outside the wrench-feasible set (or degenerate): the scalar method
+          cable_geometry(frame, Vec3(s.P[0][l], s.P[1][l], s.P[2][l]), geometry);
+          tension_distribution(geometry.structure, Vec3(s.tau[0][l], s.tau[1][l], s.tau[2][l]), lo, hi, dist);
+          for (int ax = 0; ax < 3; ++ax) s.F[ax][l] = dist.force(ax);
+          tmn = dist.tensions.minCoeff(), tmx = dist.tensions.maxCoeff();
+          s.infeasible[l] += dist.feasible ? 0 : 1;
+        } else {
+          for (int i = 1; i < 4; ++i) tmn = std::min(tmn, s.T[i][l]), tmx = std::max(tmx, s.T[i][l]);
+        }
+        s.tmin[l] = std::min(s.tmin[l], tmn);
+        s.tmax[l] = std::max(s.tmax[l], tmx);
+      }
+    } else {
+      for (int l = 0; l < L; ++l) {
+        if (s.on[l] == 0.0) continue;
+        cable_geometry(frame, Vec3(s.P[0][l], s.P[1][l], s.P[2][l]), geometry);
+        tension_distribution(geometry.structure, Vec3(s.tau[0][l], s.tau[1][l], s.tau[2][l]), lo, hi, dist);
+        for (int ax = 0; ax < 3; ++ax) s.F[ax][l] = dist.force(ax);
+        s.tmin[l] = std::min(s.tmin[l], dist.tensions.minCoeff());
+        s.tmax[l] = std::max(s.tmax[l], dist.tensions.maxCoeff());
+        s.infeasible[l] += dist.feasible ? 0 : 1;
+      }
+    }
+
+    // model.md §4: integrate_held_force's RK4, operation for operation, with D(t) from the tables.
+    for (int sub = 0; sub < S; ++sub) {
+      const double* D = disturbed ? &tab.disturbance[(static_cast<std::size_t>(k) * S + sub) * 9] : nullptr;
+      for (int ax = 0; ax < 3; ++ax) {
+        const double gz = ax == 2 ? g : 0.0;
+        const double d1 = D ? D[ax] : 0.0, d2 = D ? D[3 + ax] : 0.0, d4 = D ? D[6 + ax] : 0.0;
+        CDPR_LANES {
+          const double f = s.F[ax][l];
+          const double k1v = (disturbed ? f + d1 : f) / m - gz;
+          const double k2v = (disturbed ? f + d2 : f) / m - gz;
+          const double k4v = (disturbed ? f + d4 : f) / m - gz;
+          const double p = s.P[ax][l], v = s.V[ax][l];
+          const double k2p = v + 0.5 * h * k1v, k3p = v + 0.5 * h * k2v, k4p = v + h * k2v;
+          s.P[ax][l] = p + (h / 6.0) * (((v + 2.0 * k2p) + 2.0 * k3p) + k4p);
+          s.V[ax][l] = v + (h / 6.0) * (((k1v + 2.0 * k2v) + 2.0 * k2v) + k4v);
+        }
+      }
+    }
+    for (int l = 0; l < L; ++l) s.steps[l] += s.on[l] != 0.0;
+  }
+
+  for (int l = 0; l < n; ++l) {
+    Metrics& r = out[l];
+    r = Metrics{};
+    r.itae = s.itae[l], r.iae = s.iae[l], r.ise = s.ise[l], r.mae = s.mae[l];
+    r.samples = s.samples[l];
+    r.rmse = r.samples > 0 ? std::sqrt(s.sumsq[l] / r.samples) : 0.0;
+    r.diverged = s.on[l] == 0.0;
+    r.diverged_at = s.diverged_at[l];
+    if (cables && s.steps[l] > 0) {
+      r.min_tension = s.tmin[l];
+      r.max_tension = s.tmax[l];
+      r.infeasible_fraction = static_cast<double>(s.infeasible[l]) / s.steps[l];
+    }
+  }
+}
+
+}  // namespace
+
+std::size_t batch_state_bytes() { return sizeof(LaneState<kLanes>); }
+
+void rollout_batch(const RolloutModel& model, const ScenarioTables& tables, std::span<const ControllerModel> controllers,
+                   std::span<Metrics> out) {
+  const int n = static_cast<int>(controllers.size());
+  if (n == 0) return;
+  if (n > kLanes) throw std::invalid_argument("rollout_batch: more than kLanes controllers");
+  if (n <= kLanes / 2) {  // a half-width kernel for small tails: same operations per lane, half the work
+    LaneState<kLanes / 2> state;
+    kernel<kLanes / 2>(model, tables, controllers.data(), n, out.data(), state);
+  } else {
+    LaneState<kLanes> state;
+    kernel<kLanes>(model, tables, controllers.data(), n, out.data(), state);
+  }
+}
+
+}  // namespace cdpr

@@ -1,0 +1,121 @@
+#include "rollout/batch_rollout.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "job/job_document.hpp"
+#include "optimizer/random.hpp"
+#include "test_support.hpp"
+
+namespace cdpr {
+namespace {
+
+double relative(double fast, double scalar) {
+  if (fast == scalar) return 0.0;
+  return std::abs(fast - scalar) / std::max(std::abs(scalar), 1e-300);
+}
+
+// Issue 6: every metric of the batched path within 1e-9 relative of the scalar rollout().
+void expect_agreement(const Metrics& fast, const Metrics& scalar, const std::string& what) {
+  EXPECT_LE(relative(fast.itae, scalar.itae), 1e-9) << what;
+  EXPECT_LE(relative(fast.iae, scalar.iae), 1e-9) << what;
+  EXPECT_LE(relative(fast.ise, scalar.ise), 1e-9) << what;
+  EXPECT_LE(relative(fast.rmse, scalar.rmse), 1e-9) << what;
+  EXPECT_LE(relative(fast.mae, scalar.mae), 1e-9) << what;
+  EXPECT_EQ(fast.diverged, scalar.diverged) << what;
+  EXPECT_EQ(fast.diverged_at, scalar.diverged_at) << what;
+  EXPECT_EQ(fast.samples, scalar.samples) << what;
+  EXPECT_EQ(fast.infeasible_fraction, scalar.infeasible_fraction) << what;
+  ASSERT_EQ(fast.min_tension.has_value(), scalar.min_tension.has_value()) << what;
+  if (scalar.min_tension) {
+    EXPECT_LE(relative(*fast.min_tension + 1.0, *scalar.min_tension + 1.0), 1e-9) << what;
+    EXPECT_LE(relative(*fast.max_tension, *scalar.max_tension), 1e-9) << what;
+  }
+}
+
+// A random document: frame (4 or 6 cables), trajectory, controller type and convention, actuation,
+// substeps, disturbance and mass error; then kLanes random gain sets for it.
+TEST(BatchRollout, AgreesWithTheScalarRolloutOnRandomDocuments) {
+  opt::Random rng(2024);
+  std::mt19937_64 frames(99);
+  const char* types[] = {"synergetic", "afsc", "afsmc", "pd"};
+  int compared = 0, identical = 0;
+  for (int doc = 0; doc < 24; ++doc) {
+    nlohmann::json d;
+    const bool six = rng.uniform() < 0.3;
+    if (six) {
+      const Frame f = test::random_frame(6, frames);
+      for (const Vec3& a : f.anchors) d["plant"]["anchors"].push_back({a.x(), a.y(), a.z()});
+      d["initial_state"]["position"] = {2.0, 2.0, 1.2};
+      d["trajectory"] = {{"type", "line"}, {"start", {2.0, 2.0, 1.2}}, {"end", {2.4, 1.7, 1.5}}, {"duration", 1.0}};
+    } else if (rng.uniform() < 0.5) {
+      d["trajectory"] = {{"type", "circle"}, {"radius", rng.uniform(0.2, 0.9)}, {"angular_rate", rng.uniform(0.1, 1.0)}};
+    }
+    d["plant"]["actuation"] = rng.uniform() < 0.3 ? "ideal" : "cables";
+    d["controller"]["type"] = types[doc % 4];
+    d["controller"]["gain_convention"] = rng.uniform() < 0.2 ? "time_constant" : "rate";
+    if (rng.uniform() < 0.3) d["controller"]["fuzzy"]["centers"] = {-0.7, -0.25, 0.0, 0.3, 0.5};  // uneven: direct form
+    d["simulation"] = {{"duration", 1.5}, {"substeps", 1 + doc % 3}};
+    d["scenarios"] = {{{"name", "s"}, {"mass_scale", rng.uniform(0.8, 1.3)}}};
+    if (rng.uniform() < 0.6) d["scenarios"][0]["disturbance"] = {{"type", "sinusoid"}, {"frequency", rng.uniform(1, 20)}};
+    const JobDocument job = parse_job_document(d);
+    const ScenarioTables tables = make_tables(job.model, job.scenarios[0]);
+    std::vector<ControllerModel> lanes(kLanes, job.controller);
+    for (ControllerModel& c : lanes) {
+      for (int a = 0; a < 3; ++a) {
+        c.v(a) = rng.uniform(0.1, 100), c.w(a) = rng.uniform(0.1, 200);
+        c.pd.kp(a) = rng.uniform(0, 5000), c.pd.kd(a) = rng.uniform(0, 500);
+        c.sliding.lambda(a) = rng.uniform(0.1, 50), c.sliding.reaching_gain(a) = rng.uniform(0, 50);
+      }
+      c.fuzzy.adaptation_rate = rng.uniform(0, 1e5);
+    }
+    std::vector<Metrics> fast(kLanes);
+    rollout_batch(job.model, tables, lanes, fast);
+    RolloutWorkspace ws;
+    for (int l = 0; l < kLanes; ++l) {
+      const Metrics scalar = rollout(job.model, lanes[l], job.scenarios[0], ws);
+      expect_agreement(fast[l], scalar, "document " + std::to_string(doc) + " lane " + std::to_string(l) + ": " + d.dump());
+      ++compared;
+      identical += fast[l].itae == scalar.itae && fast[l].rmse == scalar.rmse;
+    }
+  }
+  // The two paths share every formula (closed_form_four.hpp, fuzzy_axis.hpp, RK4 order), so in
+  // practice they agree to the bit; the 1e-9 above is the requirement, this is what we get.
+  RecordProperty("identical_lanes", identical);
+  EXPECT_EQ(identical, compared);
+}
+
+TEST(BatchRollout, LanesAreIndependentOfTheirNeighboursAndOfTheBatchSize) {
+  const JobDocument job = parse_job_text(R"({"simulation": {"duration": 2},
+      "scenarios": [{"name": "two", "mass_scale": 1.1, "disturbance": {"type": "sinusoid"}}]})");
+  const ScenarioTables tables = make_tables(job.model, job.scenarios[0]);
+  std::vector<ControllerModel> lanes(kLanes, job.controller);
+  for (int l = 0; l < kLanes; ++l) lanes[l].w(1) = 10.0 + 20.0 * l;
+  std::vector<Metrics> all(kLanes);
+  rollout_batch(job.model, tables, lanes, all);
+  for (int n = 1; n <= kLanes; ++n) {
+    std::vector<ControllerModel> some(lanes.end() - n, lanes.end());
+    std::vector<Metrics> part(n);
+    rollout_batch(job.model, tables, some, part);
+    for (int i = 0; i < n; ++i) EXPECT_EQ(part[i].itae, all[kLanes - n + i].itae) << "n=" << n << " i=" << i;
+  }
+}
+
+TEST(BatchRollout, ADivergingLaneIsReportedAndLeavesTheOthersAlone) {
+  const JobDocument job = parse_job_text(R"({"plant": {"actuation": "ideal"}, "controller": {"type": "synergetic"}})");
+  const ScenarioTables tables = make_tables(job.model, job.scenarios[0]);
+  std::vector<ControllerModel> lanes(3, job.controller);
+  lanes[1].v = Vec3(1, 1, 1);
+  lanes[1].w = Vec3(5000, 5000, 5000);  // Ts·w = 5: unstable
+  std::vector<Metrics> out(3);
+  rollout_batch(job.model, tables, lanes, out);
+  RolloutWorkspace ws;
+  EXPECT_TRUE(out[1].diverged);
+  EXPECT_FALSE(out[0].diverged);
+  for (int l = 0; l < 3; ++l) expect_agreement(out[l], rollout(job.model, lanes[l], job.scenarios[0], ws), "lane");
+  EXPECT_EQ(out[0].itae, out[2].itae);
+}
+
+}  // namespace
+}  // namespace cdpr
