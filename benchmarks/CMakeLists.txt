@@ -5,6 +5,6 @@ target_link_libraries(cdpr_benchmarks PRIVATE cdpr_job benchmark::benchmark)
 
 # `cmake --build build --target run-benchmarks` builds and runs the whole suite.
 add_custom_target(run-benchmarks
-  COMMAND cdpr_benchmarks --benchmark_counters_tabular=true
+  COMMAND cdpr_benchmarks --benchmark_counters_tabular=true --benchmark_repetitions=3 --benchmark_report_aggregates_only=true
   DEPENDS cdpr_benchmarks
   USES_TERMINAL)

@@ -1,33 +1,113 @@
-// Speed of one closed-loop rollout (issue 2): 20 s at 1 kHz, the paper's setup.
+// Issue 2 and 6 benchmarks: one rollout (scalar and batched), a batch of 100 through the parallel
+// evaluator on 1 and 2 threads, DA's own update, and the paper's full DA job.
+// Build and run: cmake --build build --target run-benchmarks
 #include <benchmark/benchmark.h>
 
-#include "job/job_document.hpp"
+#include <vector>
+
+#include "job/optimize.hpp"
+#include "job/tuning_problem.hpp"
+#include "optimizer/dragonfly.hpp"
+#include "rollout/batch_rollout.hpp"
 
 namespace {
 
-void run_rollout(benchmark::State& state, const char* document) {
-  const cdpr::JobDocument job = cdpr::parse_job_text(document);
-  cdpr::RolloutWorkspace ws;
-  const int steps = job.model.simulation.steps();
+using namespace cdpr;
+
+constexpr const char* kPaper = "{}";  // AFSC, four cables, scenario one, 20 s at 1 kHz
+constexpr const char* kSixCables =
+    R"({"plant": {"anchors": [[0,0,3],[2,-0.5,3.2],[4,0,3],[4,4,3],[2,4.5,3.2],[0,4,3]]}})";
+
+void steps_counter(benchmark::State& state, double rollouts_per_iteration, int steps) {
+  state.counters["rollouts_per_s"] = benchmark::Counter(rollouts_per_iteration * state.iterations(), benchmark::Counter::kIsRate);
+  state.counters["steps_per_s"] =
+      benchmark::Counter(rollouts_per_iteration * steps * state.iterations(), benchmark::Counter::kIsRate);
+}
+
+// The straightforward scalar path (rollout()), one candidate.
+void BM_ScalarRollout(benchmark::State& state, const char* document) {
+  const JobDocument job = parse_job_text(document);
+  RolloutWorkspace ws;
+  for (auto _ : state) benchmark::DoNotOptimize(rollout(job.model, job.controller, job.scenarios[0], ws).itae);
+  steps_counter(state, 1, job.model.simulation.steps());
+}
+BENCHMARK_CAPTURE(BM_ScalarRollout, afsc_cables, kPaper)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_ScalarRollout, afsc_ideal, R"({"plant": {"actuation": "ideal"}})")->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_ScalarRollout, synergetic_cables, R"({"controller": {"type": "synergetic"}})")
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_ScalarRollout, afsc_six_cables, kSixCables)->Unit(benchmark::kMillisecond);
+
+// The batched kernel, state.range(0) candidates in lockstep (one thread).
+void BM_BatchedRollout(benchmark::State& state, const char* document) {
+  const JobDocument job = parse_job_text(document);
+  const ScenarioTables tables = make_tables(job.model, job.scenarios[0]);
+  const int n = static_cast<int>(state.range(0));
+  std::vector<ControllerModel> lanes(n, job.controller);
+  std::vector<Metrics> out(n);
   for (auto _ : state) {
-    const cdpr::Metrics m = cdpr::rollout(job.model, job.controller, job.scenarios[0], ws);
-    benchmark::DoNotOptimize(m.itae);
+    rollout_batch(job.model, tables, lanes, out);
+    benchmark::DoNotOptimize(out[0].itae);
   }
-  state.counters["steps_per_s"] = benchmark::Counter(static_cast<double>(steps) * state.iterations(),
-                                                     benchmark::Counter::kIsRate);
+  steps_counter(state, n, job.model.simulation.steps());
+  state.counters["state_bytes"] = static_cast<double>(batch_state_bytes());
+  state.counters["table_bytes"] = static_cast<double>((tables.reference.size() + tables.disturbance.size()) * sizeof(double));
 }
+BENCHMARK_CAPTURE(BM_BatchedRollout, afsc_cables, kPaper)->Arg(1)->Arg(kLanes)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_BatchedRollout, afsc_ideal, R"({"plant": {"actuation": "ideal"}})")->Arg(kLanes)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_BatchedRollout, synergetic_cables, R"({"controller": {"type": "synergetic"}})")
+    ->Arg(kLanes)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_BatchedRollout, afsc_six_cables, kSixCables)->Arg(kLanes)->Unit(benchmark::kMillisecond);
 
-void BM_RolloutAfscCables(benchmark::State& s) { run_rollout(s, "{}"); }
-void BM_RolloutAfscIdeal(benchmark::State& s) { run_rollout(s, R"({"plant": {"actuation": "ideal"}})"); }
-void BM_RolloutSynergeticCables(benchmark::State& s) { run_rollout(s, R"({"controller": {"type": "synergetic"}})"); }
-void BM_RolloutAfscSixCables(benchmark::State& s) {
-  run_rollout(s, R"({"plant": {"anchors": [[0,0,3],[2,-0.5,3.2],[4,0,3],[4,4,3],[2,4.5,3.2],[0,4,3]]}})");
+// One DA batch: 100 candidates (random gains in the default bounds) through the parallel evaluator.
+void BM_BatchOf100(benchmark::State& state) {
+  const JobDocument job = parse_job_text(kPaper);
+  const TuningProblem problem(job);
+  opt::BatchEvaluator evaluator(static_cast<int>(state.range(0)));
+  opt::Random rng(7);
+  std::vector<double> xs(100 * 6), costs(100);
+  for (double& x : xs) x = rng.uniform(0.1, 100);
+  for (auto _ : state) {
+    evaluator.evaluate(problem, xs, costs);
+    benchmark::DoNotOptimize(costs[0]);
+  }
+  steps_counter(state, 100, job.model.simulation.steps());
+  state.counters["threads"] = evaluator.threads();
 }
+BENCHMARK(BM_BatchOf100)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 
-BENCHMARK(BM_RolloutAfscCables)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_RolloutAfscIdeal)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_RolloutSynergeticCables)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_RolloutAfscSixCables)->Unit(benchmark::kMillisecond);
+// DA's own sequential update (schedules, food/enemy, neighbourhoods, moves) for 100 agents in 6-D:
+// the problem costs nothing, so this is the optimizer's overhead per iteration.
+class Free : public opt::Problem {
+ public:
+  int dimension() const override { return 6; }
+  std::vector<double> lower_bounds() const override { return std::vector<double>(6, 0.1); }
+  std::vector<double> upper_bounds() const override { return std::vector<double>(6, 100.0); }
+  double evaluate_term(std::span<const double> x, int) const override { return x[0] + x[1]; }
+};
+void BM_DragonflyIteration(benchmark::State& state) {
+  Free problem;
+  opt::BatchEvaluator evaluator(1);
+  opt::DragonflyOptions o;
+  o.population = 100;
+  o.iterations = 250;
+  for (auto _ : state) {
+    opt::Dragonfly da(problem, o);
+    benchmark::DoNotOptimize(da.run(evaluator).best_cost);
+  }
+  state.counters["iteration_us"] =
+      benchmark::Counter(250.0 * state.iterations(), benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
+BENCHMARK(BM_DragonflyIteration)->Unit(benchmark::kMillisecond);
+
+// The paper's full DA job through the same path as `cdpr-tune optimize`: 100 agents × 250
+// iterations, AFSC with cables, one 20 s scenario at 1 kHz (25 000 rollouts).
+void BM_PaperJob(benchmark::State& state) {
+  const std::string doc = R"({"optimizer": {"threads": )" + std::to_string(state.range(0)) + "}}";
+  const JobDocument job = parse_job_text(doc);
+  for (auto _ : state) benchmark::DoNotOptimize(run_optimize(job)["best_cost"].get<double>());
+  state.counters["threads"] = static_cast<double>(state.range(0));
+}
+BENCHMARK(BM_PaperJob)->Arg(1)->Arg(2)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
 
 }  // namespace
 

@@ -8,12 +8,13 @@
 
 namespace cdpr {
 
-/// a_j = μ_j(x) / Σ μ: the normalised memberships of one input (eq. 18's factor for that input).
+/// ã_j ∝ μ_j(x), scaled so the largest is ≥ 1 and all are ≤ e^200; returns Σ ã. a_j = ã_j / Σ ã is
+/// eq. 18's factor for this input.
 template <bool Recurrence>
-[[gnu::always_inline]] inline void membership_softmax(const MembershipConstants& k, double x, double (&a)[kMembership]) {
+[[gnu::always_inline]] inline double memberships(const MembershipConstants& k, double x, double (&a)[kMembership]) {
   if constexpr (Recurrence) {
     double beta = k.beta_per_unit * (k.scale * x - k.center);
-    beta = beta < -150.0 ? -150.0 : (beta > 150.0 ? 150.0 : beta);
+    beta = beta < -100.0 ? -100.0 : (beta > 100.0 ? 100.0 : beta);
     const double R = exp_series(beta), Ri = 1.0 / R;
     a[0] = (Ri * Ri) * k.g0, a[1] = Ri * k.g1, a[2] = 1.0, a[3] = R * k.g1, a[4] = (R * R) * k.g0;
   } else {
@@ -27,18 +28,16 @@ template <bool Recurrence>
 #pragma GCC unroll 5
     for (int j = 0; j < kMembership; ++j) a[j] = exp_series(a[j] - peak);
   }
-  const double inv = 1.0 / ((((a[0] + a[1]) + a[2]) + a[3]) + a[4]);
-#pragma GCC unroll 5
-  for (int j = 0; j < kMembership; ++j) a[j] *= inv;
+  return (((a[0] + a[1]) + a[2]) + a[3]) + a[4];
 }
 
 /// F̂_n with the weights as they are, then φ ← φ + gain·σ·z (gain = Ts·Γ). φ_{jk} is phi[(5j + k)·Stride].
+/// The normalisation of z = (ã ⊗ b̃)/(Σã Σb̃) is applied once, to F̂ and to the step.
 template <int Stride, bool Recurrence>
 [[gnu::always_inline]] inline double fuzzy_axis(const MembershipConstants& k, double e, double e_dot, double sigma,
                                                 double gain, double* phi) {
   double a[kMembership], b[kMembership];
-  membership_softmax<Recurrence>(k, e, a);
-  membership_softmax<Recurrence>(k, e_dot, b);
+  const double inv = 1.0 / (memberships<Recurrence>(k, e, a) * memberships<Recurrence>(k, e_dot, b));
   double out = 0.0;
 #pragma GCC unroll 5
   for (int j = 0; j < kMembership; ++j) {
@@ -47,7 +46,8 @@ template <int Stride, bool Recurrence>
     for (int k = 0; k < kMembership; ++k) row += phi[(kMembership * j + k) * Stride] * b[k];
     out += a[j] * row;
   }
-  const double step = gain * sigma;
+  out *= inv;
+  const double step = (gain * sigma) * inv;
 #pragma GCC unroll 5
   for (int j = 0; j < kMembership; ++j) {
     const double sa = step * a[j];

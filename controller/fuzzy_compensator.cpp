@@ -35,13 +35,10 @@ MembershipConstants membership_constants(const FuzzyOptions& o) {
 void fuzzy_basis(const FuzzyOptions& options, double e, double e_dot, RuleVector& z) {
   const MembershipConstants k = membership_constants(options);
   double a[kMembership], b[kMembership];
-  if (k.recurrence) {
-    membership_softmax<true>(k, e, a);
-    membership_softmax<true>(k, e_dot, b);
-  } else {
-    membership_softmax<false>(k, e, a);
-    membership_softmax<false>(k, e_dot, b);
-  }
+  const double sa = k.recurrence ? memberships<true>(k, e, a) : memberships<false>(k, e, a);
+  const double sb = k.recurrence ? memberships<true>(k, e_dot, b) : memberships<false>(k, e_dot, b);
+  for (double& v : a) v /= sa;
+  for (double& v : b) v /= sb;
   for (int j = 0; j < kMembership; ++j)
     for (int k = 0; k < kMembership; ++k)
       z[kMembership * j + k] = a[j] * b[k];

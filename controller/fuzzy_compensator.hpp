@@ -35,8 +35,8 @@ inline constexpr std::array<std::array<int, kMembership>, kMembership> kRuleBase
 /// What the memberships of one input need, derived once per rollout from FuzzyOptions.
 /// With equally spaced centres c_j = c_2 + (j − 2)Δ, log μ_j = −κ(d − (j − 2)Δ)² with κ = 1/(2 width²)
 /// and d = s·x − c_2, so up to a factor common to all j, μ_j = R^{j−2} G_j with R = exp(β), β = 2κΔd,
-/// G_j = exp(−κΔ²(j − 2)²): one exp per input instead of five. β is clamped to ±150, which only changes
-/// weights already below e^-100 of the dominant one (γ = κΔ² ≤ 16 is required for that, else the
+/// G_j = exp(−κΔ²(j − 2)²): one exp per input instead of five. β is clamped to ±100, which only changes
+/// weights already below e^-52 of the dominant one (γ = κΔ² ≤ 16 is required for that, else the
 /// direct form is used).
 struct MembershipConstants {
   bool recurrence = false;

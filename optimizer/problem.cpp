@@ -25,9 +25,11 @@ void BatchEvaluator::evaluate(const Problem& problem, std::span<const double> xs
   }
   const long long items = static_cast<long long>(chunks_.size()) * terms;
   std::exception_ptr failure;
+  if (scratch_.size() < static_cast<std::size_t>(threads_ * width)) scratch_.resize(static_cast<std::size_t>(threads_ * width));
 #pragma omp parallel num_threads(threads_)
   {
-    std::vector<double> out(static_cast<std::size_t>(width));
+    const std::span<double> out(scratch_.data() + static_cast<std::size_t>(omp_get_thread_num() * width),
+                                static_cast<std::size_t>(width));
 #pragma omp for schedule(dynamic, 1)
     for (long long item = 0; item < items; ++item) {
       const auto [first, last] = chunks_[static_cast<std::size_t>(item / terms)];

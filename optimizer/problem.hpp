@@ -53,6 +53,8 @@ class BatchEvaluator {
   long long evaluations_ = 0;
   std::vector<double> term_values_;
   std::vector<std::pair<int, int>> chunks_;  // [first, last) candidate ranges
+  std::vector<double> scratch_;              // per-thread results of one chunk (threads × width)
+  // All three keep their capacity: after the first batch, evaluate() allocates nothing.
 };
 
 }  // namespace cdpr::opt

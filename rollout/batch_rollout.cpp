@@ -55,7 +55,8 @@ struct alignas(64) LaneState {
   double itae[L], iae[L], ise[L], sumsq[L], mae[L], prev_eps[L];
   double tmin[L], tmax[L], diverged_at[L];
   double on[L];  // 1 while the lane has not diverged
-  int samples[L], steps[L], infeasible[L];
+  double samples[L], steps[L];  // counts, as doubles so they vectorise
+  int infeasible[L];
   // per-step scratch
   double e[3][L], ed[3][L], tau[3][L], F[3][L], sig[3][L], eps[L];
   double u[4][3][L], T[4][L], ok[L];
@@ -100,10 +101,20 @@ template <int L>
     s.tmax[l] = -std::numeric_limits<double>::infinity();
     s.diverged_at[l] = 0.0;
     s.on[l] = 1.0;
-    s.samples[l] = s.steps[l] = s.infeasible[l] = 0;
+    s.samples[l] = s.steps[l] = 0.0;
+    s.infeasible[l] = 0;
   }
   CableGeometry geometry;
   TensionDistribution dist;
+  // The scalar tension distribution for lane l (N ≠ 4, or the N = 4 closed form found no feasible λ).
+  auto scalar_tensions = [&](int l) {
+    cable_geometry(frame, Vec3(s.P[0][l], s.P[1][l], s.P[2][l]), geometry);
+    tension_distribution(geometry.structure, Vec3(s.tau[0][l], s.tau[1][l], s.tau[2][l]), lo, hi, dist);
+    for (int ax = 0; ax < 3; ++ax) s.F[ax][l] = dist.force(ax);
+    s.tmin[l] = std::min(s.tmin[l], dist.tensions.minCoeff());
+    s.tmax[l] = std::max(s.tmax[l], dist.tensions.maxCoeff());
+    s.infeasible[l] += dist.feasible ? 0 : 1;
+  };
   double prev_t = 0.0;
 
   for (int k = 0; k <= K; ++k) {
@@ -115,19 +126,19 @@ template <int L>
       CDPR_LANES s.e[ax][l] = pd - s.P[ax][l];
     }
     CDPR_LANES s.eps[l] = std::sqrt(s.e[0][l] * s.e[0][l] + s.e[1][l] * s.e[1][l] + s.e[2][l] * s.e[2][l]);
-    int alive = 0;
-    for (int l = 0; l < L; ++l) {
-      if (s.on[l] == 0.0) continue;
-      const bool finite = std::isfinite(s.P[0][l]) && std::isfinite(s.P[1][l]) && std::isfinite(s.P[2][l]) &&
-                          std::isfinite(s.V[0][l]) && std::isfinite(s.V[1][l]) && std::isfinite(s.V[2][l]);
-      if (!finite || !(s.eps[l] <= limit)) {
-        s.on[l] = 0.0;
-        s.diverged_at[l] = t;
-      } else {
-        ++alive;
-      }
+    // Divergence (model.md §6): a non-finite state (x − x ≠ 0 exactly when x is ±∞ or NaN) or ε > limit.
+    double alive = 0.0;
+    CDPR_LANES {
+      const bool finite = (s.P[0][l] - s.P[0][l] == 0.0) & (s.P[1][l] - s.P[1][l] == 0.0) &
+                          (s.P[2][l] - s.P[2][l] == 0.0) & (s.V[0][l] - s.V[0][l] == 0.0) &
+                          (s.V[1][l] - s.V[1][l] == 0.0) & (s.V[2][l] - s.V[2][l] == 0.0);
+      const bool bad = !(finite & (s.eps[l] <= limit));
+      const bool was = s.on[l] != 0.0;
+      s.diverged_at[l] = was & bad ? t : s.diverged_at[l];
+      s.on[l] = was & !bad ? 1.0 : 0.0;
+      alive += s.on[l];
     }
-    if (alive == 0) break;
+    if (alive == 0.0) break;
     // model.md §6, trapezoid rule; a diverged lane keeps its metrics.
     const double half = 0.5 * Ts, w_prev = k > 0 ? 1.0 : 0.0;
     CDPR_LANES {
@@ -141,7 +152,7 @@ template <int L>
       s.mae[l] = on && ep > s.mae[l] ? ep : s.mae[l];
       s.prev_eps[l] = on ? ep : pe;
     }
-    for (int l = 0; l < L; ++l) s.samples[l] += s.on[l] != 0.0;
+    CDPR_LANES s.samples[l] += s.on[l];
     prev_t = t;
     if (k == K) break;
 
@@ -209,31 +220,21 @@ template <int L>
 #pragma GCC unroll 3
         for (int c = 0; c < 3; ++c) s.F[c][l] = F[c];
       }
-      for (int l = 0; l < L; ++l) {
-        if (s.on[l] == 0.0) continue;
-        double tmn = s.T[0][l], tmx = s.T[0][l];
-        if (s.ok[l] == 0.0) {  // outside the wrench-feasible set (or degenerate): the scalar method
-          cable_geometry(frame, Vec3(s.P[0][l], s.P[1][l], s.P[2][l]), geometry);
-          tension_distribution(geometry.structure, Vec3(s.tau[0][l], s.tau[1][l], s.tau[2][l]), lo, hi, dist);
-          for (int ax = 0; ax < 3; ++ax) s.F[ax][l] = dist.force(ax);
-          tmn = dist.tensions.minCoeff(), tmx = dist.tensions.maxCoeff();
-          s.infeasible[l] += dist.feasible ? 0 : 1;
-        } else {
-          for (int i = 1; i < 4; ++i) tmn = std::min(tmn, s.T[i][l]), tmx = std::max(tmx, s.T[i][l]);
-        }
-        s.tmin[l] = std::min(s.tmin[l], tmn);
-        s.tmax[l] = std::max(s.tmax[l], tmx);
+      double fallback = 0.0;
+      CDPR_LANES {
+        const double tmn = std::min(std::min(s.T[0][l], s.T[1][l]), std::min(s.T[2][l], s.T[3][l]));
+        const double tmx = std::max(std::max(s.T[0][l], s.T[1][l]), std::max(s.T[2][l], s.T[3][l]));
+        const bool use = (s.on[l] != 0.0) & (s.ok[l] != 0.0);
+        s.tmin[l] = use & (tmn < s.tmin[l]) ? tmn : s.tmin[l];
+        s.tmax[l] = use & (tmx > s.tmax[l]) ? tmx : s.tmax[l];
+        fallback += (s.on[l] != 0.0) & (s.ok[l] == 0.0) ? 1.0 : 0.0;
       }
+      // Outside the wrench-feasible set (or degenerate): the scalar method, exactly as rollout() runs it.
+      for (int l = 0; fallback != 0.0 && l < L; ++l)
+        if (s.on[l] != 0.0 && s.ok[l] == 0.0) scalar_tensions(l);
     } else {
-      for (int l = 0; l < L; ++l) {
-        if (s.on[l] == 0.0) continue;
-        cable_geometry(frame, Vec3(s.P[0][l], s.P[1][l], s.P[2][l]), geometry);
-        tension_distribution(geometry.structure, Vec3(s.tau[0][l], s.tau[1][l], s.tau[2][l]), lo, hi, dist);
-        for (int ax = 0; ax < 3; ++ax) s.F[ax][l] = dist.force(ax);
-        s.tmin[l] = std::min(s.tmin[l], dist.tensions.minCoeff());
-        s.tmax[l] = std::max(s.tmax[l], dist.tensions.maxCoeff());
-        s.infeasible[l] += dist.feasible ? 0 : 1;
-      }
+      for (int l = 0; l < L; ++l)
+        if (s.on[l] != 0.0) scalar_tensions(l);
     }
 
     // model.md §4: integrate_held_force's RK4, operation for operation, with D(t) from the tables.
@@ -254,14 +255,14 @@ template <int L>
         }
       }
     }
-    for (int l = 0; l < L; ++l) s.steps[l] += s.on[l] != 0.0;
+    CDPR_LANES s.steps[l] += s.on[l];
   }
 
   for (int l = 0; l < n; ++l) {
     Metrics& r = out[l];
     r = Metrics{};
     r.itae = s.itae[l], r.iae = s.iae[l], r.ise = s.ise[l], r.mae = s.mae[l];
-    r.samples = s.samples[l];
+    r.samples = static_cast<int>(s.samples[l]);
     r.rmse = r.samples > 0 ? std::sqrt(s.sumsq[l] / r.samples) : 0.0;
     r.diverged = s.on[l] == 0.0;
     r.diverged_at = s.diverged_at[l];

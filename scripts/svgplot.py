@@ -21,9 +21,9 @@ def _ticks_lin(lo, hi, n=6):
     return [start + i * step for i in range(int((hi - start) / step) + 1)]
 
 
-def line_plot(series, title, xlabel, ylabel, log_y=True, width=900, height=520):
+def line_plot(series, title, xlabel, ylabel, log_y=True, width=1000, height=520):
     """series: list of dicts {label, x, y, lo (optional), hi (optional)}."""
-    left, right, top, bottom = 80, 220, 40, 60
+    left, right, top, bottom = 80, 330, 40, 60
     pw, ph = width - left - right, height - top - bottom
     xs = [v for s in series for v in s["x"]]
     ys = [v for s in series for key in ("y", "lo", "hi") for v in s.get(key, []) if v is not None]

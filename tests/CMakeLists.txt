@@ -11,7 +11,7 @@ function(cdpr_test name)
 endfunction()
 
 cdpr_test(plant_tests plant/frame_test.cpp plant/tension_distribution_test.cpp plant/dynamics_test.cpp)
-cdpr_test(controller_tests controller/fuzzy_compensator_test.cpp controller/controller_test.cpp)
+cdpr_test(controller_tests controller/fuzzy_compensator_test.cpp controller/controller_test.cpp controller/exp_series_test.cpp)
 cdpr_test(rollout_tests rollout/trajectory_test.cpp rollout/rollout_test.cpp rollout/batch_rollout_test.cpp)
 cdpr_test(job_tests job/job_document_test.cpp)
 cdpr_test(cli_tests cli/cli_test.cpp)
@@ -19,3 +19,4 @@ target_compile_definitions(cli_tests PRIVATE CDPR_TUNE_BINARY="$<TARGET_FILE:cdp
 add_dependencies(cli_tests cdpr-tune)
 cdpr_test(optimizer_tests optimizer/dragonfly_test.cpp optimizer/test_functions_test.cpp)
 cdpr_test(tuning_tests job/tuning_problem_test.cpp)
+cdpr_test(allocation_tests rollout/allocation_test.cpp)
