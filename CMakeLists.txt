@@ -14,6 +14,14 @@ option(CDPR_BUILD_BENCHMARKS "Build the Google Benchmark suite" ON)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(OpenMP REQUIRED)
+find_package(NLopt REQUIRED)
+find_package(Pagmo REQUIRED)
+# Debian ships NLopt's C and C++ packages with one config name; either target carries the C API we use.
+if(TARGET NLopt::nlopt)
+  set(CDPR_NLOPT NLopt::nlopt)
+else()
+  set(CDPR_NLOPT NLopt::nlopt_cxx)
+endif()
 
 # -ffp-contract=off: GCC contracts a*b+c into FMA by default even in ISO C++ mode; off keeps every
 # build (and every ISA clone of the batched kernel) to the same IEEE operations, hence the same bits.
@@ -32,13 +40,16 @@ target_link_libraries(cdpr_model PUBLIC Eigen3::Eigen)
 set_source_files_properties(rollout/batch_rollout.cpp PROPERTIES COMPILE_OPTIONS "-fopenmp-simd;-fno-math-errno;-fno-trapping-math")
 
 # Optimizers: a box-bounded problem and batch evaluation; nothing about robots, no I/O.
-add_library(cdpr_optimizer optimizer/problem.cpp optimizer/dragonfly.cpp optimizer/test_functions.cpp)
+add_library(cdpr_optimizer optimizer/problem.cpp optimizer/dragonfly.cpp optimizer/test_functions.cpp
+  optimizer/tracker.cpp optimizer/algorithms.cpp optimizer/nlopt_baselines.cpp optimizer/pagmo_baselines.cpp
+  optimizer/statistics.cpp)
 target_include_directories(cdpr_optimizer PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(cdpr_optimizer PUBLIC OpenMP::OpenMP_CXX)
+target_link_libraries(cdpr_optimizer PUBLIC OpenMP::OpenMP_CXX PRIVATE ${CDPR_NLOPT} Pagmo::pagmo)
 
 # The job document, the adapter that binds it to an optimizer problem, and the JSON/CSV renderings,
 # shared by the CLI and the service.
-add_library(cdpr_job job/json_reader.cpp job/job_document.cpp job/tuning_problem.cpp job/report.cpp job/optimize.cpp)
+add_library(cdpr_job job/json_reader.cpp job/job_document.cpp job/tuning_problem.cpp job/report.cpp job/optimize.cpp
+  job/compare.cpp job/svg_plot.cpp)
 target_link_libraries(cdpr_job PUBLIC cdpr_model cdpr_optimizer nlohmann_json::nlohmann_json)
 
 add_executable(cdpr-tune cli/main.cpp)

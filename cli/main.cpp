@@ -10,6 +10,7 @@
 
 #include <cstdio>
 
+#include "job/compare.hpp"
 #include "job/optimize.hpp"
 #include "job/report.hpp"
 
@@ -18,7 +19,9 @@ namespace {
 constexpr const char* kUsage =
     "usage: cdpr-tune <command> [options]\n"
     "  simulate [FILE|-] [--series out.csv]   closed-loop rollouts of the document's gains\n"
-    "  optimize [FILE|-] [--curve out.csv]    tune the gains (or minimise the test function)\n";
+    "  optimize [FILE|-] [--curve out.csv]    tune the gains (or minimise the test function)\n"
+    "  compare FILE --algorithms a,b,... --seeds K [--out DIR]\n"
+    "                                         every algorithm x seed on one budget, with statistics\n";
 
 struct UsageError : std::runtime_error {
   using std::runtime_error::runtime_error;
@@ -70,6 +73,48 @@ int optimize(const std::vector<std::string>& args) {
   return 0;
 }
 
+int compare(const std::vector<std::string>& args) {
+  std::string file, out_dir;
+  cdpr::CompareOptions options;
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    if (args[i] == "--algorithms" && i + 1 < args.size()) {
+      options.algorithms.clear();
+      std::stringstream list(args[++i]);
+      for (std::string a; std::getline(list, a, ',');)
+        if (!a.empty()) options.algorithms.push_back(a);
+    } else if (args[i] == "--seeds" && i + 1 < args.size()) {
+      const std::string v = args[++i];
+      std::size_t used = 0;
+      int k = 0;
+      try {
+        k = std::stoi(v, &used);
+      } catch (const std::exception&) {
+        used = 0;
+      }
+      if (used != v.size() || k < 1) throw cdpr::JobError("--seeds", "expected an integer >= 1, found \"" + v + "\"");
+      options.seeds = k;
+    } else if (args[i] == "--out" && i + 1 < args.size()) {
+      out_dir = args[++i];
+    } else if (file.empty() && (args[i] == "-" || args[i].rfind("--", 0) != 0)) {
+      file = args[i];
+    } else {
+      throw UsageError("compare: unexpected argument " + args[i]);
+    }
+  }
+  if (file.empty()) throw UsageError("compare: which job document? (FILE or -)");
+  const cdpr::JobDocument job = cdpr::parse_job_text(read_input(file));
+  std::vector<cdpr::CompareRun> runs;
+  const bool tty = ::isatty(STDERR_FILENO);
+  const auto result = cdpr::run_compare(job, options, &runs, [tty](const cdpr::CompareRun& r) {
+    if (tty)
+      std::fprintf(stderr, "%-9s seed %llu: %s\n", r.algorithm.c_str(), static_cast<unsigned long long>(r.seed),
+                   r.ok ? std::to_string(r.summary.best_cost).c_str() : ("failed: " + r.reason).c_str());
+  });
+  if (!out_dir.empty()) cdpr::write_compare_outputs(out_dir, result, runs);
+  std::cout << result.dump(2) << '\n';
+  return 0;
+}
+
 int simulate(const std::vector<std::string>& args) {
   std::string series_path;
   const std::string file = parse_args("simulate", args, "--series", series_path);
@@ -98,6 +143,7 @@ int main(int argc, char** argv) {
   try {
     if (command == "simulate") return simulate(args);
     if (command == "optimize") return optimize(args);
+    if (command == "compare") return compare(args);
     throw UsageError("unknown command " + command);
   } catch (const cdpr::JobError& e) {
     std::cerr << "cdpr-tune: " << e.what() << '\n';

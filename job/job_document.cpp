@@ -1,5 +1,7 @@
 #include "job/job_document.hpp"
 
+#include "optimizer/algorithms.hpp"
+
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
@@ -288,7 +290,14 @@ std::pair<double, double> read_interval(const json& v, const std::string& path) 
 
 void parse_optimizer(ObjectReader r, JobDocument& job) {
   OptimizerSpec& o = job.optimizer;
-  o.algorithm = r.choice("algorithm", std::string("da"), {{"da", std::string("da")}});
+  if (const json* a = r.get("algorithm")) {
+    const auto& names = opt::algorithm_names();
+    std::string expected;
+    for (const auto& n : names) expected += (expected.empty() ? "one of \"" : ", \"") + n + "\"";
+    if (!a->is_string() || std::find(names.begin(), names.end(), a->get<std::string>()) == names.end())
+      fail(r.path("algorithm"), expected, *a);
+    o.algorithm = a->get<std::string>();
+  }
   opt::DragonflyOptions& d = o.dragonfly;
   d.population = r.integer("population", d.population, 2, 1'000'000);
   d.iterations = r.integer("iterations", d.iterations, 1, 100'000'000);

@@ -5,6 +5,7 @@
 
 #include "job/report.hpp"
 #include "job/tuning_problem.hpp"
+#include "optimizer/algorithms.hpp"
 
 namespace cdpr {
 
@@ -32,7 +33,8 @@ void write_curve_csv(std::ostream& out, const std::vector<opt::ConvergencePoint>
 }
 
 json optimize_json(const JobDocument& job, const opt::Summary& s, int threads) {
-  json out = {{"best_cost", s.best_cost},
+  json out = {{"algorithm", job.optimizer.algorithm},
+              {"best_cost", s.best_cost},
               {"evaluations", s.evaluations},
               {"iterations", s.iterations},
               {"wall_s", s.wall_s},
@@ -62,6 +64,13 @@ json optimize_json(const JobDocument& job, const opt::Summary& s, int threads) {
 
 json run_optimize(const JobDocument& job, const OptimizeHooks& hooks, opt::Summary* summary_out) {
   const auto problem = make_problem(job);
+  if (job.optimizer.algorithm != "da") {  // the baselines: no checkpoint to resume from
+    opt::BatchEvaluator evaluator(job.optimizer.threads);
+    const opt::Summary summary = opt::run_algorithm(*problem, evaluator, {job.optimizer.algorithm, job.optimizer.dragonfly},
+                                                    hooks.control);
+    if (summary_out) *summary_out = summary;
+    return optimize_json(job, summary, evaluator.threads());
+  }
   opt::Dragonfly da(*problem, job.optimizer.dragonfly);
   if (hooks.resume) da.restore(*hooks.resume);
   opt::BatchEvaluator evaluator(job.optimizer.threads);

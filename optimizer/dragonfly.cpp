@@ -15,6 +15,7 @@ const char* to_string(Termination t) {
     case Termination::target_cost: return "target_cost";
     case Termination::max_seconds: return "max_seconds";
     case Termination::cancelled: return "cancelled";
+    case Termination::converged: return "converged";
   }
   return "iterations";
 }

@@ -15,7 +15,8 @@ struct StopOptions {
   std::optional<double> max_seconds;         // stop once wall time >= this (checked between batches)
 };
 
-enum class Termination { iterations, max_evaluations, target_cost, max_seconds, cancelled };
+/// `converged`: the algorithm stopped on its own tolerance before its iterations or budget ran out.
+enum class Termination { iterations, max_evaluations, target_cost, max_seconds, cancelled, converged };
 
 const char* to_string(Termination t);
 

@@ -6,7 +6,8 @@ packages=(
   g++ cmake make pkg-config python3   # python3: scripts/ that regenerate results/
   libeigen3-dev          # fixed-size linear algebra (cable geometry, tension distribution)
   libomp-dev             # OpenMP runtime headers (g++ ships libgomp; this keeps clang builds working too)
-  libnlopt-cxx-dev       # baseline optimizers (issue 4)
+  libnlopt-cxx-dev       # NLopt baselines (crs2, direct, isres, esch, mlsl, sbplx, bobyqa)
+  libpagmo-dev           # pagmo2 baselines (pso, cmaes, de, sade, abc, gwo)
   libcpp-httplib-dev     # HTTP service (issue 5)
   nlohmann-json3-dev     # the job document and every JSON output
   libgtest-dev           # unit tests

@@ -133,6 +133,29 @@ TEST(Cli, OptimizePrintsGainsMetricsAndTheCurve) {
   EXPECT_NE(bad.err.find("optimizer.population"), std::string::npos) << bad.err;
 }
 
+TEST(Cli, CompareWritesEveryOutputFile) {
+  const auto dir = std::filesystem::temp_directory_path() / ("cdpr-cmp-" + std::to_string(::getpid()));
+  const auto doc = std::filesystem::temp_directory_path() / ("cdpr-cmp-" + std::to_string(::getpid()) + ".json");
+  std::ofstream(doc) << R"({"problem": {"type": "function", "name": "ackley", "dim": 3, "shift": 1},
+      "optimizer": {"population": 10, "iterations": 20, "target_cost": 2}})";
+  const Outcome r = run("compare " + doc.string() + " --algorithms da,pso,direct --seeds 2 --out " + dir.string(), "");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["budget"], 200);
+  ASSERT_EQ(j["algorithms"].size(), 3u);
+  for (const char* key : {"algorithm", "final_costs", "evaluations", "wall_s", "median", "iqr", "min", "max", "success_rate",
+                          "median_evaluations_to_target", "p_value_vs_da"})
+    EXPECT_TRUE(j["algorithms"][1].contains(key)) << key;
+  for (const char* f : {"table.md", "table.csv", "curves.csv", "convergence.svg"})
+    EXPECT_TRUE(std::filesystem::exists(dir / f)) << f;
+  const Outcome bad = run("compare " + doc.string() + " --algorithms da,pso3 --seeds 2", "");
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.err.find("--algorithms"), std::string::npos) << bad.err;
+  EXPECT_EQ(run("compare " + doc.string() + " --seeds zero", "").code, 2);
+  std::filesystem::remove_all(dir);
+  std::filesystem::remove(doc);
+}
+
 TEST(Cli, UnknownCommandAndMissingFileAreUsageErrors) {
   EXPECT_EQ(run("frobnicate", "{}").code, 2);
   const Outcome r = run("simulate /nonexistent/job.json", "");

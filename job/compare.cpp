@@ -1,0 +1,222 @@
+#include "job/compare.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <sstream>
+
+#include "job/svg_plot.hpp"
+#include "job/tuning_problem.hpp"
+#include "optimizer/algorithms.hpp"
+#include "optimizer/statistics.hpp"
+
+namespace cdpr {
+
+using nlohmann::json;
+
+namespace {
+
+json describe_problem(const JobDocument& job) {
+  if (job.problem.function) {
+    std::string name;
+    for (const auto& [n, f] : opt::test_function_names())
+      if (f == job.problem.name) name = n;
+    return {{"type", "function"}, {"name", name}, {"dim", job.problem.dim}, {"shift", job.problem.shift},
+            {"bounds", {job.problem.lower, job.problem.upper}}};
+  }
+  json params = json::array(), scen = json::array();
+  for (const auto& p : job.optimizer.parameters) params.push_back({{"name", p.name}, {"bounds", {p.lower, p.upper}}});
+  for (const auto& s : job.scenarios) scen.push_back(s.name);
+  const char* metrics[] = {"itae", "iae", "ise", "rmse", "mae"};
+  return {{"type", "tuning"}, {"parameters", params}, {"scenarios", scen},
+          {"metric", metrics[static_cast<int>(job.cost.metric)]},
+          {"aggregate", job.cost.aggregate == Aggregate::mean ? "mean" : "max"}};
+}
+
+json number_or_null(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+
+// First evaluation count at which the run's best cost reached the target (−1: never).
+long long evaluations_to(const opt::Summary& s, double target) {
+  for (const auto& p : s.convergence)
+    if (p.best_cost <= target) return p.evaluations;
+  return -1;
+}
+
+}  // namespace
+
+json run_compare(const JobDocument& job, const CompareOptions& options, std::vector<CompareRun>* runs_out,
+                 const std::function<void(const CompareRun&)>& progress) {
+  const auto problem = make_problem(job);
+  return compare_on(*problem, opt::AlgorithmOptions{"da", job.optimizer.dragonfly}, job.optimizer.threads,
+                    describe_problem(job), options, runs_out, progress);
+}
+
+json compare_on(const opt::Problem& problem, const opt::AlgorithmOptions& base_options, int threads,
+                const json& description, const CompareOptions& options, std::vector<CompareRun>* runs_out,
+                const std::function<void(const CompareRun&)>& progress) {
+  if (options.seeds < 1) throw JobError("--seeds", "expected an integer >= 1, found " + std::to_string(options.seeds));
+  if (options.algorithms.empty()) throw JobError("--algorithms", "expected at least one algorithm, found none");
+  const auto& names = opt::algorithm_names();
+  for (const auto& a : options.algorithms)
+    if (std::find(names.begin(), names.end(), a) == names.end()) {
+      std::string list;
+      for (const auto& n : names) list += (list.empty() ? "" : ", ") + n;
+      throw JobError("--algorithms", "expected names from " + list + ", found \"" + a + "\"");
+    }
+  opt::BatchEvaluator evaluator(threads);
+  opt::AlgorithmOptions base = base_options;
+  const auto target = base.dragonfly.stop.target_cost;
+  base.dragonfly.stop.target_cost.reset();  // run the whole budget; the target only scores the runs
+  const long long budget = opt::budget_of(base);
+  std::vector<CompareRun> runs;
+  for (const auto& algorithm : options.algorithms)
+    for (int k = 0; k < options.seeds; ++k) {
+      CompareRun run;
+      run.algorithm = algorithm;
+      run.seed = base.dragonfly.seed + static_cast<std::uint64_t>(k);
+      opt::AlgorithmOptions o = base;
+      o.algorithm = algorithm;
+      o.dragonfly.seed = run.seed;
+      try {
+        run.summary = opt::run_algorithm(problem, evaluator, o);
+        if (std::isnan(run.summary.best_cost)) throw std::runtime_error("the best cost is NaN");
+        if (run.summary.evaluations > budget)
+          throw std::runtime_error("used " + std::to_string(run.summary.evaluations) + " evaluations of a budget of " +
+                                   std::to_string(budget));
+      } catch (const std::exception& e) {
+        run.ok = false;
+        run.reason = e.what();
+      }
+      if (progress) progress(run);
+      runs.push_back(std::move(run));
+    }
+
+  std::vector<double> da_costs;
+  for (const auto& r : runs)
+    if (r.algorithm == "da" && r.ok) da_costs.push_back(r.summary.best_cost);
+  json rows = json::array();
+  for (const auto& algorithm : options.algorithms) {
+    json finals = json::array(), evals = json::array(), walls = json::array(), failures = json::array();
+    std::vector<double> ok_costs, to_target;
+    int successes = 0;
+    for (const auto& r : runs) {
+      if (r.algorithm != algorithm) continue;
+      if (!r.ok) {
+        finals.push_back(nullptr), evals.push_back(nullptr), walls.push_back(nullptr);
+        failures.push_back({{"seed", r.seed}, {"reason", r.reason}});
+        continue;
+      }
+      finals.push_back(r.summary.best_cost);
+      evals.push_back(r.summary.evaluations);
+      walls.push_back(r.summary.wall_s);
+      ok_costs.push_back(r.summary.best_cost);
+      if (target) {
+        const long long e = evaluations_to(r.summary, *target);
+        if (e >= 0) ++successes, to_target.push_back(static_cast<double>(e));
+      }
+    }
+    json row = {{"algorithm", algorithm}, {"final_costs", finals}, {"evaluations", evals}, {"wall_s", walls}};
+    if (!ok_costs.empty()) {
+      row["median"] = opt::quantile(ok_costs, 0.5);
+      row["iqr"] = opt::quantile(ok_costs, 0.75) - opt::quantile(ok_costs, 0.25);
+      row["min"] = *std::min_element(ok_costs.begin(), ok_costs.end());
+      row["max"] = *std::max_element(ok_costs.begin(), ok_costs.end());
+    } else {
+      row["median"] = row["iqr"] = row["min"] = row["max"] = nullptr;
+    }
+    row["success_rate"] = target ? json(static_cast<double>(successes) / options.seeds) : json(nullptr);
+    row["median_evaluations_to_target"] = to_target.empty() ? json(nullptr) : json(opt::quantile(to_target, 0.5));
+    row["p_value_vs_da"] = algorithm == "da" || da_costs.empty() || ok_costs.empty()
+                               ? json(nullptr)
+                               : number_or_null(opt::mann_whitney_u(ok_costs, da_costs).p_value);
+    row["failures"] = failures;
+    rows.push_back(row);
+  }
+  if (runs_out) *runs_out = std::move(runs);
+  json seeds = json::array();
+  for (int k = 0; k < options.seeds; ++k) seeds.push_back(base.dragonfly.seed + static_cast<std::uint64_t>(k));
+  return {{"problem", description}, {"budget", budget}, {"seeds", seeds}, {"target_cost", target ? json(*target) : json(nullptr)},
+          {"threads", evaluator.threads()}, {"algorithms", rows}};
+}
+
+void write_compare_outputs(const std::string& dir, const json& result, const std::vector<CompareRun>& runs) {
+  namespace fs = std::filesystem;
+  fs::create_directories(dir);
+  auto open = [&](const char* name) {
+    std::ofstream f(fs::path(dir) / name);
+    if (!f) throw std::runtime_error("cannot write " + (fs::path(dir) / name).string());
+    f << std::setprecision(10);
+    return f;
+  };
+  auto cell = [](const json& v, const char* fmt = "%.4g") {
+    if (v.is_null()) return std::string("—");
+    char b[64];
+    std::snprintf(b, sizeof b, fmt, v.get<double>());
+    return std::string(b);
+  };
+  {
+    std::ofstream md = open("table.md");
+    md << "Budget: " << result["budget"] << " evaluations per run; seeds: " << result["seeds"].size()
+       << "; problem: `" << result["problem"].dump() << "`.\n\n"
+       << "| algorithm | median | IQR | min | max | success rate | median evals to target | p vs DA | failed runs |\n"
+       << "|---|---|---|---|---|---|---|---|---|\n";
+    for (const auto& r : result["algorithms"])
+      md << "| " << r["algorithm"].get<std::string>() << " | " << cell(r["median"]) << " | " << cell(r["iqr"]) << " | "
+         << cell(r["min"]) << " | " << cell(r["max"]) << " | " << cell(r["success_rate"], "%.2f") << " | "
+         << cell(r["median_evaluations_to_target"], "%.0f") << " | " << cell(r["p_value_vs_da"], "%.3g") << " | "
+         << r["failures"].size() << " |\n";
+  }
+  {
+    std::ofstream csv = open("table.csv");
+    csv << "algorithm,median,iqr,min,max,success_rate,median_evaluations_to_target,p_value_vs_da,failed_runs\n";
+    auto raw = [](const json& v) { return v.is_null() ? std::string() : v.dump(); };
+    for (const auto& r : result["algorithms"])
+      csv << r["algorithm"].get<std::string>() << ',' << raw(r["median"]) << ',' << raw(r["iqr"]) << ',' << raw(r["min"])
+          << ',' << raw(r["max"]) << ',' << raw(r["success_rate"]) << ',' << raw(r["median_evaluations_to_target"]) << ','
+          << raw(r["p_value_vs_da"]) << ',' << r["failures"].size() << '\n';
+  }
+  {
+    std::ofstream csv = open("curves.csv");
+    csv << "algorithm,seed,evaluations,best_cost\n";
+    for (const auto& r : runs)
+      for (const auto& p : r.summary.convergence)
+        csv << r.algorithm << ',' << r.seed << ',' << p.evaluations << ',' << std::setprecision(17) << p.best_cost << '\n';
+  }
+  // Median and IQR over seeds of each run's best-so-far, on a common grid of evaluation counts.
+  const double budget = result["budget"].get<double>();
+  const int points = 200;
+  bool positive = true;
+  for (const auto& r : runs)
+    for (const auto& p : r.summary.convergence) positive = positive && p.best_cost > 0;
+  std::vector<PlotSeries> series;
+  for (const auto& row : result["algorithms"]) {
+    const std::string algorithm = row["algorithm"];
+    PlotSeries s;
+    s.label = algorithm;
+    for (int g = 1; g <= points; ++g) {
+      const double e = budget * g / points;
+      std::vector<double> at;
+      for (const auto& r : runs) {
+        if (r.algorithm != algorithm || !r.ok) continue;
+        double best = NAN;
+        for (const auto& p : r.summary.convergence)
+          if (p.evaluations <= e) best = p.best_cost;
+        if (std::isfinite(best)) at.push_back(best);
+      }
+      s.x.push_back(e);
+      if (at.empty()) {
+        s.y.push_back(NAN), s.lo.push_back(NAN), s.hi.push_back(NAN);
+      } else {
+        s.y.push_back(opt::quantile(at, 0.5)), s.lo.push_back(opt::quantile(at, 0.25)), s.hi.push_back(opt::quantile(at, 0.75));
+      }
+    }
+    series.push_back(std::move(s));
+  }
+  std::ofstream svg = open("convergence.svg");
+  svg << svg_line_plot(series, "median best cost over " + std::to_string(result["seeds"].size()) + " seeds (band: IQR)",
+                       "evaluations", positive ? "best cost (log)" : "best cost", positive);
+}
+
+}  // namespace cdpr

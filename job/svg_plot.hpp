@@ -1,0 +1,18 @@
+#pragma once
+// A minimal SVG line plot with shaded bands (no third-party plotting library in Debian's C++ world
+// that fits; this is ~100 lines). Used by `compare --out`.
+#include <string>
+#include <vector>
+
+namespace cdpr {
+
+struct PlotSeries {
+  std::string label;
+  std::vector<double> x, y, lo, hi;  // lo/hi: band (may be empty); NaN points are skipped
+};
+
+/// log_y: a logarithmic y axis (every plotted value must be > 0).
+std::string svg_line_plot(const std::vector<PlotSeries>& series, const std::string& title, const std::string& xlabel,
+                          const std::string& ylabel, bool log_y);
+
+}  // namespace cdpr

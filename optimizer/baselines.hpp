@@ -1,0 +1,21 @@
+#pragma once
+// The baselines' runners (optimizer/nlopt_baselines.cpp, optimizer/pagmo_baselines.cpp).
+#include "optimizer/algorithms.hpp"
+
+namespace cdpr::opt {
+
+bool is_nlopt_algorithm(const std::string& name);
+
+/// NLopt, one point at a time through a Tracker; seeded with nlopt_srand. The objective callback
+/// catches everything (no exception crosses NLopt's C boundary) and forces a stop; the best point the
+/// tracker saw is kept whatever NLopt returns (forced_stop, roundoff_limited, …).
+Summary run_nlopt(const Problem& problem, BatchEvaluator& evaluator, const AlgorithmOptions& options,
+                  const RunControl& control);
+
+/// pagmo2: population P = DA's population (at most the budget), generations from the budget (each
+/// algorithm's evaluations per generation: P; abc 2P), the initial population and pso's swarm evaluated
+/// as batches through our parallel evaluator (pagmo's member_bfe), the others one point at a time.
+Summary run_pagmo(const Problem& problem, BatchEvaluator& evaluator, const AlgorithmOptions& options,
+                  const RunControl& control);
+
+}  // namespace cdpr::opt

@@ -1,0 +1,87 @@
+#include "optimizer/algorithms.hpp"
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+
+#include "optimizer/test_functions.hpp"
+
+namespace cdpr::opt {
+namespace {
+
+// Counts every evaluation and every point outside the bounds, whatever the library says.
+class Audited : public Problem {
+ public:
+  Audited() : inner_(TestFunction::rastrigin, 4, std::vector<double>(4, 1.5), -5.12, 5.12) {}
+  int dimension() const override { return 4; }
+  std::vector<double> lower_bounds() const override { return inner_.lower_bounds(); }
+  std::vector<double> upper_bounds() const override { return inner_.upper_bounds(); }
+  double evaluate_term(std::span<const double> x, int t) const override {
+    ++calls;
+    for (int d = 0; d < 4; ++d)
+      if (x[d] < -5.12 || x[d] > 5.12) ++outside;
+    return inner_.evaluate_term(x, t);
+  }
+  mutable std::atomic<long long> calls{0}, outside{0};
+
+ private:
+  FunctionProblem inner_;
+};
+
+AlgorithmOptions options(const std::string& name, std::uint64_t seed = 3) {
+  AlgorithmOptions o;
+  o.algorithm = name;
+  o.dragonfly.population = 12;
+  o.dragonfly.iterations = 25;  // budget 300
+  o.dragonfly.seed = seed;
+  return o;
+}
+
+TEST(Algorithms, EveryAlgorithmRespectsBoundsAndBudget) {
+  for (const std::string& name : algorithm_names()) {
+    Audited p;
+    BatchEvaluator eval(2);
+    const Summary s = run_algorithm(p, eval, options(name));
+    EXPECT_EQ(p.outside.load(), 0) << name;
+    EXPECT_LE(p.calls.load(), 300) << name;
+    EXPECT_EQ(s.evaluations, p.calls.load()) << name << ": the summary counts what was evaluated";
+    EXPECT_GT(s.evaluations, 0) << name;
+    ASSERT_FALSE(s.convergence.empty()) << name;
+    EXPECT_EQ(s.convergence.back().evaluations, s.evaluations) << name;
+    for (std::size_t i = 1; i < s.convergence.size(); ++i)
+      EXPECT_LE(s.convergence[i].best_cost, s.convergence[i - 1].best_cost) << name;
+    ASSERT_EQ(s.best_x.size(), 4u) << name;
+    EXPECT_EQ(s.best_cost, FunctionProblem(TestFunction::rastrigin, 4, std::vector<double>(4, 1.5), -5.12, 5.12)
+                               .evaluate_term(s.best_x, 0))
+        << name << ": best_x is the point that scored best_cost";
+  }
+}
+
+TEST(Algorithms, SameSeedSameResultOnAnyThreadCount) {
+  for (const std::string& name : algorithm_names()) {
+    Audited p;
+    BatchEvaluator one(1), two(2);
+    const Summary a = run_algorithm(p, one, options(name, 7));
+    const Summary b = run_algorithm(p, two, options(name, 7));
+    EXPECT_EQ(a.best_cost, b.best_cost) << name;
+    EXPECT_EQ(a.best_x, b.best_x) << name;
+    EXPECT_EQ(a.evaluations, b.evaluations) << name;
+    ASSERT_EQ(a.convergence.size(), b.convergence.size()) << name;
+    for (std::size_t i = 0; i < a.convergence.size(); ++i)
+      EXPECT_EQ(a.convergence[i].best_cost, b.convergence[i].best_cost) << name;
+  }
+}
+
+TEST(Algorithms, ExplicitMaxEvaluationsIsTheBudget) {
+  Audited p;
+  BatchEvaluator eval(1);
+  AlgorithmOptions o = options("crs2");
+  o.dragonfly.stop.max_evaluations = 77;
+  const Summary s = run_algorithm(p, eval, o);
+  EXPECT_EQ(s.evaluations, 77);
+  EXPECT_EQ(s.termination, Termination::max_evaluations);
+  EXPECT_THROW(run_algorithm(p, eval, options("simulated_annealing")), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace cdpr::opt
