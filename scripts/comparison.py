@@ -1,0 +1,117 @@
+#!/usr/bin/env python3
+"""Regenerates results/comparison-test-functions.md and results/comparison-paper-scenario.md by
+running `cdpr-tune compare` (jobs in parallel, one thread each).
+
+usage:
+  scripts/comparison.py functions [--seeds 30] [--jobs 2]
+  scripts/comparison.py paper [--population 100 --iterations 250 --seeds 10] [--jobs 2]
+The defaults are the issue's settings; results/ says which were used.
+"""
+import argparse
+import concurrent.futures as cf
+import json
+import os
+import statistics
+import subprocess
+import sys
+
+ALGORITHMS = "da,random,crs2,direct,direct_l,isres,esch,mlsl,sbplx,bobyqa,pso,cmaes,de,sade,abc,gwo"
+BIN = os.environ.get("CDPR_TUNE", "build/cdpr-tune")
+# (name, upper bound, shift): shift = 0.2·ub moves every optimum off the origin (DA's Lévy flight is
+# biased toward 0), except schwefel, whose optimum (420.97 per coordinate) would leave the box.
+FUNCTIONS = [("sphere", 100), ("schwefel_2_22", 10), ("schwefel_1_2", 100), ("schwefel_2_21", 100),
+             ("rosenbrock", 30), ("step", 100), ("quartic", 1.28), ("schwefel", 500), ("rastrigin", 5.12),
+             ("ackley", 32), ("griewank", 600), ("penalized_1", 50), ("penalized_2", 50)]
+# The DA paper's Table 1 (dragonfly.md): mean (std) of DA, 10-D, 30 agents × 500 iterations, 30 runs.
+PAPER = {"sphere": (2.85e-18, 7.16e-18), "rosenbrock": (7.60, 6.79), "rastrigin": (16.0, 9.48),
+         "ackley": (0.231, 0.487), "griewank": (0.193, 0.0735)}
+
+
+def compare(doc, seeds, out_dir=None):
+    cmd = [BIN, "compare", "-", "--algorithms", ALGORITHMS, "--seeds", str(seeds)]
+    if out_dir:
+        cmd += ["--out", out_dir]
+    p = subprocess.run(cmd, input=json.dumps(doc), capture_output=True, text=True, check=True)
+    return json.loads(p.stdout)
+
+
+def fmt(v):
+    return "—" if v is None else f"{v:.3g}"
+
+
+def functions(args):
+    docs = []
+    for name, ub in FUNCTIONS:
+        shift = 0.0 if name == "schwefel" else 0.2 * ub
+        docs.append((name, shift, {"problem": {"type": "function", "name": name, "dim": 10, "shift": shift},
+                                   "optimizer": {"population": 30, "iterations": 500, "seed": 1, "threads": 1}}))
+    with cf.ThreadPoolExecutor(args.jobs) as pool:
+        results = list(pool.map(lambda d: compare(d[2], args.seeds), docs))
+    algos = ALGORITHMS.split(",")
+    print(f"Command: `python3 scripts/comparison.py functions --seeds {args.seeds} --jobs {args.jobs}`.\n")
+    print("### Median final cost over the seeds (budget 15 000 evaluations)\n")
+    print("| function | shift | " + " | ".join(algos) + " |")
+    print("|---|---|" + "---|" * len(algos))
+    for (name, shift, _), res in zip(docs, results):
+        rows = {r["algorithm"]: r for r in res["algorithms"]}
+        best = min(rows[a]["median"] for a in algos if rows[a]["median"] is not None)
+        cells = [("**" + fmt(rows[a]["median"]) + "**") if rows[a]["median"] == best else fmt(rows[a]["median"]) for a in algos]
+        print(f"| {name} | {shift:g} | " + " | ".join(cells) + " |")
+    print("\n### Two-sided Mann–Whitney p-value of each baseline against DA (final costs)\n")
+    print("| function | " + " | ".join(algos[1:]) + " |")
+    print("|---|" + "---|" * (len(algos) - 1))
+    for (name, _, _), res in zip(docs, results):
+        rows = {r["algorithm"]: r for r in res["algorithms"]}
+        print(f"| {name} | " + " | ".join(fmt(rows[a]["p_value_vs_da"]) for a in algos[1:]) + " |")
+    print("\n### Our DA beside the DA paper's Table 1 (mean (std) over the seeds)\n")
+    print("| function | paper: mean (std) | ours: mean (std) | ours: median | failed runs |")
+    print("|---|---|---|---|---|")
+    for (name, _, _), res in zip(docs, results):
+        da = next(r for r in res["algorithms"] if r["algorithm"] == "da")
+        costs = [c for c in da["final_costs"] if c is not None]
+        paper = PAPER.get(name)
+        paper_cell = f"{paper[0]:.3g} ({paper[1]:.3g})" if paper else "—"
+        print(f"| {name} | {paper_cell} | {statistics.mean(costs):.3g} ({statistics.stdev(costs):.3g}) | "
+              f"{da['median']:.3g} | {len(da['failures'])} |")
+    fails = [(name, r["algorithm"], f) for (name, _, _), res in zip(docs, results) for r in res["algorithms"] for f in r["failures"]]
+    print(f"\nFailed runs in all: {len(fails)}" + "".join(f"\n- {n} / {a} / seed {f['seed']}: {f['reason']}" for n, a, f in fails))
+
+
+def paper(args):
+    opt = {"population": args.population, "iterations": args.iterations, "seed": 1, "threads": 1}
+    jobs = [("scenario-one", "scenario one (cables)", {"optimizer": opt}),
+            ("robust-ensemble", "scenario one + two (cables, mean ITAE)",
+             {"scenarios": [{"name": "nominal"}, {"name": "two", "mass_scale": 1.1, "disturbance": {"type": "sinusoid"}}],
+              "optimizer": opt})]
+    os.makedirs(os.path.join(args.out, "comparison-paper-scenario"), exist_ok=True)
+    def run(job):
+        name, _, doc = job
+        return compare(doc, args.seeds, os.path.join(args.out, "comparison-paper-scenario", name))
+    with cf.ThreadPoolExecutor(args.jobs) as pool:
+        results = list(pool.map(run, jobs))
+    print(f"Command: `python3 scripts/comparison.py paper --population {args.population} --iterations {args.iterations} "
+          f"--seeds {args.seeds} --jobs {args.jobs}` (budget {args.population * args.iterations} evaluations per run).\n")
+    for (name, label, _), res in zip(jobs, results):
+        print(f"### {label}\n")
+        print(f"Plot: [comparison-paper-scenario/{name}/convergence.svg](comparison-paper-scenario/{name}/convergence.svg); "
+              f"table, per-seed curves: `comparison-paper-scenario/{name}/`.\n")
+        print("| algorithm | median ITAE | IQR | min | max | p vs DA | median wall [s] | failed runs |")
+        print("|---|---|---|---|---|---|---|---|")
+        for r in sorted(res["algorithms"], key=lambda r: (r["median"] is None, r["median"] or 0)):
+            walls = [w for w in r["wall_s"] if w is not None]
+            print(f"| {r['algorithm']} | {fmt(r['median'])} | {fmt(r['iqr'])} | {fmt(r['min'])} | {fmt(r['max'])} | "
+                  f"{fmt(r['p_value_vs_da'])} | {statistics.median(walls) if walls else float('nan'):.1f} | {len(r['failures'])} |")
+        print()
+
+
+ap = argparse.ArgumentParser()
+ap.add_argument("what", choices=["functions", "paper"])
+ap.add_argument("--seeds", type=int)
+ap.add_argument("--population", type=int, default=100)
+ap.add_argument("--iterations", type=int, default=250)
+ap.add_argument("--jobs", type=int, default=2)
+ap.add_argument("--out", default="results")
+a = ap.parse_args()
+if a.seeds is None:
+    a.seeds = 30 if a.what == "functions" else 10
+functions(a) if a.what == "functions" else paper(a)
