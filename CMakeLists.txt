@@ -14,6 +14,9 @@ option(CDPR_BUILD_BENCHMARKS "Build the Google Benchmark suite" ON)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(OpenMP REQUIRED)
+find_package(SQLite3 REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 find_package(NLopt REQUIRED)
 find_package(Pagmo REQUIRED)
 # Debian ships NLopt's C and C++ packages with one config name; either target carries the C API we use.
@@ -49,11 +52,15 @@ target_link_libraries(cdpr_optimizer PUBLIC OpenMP::OpenMP_CXX PRIVATE ${CDPR_NL
 # The job document, the adapter that binds it to an optimizer problem, and the JSON/CSV renderings,
 # shared by the CLI and the service.
 add_library(cdpr_job job/json_reader.cpp job/job_document.cpp job/tuning_problem.cpp job/report.cpp job/optimize.cpp
-  job/compare.cpp job/svg_plot.cpp)
+  job/compare.cpp job/svg_plot.cpp job/checkpoint.cpp)
 target_link_libraries(cdpr_job PUBLIC cdpr_model cdpr_optimizer nlohmann_json::nlohmann_json)
 
+# The HTTP job service: cpp-httplib + the SQLite job store.
+add_library(cdpr_server server/job_store.cpp server/service.cpp server/openapi.cpp)
+target_link_libraries(cdpr_server PUBLIC cdpr_job SQLite::SQLite3 PkgConfig::HTTPLIB)
+
 add_executable(cdpr-tune cli/main.cpp)
-target_link_libraries(cdpr-tune PRIVATE cdpr_job)
+target_link_libraries(cdpr-tune PRIVATE cdpr_job cdpr_server)
 
 if(CDPR_BUILD_TESTS)
   enable_testing()

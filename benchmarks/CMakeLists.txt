@@ -8,3 +8,6 @@ add_custom_target(run-benchmarks
   COMMAND cdpr_benchmarks --benchmark_counters_tabular=true --benchmark_repetitions=3 --benchmark_report_aggregates_only=true
   DEPENDS cdpr_benchmarks
   USES_TERMINAL)
+
+add_executable(cdpr_status_latency status_latency.cpp)
+target_link_libraries(cdpr_status_latency PRIVATE cdpr_server)

@@ -10,7 +10,12 @@
 
 #include <cstdio>
 
+#include <csignal>
+#include <memory>
+#include <thread>
+
 #include "job/compare.hpp"
+#include "server/service.hpp"
 #include "job/optimize.hpp"
 #include "job/report.hpp"
 
@@ -21,7 +26,10 @@ constexpr const char* kUsage =
     "  simulate [FILE|-] [--series out.csv]   closed-loop rollouts of the document's gains\n"
     "  optimize [FILE|-] [--curve out.csv]    tune the gains (or minimise the test function)\n"
     "  compare FILE --algorithms a,b,... --seeds K [--out DIR]\n"
-    "                                         every algorithm x seed on one budget, with statistics\n";
+    "                                         every algorithm x seed on one budget, with statistics\n"
+    "  serve [--listen HOST:PORT] [--data-dir DIR] [--workers N] [--token-file F]\n"
+    "        [--max-body BYTES] [--max-queue N] [--max-evaluations N] [--max-steps N] [--http-threads N]\n"
+    "                                         the HTTP job service (defaults: 127.0.0.1:8080, ./var, 1)\n";
 
 struct UsageError : std::runtime_error {
   using std::runtime_error::runtime_error;
@@ -115,6 +123,65 @@ int compare(const std::vector<std::string>& args) {
   return 0;
 }
 
+cdpr::server::Service* g_service = nullptr;
+
+int serve(const std::vector<std::string>& args) {
+  cdpr::server::ServiceOptions o;
+  auto number = [](const std::string& flag, const std::string& v) {
+    std::size_t used = 0;
+    long long x = -1;
+    try {
+      x = std::stoll(v, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used != v.size() || x < 0) throw UsageError("serve: " + flag + " expects a whole number, found " + v);
+    return x;
+  };
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    if (i + 1 >= args.size()) throw UsageError("serve: " + a + " needs a value");
+    const std::string v = args[++i];
+    if (a == "--listen") {
+      const auto colon = v.rfind(':');
+      if (colon == std::string::npos) throw UsageError("serve: --listen expects HOST:PORT, found " + v);
+      o.host = v.substr(0, colon);
+      o.port = static_cast<int>(number(a, v.substr(colon + 1)));
+    } else if (a == "--data-dir") o.data_dir = v;
+    else if (a == "--workers") o.workers = static_cast<int>(number(a, v));
+    else if (a == "--token-file") {
+      std::ifstream t(v);
+      if (!t) throw UsageError("serve: cannot read --token-file " + v);
+      std::getline(t, o.token);
+      while (!o.token.empty() && std::isspace(static_cast<unsigned char>(o.token.back()))) o.token.pop_back();
+      if (o.token.empty()) throw UsageError("serve: --token-file " + v + " is empty");
+    } else if (a == "--max-body") o.max_body = static_cast<std::size_t>(number(a, v));
+    else if (a == "--max-queue") o.max_queue = static_cast<int>(number(a, v));
+    else if (a == "--max-evaluations") o.max_evaluations = number(a, v);
+    else if (a == "--max-steps") o.max_steps = number(a, v);
+    else if (a == "--http-threads") o.http_threads = static_cast<int>(number(a, v));
+    else throw UsageError("serve: unexpected argument " + a);
+  }
+  std::unique_ptr<cdpr::server::Service> service;
+  try {
+    service = std::make_unique<cdpr::server::Service>(o);
+  } catch (const cdpr::server::StoreError& e) {
+    std::cerr << "cdpr-tune: " << e.what() << '\n';
+    return 1;
+  }
+  const int port = service->bind();
+  if (port < 0) {
+    std::cerr << "cdpr-tune: cannot listen on " << o.host << ":" << o.port << '\n';
+    return 1;
+  }
+  std::cout << "cdpr-tune serving on http://" << o.host << ":" << port << " (data in " << o.data_dir << ")" << std::endl;
+  g_service = service.get();
+  std::signal(SIGINT, [](int) { if (g_service) std::thread([] { g_service->stop(); }).detach(); });
+  std::signal(SIGTERM, [](int) { if (g_service) std::thread([] { g_service->stop(); }).detach(); });
+  service->run();
+  return 0;
+}
+
 int simulate(const std::vector<std::string>& args) {
   std::string series_path;
   const std::string file = parse_args("simulate", args, "--series", series_path);
@@ -144,6 +211,7 @@ int main(int argc, char** argv) {
     if (command == "simulate") return simulate(args);
     if (command == "optimize") return optimize(args);
     if (command == "compare") return compare(args);
+    if (command == "serve") return serve(args);
     throw UsageError("unknown command " + command);
   } catch (const cdpr::JobError& e) {
     std::cerr << "cdpr-tune: " << e.what() << '\n';

@@ -8,7 +8,9 @@ packages=(
   libomp-dev             # OpenMP runtime headers (g++ ships libgomp; this keeps clang builds working too)
   libnlopt-cxx-dev       # NLopt baselines (crs2, direct, isres, esch, mlsl, sbplx, bobyqa)
   libpagmo-dev           # pagmo2 baselines (pso, cmaes, de, sade, abc, gwo)
-  libcpp-httplib-dev     # HTTP service (issue 5)
+  libcpp-httplib-dev     # HTTP service
+  libsqlite3-dev         # the service's embedded job store
+  curl                   # the README's example requests
   nlohmann-json3-dev     # the job document and every JSON output
   libgtest-dev           # unit tests
   libbenchmark-dev       # benchmarks/

@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
-# Installs the dependencies, builds (Release) and runs the main job: the paper's setup, simulated.
+# Installs the dependencies, builds (Release) and starts the main job: the HTTP job service on
+# 127.0.0.1:8080 with its store in ./var (Ctrl-C stops it; jobs survive and resume on the next start).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build build -j "$(nproc)" --target cdpr-tune >/dev/null
-echo '{}' | build/cdpr-tune simulate -
+exec build/cdpr-tune serve --listen "${CDPR_LISTEN:-127.0.0.1:8080}" --data-dir "${CDPR_DATA_DIR:-./var}" "$@"

@@ -1,0 +1,291 @@
+#include "server/job_store.hpp"
+
+#include <filesystem>
+
+namespace cdpr::server {
+
+using nlohmann::json;
+
+namespace {
+
+constexpr int kSchemaVersion = 1;
+
+// A prepared statement that finalises itself; bind/step/column helpers.
+class Statement {
+ public:
+  Statement(sqlite3* db, const char* sql) : db_(db) {
+    if (sqlite3_prepare_v2(db, sql, -1, &s_, nullptr) != SQLITE_OK) throw StoreError(std::string("SQL: ") + sqlite3_errmsg(db));
+  }
+  ~Statement() { sqlite3_finalize(s_); }
+  Statement& bind(int i, const std::string& v) {
+    sqlite3_bind_text(s_, i, v.c_str(), static_cast<int>(v.size()), SQLITE_TRANSIENT);
+    return *this;
+  }
+  Statement& bind(int i, long long v) {
+    sqlite3_bind_int64(s_, i, v);
+    return *this;
+  }
+  Statement& bind(int i, double v) {
+    sqlite3_bind_double(s_, i, v);
+    return *this;
+  }
+  Statement& null(int i) {
+    sqlite3_bind_null(s_, i);
+    return *this;
+  }
+  bool step() {
+    const int rc = sqlite3_step(s_);
+    if (rc == SQLITE_ROW) return true;
+    if (rc == SQLITE_DONE) return false;
+    throw StoreError(std::string("SQL: ") + sqlite3_errmsg(db_));
+  }
+  std::string text(int c) const {
+    const auto* t = sqlite3_column_text(s_, c);
+    return t ? reinterpret_cast<const char*>(t) : "";
+  }
+  long long integer(int c) const { return sqlite3_column_int64(s_, c); }
+  double real(int c) const { return sqlite3_column_double(s_, c); }
+  bool is_null(int c) const { return sqlite3_column_type(s_, c) == SQLITE_NULL; }
+
+ private:
+  sqlite3* db_;
+  sqlite3_stmt* s_ = nullptr;
+};
+
+json parse_or_null(const std::string& s) { return s.empty() ? json(nullptr) : json::parse(s); }
+
+constexpr const char* kColumns =
+    "seq, id, kind, status, created_at, started_at, finished_at, note, error, request, progress, result";
+
+JobRecord read(Statement& st) {
+  JobRecord r;
+  r.seq = st.integer(0);
+  r.id = st.text(1), r.kind = st.text(2), r.status = st.text(3), r.created_at = st.text(4);
+  r.started_at = st.text(5), r.finished_at = st.text(6), r.note = st.text(7), r.error = st.text(8);
+  r.request = parse_or_null(st.text(9));
+  r.progress = parse_or_null(st.text(10));
+  r.result = parse_or_null(st.text(11));
+  return r;
+}
+
+}  // namespace
+
+JobStore::JobStore(const std::string& data_dir) {
+  std::error_code ec;
+  std::filesystem::create_directories(data_dir, ec);
+  path_ = (std::filesystem::path(data_dir) / "jobs.db").string();
+  if (sqlite3_open_v2(path_.c_str(), &db_, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_FULLMUTEX, nullptr) !=
+      SQLITE_OK)
+    throw StoreError("cannot open the job store " + path_ + ": " + (db_ ? sqlite3_errmsg(db_) : "out of memory"));
+  sqlite3_busy_timeout(db_, 5000);
+  try {
+    {
+      Statement check(db_, "PRAGMA quick_check");
+      if (!check.step() || check.text(0) != "ok") throw StoreError("integrity check failed: " + check.text(0));
+    }
+    exec("PRAGMA journal_mode=WAL");
+    exec("PRAGMA synchronous=NORMAL");  // WAL + NORMAL: durable across a crash of the process
+    exec("CREATE TABLE IF NOT EXISTS meta(key TEXT PRIMARY KEY, value TEXT NOT NULL)");
+    {
+      Statement v(db_, "SELECT value FROM meta WHERE key = 'schema'");
+      if (v.step()) {
+        if (v.text(0) != std::to_string(kSchemaVersion))
+          throw StoreError("schema version " + v.text(0) + ", this build reads version " + std::to_string(kSchemaVersion));
+      } else {
+        Statement t(db_, "SELECT count(*) FROM sqlite_master WHERE type = 'table' AND name <> 'meta'");
+        if (t.step() && t.integer(0) > 0) throw StoreError("not a cdpr-tune job store (tables without a schema version)");
+      }
+    }
+    exec("CREATE TABLE IF NOT EXISTS jobs(seq INTEGER PRIMARY KEY AUTOINCREMENT, id TEXT UNIQUE NOT NULL, "
+         "kind TEXT NOT NULL, status TEXT NOT NULL, created_at TEXT NOT NULL, started_at TEXT, finished_at TEXT, "
+         "note TEXT, error TEXT, request TEXT NOT NULL, idempotency_key TEXT UNIQUE, request_hash TEXT, "
+         "progress TEXT, checkpoint TEXT, result TEXT)");
+    exec("CREATE TABLE IF NOT EXISTS convergence(job_id TEXT NOT NULL, iteration INTEGER NOT NULL, "
+         "evaluations INTEGER NOT NULL, best_cost REAL NOT NULL, elapsed_s REAL NOT NULL, PRIMARY KEY(job_id, iteration))");
+    exec("CREATE INDEX IF NOT EXISTS jobs_status ON jobs(status, seq)");
+    exec(("INSERT OR IGNORE INTO meta(key, value) VALUES('schema', '" + std::to_string(kSchemaVersion) + "')").c_str());
+  } catch (const StoreError& e) {
+    const std::string message = e.what();
+    sqlite3_close(db_);
+    db_ = nullptr;
+    throw StoreError("the job store " + path_ + " is unusable: " + message);
+  }
+}
+
+JobStore::~JobStore() {
+  if (db_) sqlite3_close(db_);
+}
+
+void JobStore::exec(const char* sql) {
+  char* err = nullptr;
+  if (sqlite3_exec(db_, sql, nullptr, nullptr, &err) != SQLITE_OK) {
+    const std::string message = err ? err : sqlite3_errmsg(db_);
+    sqlite3_free(err);
+    throw StoreError(message);
+  }
+}
+
+std::optional<JobRecord> JobStore::find_by_idempotency_key(const std::string& key, std::string* hash) {
+  std::lock_guard lock(mutex_);
+  Statement st(db_, (std::string("SELECT ") + kColumns + ", request_hash FROM jobs WHERE idempotency_key = ?").c_str());
+  st.bind(1, key);
+  if (!st.step()) return std::nullopt;
+  if (hash) *hash = st.text(12);
+  return read(st);
+}
+
+JobRecord JobStore::insert(const std::string& id, const std::string& kind, const json& request, const std::string& key,
+                           const std::string& hash, const std::string& now) {
+  {
+    std::lock_guard lock(mutex_);
+    Statement st(db_, "INSERT INTO jobs(id, kind, status, created_at, request, idempotency_key, request_hash) "
+                      "VALUES(?, ?, 'queued', ?, ?, ?, ?)");
+    st.bind(1, id).bind(2, kind).bind(3, now).bind(4, request.dump());
+    if (key.empty()) st.null(5); else st.bind(5, key);
+    st.bind(6, hash);
+    st.step();
+  }
+  return *get(id);
+}
+
+std::optional<JobRecord> JobStore::get(const std::string& id) {
+  std::lock_guard lock(mutex_);
+  Statement st(db_, (std::string("SELECT ") + kColumns + " FROM jobs WHERE id = ?").c_str());
+  st.bind(1, id);
+  if (!st.step()) return std::nullopt;
+  return read(st);
+}
+
+std::vector<JobRecord> JobStore::list(const std::string& status, long long before, int limit) {
+  std::lock_guard lock(mutex_);
+  Statement st(db_, (std::string("SELECT ") + kColumns +
+                     " FROM jobs WHERE (? = '' OR status = ?) AND (? = 0 OR seq < ?) ORDER BY seq DESC LIMIT ?")
+                        .c_str());
+  st.bind(1, status).bind(2, status).bind(3, before).bind(4, before).bind(5, static_cast<long long>(limit));
+  std::vector<JobRecord> out;
+  while (st.step()) out.push_back(read(st));
+  return out;
+}
+
+void JobStore::mark_running(const std::string& id, const std::string& now, const json& progress) {
+  std::lock_guard lock(mutex_);
+  Statement st(db_, "UPDATE jobs SET status = 'running', started_at = coalesce(started_at, ?), progress = ? WHERE id = ?");
+  st.bind(1, now).bind(2, progress.dump()).bind(3, id);
+  st.step();
+}
+
+void JobStore::save_iteration(const std::string& id, const opt::ConvergencePoint& p, const json& progress,
+                              const json& checkpoint) {
+  const std::string progress_text = progress.dump();  // serialise outside the lock: readers wait less
+  const std::string checkpoint_text = checkpoint.is_null() ? std::string() : checkpoint.dump();
+  std::lock_guard lock(mutex_);
+  exec("BEGIN IMMEDIATE");
+  try {
+    Statement c(db_, "INSERT OR REPLACE INTO convergence(job_id, iteration, evaluations, best_cost, elapsed_s) "
+                     "VALUES(?, ?, ?, ?, ?)");
+    c.bind(1, id).bind(2, static_cast<long long>(p.iteration)).bind(3, p.evaluations).bind(4, p.best_cost).bind(5, p.elapsed_s);
+    c.step();
+    Statement u(db_, checkpoint.is_null() ? "UPDATE jobs SET progress = ? WHERE id = ?"
+                                          : "UPDATE jobs SET progress = ?, checkpoint = ? WHERE id = ?");
+    u.bind(1, progress_text);
+    if (checkpoint.is_null()) u.bind(2, id);
+    else u.bind(2, checkpoint_text).bind(3, id);
+    u.step();
+    exec("COMMIT");
+  } catch (...) {
+    exec("ROLLBACK");
+    throw;
+  }
+}
+
+void JobStore::save_progress(const std::string& id, const json& progress) {
+  std::lock_guard lock(mutex_);
+  Statement st(db_, "UPDATE jobs SET progress = ? WHERE id = ?");
+  st.bind(1, progress.dump()).bind(2, id);
+  st.step();
+}
+
+void JobStore::finish(const std::string& id, const std::string& status, const json& result, const std::string& error,
+                      const std::string& now) {
+  std::lock_guard lock(mutex_);
+  Statement st(db_, "UPDATE jobs SET status = ?, result = ?, error = ?, finished_at = ?, checkpoint = NULL WHERE id = ?");
+  st.bind(1, status);
+  if (result.is_null()) st.null(2); else st.bind(2, result.dump());
+  if (error.empty()) st.null(3); else st.bind(3, error);
+  st.bind(4, now).bind(5, id);
+  st.step();
+}
+
+void JobStore::restart(const std::string& id, const std::string& note) {
+  std::lock_guard lock(mutex_);
+  exec("BEGIN IMMEDIATE");
+  try {
+    Statement d(db_, "DELETE FROM convergence WHERE job_id = ?");
+    d.bind(1, id);
+    d.step();
+    Statement u(db_, "UPDATE jobs SET status = 'queued', checkpoint = NULL, progress = NULL, note = ? WHERE id = ?");
+    u.bind(1, note).bind(2, id);
+    u.step();
+    exec("COMMIT");
+  } catch (...) {
+    exec("ROLLBACK");
+    throw;
+  }
+}
+
+void JobStore::requeue(const std::string& id) {
+  std::lock_guard lock(mutex_);
+  Statement u(db_, "UPDATE jobs SET status = 'queued' WHERE id = ?");
+  u.bind(1, id);
+  u.step();
+}
+
+bool JobStore::remove(const std::string& id) {
+  std::lock_guard lock(mutex_);
+  exec("BEGIN IMMEDIATE");
+  Statement d(db_, "DELETE FROM convergence WHERE job_id = ?");
+  d.bind(1, id);
+  d.step();
+  Statement j(db_, "DELETE FROM jobs WHERE id = ? AND status IN ('succeeded', 'failed', 'cancelled')");
+  j.bind(1, id);
+  j.step();
+  const bool removed = sqlite3_changes(db_) > 0;
+  exec(removed ? "COMMIT" : "ROLLBACK");
+  return removed;
+}
+
+std::vector<opt::ConvergencePoint> JobStore::convergence(const std::string& id, int after) {
+  std::lock_guard lock(mutex_);
+  Statement st(db_, "SELECT iteration, evaluations, best_cost, elapsed_s FROM convergence WHERE job_id = ? AND iteration > ? "
+                    "ORDER BY iteration");
+  st.bind(1, id).bind(2, static_cast<long long>(after));
+  std::vector<opt::ConvergencePoint> out;
+  while (st.step()) out.push_back({static_cast<int>(st.integer(0)), st.integer(1), st.real(2), st.real(3)});
+  return out;
+}
+
+std::optional<json> JobStore::checkpoint(const std::string& id) {
+  std::lock_guard lock(mutex_);
+  Statement st(db_, "SELECT checkpoint FROM jobs WHERE id = ?");
+  st.bind(1, id);
+  if (!st.step() || st.is_null(0)) return std::nullopt;
+  return json::parse(st.text(0));
+}
+
+std::vector<JobRecord> JobStore::unfinished() {
+  std::lock_guard lock(mutex_);
+  Statement st(db_, (std::string("SELECT ") + kColumns + " FROM jobs WHERE status IN ('queued', 'running') ORDER BY seq").c_str());
+  std::vector<JobRecord> out;
+  while (st.step()) out.push_back(read(st));
+  return out;
+}
+
+std::map<std::string, long long> JobStore::count_by_status() {
+  std::lock_guard lock(mutex_);
+  std::map<std::string, long long> out = {{"queued", 0}, {"running", 0}, {"succeeded", 0}, {"failed", 0}, {"cancelled", 0}};
+  Statement st(db_, "SELECT status, count(*) FROM jobs GROUP BY status");
+  while (st.step()) out[st.text(0)] = st.integer(1);
+  return out;
+}
+
+}  // namespace cdpr::server

@@ -1,0 +1,69 @@
+#pragma once
+// The service's persistent store: SQLite in WAL mode in the data directory. Jobs, their documents,
+// status, progress, convergence points, DA checkpoints and results. A checkpoint and its convergence
+// point are written in one transaction, so after a crash (even kill -9) the store holds a consistent
+// last iteration to resume from.
+#include <sqlite3.h>
+
+#include <map>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "optimizer/run.hpp"
+
+namespace cdpr::server {
+
+/// The store cannot be opened or is not ours/corrupt: a start-up error, never silently replaced.
+struct StoreError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+struct JobRecord {
+  long long seq = 0;
+  std::string id, kind, status, created_at, started_at, finished_at, note, error;
+  nlohmann::json request, progress, result;
+};
+
+class JobStore {
+ public:
+  /// Opens (or creates) `data_dir/jobs.db`. Throws StoreError naming the file and the reason.
+  explicit JobStore(const std::string& data_dir);
+  ~JobStore();
+  JobStore(const JobStore&) = delete;
+  JobStore& operator=(const JobStore&) = delete;
+
+  std::optional<JobRecord> find_by_idempotency_key(const std::string& key, std::string* request_hash);
+  JobRecord insert(const std::string& id, const std::string& kind, const nlohmann::json& request,
+                   const std::string& idempotency_key, const std::string& request_hash, const std::string& now);
+  std::optional<JobRecord> get(const std::string& id);
+  /// Newest first; seq < before (0: from the newest); at most `limit`.
+  std::vector<JobRecord> list(const std::string& status, long long before, int limit);
+  void mark_running(const std::string& id, const std::string& now, const nlohmann::json& progress);
+  /// One transaction: the convergence point, the progress and (if not null) the checkpoint.
+  void save_iteration(const std::string& id, const opt::ConvergencePoint& point, const nlohmann::json& progress,
+                      const nlohmann::json& checkpoint);
+  void save_progress(const std::string& id, const nlohmann::json& progress);
+  void finish(const std::string& id, const std::string& status, const nlohmann::json& result, const std::string& error,
+              const std::string& now);
+  /// Forgets convergence and checkpoint and re-queues (a job that must start again), with a note.
+  void restart(const std::string& id, const std::string& note);
+  void requeue(const std::string& id);
+  bool remove(const std::string& id);
+  std::vector<opt::ConvergencePoint> convergence(const std::string& id, int after_iteration);
+  std::optional<nlohmann::json> checkpoint(const std::string& id);
+  /// Queued and running jobs, oldest first (what a restarted service must pick up).
+  std::vector<JobRecord> unfinished();
+  std::map<std::string, long long> count_by_status();
+
+ private:
+  void exec(const char* sql);
+  sqlite3* db_ = nullptr;
+  std::string path_;
+  std::mutex mutex_;
+};
+
+}  // namespace cdpr::server

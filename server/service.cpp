@@ -1,0 +1,571 @@
+#include "server/service.hpp"
+
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <ctime>
+#include <random>
+#include <regex>
+#include <sstream>
+
+#include "job/checkpoint.hpp"
+#include "job/compare.hpp"
+#include "job/optimize.hpp"
+#include "job/report.hpp"
+#include "optimizer/algorithms.hpp"
+#include "optimizer/tracker.hpp"
+
+// Last: httplib.h pulls in <resolv.h>, whose `_res` macro would break Eigen headers included after it.
+#include <httplib.h>
+
+namespace cdpr::server {
+
+using nlohmann::json;
+
+namespace {
+
+std::string now_utc() {
+  const auto t = std::chrono::system_clock::now();
+  const std::time_t s = std::chrono::system_clock::to_time_t(t);
+  const auto ms = std::chrono::duration_cast<std::chrono::milliseconds>(t.time_since_epoch()).count() % 1000;
+  std::tm tm{};
+  gmtime_r(&s, &tm);
+  char b[96];
+  std::snprintf(b, sizeof b, "%04d-%02d-%02dT%02d:%02d:%02d.%03dZ", tm.tm_year + 1900, tm.tm_mon + 1, tm.tm_mday, tm.tm_hour,
+                tm.tm_min, tm.tm_sec, static_cast<int>(ms));
+  return b;
+}
+
+std::string new_id() {
+  static std::mutex m;
+  static std::mt19937_64 rng(std::random_device{}());
+  std::lock_guard lock(m);
+  char b[20];
+  std::snprintf(b, sizeof b, "%016llx", static_cast<unsigned long long>(rng()));
+  return b;
+}
+
+std::string fnv1a(const std::string& s) {
+  std::uint64_t h = 1469598103934665603ULL;
+  for (unsigned char c : s) h = (h ^ c) * 1099511628211ULL;
+  char b[20];
+  std::snprintf(b, sizeof b, "%016llx", static_cast<unsigned long long>(h));
+  return b;
+}
+
+void send_json(httplib::Response& res, int status, const json& body) {
+  res.status = status;
+  res.set_content(body.dump(), "application/json");
+}
+
+void send_error(httplib::Response& res, int status, const std::string& field, const std::string& message) {
+  send_json(res, status, {{"error", {{"field", field.empty() ? json(nullptr) : json(field)}, {"message", message}}}});
+}
+
+bool finished(const std::string& status) { return status == "succeeded" || status == "failed" || status == "cancelled"; }
+
+json resource(const JobRecord& r) {
+  json j = {{"id", r.id}, {"kind", r.kind}, {"status", r.status}, {"created_at", r.created_at},
+            {"started_at", r.started_at.empty() ? json(nullptr) : json(r.started_at)},
+            {"finished_at", r.finished_at.empty() ? json(nullptr) : json(r.finished_at)},
+            {"progress", r.progress}, {"document", r.request}};
+  if (!r.result.is_null()) j["result"] = r.result;
+  if (!r.error.empty()) j["error"] = r.error;
+  if (!r.note.empty()) j["note"] = r.note;
+  return j;
+}
+
+// Service-level fields of a job request, removed before the rest is read as a job document.
+struct Request {
+  std::string kind = "optimize";
+  CompareOptions compare;
+  json document;
+};
+
+Request read_request(const json& body) {
+  if (!body.is_object()) fail("", "a job document (a JSON object)", body);
+  Request r;
+  r.document = body;
+  if (body.contains("kind")) {
+    const json& k = body["kind"];
+    if (!k.is_string() || (k != "optimize" && k != "compare")) fail("kind", "one of \"optimize\", \"compare\"", k);
+    r.kind = k.get<std::string>();
+    r.document.erase("kind");
+  }
+  for (const char* f : {"algorithms", "seeds"}) {
+    if (!body.contains(f)) continue;
+    if (r.kind != "compare") throw JobError(f, "only compare jobs take this field (set \"kind\": \"compare\")");
+    r.document.erase(f);
+  }
+  if (r.kind == "compare") {
+    if (body.contains("algorithms")) {
+      const json& a = body["algorithms"];
+      if (!a.is_array() || a.empty()) fail("algorithms", "a non-empty array of algorithm names", a);
+      r.compare.algorithms.clear();
+      const auto& names = opt::algorithm_names();
+      for (std::size_t i = 0; i < a.size(); ++i) {
+        if (!a[i].is_string() || std::find(names.begin(), names.end(), a[i].get<std::string>()) == names.end())
+          fail(index_path("algorithms", i), "an algorithm name (da, random, crs2, direct, direct_l, isres, esch, mlsl, "
+                                            "sbplx, bobyqa, pso, cmaes, de, sade, abc, gwo)", a[i]);
+        r.compare.algorithms.push_back(a[i].get<std::string>());
+      }
+    }
+    if (body.contains("seeds")) {
+      const json& s = body["seeds"];
+      if (!s.is_number_integer() || s.get<long long>() < 1 || s.get<long long>() > 1000)
+        fail("seeds", "an integer from 1 to 1000", s);
+      r.compare.seeds = s.get<int>();
+    }
+  }
+  return r;
+}
+
+json progress_json(int iteration, int iterations, long long evaluations, long long budget, double best, double elapsed) {
+  const double eta = evaluations > 0 && budget > evaluations ? elapsed * static_cast<double>(budget - evaluations) / evaluations : 0.0;
+  return {{"iteration", iteration}, {"iterations", iterations}, {"evaluations", evaluations}, {"budget", budget},
+          {"best_cost", std::isfinite(best) ? json(best) : json(nullptr)}, {"elapsed_s", elapsed}, {"eta_s", eta}};
+}
+
+std::string route_of(const std::string& path) {
+  static const std::regex id(R"(/v1/jobs/[^/:]+)");
+  return std::regex_replace(path, id, "/v1/jobs/{id}");
+}
+
+}  // namespace
+
+Service::Service(ServiceOptions options) : options_(std::move(options)), store_(options_.data_dir), http_(new httplib::Server) {
+  // A restarted service picks up what was queued or running: DA resumes from its last checkpoint;
+  // what cannot resume starts again and says so.
+  for (const JobRecord& r : store_.unfinished()) {
+    if (r.status == "running") {
+      const bool da = r.kind == "optimize" && r.request.value("optimizer", json::object()).value("algorithm", "da") == "da";
+      if (da) store_.requeue(r.id);
+      else store_.restart(r.id, "restarted from scratch after a service restart (only DA jobs resume from a checkpoint)");
+    }
+    queue_.push_back(r.id);
+  }
+  routes();
+}
+
+Service::~Service() { stop(); }
+
+int Service::bind() {
+  if (options_.port == 0) return http_->bind_to_any_port(options_.host);
+  if (!http_->bind_to_port(options_.host, options_.port))
+    throw std::runtime_error("cannot listen on " + options_.host + ":" + std::to_string(options_.port));
+  return options_.port;
+}
+
+void Service::run() {
+  for (int i = 0; i < std::max(1, options_.workers); ++i) workers_.emplace_back([this] { worker(); });
+  http_->listen_after_bind();
+}
+
+void Service::stop() {
+  if (stopping_.exchange(true)) return;
+  {
+    std::lock_guard lock(mutex_);
+    for (auto& [id, r] : running_) r->cancel = true;  // (a clean stop; kill -9 is what resume is for)
+  }
+  wake_.notify_all();
+  http_->stop();
+  for (auto& w : workers_)
+    if (w.joinable()) w.join();
+}
+
+void Service::worker() {
+  // Jobs compute at nice 10 (the OpenMP threads this thread starts inherit it), so request handlers
+  // preempt them at once: status requests stay fast while every core optimises.
+  setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), 10);
+  while (true) {
+    std::string id;
+    {
+      std::unique_lock lock(mutex_);
+      wake_.wait(lock, [this] { return stopping_ || !queue_.empty(); });
+      if (stopping_) return;
+      id = queue_.front();
+      queue_.pop_front();
+    }
+    const auto job = store_.get(id);
+    if (!job || job->status != "queued") continue;  // cancelled or deleted meanwhile
+    execute(*job);
+  }
+}
+
+void Service::execute(const JobRecord& rec) {
+  auto run = std::make_shared<Running>();
+  {
+    std::lock_guard lock(mutex_);
+    running_[rec.id] = run;
+  }
+  const std::string id = rec.id;
+  try {
+    const Request request = read_request(rec.request);
+    const JobDocument job = parse_job_document(request.document);
+    const auto& d = job.optimizer.dragonfly;
+    const long long budget = opt::budget_of({job.optimizer.algorithm, d});
+    const long long scenarios = job.problem.function ? 1 : static_cast<long long>(job.scenarios.size());
+    store_.mark_running(id, now_utc(), progress_json(0, d.iterations, 0, budget, NAN, 0));
+    json result;
+    bool cancelled = false;
+    if (request.kind == "compare") {
+      const int total = static_cast<int>(request.compare.algorithms.size()) * request.compare.seeds;
+      int done = 0;
+      long long evals = 0;
+      const auto start = std::chrono::steady_clock::now();
+      // A compare job is many runs; its progress is counted in runs, cancel takes effect between runs.
+      result = run_compare(job, request.compare, nullptr, [&](const CompareRun& r) {
+        ++done;
+        evals += r.summary.evaluations;
+        evaluations_total_ += r.summary.evaluations;
+        rollouts_total_ += r.summary.evaluations * scenarios;
+        const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        store_.save_iteration(id, {done, evals, r.ok ? r.summary.best_cost : NAN, el},
+                              progress_json(done, total, evals, budget * total, r.ok ? r.summary.best_cost : NAN, el),
+                              nullptr);
+        if (run->cancel) throw opt::StopRun{opt::Termination::cancelled};
+      });
+    } else {
+      OptimizeHooks hooks;
+      hooks.control.cancel = &run->cancel;
+      long long last_evals = 0;
+      auto last_time = std::chrono::steady_clock::now();
+      auto account = [&](const opt::ConvergencePoint& p) {
+        const long long delta = p.evaluations - last_evals;
+        last_evals = p.evaluations;
+        evaluations_total_ += delta;
+        rollouts_total_ += delta * scenarios;
+        const auto now = std::chrono::steady_clock::now();
+        const double dt = std::chrono::duration<double>(now - last_time).count();
+        last_time = now;
+        if (dt > 0) run->rollouts_per_s = static_cast<double>(delta * scenarios) / dt;
+        return progress_json(p.iteration, d.iterations, p.evaluations, budget, p.best_cost, p.elapsed_s);
+      };
+      if (job.optimizer.algorithm == "da") {
+        if (const auto cp = store_.checkpoint(id)) {
+          hooks.resume = checkpoint_from_json(*cp);
+          last_evals = hooks.resume->evaluations;
+        }
+        // After every iteration: the convergence point, the progress and the whole DA state, atomically.
+        hooks.checkpoint = [&](const opt::DragonflyState& s) {
+          const auto& p = s.convergence.back();
+          store_.save_iteration(id, p, account(p), checkpoint_json(s));
+        };
+      } else {
+        hooks.control.on_iteration = [&](const opt::ConvergencePoint& p) { store_.save_iteration(id, p, account(p), nullptr); };
+      }
+      opt::Summary summary;
+      result = run_optimize(job, hooks, &summary);
+      cancelled = summary.termination == opt::Termination::cancelled;
+    }
+    store_.finish(id, cancelled ? "cancelled" : "succeeded", result, "", now_utc());
+  } catch (const opt::StopRun&) {
+    store_.finish(id, "cancelled", nullptr, "", now_utc());
+  } catch (const std::exception& e) {
+    if (!stopping_) store_.finish(id, "failed", nullptr, e.what(), now_utc());
+  }
+  std::lock_guard lock(mutex_);
+  running_.erase(id);
+}
+
+void Service::routes() {
+  httplib::Server& s = *http_;
+  const int pool = std::max(4, options_.http_threads);
+  s.new_task_queue = [pool] { return new httplib::ThreadPool(static_cast<std::size_t>(pool)); };
+  s.set_tcp_nodelay(true);  // no Nagle: a response's headers and body must not wait for a delayed ACK
+  s.set_payload_max_length(options_.max_body);
+  s.set_keep_alive_max_count(1000);
+  s.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
+    if (options_.token.empty() || req.path == "/healthz") return httplib::Server::HandlerResponse::Unhandled;
+    if (req.get_header_value("Authorization") == "Bearer " + options_.token) return httplib::Server::HandlerResponse::Unhandled;
+    res.set_header("WWW-Authenticate", "Bearer");
+    send_error(res, 401, "", "missing or wrong bearer token (Authorization: Bearer <token>)");
+    return httplib::Server::HandlerResponse::Handled;
+  });
+  // No request, however malformed, escapes as a crash: every handler's exception becomes a 500.
+  s.set_exception_handler([](const httplib::Request&, httplib::Response& res, std::exception_ptr ep) {
+    std::string what = "internal error";
+    try {
+      std::rethrow_exception(ep);
+    } catch (const std::exception& e) {
+      what += std::string(": ") + e.what();
+    } catch (...) {
+    }
+    send_error(res, 500, "", what);
+  });
+  s.set_error_handler([](const httplib::Request& req, httplib::Response& res) {
+    if (!res.body.empty()) return;
+    if (res.status == 413) send_error(res, 413, "", "request body too large");
+    else if (res.status == 404) send_error(res, 404, "", "no route " + req.method + " " + req.path);
+    else send_error(res, res.status, "", "HTTP " + std::to_string(res.status));
+  });
+  s.set_logger([this](const httplib::Request& req, const httplib::Response& res) {
+    std::lock_guard lock(metrics_mutex_);
+    ++requests_[req.method + " " + route_of(req.path) + " " + std::to_string(res.status)];
+  });
+
+  s.Get("/healthz", [](const httplib::Request&, httplib::Response& res) { send_json(res, 200, {{"status", "ok"}}); });
+  s.Get("/openapi.json", [](const httplib::Request&, httplib::Response& res) {
+    res.set_content(openapi_document(), "application/json");
+  });
+
+  s.Post("/v1/jobs", [this](const httplib::Request& req, httplib::Response& res) {
+    Request request;
+    JobDocument job;
+    json body;
+    try {
+      body = parse_json_strict(req.body);
+      request = read_request(body);
+      job = parse_job_document(request.document);
+      if (request.kind == "compare") {
+        const auto& names = opt::algorithm_names();
+        for (const auto& a : request.compare.algorithms)
+          if (std::find(names.begin(), names.end(), a) == names.end()) throw JobError("algorithms", "unknown " + a);
+      }
+    } catch (const JobError& e) {
+      send_error(res, 400, e.path(), e.what());
+      return;
+    }
+    // Caps (documented flags): evaluations per job, control steps per rollout.
+    const long long runs = request.kind == "compare" ? static_cast<long long>(request.compare.algorithms.size()) * request.compare.seeds : 1;
+    const long long evaluations = opt::budget_of({job.optimizer.algorithm, job.optimizer.dragonfly}) * runs;
+    if (evaluations > options_.max_evaluations) {
+      send_error(res, 400, job.optimizer.dragonfly.stop.max_evaluations ? "optimizer.max_evaluations" : "optimizer.iterations",
+                 "the job asks for " + std::to_string(evaluations) + " evaluations; this service's cap (--max-evaluations) is " +
+                     std::to_string(options_.max_evaluations));
+      return;
+    }
+    const long long steps = static_cast<long long>(job.model.simulation.steps()) * job.model.simulation.substeps;
+    if (!job.problem.function && steps > options_.max_steps) {
+      send_error(res, 400, "simulation", "a rollout of " + std::to_string(steps) +
+                                             " steps; this service's cap (--max-steps) is " + std::to_string(options_.max_steps));
+      return;
+    }
+    const std::string key = req.get_header_value("Idempotency-Key");
+    const std::string hash = fnv1a(body.dump());
+    if (!key.empty()) {
+      std::string old_hash;
+      if (const auto old = store_.find_by_idempotency_key(key, &old_hash)) {
+        if (old_hash != hash) {
+          send_error(res, 409, "", "Idempotency-Key \"" + key + "\" was used with a different body");
+          return;
+        }
+        res.set_header("Location", "/v1/jobs/" + old->id);
+        send_json(res, 200, resource(*old));
+        return;
+      }
+    }
+    {
+      std::lock_guard lock(mutex_);
+      if (static_cast<int>(queue_.size()) >= options_.max_queue) {
+        res.set_header("Retry-After", "10");
+        send_error(res, 429, "", "the queue is full (" + std::to_string(options_.max_queue) + " jobs, --max-queue); retry later");
+        return;
+      }
+    }
+    const JobRecord rec = store_.insert(new_id(), request.kind, body, key, hash, now_utc());
+    {
+      std::lock_guard lock(mutex_);
+      queue_.push_back(rec.id);
+    }
+    wake_.notify_one();
+    res.set_header("Location", "/v1/jobs/" + rec.id);
+    res.set_header("Retry-After", "1");
+    send_json(res, 202, resource(rec));
+  });
+
+  s.Get("/v1/jobs", [this](const httplib::Request& req, httplib::Response& res) {
+    const std::string status = req.get_param_value("status");
+    if (!status.empty() && status != "queued" && status != "running" && status != "succeeded" && status != "failed" &&
+        status != "cancelled") {
+      send_error(res, 400, "status", "expected one of queued, running, succeeded, failed, cancelled, found \"" + status + "\"");
+      return;
+    }
+    int page_size = 20;
+    long long before = 0;
+    try {
+      if (req.has_param("page_size")) page_size = std::stoi(req.get_param_value("page_size"));
+      if (req.has_param("page_token")) before = std::stoll(req.get_param_value("page_token"), nullptr, 16);
+    } catch (const std::exception&) {
+      send_error(res, 400, req.has_param("page_token") ? "page_token" : "page_size", "expected an integer page_size and the page_token of a next link");
+      return;
+    }
+    if (page_size < 1 || page_size > 1000) {
+      send_error(res, 400, "page_size", "expected 1 to 1000, found " + std::to_string(page_size));
+      return;
+    }
+    auto rows = store_.list(status, before, page_size + 1);
+    json jobs = json::array();
+    for (std::size_t i = 0; i < rows.size() && static_cast<int>(i) < page_size; ++i) {
+      json j = resource(rows[i]);
+      j.erase("result");
+      j.erase("document");
+      jobs.push_back(j);
+    }
+    json body = {{"jobs", jobs}};
+    if (static_cast<int>(rows.size()) > page_size) {
+      char token[20];
+      std::snprintf(token, sizeof token, "%llx", static_cast<unsigned long long>(rows[page_size - 1].seq));
+      body["next"] = "/v1/jobs?page_size=" + std::to_string(page_size) + "&page_token=" + token +
+                     (status.empty() ? "" : "&status=" + status);
+    }
+    send_json(res, 200, body);
+  });
+
+  s.Get(R"(/v1/jobs/([^/:]+))", [this](const httplib::Request& req, httplib::Response& res) {
+    const auto job = store_.get(req.matches[1]);
+    if (!job) return send_error(res, 404, "", "no job " + std::string(req.matches[1]));
+    if (!finished(job->status)) res.set_header("Retry-After", "1");
+    send_json(res, 200, resource(*job));
+  });
+
+  s.Get(R"(/v1/jobs/([^/:]+)/convergence)", [this](const httplib::Request& req, httplib::Response& res) {
+    const auto job = store_.get(req.matches[1]);
+    if (!job) return send_error(res, 404, "", "no job " + std::string(req.matches[1]));
+    const auto points = store_.convergence(job->id, 0);
+    if (req.get_header_value("Accept").find("text/csv") != std::string::npos) {
+      std::ostringstream csv;
+      write_curve_csv(csv, points);
+      res.set_content(csv.str(), "text/csv");
+      return;
+    }
+    send_json(res, 200, {{"id", job->id}, {"status", job->status}, {"points", convergence_json(points)}});
+  });
+
+  s.Get(R"(/v1/jobs/([^/:]+)/events)", [this](const httplib::Request& req, httplib::Response& res) {
+    const std::string id = req.matches[1];
+    if (!store_.get(id)) return send_error(res, 404, "", "no job " + id);
+    int after = 0;
+    try {
+      if (req.has_header("Last-Event-ID")) after = std::stoi(req.get_header_value("Last-Event-ID"));
+    } catch (const std::exception&) {
+      return send_error(res, 400, "Last-Event-ID", "expected the id of an earlier event (an iteration number)");
+    }
+    auto last = std::make_shared<int>(after);
+    res.set_header("Cache-Control", "no-cache");
+    res.set_chunked_content_provider("text/event-stream", [this, id, last](std::size_t, httplib::DataSink& sink) {
+      for (int waited = 0; waited < 600 && !stopping_; ++waited) {  // a call returns after ≤ 30 s of silence
+        const auto job = store_.get(id);
+        if (!job) {
+          sink.done();
+          return true;
+        }
+        std::string out;
+        const int total = job->progress.is_object() ? job->progress.value("iterations", 0) : 0;
+        for (const auto& p : store_.convergence(id, *last)) {
+          *last = p.iteration;
+          json data = {{"iteration", p.iteration}, {"iterations", total}, {"evaluations", p.evaluations},
+                       {"best_cost", std::isfinite(p.best_cost) ? json(p.best_cost) : json(nullptr)}, {"elapsed_s", p.elapsed_s}};
+          out += "id: " + std::to_string(p.iteration) + "\nevent: progress\ndata: " + data.dump() + "\n\n";
+        }
+        if (finished(job->status)) {
+          out += "event: status\ndata: " + json({{"id", id}, {"status", job->status}}).dump() + "\n\n";
+          sink.write(out.data(), out.size());
+          sink.done();
+          return true;
+        }
+        if (!out.empty()) return sink.write(out.data(), out.size());
+        std::this_thread::sleep_for(std::chrono::milliseconds(50));
+      }
+      const std::string ping = ": keep-alive\n\n";
+      return sink.write(ping.data(), ping.size());
+    });
+  });
+
+  s.Post(R"(/v1/jobs/([^/:]+):cancel)", [this](const httplib::Request& req, httplib::Response& res) {
+    const std::string id = req.matches[1];
+    auto job = store_.get(id);
+    if (!job) return send_error(res, 404, "", "no job " + id);
+    if (finished(job->status)) return send_error(res, 409, "", "job " + id + " has already " + job->status);
+    {
+      std::lock_guard lock(mutex_);
+      if (auto it = running_.find(id); it != running_.end()) {
+        it->second->cancel = true;  // takes effect before the next iteration
+      } else if (auto q = std::find(queue_.begin(), queue_.end(), id); q != queue_.end()) {
+        queue_.erase(q);
+        store_.finish(id, "cancelled", nullptr, "", now_utc());
+      }
+    }
+    send_json(res, 200, resource(*store_.get(id)));
+  });
+
+  s.Delete(R"(/v1/jobs/([^/:]+))", [this](const httplib::Request& req, httplib::Response& res) {
+    const std::string id = req.matches[1];
+    const auto job = store_.get(id);
+    if (!job) return send_error(res, 404, "", "no job " + id);
+    if (!finished(job->status)) return send_error(res, 409, "", "job " + id + " is " + job->status + "; cancel it first");
+    store_.remove(id);
+    res.status = 204;
+  });
+
+  s.Post("/v1/simulate", [this](const httplib::Request& req, httplib::Response& res) {
+    json body;
+    bool series = false;
+    JobDocument job;
+    try {
+      body = parse_json_strict(req.body);
+      if (body.is_object() && body.contains("series")) {
+        if (!body["series"].is_boolean()) fail("series", "true or false", body["series"]);
+        series = body["series"].get<bool>();
+        body.erase("series");
+      }
+      job = parse_job_document(body);
+    } catch (const JobError& e) {
+      return send_error(res, 400, e.path(), e.what());
+    }
+    const long long steps = static_cast<long long>(job.model.simulation.steps()) * job.model.simulation.substeps *
+                            static_cast<long long>(job.scenarios.size());
+    if (steps > options_.max_simulate_steps)
+      return send_error(res, 400, "simulation", "a synchronous simulation of " + std::to_string(steps) +
+                                                    " steps; this endpoint's cap is " + std::to_string(options_.max_simulate_steps) +
+                                                    " (submit a job instead)");
+    std::vector<Sample> samples;
+    json out = simulate_json(job, series ? &samples : nullptr);
+    if (series) {
+      json t = json::array(), p = json::array(), pd = json::array(), err = json::array(), tens = json::array();
+      for (const Sample& s : samples) {
+        t.push_back(s.t);
+        p.push_back({s.position.x(), s.position.y(), s.position.z()});
+        pd.push_back({s.reference.x(), s.reference.y(), s.reference.z()});
+        err.push_back((s.reference - s.position).norm());
+        json tv = json::array();
+        for (int i = 0; i < s.tensions.size(); ++i) tv.push_back(s.tensions(i));
+        tens.push_back(tv);
+      }
+      out["series"] = {{"t", t}, {"position", p}, {"reference", pd}, {"error", err}, {"tensions", tens}};
+    }
+    send_json(res, 200, out);
+  });
+
+  s.Get("/metrics", [this](const httplib::Request&, httplib::Response& res) {
+    std::ostringstream m;
+    m << "# HELP cdpr_jobs Jobs in the store by status.\n# TYPE cdpr_jobs gauge\n";
+    for (const auto& [status, n] : store_.count_by_status()) m << "cdpr_jobs{status=\"" << status << "\"} " << n << "\n";
+    m << "# HELP cdpr_evaluations_total Candidate evaluations run by this process.\n# TYPE cdpr_evaluations_total counter\n"
+      << "cdpr_evaluations_total " << evaluations_total_.load() << "\n"
+      << "# HELP cdpr_rollouts_total Closed-loop rollouts run by this process.\n# TYPE cdpr_rollouts_total counter\n"
+      << "cdpr_rollouts_total " << rollouts_total_.load() << "\n"
+      << "# HELP cdpr_running_job_rollouts_per_second Rollouts per second of each running job (last iteration).\n"
+      << "# TYPE cdpr_running_job_rollouts_per_second gauge\n";
+    {
+      std::lock_guard lock(mutex_);
+      for (const auto& [id, r] : running_) m << "cdpr_running_job_rollouts_per_second{job=\"" << id << "\"} " << r->rollouts_per_s << "\n";
+    }
+    m << "# HELP cdpr_http_requests_total HTTP requests by method, route and status code.\n# TYPE cdpr_http_requests_total counter\n";
+    {
+      std::lock_guard lock(metrics_mutex_);
+      for (const auto& [key, n] : requests_) {
+        std::istringstream k(key);
+        std::string method, route, code;
+        k >> method >> route >> code;
+        m << "cdpr_http_requests_total{method=\"" << method << "\",route=\"" << route << "\",code=\"" << code << "\"} " << n << "\n";
+      }
+    }
+    res.set_content(m.str(), "text/plain; version=0.0.4");
+  });
+}
+
+}  // namespace cdpr::server

@@ -1,0 +1,76 @@
+#pragma once
+// `cdpr-tune serve`: the HTTP job service (cpp-httplib). Handlers validate, store and answer; they
+// never optimise. A worker pool runs the jobs, checkpointing DA after every iteration; a restarted
+// service resumes running jobs from their last checkpoint.
+#include <atomic>
+#include <condition_variable>
+#include <cstddef>
+#include <deque>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "server/job_store.hpp"
+
+namespace httplib {
+class Server;
+}
+
+namespace cdpr::server {
+
+struct ServiceOptions {
+  std::string host = "127.0.0.1";   // loopback by default
+  int port = 8080;                  // 0: any free port
+  std::string data_dir = "./var";
+  int workers = 1;                  // jobs at a time; each uses optimizer.threads (0 = all cores)
+  std::string token;                // non-empty: every request but /healthz needs "Authorization: Bearer <token>"
+  std::size_t max_body = 1 << 20;   // bytes; larger bodies get 413
+  int max_queue = 100;              // queued jobs; more get 429 + Retry-After
+  long long max_evaluations = 10'000'000;  // per job (compare: all runs together); more get 400
+  long long max_steps = 10'000'000;        // control steps × substeps per rollout; more get 400
+  long long max_simulate_steps = 1'000'000;  // POST /v1/simulate
+  int http_threads = 256;           // connection threads: keep-alive clients each hold one while connected
+};
+
+class Service {
+ public:
+  /// Opens the store (StoreError on a corrupt or foreign one) and re-queues unfinished jobs.
+  explicit Service(ServiceOptions options);
+  ~Service();
+
+  /// Binds the listening socket; returns the port (useful with port 0).
+  int bind();
+  /// Serves until stop(); starts the workers.
+  void run();
+  void stop();
+
+ private:
+  struct Running {
+    std::atomic<bool> cancel{false};
+    double rollouts_per_s = 0;
+  };
+  void routes();
+  void worker();
+  void execute(const JobRecord& job);
+
+  ServiceOptions options_;
+  JobStore store_;
+  std::unique_ptr<httplib::Server> http_;
+  std::mutex mutex_;
+  std::condition_variable wake_;
+  std::deque<std::string> queue_;
+  std::map<std::string, std::shared_ptr<Running>> running_;
+  std::vector<std::thread> workers_;
+  std::atomic<bool> stopping_{false};
+  std::atomic<long long> evaluations_total_{0}, rollouts_total_{0};
+  std::mutex metrics_mutex_;
+  std::map<std::string, long long> requests_;  // "route code" → count
+};
+
+/// The OpenAPI 3.1 description of every route, body and error.
+std::string openapi_document();
+
+}  // namespace cdpr::server

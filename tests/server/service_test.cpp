@@ -1,0 +1,371 @@
+// End to end: a real `cdpr-tune serve` process on an ephemeral loopback port, a real HTTP client.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <thread>
+
+#include "job/optimize.hpp"
+
+#include <httplib.h>  // last: its <resolv.h> macros must not meet Eigen
+
+namespace {
+
+using nlohmann::json;
+namespace fs = std::filesystem;
+
+struct Server {
+  pid_t pid = -1;
+  int port = 0;
+  fs::path dir;
+
+  static Server start(const fs::path& dir, const std::vector<std::string>& extra = {}) {
+    int out[2];
+    if (pipe(out) != 0) throw std::runtime_error("pipe");
+    Server s;
+    s.dir = dir;
+    s.pid = fork();
+    if (s.pid == 0) {
+      dup2(out[1], STDOUT_FILENO);
+      close(out[0]);
+      std::vector<std::string> args = {CDPR_TUNE_BINARY, "serve", "--listen", "127.0.0.1:0", "--data-dir", dir.string()};
+      args.insert(args.end(), extra.begin(), extra.end());
+      std::vector<char*> argv;
+      for (auto& a : args) argv.push_back(a.data());
+      argv.push_back(nullptr);
+      execv(argv[0], argv.data());
+      _exit(127);
+    }
+    close(out[1]);
+    FILE* f = fdopen(out[0], "r");
+    char line[512] = {0};
+    if (!fgets(line, sizeof line, f)) {
+      fclose(f);
+      int status = 0;
+      waitpid(s.pid, &status, 0);
+      s.pid = -WEXITSTATUS(status);  // negative: exited at start-up with this code
+      return s;
+    }
+    fclose(f);
+    const std::string l = line;
+    s.port = std::stoi(l.substr(l.rfind(':') + 1));
+    return s;
+  }
+  httplib::Client client() const {
+    httplib::Client c("127.0.0.1", port);
+    c.set_read_timeout(30, 0);
+    return c;
+  }
+  void kill9() {
+    if (pid > 0) {
+      ::kill(pid, SIGKILL);
+      waitpid(pid, nullptr, 0);
+      pid = -1;
+    }
+  }
+  ~Server() {
+    if (pid > 0) {
+      ::kill(pid, SIGTERM);
+      waitpid(pid, nullptr, 0);
+    }
+  }
+};
+
+fs::path fresh_dir(const std::string& name) {
+  const fs::path d = fs::temp_directory_path() / ("cdpr-serve-" + name + "-" + std::to_string(::getpid()));
+  fs::remove_all(d);
+  return d;
+}
+
+json post(httplib::Client& c, const std::string& path, const json& body, int expect, httplib::Headers h = {}) {
+  auto r = c.Post(path.c_str(), h, body.dump(), "application/json");
+  EXPECT_TRUE(r) << path;
+  if (!r) return json();
+  EXPECT_EQ(r->status, expect) << r->body;
+  return r->body.empty() ? json() : json::parse(r->body);
+}
+
+json get(httplib::Client& c, const std::string& path, int expect = 200) {
+  auto r = c.Get(path.c_str());
+  EXPECT_TRUE(r) << path;
+  if (!r) return json();
+  EXPECT_EQ(r->status, expect) << r->body;
+  return json::parse(r->body);
+}
+
+json wait_finished(httplib::Client& c, const std::string& id, double seconds = 120) {
+  const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+  while (std::chrono::steady_clock::now() < until) {
+    const json j = get(c, "/v1/jobs/" + id);
+    const std::string s = j.value("status", "");
+    if (s == "succeeded" || s == "failed" || s == "cancelled") return j;
+    std::this_thread::sleep_for(std::chrono::milliseconds(30));
+  }
+  ADD_FAILURE() << "job " << id << " did not finish";
+  return json();
+}
+
+// The parts of a result that must not depend on timing.
+json timeless(json r) {
+  r.erase("wall_s");
+  r.erase("threads");
+  r.erase("message");
+  for (auto& p : r["convergence"]) p.erase("elapsed_s");
+  return r;
+}
+
+const json kSmall = {{"simulation", {{"duration", 1.0}}}, {"optimizer", {{"population", 8}, {"iterations", 6}}}};
+
+TEST(Service, SubmitPollResultEqualsTheCli) {
+  Server s = Server::start(fresh_dir("submit"));
+  ASSERT_GT(s.port, 0);
+  auto c = s.client();
+  auto r = c.Post("/v1/jobs", kSmall.dump(), "application/json");
+  ASSERT_TRUE(r);
+  ASSERT_EQ(r->status, 202) << r->body;
+  const json accepted = json::parse(r->body);
+  EXPECT_EQ(r->get_header_value("Location"), "/v1/jobs/" + accepted["id"].get<std::string>());
+  EXPECT_EQ(accepted["status"], "queued");
+  const json done = wait_finished(c, accepted["id"]);
+  ASSERT_EQ(done["status"], "succeeded") << done.dump();
+  EXPECT_EQ(done["progress"]["iteration"], 6);
+  EXPECT_EQ(done["progress"]["evaluations"], 48);
+  const json cli = cdpr::run_optimize(cdpr::parse_job_document(kSmall));
+  EXPECT_EQ(timeless(done["result"]), timeless(cli));
+  ASSERT_EQ(done["result"]["gains"]["v"].size(), 3u);
+  // The curve, as JSON and as CSV.
+  const json curve = get(c, "/v1/jobs/" + accepted["id"].get<std::string>() + "/convergence");
+  EXPECT_EQ(curve["points"].size(), 6u);
+  auto csv = c.Get(("/v1/jobs/" + accepted["id"].get<std::string>() + "/convergence").c_str(), {{"Accept", "text/csv"}});
+  ASSERT_TRUE(csv);
+  EXPECT_EQ(csv->get_header_value("Content-Type"), "text/csv");
+  EXPECT_EQ(csv->body.rfind("iteration,evaluations,best_cost,elapsed_s\n", 0), 0u);
+  // Delete a finished job.
+  EXPECT_EQ(c.Delete(("/v1/jobs/" + accepted["id"].get<std::string>()).c_str())->status, 204);
+  get(c, "/v1/jobs/" + accepted["id"].get<std::string>(), 404);
+}
+
+TEST(Service, EventStreamHasOneProgressEventPerIterationThenStatusAndResumes) {
+  Server s = Server::start(fresh_dir("sse"));
+  auto c = s.client();
+  const json job = post(c, "/v1/jobs", kSmall, 202);
+  std::string body;
+  auto r = c.Get(("/v1/jobs/" + job["id"].get<std::string>() + "/events").c_str(),
+                 [&](const char* data, size_t n) { body.append(data, n); return true; });
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->get_header_value("Content-Type"), "text/event-stream");
+  for (int i = 1; i <= 6; ++i) EXPECT_NE(body.find("id: " + std::to_string(i) + "\nevent: progress\n"), std::string::npos) << i;
+  EXPECT_LT(body.find("id: 5\n"), body.find("id: 6\n"));
+  EXPECT_NE(body.find("event: status\ndata: {\"id\":\"" + job["id"].get<std::string>() + "\",\"status\":\"succeeded\"}"),
+            std::string::npos);
+  std::string resumed;
+  c.Get(("/v1/jobs/" + job["id"].get<std::string>() + "/events").c_str(), {{"Last-Event-ID", "4"}},
+        [&](const char* data, size_t n) { resumed.append(data, n); return true; });
+  EXPECT_EQ(resumed.find("id: 4\n"), std::string::npos);
+  EXPECT_EQ(resumed.rfind("id: 5\n", 0), 0u) << resumed;
+}
+
+const json kLong = {{"simulation", {{"duration", 2.0}}}, {"optimizer", {{"population", 16}, {"iterations", 400}}}};
+
+TEST(Service, CancelTakesEffectWithinAnIteration) {
+  Server s = Server::start(fresh_dir("cancel"));
+  auto c = s.client();
+  const std::string id = post(c, "/v1/jobs", kLong, 202)["id"];
+  for (int i = 0; i < 500 && get(c, "/v1/jobs/" + id)["status"] != "running"; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  post(c, "/v1/jobs/" + id + ":cancel", json::object(), 200);
+  const json done = wait_finished(c, id, 10);
+  EXPECT_EQ(done["status"], "cancelled");
+  EXPECT_LT(done["progress"]["iteration"].get<int>(), 400);
+  post(c, "/v1/jobs/" + id + ":cancel", json::object(), 409);  // already finished
+}
+
+TEST(Service, ListPagingNewestFirstAndStatusFilter) {
+  Server s = Server::start(fresh_dir("list"));
+  auto c = s.client();
+  std::vector<std::string> ids;
+  for (int i = 0; i < 5; ++i) {
+    json doc = kSmall;
+    doc["optimizer"]["seed"] = i + 1;
+    ids.push_back(post(c, "/v1/jobs", doc, 202)["id"]);
+  }
+  for (const auto& id : ids) wait_finished(c, id);
+  std::vector<std::string> seen;
+  std::string next = "/v1/jobs?page_size=2";
+  while (!next.empty()) {
+    const json page = get(c, next);
+    EXPECT_LE(page["jobs"].size(), 2u);
+    for (const auto& j : page["jobs"]) seen.push_back(j["id"]);
+    next = page.value("next", "");
+  }
+  std::reverse(ids.begin(), ids.end());
+  EXPECT_EQ(seen, ids);  // all five, newest first, none twice
+  EXPECT_EQ(get(c, "/v1/jobs?status=succeeded&page_size=100")["jobs"].size(), 5u);
+  EXPECT_EQ(get(c, "/v1/jobs?status=running")["jobs"].size(), 0u);
+  get(c, "/v1/jobs?status=done", 400);
+}
+
+TEST(Service, IdempotencyKey) {
+  Server s = Server::start(fresh_dir("idem"));
+  auto c = s.client();
+  const json a = post(c, "/v1/jobs", kSmall, 202, {{"Idempotency-Key", "k1"}});
+  const json b = post(c, "/v1/jobs", kSmall, 200, {{"Idempotency-Key", "k1"}});
+  EXPECT_EQ(a["id"], b["id"]);
+  json other = kSmall;
+  other["optimizer"]["seed"] = 9;
+  const json conflict = post(c, "/v1/jobs", other, 409, {{"Idempotency-Key", "k1"}});
+  EXPECT_NE(conflict["error"]["message"].get<std::string>().find("k1"), std::string::npos);
+  EXPECT_NE(post(c, "/v1/jobs", kSmall, 202, {{"Idempotency-Key", "k2"}})["id"], a["id"]);
+}
+
+TEST(Service, EveryClassOfBadDocumentIsA400WithItsPath) {
+  Server s = Server::start(fresh_dir("bad"));
+  auto c = s.client();
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {R"({"plant": {"mas": 5}})", "plant.mas"},
+      {R"({"plant": {"mass": "five"}})", "plant.mass"},
+      {R"({"controller": {"type": "pid"}})", "controller.type"},
+      {R"({"plant": {"anchors": [[0,0,3],[4,4,3]]}})", "plant.anchors"},
+      {R"({"initial_state": {"position": [2, 2, 9]}})", "initial_state.position"},
+      {R"({"simulation": {"duration": 20000}})", "simulation"},
+      {R"({"optimizer": {"population": 1}})", "optimizer.population"},
+      {R"({"kind": "tune"})", "kind"},
+      {R"({"kind": "compare", "algorithms": ["da", "pso9"]})", "algorithms[1]"},
+      {R"({"seeds": 3})", "seeds"},
+      {R"({"plant": )", ""},
+      {R"([1, 2])", ""}};
+  for (const auto& [body, field] : cases) {
+    auto r = c.Post("/v1/jobs", body, "application/json");
+    ASSERT_TRUE(r);
+    EXPECT_EQ(r->status, 400) << body;
+    const json e = json::parse(r->body);
+    if (field.empty()) EXPECT_TRUE(e["error"]["field"].is_null()) << r->body;
+    else EXPECT_EQ(e["error"]["field"], field) << r->body;
+    EXPECT_FALSE(e["error"]["message"].get<std::string>().empty());
+  }
+  EXPECT_EQ(get(c, "/v1/jobs", 200)["jobs"].size(), 0u);  // nothing was accepted
+}
+
+TEST(Service, BearerTokenGuardsEverythingButHealthz) {
+  const fs::path dir = fresh_dir("auth");
+  fs::create_directories(dir);
+  std::ofstream(dir / "token") << "s3cret\n";
+  Server s = Server::start(dir / "data", {"--token-file", (dir / "token").string()});
+  auto c = s.client();
+  EXPECT_EQ(c.Get("/healthz")->status, 200);
+  EXPECT_EQ(c.Get("/v1/jobs")->status, 401);
+  EXPECT_EQ(c.Get("/v1/jobs", {{"Authorization", "Bearer wrong"}})->status, 401);
+  EXPECT_EQ(c.Post("/v1/jobs", kSmall.dump(), "application/json")->status, 401);
+  EXPECT_EQ(c.Get("/v1/jobs", {{"Authorization", "Bearer s3cret"}})->status, 200);
+  EXPECT_EQ(c.Get("/metrics", {{"Authorization", "Bearer s3cret"}})->status, 200);
+}
+
+TEST(Service, LimitsAnswerWithTheirCodes) {
+  Server s = Server::start(fresh_dir("limits"),
+                           {"--max-body", "2000", "--max-queue", "1", "--max-evaluations", "5000", "--max-steps", "50000"});
+  auto c = s.client();
+  const std::string big = R"({"plant": {"mass": 5.0)" + std::string(3000, ' ') + "}}";
+  EXPECT_EQ(c.Post("/v1/jobs", big, "application/json")->status, 413);
+  json many = kSmall;
+  many["optimizer"]["iterations"] = 1000;  // 8 000 evaluations
+  EXPECT_EQ(post(c, "/v1/jobs", many, 400)["error"]["field"], "optimizer.iterations");
+  json longer = kSmall;
+  longer["simulation"]["duration"] = 100.0;  // 100 000 steps
+  EXPECT_EQ(post(c, "/v1/jobs", longer, 400)["error"]["field"], "simulation");
+  const json running = {{"simulation", {{"duration", 2.0}}}, {"optimizer", {{"population", 16}, {"iterations", 300}}}};
+  const std::string first = post(c, "/v1/jobs", running, 202)["id"];
+  for (int i = 0; i < 500 && get(c, "/v1/jobs/" + first)["status"] != "running"; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  post(c, "/v1/jobs", kSmall, 202);                      // queued: the queue holds one
+  auto full = c.Post("/v1/jobs", kSmall.dump(), "application/json");
+  EXPECT_EQ(full->status, 429);
+  EXPECT_FALSE(full->get_header_value("Retry-After").empty());
+  EXPECT_EQ(c.Delete(("/v1/jobs/" + first).c_str())->status, 409);  // running: cancel first
+  post(c, "/v1/jobs/" + first + ":cancel", json::object(), 200);
+  // Synchronous simulation is bounded too.
+  const json sim = post(c, "/v1/simulate", json{{"simulation", {{"duration", 0.5}}}, {"series", true}}, 200);
+  EXPECT_EQ(sim["series"]["t"].size(), 501u);
+  EXPECT_EQ(sim["scenarios"].size(), 1u);
+  EXPECT_EQ(post(c, "/v1/simulate", json{{"simulation", {{"duration", 2000.0}}}}, 400)["error"]["field"], "simulation");
+}
+
+// kill -9 in the middle of a DA job; a new process on the same store resumes it from its last
+// checkpoint and finishes with exactly the result an uninterrupted run gives.
+TEST(Service, KillNineMidJobThenRestartGivesTheUninterruptedResult) {
+  const fs::path dir = fresh_dir("kill");
+  const json doc = {{"simulation", {{"duration", 2.0}}}, {"optimizer", {{"population", 16}, {"iterations", 120}, {"seed", 4}}}};
+  std::string id;
+  {
+    Server s = Server::start(dir);
+    auto c = s.client();
+    id = post(c, "/v1/jobs", doc, 202)["id"];
+    int iteration = 0;
+    for (int i = 0; i < 2000 && iteration < 30; ++i) {
+      const json j = get(c, "/v1/jobs/" + id);
+      if (j["progress"].is_object()) iteration = j["progress"]["iteration"];
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    ASSERT_GE(iteration, 30);
+    ASSERT_LT(iteration, 120) << "the job finished before it could be killed";
+    s.kill9();
+  }
+  Server again = Server::start(dir);
+  ASSERT_GT(again.port, 0);
+  auto c = again.client();
+  EXPECT_EQ(get(c, "/v1/jobs")["jobs"].size(), 1u);  // still listed
+  const json done = wait_finished(c, id);
+  ASSERT_EQ(done["status"], "succeeded") << done.dump();
+  const json uninterrupted = cdpr::run_optimize(cdpr::parse_job_document(doc));
+  EXPECT_EQ(timeless(done["result"]), timeless(uninterrupted));
+  EXPECT_EQ(get(c, "/v1/jobs/" + id + "/convergence")["points"].size(), 120u);
+}
+
+TEST(Service, ACorruptStoreIsAClearStartUpError) {
+  const fs::path dir = fresh_dir("corrupt");
+  fs::create_directories(dir);
+  std::ofstream(dir / "jobs.db") << std::string(8192, 'x');
+  Server s = Server::start(dir);
+  EXPECT_LT(s.pid, 0) << "the server must refuse to start";
+  EXPECT_EQ(-s.pid, 1);
+}
+
+TEST(Service, OpenApiDescribesEveryRouteAndEveryDescribedRouteAnswers) {
+  Server s = Server::start(fresh_dir("openapi"));
+  auto c = s.client();
+  const json doc = get(c, "/openapi.json");
+  EXPECT_EQ(doc["openapi"], "3.1.0");
+  ASSERT_TRUE(doc["paths"].is_object());
+  const std::vector<std::pair<std::string, std::string>> served = {
+      {"get", "/healthz"}, {"get", "/metrics"}, {"get", "/openapi.json"}, {"post", "/v1/jobs"}, {"get", "/v1/jobs"},
+      {"get", "/v1/jobs/{id}"}, {"delete", "/v1/jobs/{id}"}, {"post", "/v1/jobs/{id}:cancel"},
+      {"get", "/v1/jobs/{id}/convergence"}, {"get", "/v1/jobs/{id}/events"}, {"post", "/v1/simulate"}};
+  for (const auto& [method, path] : served) EXPECT_TRUE(doc["paths"][path].contains(method)) << method << " " << path;
+  std::size_t described = 0;
+  for (const auto& [path, item] : doc["paths"].items())
+    for (const auto& [method, op] : item.items()) {
+      if (method == "parameters") continue;
+      ++described;
+      EXPECT_TRUE(op.contains("responses")) << path;
+      // Every response reference resolves.
+      for (const auto& [code, resp] : op["responses"].items())
+        if (resp.contains("$ref")) {
+          EXPECT_EQ(resp["$ref"], "#/components/responses/Error");
+        }
+      std::string p = path;
+      if (auto at = p.find("{id}"); at != std::string::npos) p.replace(at, 4, "nosuchjob");
+      httplib::Result r = method == "get"    ? c.Get(p.c_str())
+                          : method == "post" ? c.Post(p.c_str(), "{}", "application/json")
+                                             : c.Delete(p.c_str());
+      ASSERT_TRUE(r) << method << " " << path;
+      const bool routed = !(r->status == 404 && r->body.find("no route") != std::string::npos);
+      EXPECT_TRUE(routed) << method << " " << path << " is described but not served";
+    }
+  EXPECT_EQ(described, served.size());
+  EXPECT_EQ(json::parse(c.Get("/no/such/route")->body)["error"]["message"], "no route GET /no/such/route");
+}
+
+}  // namespace
