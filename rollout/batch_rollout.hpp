@@ -24,7 +24,7 @@ struct ScenarioTables {
 
 ScenarioTables make_tables(const RolloutModel& model, const Scenario& scenario);
 
-/// Bytes a batch of `candidates` rollouts needs beyond the shared tables (per-lane state on the stack).
+/// Bytes of lane state one batch keeps on its thread's stack, beyond the shared tables.
 std::size_t batch_state_bytes();
 
 /// Rollouts of controllers[0..n) (n ≤ kLanes, all of one type, bound to the model) under `tables`,
