@@ -59,6 +59,53 @@ bool closed_form_four(const StructureMatrix& W, const Vec3& tau, double lo, doub
   return true;
 }
 
+// The feasible case for any N, by the dual: the minimiser of ½‖T‖² on {W T = τ} ∩ box is
+// T(y) = clamp(Wᵀy, lo, hi) for the y ∈ R³ that solves W T(y) = τ (KKT of the QP). That equation is
+// piecewise linear; Newton's method with the generalised Jacobian W_F W_Fᵀ (F: components strictly
+// inside the box) and a backtracking line search on the concave dual ψ(y) = yᵀτ − Σ h_i((Wᵀy)_i)
+// reaches it in a few steps from the unconstrained solution. Returns false where it does not
+// converge (τ infeasible: ψ is unbounded; or a singular face), leaving the case to the general method.
+bool dual_newton(const StructureMatrix& W, const Vec3& tau, double lo, double hi, TensionVector& T) {
+  const int n = static_cast<int>(W.cols());
+  auto primal = [&](const Vec3& y, TensionVector& t) { t = (W.transpose() * y).cwiseMax(lo).cwiseMin(hi); };
+  auto dual = [&](const Vec3& y, const TensionVector& t) {  // ψ(y) = yᵀτ − Σ (s_i t_i − ½ t_i²), s = Wᵀy
+    const TensionVector s = W.transpose() * y;
+    return y.dot(tau) - (s.cwiseProduct(t) - 0.5 * t.cwiseProduct(t)).sum();
+  };
+  const Eigen::Matrix3d WWt = W * W.transpose();
+  Vec3 y = WWt.ldlt().solve(tau);
+  TensionVector t(n), trial(n);
+  primal(y, t);
+  const double scale = std::max(1.0, tau.norm());
+  for (int iter = 0; iter < 30; ++iter) {
+    const Vec3 g = tau - W * t;  // ∇ψ
+    if (g.norm() <= 1e-12 * scale) {
+      T = t;
+      return true;
+    }
+    Eigen::Matrix3d J = Eigen::Matrix3d::Zero();
+    const TensionVector s = W.transpose() * y;
+    for (int i = 0; i < n; ++i)
+      if (s(i) > lo && s(i) < hi) J += W.col(i) * W.col(i).transpose();
+    const Eigen::LDLT<Eigen::Matrix3d> ldlt(J);
+    if (ldlt.info() != Eigen::Success || !(ldlt.vectorD().array() > 1e-12 * WWt.trace()).all()) return false;
+    const Vec3 step = ldlt.solve(g);
+    const double psi = dual(y, t);
+    double alpha = 1.0;
+    for (int ls = 0; ls < 30; ++ls, alpha *= 0.5) {
+      const Vec3 y2 = y + alpha * step;
+      primal(y2, trial);
+      if (dual(y2, trial) >= psi + 1e-4 * alpha * g.dot(step)) {
+        y = y2;
+        t = trial;
+        break;
+      }
+      if (ls == 29) return false;
+    }
+  }
+  return false;
+}
+
 }  // namespace
 
 double nearest_feasible_tensions(const StructureMatrix& W, const Vec3& tau, double lo, double hi,
@@ -211,6 +258,11 @@ void tension_distribution(const StructureMatrix& W, const Vec3& tau, double lo, 
       Vec3 f4;
       if (closed_form_four(W, out.force, lo, hi, T4, f4)) out.tensions = T4;
     }
+    return;
+  }
+  if (dual_newton(W, tau, lo, hi, out.tensions)) {
+    out.feasible = true;
+    out.force = W * out.tensions;
     return;
   }
   const double residual = nearest_feasible_tensions(W, tau, lo, hi, out.tensions);
