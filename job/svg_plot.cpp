@@ -28,7 +28,7 @@ std::string escape(const std::string& s) {
 
 std::string svg_line_plot(const std::vector<PlotSeries>& series, const std::string& title, const std::string& xlabel,
                           const std::string& ylabel, bool log_y) {
-  const double W = 1000, H = 560, left = 80, right = 230, top = 40, bottom = 60;
+  const double W = 1000, H = 560, left = 90, right = 230, top = 40, bottom = 60;
   const double pw = W - left - right, ph = H - top - bottom;
   double x0 = INFINITY, x1 = -INFINITY, y0 = INFINITY, y1 = -INFINITY;
   for (const auto& s : series)
@@ -40,7 +40,13 @@ std::string svg_line_plot(const std::vector<PlotSeries>& series, const std::stri
       }
     }
   if (!std::isfinite(y0)) y0 = 0, y1 = 1, x0 = 0, x1 = 1;
-  if (log_y) y0 = std::pow(10, std::floor(std::log10(y0))), y1 = std::pow(10, std::ceil(std::log10(y1)));
+  // Whole decades when the data span them; otherwise zoom to the data (costs that differ by percents).
+  const bool decades = log_y && std::log10(y1 / y0) >= 2.0;
+  if (decades) y0 = std::pow(10, std::floor(std::log10(y0))), y1 = std::pow(10, std::ceil(std::log10(y1)));
+  else if (log_y) {
+    const double pad = 0.05 * std::max(std::log10(y1 / y0), 1e-6);
+    y0 = std::pow(10, std::log10(y0) - pad), y1 = std::pow(10, std::log10(y1) + pad);
+  }
   if (y1 <= y0) y1 = y0 + 1;
   if (x1 <= x0) x1 = x0 + 1;
   auto X = [&](double v) { return left + (v - x0) / (x1 - x0) * pw; };
@@ -55,7 +61,14 @@ std::string svg_line_plot(const std::vector<PlotSeries>& series, const std::stri
     << "<text x=\"" << left + pw / 2 << "\" y=\"22\" text-anchor=\"middle\" font-size=\"15\">" << escape(title) << "</text>\n"
     << "<rect x=\"" << left << "\" y=\"" << top << "\" width=\"" << pw << "\" height=\"" << ph
     << "\" fill=\"none\" stroke=\"#444\"/>\n";
-  if (log_y) {
+  if (log_y && !decades) {
+    for (int i = 0; i <= 5; ++i) {
+      const double v = std::pow(10, std::log10(y0) + (std::log10(y1) - std::log10(y0)) * i / 5), y = Y(v);
+      o << "<line x1=\"" << left << "\" x2=\"" << left + pw << "\" y1=\"" << fmt(y) << "\" y2=\"" << fmt(y)
+        << "\" stroke=\"#ddd\"/><text x=\"" << left - 6 << "\" y=\"" << fmt(y + 4) << "\" text-anchor=\"end\">"
+        << fmt(v, "%.4g") << "</text>\n";
+    }
+  } else if (log_y) {
     const int a = static_cast<int>(std::round(std::log10(y0))), b = static_cast<int>(std::round(std::log10(y1)));
     const int step = std::max(1, (b - a) / 8);
     for (int e = a; e <= b; e += step) {
