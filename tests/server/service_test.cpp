@@ -151,6 +151,23 @@ TEST(Service, SubmitPollResultEqualsTheCli) {
   get(c, "/v1/jobs/" + accepted["id"].get<std::string>(), 404);
 }
 
+TEST(Service, CompareJobRunsEveryAlgorithmAndSeed) {
+  Server s = Server::start(fresh_dir("compare"));
+  auto c = s.client();
+  const json doc = {{"kind", "compare"}, {"algorithms", {"da", "pso", "direct"}}, {"seeds", 2},
+                    {"problem", {{"type", "function"}, {"name", "rastrigin"}, {"dim", 4}, {"shift", 1}}},
+                    {"optimizer", {{"population", 10}, {"iterations", 20}}}};
+  const json accepted = post(c, "/v1/jobs", doc, 202);
+  EXPECT_EQ(accepted["kind"], "compare");
+  const json done = wait_finished(c, accepted["id"]);
+  ASSERT_EQ(done["status"], "succeeded") << done.dump();
+  ASSERT_EQ(done["result"]["algorithms"].size(), 3u);
+  EXPECT_EQ(done["result"]["budget"], 200);
+  EXPECT_EQ(done["result"]["algorithms"][1]["final_costs"].size(), 2u);
+  EXPECT_EQ(done["progress"]["iteration"], 6);  // runs done
+  EXPECT_EQ(done["progress"]["iterations"], 6);
+}
+
 TEST(Service, EventStreamHasOneProgressEventPerIterationThenStatusAndResumes) {
   Server s = Server::start(fresh_dir("sse"));
   auto c = s.client();
