@@ -169,9 +169,11 @@ int serve(const std::vector<std::string>& args) {
     std::cerr << "cdpr-tune: " << e.what() << '\n';
     return 1;
   }
-  const int port = service->bind();
-  if (port < 0) {
-    std::cerr << "cdpr-tune: cannot listen on " << o.host << ":" << o.port << '\n';
+  int port = -1;
+  try {
+    port = service->bind();
+  } catch (const std::exception& e) {
+    std::cerr << "cdpr-tune: " << e.what() << '\n';
     return 1;
   }
   std::cout << "cdpr-tune serving on http://" << o.host << ":" << port << " (data in " << o.data_dir << ")" << std::endl;

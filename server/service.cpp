@@ -153,10 +153,19 @@ Service::Service(ServiceOptions options) : options_(std::move(options)), store_(
 Service::~Service() { stop(); }
 
 int Service::bind() {
-  if (options_.port == 0) return http_->bind_to_any_port(options_.host);
-  if (!http_->bind_to_port(options_.host, options_.port))
-    throw std::runtime_error("cannot listen on " + options_.host + ":" + std::to_string(options_.port));
-  return options_.port;
+  // cpp-httplib's library listens with a backlog of 5; 200 clients connecting at once would see SYNs
+  // dropped and 1 s retries. Keep its socket options (SO_REUSEADDR) and raise the backlog afterwards.
+  http_->set_socket_options([this](socket_t sock) {
+    int yes = 1;
+    setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, reinterpret_cast<const char*>(&yes), sizeof yes);
+    listen_socket_ = sock;
+  });
+  int port = options_.port;
+  if (options_.port == 0) port = http_->bind_to_any_port(options_.host);
+  else if (!http_->bind_to_port(options_.host, options_.port)) port = -1;
+  if (port < 0) throw std::runtime_error("cannot listen on " + options_.host + ":" + std::to_string(options_.port));
+  if (listen_socket_ >= 0) ::listen(listen_socket_, SOMAXCONN);
+  return port;
 }
 
 void Service::run() {
@@ -174,6 +183,24 @@ void Service::stop() {
   http_->stop();
   for (auto& w : workers_)
     if (w.joinable()) w.join();
+}
+
+void Service::invalidate(const std::string& id) {
+  unsigned long long generation;
+  {
+    std::lock_guard lock(cache_mutex_);
+    Cached& c = resources_[id];
+    generation = ++c.generation;
+    c.body.clear();
+  }
+  const auto job = store_.get(id);
+  std::lock_guard lock(cache_mutex_);
+  if (!job) {
+    resources_.erase(id);
+    return;
+  }
+  Cached& c = resources_[id];
+  if (c.generation == generation) c.body = resource(*job).dump();
 }
 
 void Service::worker() {
@@ -209,6 +236,7 @@ void Service::execute(const JobRecord& rec) {
     const long long budget = opt::budget_of({job.optimizer.algorithm, d});
     const long long scenarios = job.problem.function ? 1 : static_cast<long long>(job.scenarios.size());
     store_.mark_running(id, now_utc(), progress_json(0, d.iterations, 0, budget, NAN, 0));
+    invalidate(id);
     json result;
     bool cancelled = false;
     if (request.kind == "compare") {
@@ -226,6 +254,7 @@ void Service::execute(const JobRecord& rec) {
         store_.save_iteration(id, {done, evals, r.ok ? r.summary.best_cost : NAN, el},
                               progress_json(done, total, evals, budget * total, r.ok ? r.summary.best_cost : NAN, el),
                               nullptr);
+        invalidate(id);
         if (run->cancel) throw opt::StopRun{opt::Termination::cancelled};
       });
     } else {
@@ -253,9 +282,13 @@ void Service::execute(const JobRecord& rec) {
         hooks.checkpoint = [&](const opt::DragonflyState& s) {
           const auto& p = s.convergence.back();
           store_.save_iteration(id, p, account(p), checkpoint_json(s));
+          invalidate(id);
         };
       } else {
-        hooks.control.on_iteration = [&](const opt::ConvergencePoint& p) { store_.save_iteration(id, p, account(p), nullptr); };
+        hooks.control.on_iteration = [&](const opt::ConvergencePoint& p) {
+          store_.save_iteration(id, p, account(p), nullptr);
+          invalidate(id);
+        };
       }
       opt::Summary summary;
       result = run_optimize(job, hooks, &summary);
@@ -267,6 +300,7 @@ void Service::execute(const JobRecord& rec) {
   } catch (const std::exception& e) {
     if (!stopping_) store_.finish(id, "failed", nullptr, e.what(), now_utc());
   }
+  invalidate(id);
   std::lock_guard lock(mutex_);
   running_.erase(id);
 }
@@ -416,10 +450,26 @@ void Service::routes() {
   });
 
   s.Get(R"(/v1/jobs/([^/:]+))", [this](const httplib::Request& req, httplib::Response& res) {
-    const auto job = store_.get(req.matches[1]);
-    if (!job) return send_error(res, 404, "", "no job " + std::string(req.matches[1]));
-    if (!finished(job->status)) res.set_header("Retry-After", "1");
-    send_json(res, 200, resource(*job));
+    const std::string id = req.matches[1];
+    std::string body;
+    unsigned long long generation = 0;
+    {
+      std::lock_guard lock(cache_mutex_);
+      if (auto it = resources_.find(id); it != resources_.end()) body = it->second.body, generation = it->second.generation;
+    }
+    if (body.empty()) {
+      const auto job = store_.get(id);
+      if (!job) return send_error(res, 404, "", "no job " + id);
+      body = resource(*job).dump();
+      // Cache only if the job did not change while we read it (else a stale copy could stick).
+      std::lock_guard lock(cache_mutex_);
+      Cached& c = resources_[id];
+      if (c.generation == generation) c.body = body;
+    }
+    // Finished jobs carry "finished_at" with a value; only unfinished ones get Retry-After.
+    if (body.find("\"finished_at\":null") != std::string::npos) res.set_header("Retry-After", "1");
+    res.status = 200;
+    res.set_content(body, "application/json");
   });
 
   s.Get(R"(/v1/jobs/([^/:]+)/convergence)", [this](const httplib::Request& req, httplib::Response& res) {
@@ -489,6 +539,7 @@ void Service::routes() {
         store_.finish(id, "cancelled", nullptr, "", now_utc());
       }
     }
+    invalidate(id);
     send_json(res, 200, resource(*store_.get(id)));
   });
 
@@ -498,6 +549,7 @@ void Service::routes() {
     if (!job) return send_error(res, 404, "", "no job " + id);
     if (!finished(job->status)) return send_error(res, 409, "", "job " + id + " is " + job->status + "; cancel it first");
     store_.remove(id);
+    invalidate(id);
     res.status = 204;
   });
 

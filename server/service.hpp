@@ -66,6 +66,15 @@ class Service {
   std::vector<std::thread> workers_;
   std::atomic<bool> stopping_{false};
   std::atomic<long long> evaluations_total_{0}, rollouts_total_{0};
+  // GET /v1/jobs/{id} answers from here: the serialised resource, dropped whenever the job changes.
+  std::mutex cache_mutex_;
+  struct Cached {
+    unsigned long long generation = 0;  // bumped by every invalidate()
+    std::string body;                   // empty: not cached
+  };
+  std::map<std::string, Cached> resources_;
+  void invalidate(const std::string& id);  // the writer re-reads and re-caches: readers never stampede
+  int listen_socket_ = -1;
   std::mutex metrics_mutex_;
   std::map<std::string, long long> requests_;  // "route code" → count
 };
