@@ -294,9 +294,10 @@ void Service::execute(const JobRecord& rec) {
       result = run_optimize(job, hooks, &summary);
       cancelled = summary.termination == opt::Termination::cancelled;
     }
-    store_.finish(id, cancelled ? "cancelled" : "succeeded", result, "", now_utc());
+    // Stopped by a shutdown, not by a user: leave the job running; the next start resumes it.
+    if (!(cancelled && stopping_)) store_.finish(id, cancelled ? "cancelled" : "succeeded", result, "", now_utc());
   } catch (const opt::StopRun&) {
-    store_.finish(id, "cancelled", nullptr, "", now_utc());
+    if (!stopping_) store_.finish(id, "cancelled", nullptr, "", now_utc());
   } catch (const std::exception& e) {
     if (!stopping_) store_.finish(id, "failed", nullptr, e.what(), now_utc());
   }

@@ -341,6 +341,29 @@ TEST(Service, KillNineMidJobThenRestartGivesTheUninterruptedResult) {
   EXPECT_EQ(get(c, "/v1/jobs/" + id + "/convergence")["points"].size(), 120u);
 }
 
+TEST(Service, ACleanShutdownLeavesRunningJobsToResume) {
+  const fs::path dir = fresh_dir("term");
+  const json doc = {{"simulation", {{"duration", 2.0}}}, {"optimizer", {{"population", 16}, {"iterations", 120}, {"seed", 6}}}};
+  std::string id;
+  {
+    Server s = Server::start(dir);
+    auto c = s.client();
+    id = post(c, "/v1/jobs", doc, 202)["id"];
+    int iteration = 0;
+    for (int i = 0; i < 2000 && iteration < 20; ++i) {
+      const json j = get(c, "/v1/jobs/" + id);
+      if (j["progress"].is_object()) iteration = j["progress"]["iteration"];
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    ASSERT_LT(iteration, 120);
+  }  // SIGTERM: a clean stop
+  Server again = Server::start(dir);
+  auto c = again.client();
+  const json done = wait_finished(c, id);
+  EXPECT_EQ(done["status"], "succeeded");
+  EXPECT_EQ(timeless(done["result"]), timeless(cdpr::run_optimize(cdpr::parse_job_document(doc))));
+}
+
 TEST(Service, ACorruptStoreIsAClearStartUpError) {
   const fs::path dir = fresh_dir("corrupt");
   fs::create_directories(dir);
