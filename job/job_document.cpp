@@ -46,8 +46,6 @@ void parse_plant(ObjectReader r, Frame& f) {
                                       "everywhere), found collinear anchors");
 }
 
-Vec3 vec3_from(const json& arr, const std::string& path) { return read_vec3(arr, path); }
-
 void parse_trajectory(ObjectReader r, Trajectory& traj) {
   enum class Kind { circle, line, waypoints };
   const Kind kind = r.choice("type", Kind::circle,
@@ -65,7 +63,7 @@ void parse_trajectory(ObjectReader r, Trajectory& traj) {
     const json* end = r.get("end");
     if (!start) throw JobError(r.path("start"), "expected the line's start [x, y, z], found nothing");
     if (!end) throw JobError(r.path("end"), "expected the line's end [x, y, z], found nothing");
-    p.points = {vec3_from(*start, r.path("start")), vec3_from(*end, r.path("end"))};
+    p.points = {read_vec3(*start, r.path("start")), read_vec3(*end, r.path("end"))};
     const json* d = r.get("duration");
     if (!d) throw JobError(r.path("duration"), "expected the line's duration in seconds (> 0), found nothing");
     const double T = read_number(*d, r.path("duration"));
@@ -78,7 +76,7 @@ void parse_trajectory(ObjectReader r, Trajectory& traj) {
     const std::string pp = r.path("points");
     if (!pts || !pts->is_array() || pts->size() < 2)
       fail(pp, "an array of at least 2 waypoints [x, y, z]", pts ? *pts : json());
-    for (std::size_t i = 0; i < pts->size(); ++i) p.points.push_back(vec3_from((*pts)[i], index_path(pp, i)));
+    for (std::size_t i = 0; i < pts->size(); ++i) p.points.push_back(read_vec3((*pts)[i], index_path(pp, i)));
     const json* d = r.get("durations");
     const std::string dp = r.path("durations");
     if (!d) fail(dp, "an array of " + std::to_string(pts->size() - 1) + " segment durations (> 0)", json());

@@ -111,6 +111,17 @@ json wait_finished(httplib::Client& c, const std::string& id, double seconds = 1
   return json();
 }
 
+// Polls until the job has done at least `n` iterations (or 10 s pass); returns the iteration reached.
+int wait_iteration(httplib::Client& c, const std::string& id, int n) {
+  int iteration = 0;
+  for (int i = 0; i < 2000 && iteration < n; ++i) {
+    const json j = get(c, "/v1/jobs/" + id);
+    if (j["progress"].is_object()) iteration = j["progress"]["iteration"];
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  return iteration;
+}
+
 // The parts of a result that must not depend on timing.
 json timeless(json r) {
   r.erase("wall_s");
@@ -320,12 +331,7 @@ TEST(Service, KillNineMidJobThenRestartGivesTheUninterruptedResult) {
     Server s = Server::start(dir);
     auto c = s.client();
     id = post(c, "/v1/jobs", doc, 202)["id"];
-    int iteration = 0;
-    for (int i = 0; i < 2000 && iteration < 30; ++i) {
-      const json j = get(c, "/v1/jobs/" + id);
-      if (j["progress"].is_object()) iteration = j["progress"]["iteration"];
-      std::this_thread::sleep_for(std::chrono::milliseconds(5));
-    }
+    const int iteration = wait_iteration(c, id, 30);
     ASSERT_GE(iteration, 30);
     ASSERT_LT(iteration, 120) << "the job finished before it could be killed";
     s.kill9();
@@ -349,12 +355,7 @@ TEST(Service, ACleanShutdownLeavesRunningJobsToResume) {
     Server s = Server::start(dir);
     auto c = s.client();
     id = post(c, "/v1/jobs", doc, 202)["id"];
-    int iteration = 0;
-    for (int i = 0; i < 2000 && iteration < 20; ++i) {
-      const json j = get(c, "/v1/jobs/" + id);
-      if (j["progress"].is_object()) iteration = j["progress"]["iteration"];
-      std::this_thread::sleep_for(std::chrono::milliseconds(5));
-    }
+    const int iteration = wait_iteration(c, id, 20);
     ASSERT_LT(iteration, 120);
   }  // SIGTERM: a clean stop
   Server again = Server::start(dir);
