@@ -11,13 +11,16 @@ namespace {
 // `sigma` is the quantity the adaptation follows: σ for AFSC, s for AFSMC.
 Vec3 fuzzy_compensation(const ControllerModel& m, ControllerState& state, const Vec3& e, const Vec3& e_dot,
                         const Vec3& sigma) {
-  Vec3 f_hat;
   const double gain = m.control_period * m.fuzzy.adaptation_rate;
-  for (int n = 0; n < 3; ++n)
-    f_hat(n) = state.basis.recurrence
-                   ? fuzzy_axis<1, true>(state.basis, e(n), e_dot(n), sigma(n), gain, state.phi[n].data())
-                   : fuzzy_axis<1, false>(state.basis, e(n), e_dot(n), sigma(n), gain, state.phi[n].data());
-  return f_hat;
+  const double ea[3] = {e(0), e(1), e(2)}, eda[3] = {e_dot(0), e_dot(1), e_dot(2)};
+  const double sa[3] = {sigma(0), sigma(1), sigma(2)};
+  double* const phi[3] = {state.phi[0].data(), state.phi[1].data(), state.phi[2].data()};
+  double f_hat[3];
+  if (state.basis.recurrence)
+    fuzzy_axes<1, true>(state.basis, ea, eda, sa, gain, phi, f_hat);
+  else
+    fuzzy_axes<1, false>(state.basis, ea, eda, sa, gain, phi, f_hat);
+  return Vec3(f_hat[0], f_hat[1], f_hat[2]);
 }
 
 }  // namespace

@@ -34,14 +34,14 @@ MembershipConstants membership_constants(const FuzzyOptions& o) {
 
 void fuzzy_basis(const FuzzyOptions& options, double e, double e_dot, RuleVector& z) {
   const MembershipConstants k = membership_constants(options);
-  double a[kMembership], b[kMembership];
-  const double sa = k.recurrence ? memberships<true>(k, e, a) : memberships<false>(k, e, a);
-  const double sb = k.recurrence ? memberships<true>(k, e_dot, b) : memberships<false>(k, e_dot, b);
-  for (double& v : a) v /= sa;
-  for (double& v : b) v /= sb;
+  const double x[2] = {e, e_dot};
+  double ab[2][kMembership], sum[2];
+  if (k.recurrence)
+    memberships<true, 2>(k, x, ab, sum);
+  else
+    memberships<false, 2>(k, x, ab, sum);
   for (int j = 0; j < kMembership; ++j)
-    for (int k = 0; k < kMembership; ++k)
-      z[kMembership * j + k] = a[j] * b[k];
+    for (int c = 0; c < kMembership; ++c) z[kMembership * j + c] = (ab[0][j] / sum[0]) * (ab[1][c] / sum[1]);
 }
 
 }  // namespace cdpr

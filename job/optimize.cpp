@@ -53,9 +53,9 @@ json optimize_json(const JobDocument& job, const opt::Summary& s, int threads) {
     }
     out["gains"] = gains;
     json metrics = json::array();
-    RolloutWorkspace ws;
-    for (const Scenario& sc : job.scenarios)
-      metrics.push_back({{"name", sc.name}, {"metrics", metrics_json(rollout(job.model, best, sc, ws))}});
+    for (std::size_t i = 0; i < job.scenarios.size(); ++i)
+      metrics.push_back({{"name", job.scenarios[i].name},
+                         {"metrics", metrics_json(problem.metrics(s.best_x, static_cast<int>(i)))}});
     out["metrics"] = metrics;
   }
   out["convergence"] = convergence_json(s.convergence);

@@ -2,6 +2,8 @@
 
 #include <iomanip>
 
+#include "rollout/batch_rollout.hpp"
+
 namespace cdpr {
 
 using nlohmann::json;
@@ -24,7 +26,9 @@ json simulate_json(const JobDocument& job, std::vector<Sample>* first_series) {
   json scenarios = json::array();
   RolloutWorkspace ws;
   for (std::size_t i = 0; i < job.scenarios.size(); ++i) {
-    const Metrics m = rollout(job.model, job.controller, job.scenarios[i], ws, i == 0 ? first_series : nullptr);
+    // Metrics from the fast path, as optimize reports them; the series from rollout(), which records it.
+    const Metrics m = rollout_fast(job.model, make_tables(job.model, job.scenarios[i]), job.controller);
+    if (i == 0 && first_series) rollout(job.model, job.controller, job.scenarios[i], ws, first_series);
     scenarios.push_back({{"name", job.scenarios[i].name}, {"metrics", metrics_json(m)}});
   }
   return {{"scenarios", scenarios}};

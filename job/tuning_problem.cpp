@@ -28,11 +28,12 @@ ControllerModel TuningProblem::controller_at(std::span<const double> x) const {
   return c;
 }
 
+Metrics TuningProblem::metrics(std::span<const double> x, int term) const {
+  return rollout_fast(model_, tables_[static_cast<std::size_t>(term)], controller_at(x));
+}
+
 double TuningProblem::evaluate_term(std::span<const double> x, int term) const {
-  const ControllerModel c = controller_at(x);
-  RolloutWorkspace ws;  // fixed-capacity storage: on the stack, one per evaluation
-  const Metrics m = rollout(model_, c, scenarios_[static_cast<std::size_t>(term)], ws);
-  return rollout_cost(m, cost_.metric, model_.simulation.divergence_limit, model_.simulation.duration);
+  return rollout_cost(metrics(x, term), cost_.metric, model_.simulation.divergence_limit, model_.simulation.duration);
 }
 
 void TuningProblem::evaluate_term_batch(std::span<const double> xs, int count, int term, std::span<double> out) const {

@@ -18,11 +18,13 @@ class TuningProblem : public opt::Problem {
   std::vector<double> lower_bounds() const override;
   std::vector<double> upper_bounds() const override;
   int terms() const override { return static_cast<int>(scenarios_.size()); }
-  /// One rollout of scenario `term` with the candidate's gains. Allocates nothing.
+  /// One rollout of scenario `term` with the candidate's gains (the fast path, one lane). Allocates nothing.
   double evaluate_term(std::span<const double> x, int term) const override;
+  /// The metrics behind evaluate_term's cost.
+  Metrics metrics(std::span<const double> x, int term) const;
   double combine(std::span<const double> costs) const override { return aggregate_costs(costs, cost_.aggregate); }
   /// The batched rollout (rollout/batch_rollout.hpp): up to kLanes candidates of one scenario in
-  /// lockstep, each with exactly the cost evaluate_term gives it.
+  /// lockstep, each with exactly the cost evaluate_term gives it (lanes are independent).
   int batch_width() const override { return kLanes; }
   void evaluate_term_batch(std::span<const double> xs, int count, int term, std::span<double> out) const override;
 

@@ -59,11 +59,32 @@ struct alignas(64) LaneState {
   int infeasible[L];
   // per-step scratch
   double e[3][L], ed[3][L], tau[3][L], F[3][L], sig[3][L], eps[L];
-  double u[4][3][L], T[4][L], ok[L];
+  double u[4][3][L], ok[L];
+  double adj[6][L], inv_det[L], n[4][L], inv_n[4][L], flat[4][L], geometry_ok[L];  // FourCableGeometry
 };
 
+// F̂ for the three axes of lane l, added to τ; φ updated (fuzzy_axis.hpp).
+template <int L, bool Recurrence>
+[[gnu::always_inline]] inline void fuzzy_lane(const MembershipConstants& basis, LaneState<L>& s, int l) {
+  const double e[3] = {s.e[0][l], s.e[1][l], s.e[2][l]}, ed[3] = {s.ed[0][l], s.ed[1][l], s.ed[2][l]};
+  const double sig[3] = {s.sig[0][l], s.sig[1][l], s.sig[2][l]};
+  double* const phi[3] = {&s.phi[0][0][l], &s.phi[1][0][l], &s.phi[2][0][l]};
+  double f[3];
+  fuzzy_axes<L, Recurrence>(basis, e, ed, sig, s.gain[l], phi, f);
+#pragma GCC unroll 3
+  for (int ax = 0; ax < 3; ++ax) s.tau[ax][l] += f[ax];
+}
+
 template <int L>
-[[gnu::target_clones("avx512f", "avx2", "default")]] void kernel(const RolloutModel& model, const ScenarioTables& tab,
+[[gnu::always_inline]] inline void load_u(const LaneState<L>& s, int l, double (&u)[4][3]) {
+#pragma GCC unroll 4
+  for (int i = 0; i < 4; ++i)
+#pragma GCC unroll 3
+    for (int c = 0; c < 3; ++c) u[i][c] = s.u[i][c][l];
+}
+
+template <int L>
+[[gnu::target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")]] void kernel(const RolloutModel& model, const ScenarioTables& tab,
                                                                  const ControllerModel* ctrl, int n, Metrics* out,
                                                                  LaneState<L>& s) {
   const Frame& frame = model.frame;
@@ -127,7 +148,6 @@ template <int L>
     }
     CDPR_LANES s.eps[l] = std::sqrt(s.e[0][l] * s.e[0][l] + s.e[1][l] * s.e[1][l] + s.e[2][l] * s.e[2][l]);
     // Divergence (model.md §6): a non-finite state (x − x ≠ 0 exactly when x is ±∞ or NaN) or ε > limit.
-    double alive = 0.0;
     CDPR_LANES {
       const bool finite = (s.P[0][l] - s.P[0][l] == 0.0) & (s.P[1][l] - s.P[1][l] == 0.0) &
                           (s.P[2][l] - s.P[2][l] == 0.0) & (s.V[0][l] - s.V[0][l] == 0.0) &
@@ -136,8 +156,9 @@ template <int L>
       const bool was = s.on[l] != 0.0;
       s.diverged_at[l] = was & bad ? t : s.diverged_at[l];
       s.on[l] = was & !bad ? 1.0 : 0.0;
-      alive += s.on[l];
     }
+    double alive = 0.0;  // a plain reduction after the lane loop, which has none
+    for (int l = 0; l < L; ++l) alive += s.on[l];
     if (alive == 0.0) break;
     // model.md §6, trapezoid rule; a diverged lane keeps its metrics.
     const double half = 0.5 * Ts, w_prev = k > 0 ? 1.0 : 0.0;
@@ -155,6 +176,31 @@ template <int L>
     CDPR_LANES s.samples[l] += s.on[l];
     prev_t = t;
     if (k == K) break;
+
+    // model.md §3, N = 4: the part of the tension distribution that depends only on P, here so that it
+    // runs alongside the control law (which does not need it) rather than after it.
+    if (four) {
+      for (int i = 0; i < 4; ++i) {
+        const Vec3& A = frame.anchors[i];
+        const double ax0 = A.x(), ay0 = A.y(), az0 = A.z();
+        CDPR_LANES {
+          const double rx = s.P[0][l] - ax0, ry = s.P[1][l] - ay0, rz = s.P[2][l] - az0;
+          const double inv = 1.0 / std::sqrt(rx * rx + ry * ry + rz * rz);  // as cable_geometry computes u
+          s.u[i][0][l] = rx * inv, s.u[i][1][l] = ry * inv, s.u[i][2][l] = rz * inv;
+        }
+      }
+      CDPR_LANES {
+        double u[4][3];
+        load_u(s, l, u);
+        double adj[6], inv_det, n[4], inv_n[4], flat[4], ok;
+        four_cable_geometry(u, adj, inv_det, n, inv_n, flat, ok);
+#pragma GCC unroll 6
+        for (int i = 0; i < 6; ++i) s.adj[i][l] = adj[i];
+#pragma GCC unroll 4
+        for (int i = 0; i < 4; ++i) s.n[i][l] = n[i], s.inv_n[i][l] = inv_n[i], s.flat[i][l] = flat[i];
+        s.inv_det[l] = inv_det, s.geometry_ok[l] = ok;
+      }
+    }
 
     // model.md §3: the control law at t_k, in rollout()'s order of operations.
     for (int ax = 0; ax < 3; ++ax) {
@@ -187,51 +233,46 @@ template <int L>
         }
       }
     }
-    // eq. 18, 21, 26: the shared per-axis compensator, lane by lane.
-    for (int ax = 0; fuzzy && ax < 3; ++ax) {
+    // eq. 18, 21, 26: the shared compensator, all three axes at once, lane by lane.
+    if (fuzzy) {
       if (basis.recurrence)
-        CDPR_LANES s.tau[ax][l] += fuzzy_axis<L, true>(basis, s.e[ax][l], s.ed[ax][l], s.sig[ax][l], s.gain[l], &s.phi[ax][0][l]);
+        CDPR_LANES fuzzy_lane<L, true>(basis, s, l);
       else
-        CDPR_LANES s.tau[ax][l] += fuzzy_axis<L, false>(basis, s.e[ax][l], s.ed[ax][l], s.sig[ax][l], s.gain[l], &s.phi[ax][0][l]);
+        CDPR_LANES fuzzy_lane<L, false>(basis, s, l);
     }
 
     // model.md §3: tension distribution; N = 4 closed form across lanes, the scalar method elsewhere.
     if (!cables) {
       for (int ax = 0; ax < 3; ++ax) CDPR_LANES s.F[ax][l] = s.tau[ax][l];
     } else if (four) {
-      for (int i = 0; i < 4; ++i) {
-        const Vec3& A = frame.anchors[i];
-        const double ax0 = A.x(), ay0 = A.y(), az0 = A.z();
-        CDPR_LANES {
-          const double rx = s.P[0][l] - ax0, ry = s.P[1][l] - ay0, rz = s.P[2][l] - az0;
-          const double inv = 1.0 / std::sqrt(rx * rx + ry * ry + rz * rz);  // as cable_geometry computes u
-          s.u[i][0][l] = rx * inv, s.u[i][1][l] = ry * inv, s.u[i][2][l] = rz * inv;
-        }
-      }
       CDPR_LANES {
         double u[4][3], T[4], F[3];
+        load_u(s, l, u);
+        double adj[6], n[4], inv_n[4], flat[4];
+#pragma GCC unroll 6
+        for (int i = 0; i < 6; ++i) adj[i] = s.adj[i][l];
 #pragma GCC unroll 4
-        for (int i = 0; i < 4; ++i)
-#pragma GCC unroll 3
-          for (int c = 0; c < 3; ++c) u[i][c] = s.u[i][c][l];
-        s.ok[l] = four_cable_tensions(u, s.tau[0][l], s.tau[1][l], s.tau[2][l], lo, hi, T, F) ? 1.0 : 0.0;
-#pragma GCC unroll 4
-        for (int i = 0; i < 4; ++i) s.T[i][l] = T[i];
+        for (int i = 0; i < 4; ++i) n[i] = s.n[i][l], inv_n[i] = s.inv_n[i][l], flat[i] = s.flat[i][l];
+        s.ok[l] = four_cable_tensions(adj, s.inv_det[l], n, inv_n, flat, s.geometry_ok[l], u, s.tau[0][l], s.tau[1][l],
+                                      s.tau[2][l], lo, hi, T, F)
+                      ? 1.0
+                      : 0.0;
 #pragma GCC unroll 3
         for (int c = 0; c < 3; ++c) s.F[c][l] = F[c];
-      }
-      double fallback = 0.0;
-      CDPR_LANES {
-        const double tmn = std::min(std::min(s.T[0][l], s.T[1][l]), std::min(s.T[2][l], s.T[3][l]));
-        const double tmx = std::max(std::max(s.T[0][l], s.T[1][l]), std::max(s.T[2][l], s.T[3][l]));
+        // (Ternaries, not std::min: references into T would keep it out of registers.)
+        const double min01 = T[1] < T[0] ? T[1] : T[0], min23 = T[3] < T[2] ? T[3] : T[2];
+        const double max01 = T[0] < T[1] ? T[1] : T[0], max23 = T[2] < T[3] ? T[3] : T[2];
+        const double tmn = min23 < min01 ? min23 : min01, tmx = max01 < max23 ? max23 : max01;
         const bool use = (s.on[l] != 0.0) & (s.ok[l] != 0.0);
         s.tmin[l] = use & (tmn < s.tmin[l]) ? tmn : s.tmin[l];
         s.tmax[l] = use & (tmx > s.tmax[l]) ? tmx : s.tmax[l];
-        fallback += (s.on[l] != 0.0) & (s.ok[l] == 0.0) ? 1.0 : 0.0;
+        s.ok[l] = use | (s.on[l] == 0.0) ? 1.0 : 0.0;  // from here on: 0 = needs the general method
       }
+      double fallback = 0.0;
+      for (int l = 0; l < L; ++l) fallback += 1.0 - s.ok[l];
       // Outside the wrench-feasible set (or degenerate): the scalar method, exactly as rollout() runs it.
       for (int l = 0; fallback != 0.0 && l < L; ++l)
-        if (s.on[l] != 0.0 && s.ok[l] == 0.0) scalar_tensions(l);
+        if (s.ok[l] == 0.0) scalar_tensions(l);
     } else {
       for (int l = 0; l < L; ++l)
         if (s.on[l] != 0.0) scalar_tensions(l);
@@ -290,6 +331,12 @@ void rollout_batch(const RolloutModel& model, const ScenarioTables& tables, std:
     LaneState<kLanes> state;
     kernel<kLanes>(model, tables, controllers.data(), n, out.data(), state);
   }
+}
+
+Metrics rollout_fast(const RolloutModel& model, const ScenarioTables& tables, const ControllerModel& controller) {
+  Metrics m;
+  rollout_batch(model, tables, std::span(&controller, 1), std::span(&m, 1));
+  return m;
 }
 
 }  // namespace cdpr

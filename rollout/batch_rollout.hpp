@@ -2,7 +2,12 @@
 // The fast path (issue 6): up to kLanes rollouts of one scenario in lockstep, structure-of-arrays,
 // so the compiler vectorises across candidates. Per job it precomputes what no candidate changes
 // (reference samples, the disturbance's share of each step's state update). The straightforward
-// rollout() stays the reference; tests hold the two to 1e-9 relative in every metric.
+// rollout() stays the reference; tests hold the two to 1e-9 relative in every metric (they differ in
+// the last bits: the fast path fuses multiply-adds where the CPU has FMA).
+//
+// Every metric the product reports (costs, optimize's and simulate's metrics) comes from this path,
+// so a reported ITAE and the cost an optimizer saw for the same gains are the same number; rollout()
+// draws the time series.
 #include <span>
 #include <vector>
 
@@ -32,5 +37,8 @@ std::size_t batch_state_bytes();
 /// on the other lanes or on n.
 void rollout_batch(const RolloutModel& model, const ScenarioTables& tables, std::span<const ControllerModel> controllers,
                    std::span<Metrics> out);
+
+/// One candidate through the fast path.
+Metrics rollout_fast(const RolloutModel& model, const ScenarioTables& tables, const ControllerModel& controller);
 
 }  // namespace cdpr

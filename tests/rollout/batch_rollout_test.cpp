@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
+#include <utility>
 
 #include "job/job_document.hpp"
 #include "optimizer/random.hpp"
@@ -41,6 +43,7 @@ TEST(BatchRollout, AgreesWithTheScalarRolloutOnRandomDocuments) {
   std::mt19937_64 frames(99);
   const char* types[] = {"synergetic", "afsc", "afsmc", "pd"};
   int compared = 0, identical = 0;
+  double worst = 0;
   for (int doc = 0; doc < 24; ++doc) {
     nlohmann::json d;
     const bool six = rng.uniform() < 0.3;
@@ -78,12 +81,19 @@ TEST(BatchRollout, AgreesWithTheScalarRolloutOnRandomDocuments) {
       expect_agreement(fast[l], scalar, "document " + std::to_string(doc) + " lane " + std::to_string(l) + ": " + d.dump());
       ++compared;
       identical += fast[l].itae == scalar.itae && fast[l].rmse == scalar.rmse;
+      for (auto [a, b] : {std::pair{fast[l].itae, scalar.itae}, {fast[l].iae, scalar.iae}, {fast[l].ise, scalar.ise},
+                          {fast[l].rmse, scalar.rmse}, {fast[l].mae, scalar.mae}})
+        worst = std::max(worst, relative(a, b));
     }
   }
-  // The two paths share every formula (closed_form_four.hpp, fuzzy_axis.hpp, RK4 order), so in
-  // practice they agree to the bit; the 1e-9 above is the requirement, this is what we get.
+  // The two paths share every formula (closed_form_four.hpp, fuzzy_axis.hpp, RK4 order); they differ
+  // only where the fast path fuses a·b + c into one rounding (FMA, where the CPU has it), so the
+  // 1e-9 above has orders of magnitude to spare. What we get is recorded (results/performance.md).
   RecordProperty("identical_lanes", identical);
-  EXPECT_EQ(identical, compared);
+  RecordProperty("worst_relative_difference", std::to_string(worst));
+  EXPECT_EQ(compared, 24 * kLanes);
+  std::printf("fast vs scalar path: %d of %d lanes bit-identical, worst relative difference %.3g\n", identical,
+              compared, worst);
 }
 
 TEST(BatchRollout, LanesAreIndependentOfTheirNeighboursAndOfTheBatchSize) {
