@@ -79,26 +79,27 @@ template <int Stride, bool Recurrence>
     out[n] = 0.0;
   }
   // One pass over φ: F̂ reads each weight as it was, the update writes it back (φ is the largest
-  // state of a rollout, 75 values a lane; reading it once instead of twice is what pays).
-#pragma GCC unroll 5
-  for (int j = 0; j < kMembership; ++j) {
-    double row[3], sa[3];
+  // state of a rollout, 75 values a lane; reading it once instead of twice is what pays). Axis by
+  // axis: interleaving the axes here would need more registers than there are.
 #pragma GCC unroll 3
-    for (int n = 0; n < 3; ++n) row[n] = 0.0, sa[n] = step[n] * ab[2 * n][j];
+  for (int n = 0; n < 3; ++n) {
+    const double* a = ab[2 * n];
+    const double* b = ab[2 * n + 1];
 #pragma GCC unroll 5
-    for (int c = 0; c < kMembership; ++c)
-#pragma GCC unroll 3
-      for (int n = 0; n < 3; ++n) {
+    for (int j = 0; j < kMembership; ++j) {
+      double row = 0.0;
+      const double sa = step[n] * a[j];
+#pragma GCC unroll 5
+      for (int c = 0; c < kMembership; ++c) {
         double& w = phi[n][(kMembership * j + c) * Stride];
         const double old = w;
-        row[n] += old * ab[2 * n + 1][c];
-        w = old + sa[n] * ab[2 * n + 1][c];
+        row += old * b[c];
+        w = old + sa * b[c];
       }
-#pragma GCC unroll 3
-    for (int n = 0; n < 3; ++n) out[n] += ab[2 * n][j] * row[n];
+      out[n] += a[j] * row;
+    }
+    out[n] *= inv[n];
   }
-#pragma GCC unroll 3
-  for (int n = 0; n < 3; ++n) out[n] *= inv[n];
 }
 
 }  // namespace cdpr

@@ -5,9 +5,7 @@
 // solution, orthogonal to n), so ‖T‖² = ‖T0‖² + λ²‖n‖² and the answer is the feasible λ of least |λ|.
 //
 // Split in two: what depends only on the platform position (FourCableGeometry: (W Wᵀ)⁻¹ by the
-// adjugate, n, 1/n_i) and what depends on τ. The batched rollout computes the first at the start of a
-// step, where it runs alongside the controller instead of after it. Sums are pairwise, so their
-// dependency chains are short.
+// adjugate, n, 1/n_i) and what depends on τ. Sums are pairwise, so their dependency chains are short.
 
 namespace cdpr {
 

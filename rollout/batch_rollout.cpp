@@ -60,7 +60,6 @@ struct alignas(64) LaneState {
   // per-step scratch
   double e[3][L], ed[3][L], tau[3][L], F[3][L], sig[3][L], eps[L];
   double u[4][3][L], ok[L];
-  double adj[6][L], inv_det[L], n[4][L], inv_n[4][L], flat[4][L], geometry_ok[L];  // FourCableGeometry
 };
 
 // F̂ for the three axes of lane l, added to τ; φ updated (fuzzy_axis.hpp).
@@ -95,7 +94,7 @@ template <int L>
   const double Ts = sim.control_period, h = Ts / S;
   const bool cables = frame.actuation == Actuation::cables;
   const bool four = cables && frame.cables() == 4;
-  const double mhat = c0.nominal_mass, g = c0.gravity, m = tab.mass, limit = sim.divergence_limit;
+  const double mhat = c0.nominal_mass, g = c0.gravity, inv_m = 1.0 / tab.mass, limit = sim.divergence_limit;
   const double lo = frame.tension_min, hi = frame.tension_max;
   const ControllerType type = c0.type;
   const bool fuzzy = c0.adaptive();
@@ -177,8 +176,8 @@ template <int L>
     prev_t = t;
     if (k == K) break;
 
-    // model.md §3, N = 4: the part of the tension distribution that depends only on P, here so that it
-    // runs alongside the control law (which does not need it) rather than after it.
+    // model.md §3, N = 4: the cable directions depend only on P, so they are computed before the
+    // control law (their square roots overlap with it).
     if (four) {
       for (int i = 0; i < 4; ++i) {
         const Vec3& A = frame.anchors[i];
@@ -188,17 +187,6 @@ template <int L>
           const double inv = 1.0 / std::sqrt(rx * rx + ry * ry + rz * rz);  // as cable_geometry computes u
           s.u[i][0][l] = rx * inv, s.u[i][1][l] = ry * inv, s.u[i][2][l] = rz * inv;
         }
-      }
-      CDPR_LANES {
-        double u[4][3];
-        load_u(s, l, u);
-        double adj[6], inv_det, n[4], inv_n[4], flat[4], ok;
-        four_cable_geometry(u, adj, inv_det, n, inv_n, flat, ok);
-#pragma GCC unroll 6
-        for (int i = 0; i < 6; ++i) s.adj[i][l] = adj[i];
-#pragma GCC unroll 4
-        for (int i = 0; i < 4; ++i) s.n[i][l] = n[i], s.inv_n[i][l] = inv_n[i], s.flat[i][l] = flat[i];
-        s.inv_det[l] = inv_det, s.geometry_ok[l] = ok;
       }
     }
 
@@ -248,12 +236,9 @@ template <int L>
       CDPR_LANES {
         double u[4][3], T[4], F[3];
         load_u(s, l, u);
-        double adj[6], n[4], inv_n[4], flat[4];
-#pragma GCC unroll 6
-        for (int i = 0; i < 6; ++i) adj[i] = s.adj[i][l];
-#pragma GCC unroll 4
-        for (int i = 0; i < 4; ++i) n[i] = s.n[i][l], inv_n[i] = s.inv_n[i][l], flat[i] = s.flat[i][l];
-        s.ok[l] = four_cable_tensions(adj, s.inv_det[l], n, inv_n, flat, s.geometry_ok[l], u, s.tau[0][l], s.tau[1][l],
+        double adj[6], inv_det, n[4], inv_n[4], flat[4], geometry_ok;
+        four_cable_geometry(u, adj, inv_det, n, inv_n, flat, geometry_ok);
+        s.ok[l] = four_cable_tensions(adj, inv_det, n, inv_n, flat, geometry_ok, u, s.tau[0][l], s.tau[1][l],
                                       s.tau[2][l], lo, hi, T, F)
                       ? 1.0
                       : 0.0;
@@ -278,7 +263,7 @@ template <int L>
         if (s.on[l] != 0.0) scalar_tensions(l);
     }
 
-    // model.md §4: integrate_held_force's RK4, operation for operation, with D(t) from the tables.
+    // model.md §4: integrate_held_force's RK4 in its order of operations, with D(t) from the tables.
     for (int sub = 0; sub < S; ++sub) {
       const double* D = disturbed ? &tab.disturbance[(static_cast<std::size_t>(k) * S + sub) * 9] : nullptr;
       for (int ax = 0; ax < 3; ++ax) {
@@ -286,9 +271,9 @@ template <int L>
         const double d1 = D ? D[ax] : 0.0, d2 = D ? D[3 + ax] : 0.0, d4 = D ? D[6 + ax] : 0.0;
         CDPR_LANES {
           const double f = s.F[ax][l];
-          const double k1v = (disturbed ? f + d1 : f) / m - gz;
-          const double k2v = (disturbed ? f + d2 : f) / m - gz;
-          const double k4v = (disturbed ? f + d4 : f) / m - gz;
+          const double k1v = (disturbed ? f + d1 : f) * inv_m - gz;  // × 1/m: one division a job, not 3 a step
+          const double k2v = (disturbed ? f + d2 : f) * inv_m - gz;
+          const double k4v = (disturbed ? f + d4 : f) * inv_m - gz;
           const double p = s.P[ax][l], v = s.V[ax][l];
           const double k2p = v + 0.5 * h * k1v, k3p = v + 0.5 * h * k2v, k4p = v + h * k2v;
           s.P[ax][l] = p + (h / 6.0) * (((v + 2.0 * k2p) + 2.0 * k3p) + k4p);
