@@ -1,14 +1,12 @@
 #pragma once
 // exp(x) in plain arithmetic, so that it vectorises across the lanes of the batched rollout and the
-// scalar rollout computes the very same bits: exp(x) = 2^n · exp(r), n = round(x / ln 2),
+// scalar rollout computes the same operations: exp(x) = 2^n · exp(r), n = round(x / ln 2),
 // r = x − n ln 2 with ln 2 split (Cody–Waite) so n·ln2_hi is exact, exp(r) by its Taylor series to
 // r¹³ (|r| ≤ 0.347: truncation < 5e-18 relative). Within 2 ulp of std::exp on [−708, 708]
 // (tests/controller/exp_series_test.cpp); inputs outside are clamped.
 //
-// exp_series_n evaluates N independent arguments with every step looping over the N, so their
-// dependency chains (13 Horner steps each) interleave in the instruction stream instead of running
-// one after another: the batched rollout is bound by latency, not by arithmetic (results/performance.md).
-// Each element sees exactly the operations of exp_series, so both give the same bits.
+// exp_series_n evaluates N independent arguments together, so that their short dependency chains
+// overlap (results/performance.md). Each element sees exactly the operations of exp_series.
 #include <bit>
 #include <cstdint>
 
@@ -25,22 +23,25 @@ namespace cdpr {
 template <int N, bool Clamp = true>
 [[gnu::always_inline]] inline void exp_series_n(double (&x)[N]) {
   constexpr double shifter = 6755399441055744.0;  // 1.5 · 2^52: adding it rounds to an integer
-  constexpr double c[] = {1.0 / 6227020800.0, 1.0 / 479001600.0, 1.0 / 39916800.0, 1.0 / 3628800.0,
-                          1.0 / 362880.0,     1.0 / 40320.0,     1.0 / 5040.0,     1.0 / 720.0,
-                          1.0 / 120.0,        1.0 / 24.0,        1.0 / 6.0,        0.5,
-                          1.0,                1.0};
-  double n[N], r[N], p[N];
+  // Taylor coefficients 1/i!, i = 0 … 13, evaluated by Estrin's scheme: pairs, then pairs of pairs
+  // with r², r⁴, r⁸. Four multiply-add levels deep instead of Horner's thirteen, for four more
+  // operations: the chain, not the arithmetic, is what an exp costs in the rollout.
+  constexpr double c[14] = {1.0,           1.0,           0.5,            1.0 / 6.0,       1.0 / 24.0,
+                            1.0 / 120.0,   1.0 / 720.0,   1.0 / 5040.0,   1.0 / 40320.0,   1.0 / 362880.0,
+                            1.0 / 3628800.0, 1.0 / 39916800.0, 1.0 / 479001600.0, 1.0 / 6227020800.0};
+  double n[N], p[N];
 #pragma GCC unroll 32
   for (int i = 0; i < N; ++i) {
     const double v = Clamp ? clamp_exp_argument(x[i]) : x[i];
     n[i] = (v * 1.4426950408889634074 + shifter) - shifter;
-    r[i] = (v - n[i] * 0.693145751953125) - n[i] * 1.42860682030941723212e-6;
-    p[i] = c[0];
+    const double r = (v - n[i] * 0.693145751953125) - n[i] * 1.42860682030941723212e-6;
+    const double r2 = r * r, r4 = r2 * r2, r8 = r4 * r4;
+    const double q0 = c[0] + c[1] * r, q1 = c[2] + c[3] * r, q2 = c[4] + c[5] * r, q3 = c[6] + c[7] * r;
+    const double q4 = c[8] + c[9] * r, q5 = c[10] + c[11] * r, q6 = c[12] + c[13] * r;
+    const double s0 = q0 + q1 * r2, s1 = q2 + q3 * r2, s2 = q4 + q5 * r2, s3 = q6;
+    const double t0 = s0 + s1 * r4, t1 = s2 + s3 * r4;
+    p[i] = t0 + t1 * r8;
   }
-#pragma GCC unroll 13
-  for (int t = 1; t < 14; ++t)
-#pragma GCC unroll 32
-    for (int i = 0; i < N; ++i) p[i] = p[i] * r[i] + c[t];
   // 2^n: n + 1023 sits in the low mantissa bits of n + shifter + 1023; shift it into the exponent.
 #pragma GCC unroll 32
   for (int i = 0; i < N; ++i) {
