@@ -3,7 +3,5 @@
 # 127.0.0.1:8080 with its store in ./var (Ctrl-C stops it; jobs survive and resume on the next start).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bash scripts/install-deps.sh
-cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null
-cmake --build build -j "$(nproc)" --target cdpr-tune >/dev/null
+bash scripts/build.sh
 exec build/cdpr-tune serve --listen "${CDPR_LISTEN:-127.0.0.1:8080}" --data-dir "${CDPR_DATA_DIR:-./var}" "$@"
