@@ -1,6 +1,6 @@
 #pragma once
 // The three axes of the AFSC compensator on plain doubles, shared by the scalar controller and every
-// lane of the batched rollout so both run the very same operations (model.md §3, eq. 18, 21, 26).
+// lane of the batched rollout so both run the same operations (model.md §3, eq. 18, 21, 26).
 // With z_{jk} = a_j b_k (the basis factorises, see fuzzy_basis), F̂ = φᵀz = Σ_j a_j (Σ_k φ_jk b_k) and
 // the update φ_jk += Ts·Γ·σ·a_j b_k is applied as (Ts·Γ·σ·a_j)·b_k.
 //

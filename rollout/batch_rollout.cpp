@@ -4,9 +4,7 @@
 #include "plant/closed_form_four.hpp"
 
 #include <algorithm>
-#include <bit>
 #include <cmath>
-#include <cstdint>
 #include <limits>
 #include <stdexcept>
 
@@ -83,9 +81,10 @@ template <int L>
 }
 
 template <int L>
-[[gnu::target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")]] void kernel(const RolloutModel& model, const ScenarioTables& tab,
-                                                                 const ControllerModel* ctrl, int n, Metrics* out,
-                                                                 LaneState<L>& s) {
+// One binary, three ISAs chosen at load time: x86-64-v4 (AVX-512), v3 (AVX2 + FMA), baseline x86-64.
+[[gnu::target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")]] void kernel(
+    const RolloutModel& model, const ScenarioTables& tab, const ControllerModel* ctrl, int n, Metrics* out,
+    LaneState<L>& s) {
   const Frame& frame = model.frame;
   const SimulationOptions& sim = model.simulation;
   const ControllerModel& c0 = ctrl[0];
@@ -140,7 +139,7 @@ template <int L>
   for (int k = 0; k <= K; ++k) {
     const double t = k * Ts;
     const double* ref = &tab.reference[static_cast<std::size_t>(k) * 9];
-    // ε_k exactly as rollout() computes it: e = P_d − P, sqrt((e0² + e1²) + e2²).
+    // ε_k as rollout() computes it: e = P_d − P, sqrt((e0² + e1²) + e2²).
     for (int ax = 0; ax < 3; ++ax) {
       const double pd = ref[ax];
       CDPR_LANES s.e[ax][l] = pd - s.P[ax][l];

@@ -18,8 +18,8 @@ namespace cdpr {
 inline constexpr int kLanes = 8;
 
 /// Immutable per (model, scenario): P_d, Ṗ_d, P̈_d at t_k and D(t) at every RK4 stage time, exactly
-/// as Trajectory::at and SinusoidDisturbance::at give them, so the kernel's integration repeats
-/// integrate_held_force operation for operation and no sin/cos is left in the hot loop.
+/// as Trajectory::at and SinusoidDisturbance::at give them, so the kernel's integration follows
+/// integrate_held_force and no sin/cos is left in the hot loop.
 struct ScenarioTables {
   int steps = 0;                   // K
   std::vector<double> reference;   // (K+1) × 9: P_d, Ṗ_d, P̈_d
