@@ -52,9 +52,7 @@ bool closed_form_four(const StructureMatrix& W, const Vec3& tau, double lo, doub
   double u[4][3], t4[4], f[3];
   for (int i = 0; i < 4; ++i)
     for (int c = 0; c < 3; ++c) u[i][c] = -W(c, i);  // W = −[u_0 … u_3]
-  FourCableGeometry g;
-  four_cable_geometry(u, g);
-  if (!four_cable_tensions(g, u, tau(0), tau(1), tau(2), lo, hi, t4, f)) return false;
+  if (!four_cable_tensions(u, tau(0), tau(1), tau(2), lo, hi, t4, f)) return false;
   T.resize(4);
   for (int i = 0; i < 4; ++i) T(i) = t4[i];
   force = Vec3(f[0], f[1], f[2]);

@@ -57,7 +57,7 @@ struct alignas(64) LaneState {
   int infeasible[L];
   // per-step scratch
   double e[3][L], ed[3][L], tau[3][L], F[3][L], sig[3][L], eps[L];
-  double u[4][3][L], ok[L];
+  double u[4][3][L], T[4][L], ok[L], in_box[L];
 };
 
 // F̂ for the three axes of lane l, added to τ; φ updated (fuzzy_axis.hpp).
@@ -232,15 +232,35 @@ template <int L>
     if (!cables) {
       for (int ax = 0; ax < 3; ++ax) CDPR_LANES s.F[ax][l] = s.tau[ax][l];
     } else if (four) {
+      // Stage 1 on every lane; stage 2 only when some live lane's T0 leaves the box (closed_form_four.hpp).
+      CDPR_LANES {
+        double u[4][3], T0[4];
+        load_u(s, l, u);
+        s.ok[l] = four_cable_least_norm(u, s.tau[0][l], s.tau[1][l], s.tau[2][l], T0);
+#pragma GCC unroll 4
+        for (int i = 0; i < 4; ++i) s.T[i][l] = T0[i];
+        s.in_box[l] = four_cable_in_box(T0, lo, hi) | (s.on[l] == 0.0) ? 1.0 : 0.0;
+      }
+      double in_box = 0.0;
+      for (int l = 0; l < L; ++l) in_box += s.in_box[l];
+      if (in_box != L) {
+        CDPR_LANES {
+          double u[4][3], T0[4], T[4];
+          load_u(s, l, u);
+#pragma GCC unroll 4
+          for (int i = 0; i < 4; ++i) T0[i] = s.T[i][l];
+          const bool ok = four_cable_lambda(u, T0, lo, hi, T);
+          s.ok[l] = (s.ok[l] != 0.0) & ok ? 1.0 : 0.0;
+#pragma GCC unroll 4
+          for (int i = 0; i < 4; ++i) s.T[i][l] = T[i];
+        }
+      }
       CDPR_LANES {
         double u[4][3], T[4], F[3];
         load_u(s, l, u);
-        double adj[6], inv_det, n[4], inv_n[4], flat[4], geometry_ok;
-        four_cable_geometry(u, adj, inv_det, n, inv_n, flat, geometry_ok);
-        s.ok[l] = four_cable_tensions(adj, inv_det, n, inv_n, flat, geometry_ok, u, s.tau[0][l], s.tau[1][l],
-                                      s.tau[2][l], lo, hi, T, F)
-                      ? 1.0
-                      : 0.0;
+#pragma GCC unroll 4
+        for (int i = 0; i < 4; ++i) T[i] = s.T[i][l];
+        four_cable_force(u, T, F);
 #pragma GCC unroll 3
         for (int c = 0; c < 3; ++c) s.F[c][l] = F[c];
         // (Ternaries, not std::min: references into T would keep it out of registers.)
