@@ -18,6 +18,11 @@ using nlohmann::json;
 
 namespace {
 
+// Final costs within 1e-9 relative of each other count as ties in the rank test: the fast path and
+// the reference rollout agree to that (tests/rollout/batch_rollout_test.cpp), so smaller differences
+// say nothing about the optimizers.
+constexpr double kTieRelative = 1e-9;
+
 json describe_problem(const JobDocument& job) {
   if (job.problem.function) {
     std::string name;
@@ -130,7 +135,7 @@ json compare_on(const opt::Problem& problem, const opt::AlgorithmOptions& base_o
     row["median_evaluations_to_target"] = to_target.empty() ? json(nullptr) : json(opt::quantile(to_target, 0.5));
     row["p_value_vs_da"] = algorithm == "da" || da_costs.empty() || ok_costs.empty()
                                ? json(nullptr)
-                               : number_or_null(opt::mann_whitney_u(ok_costs, da_costs).p_value);
+                               : number_or_null(opt::mann_whitney_u(ok_costs, da_costs, kTieRelative).p_value);
     row["failures"] = failures;
     rows.push_back(row);
   }
@@ -138,7 +143,7 @@ json compare_on(const opt::Problem& problem, const opt::AlgorithmOptions& base_o
   json seeds = json::array();
   for (int k = 0; k < options.seeds; ++k) seeds.push_back(base.dragonfly.seed + static_cast<std::uint64_t>(k));
   return {{"problem", description}, {"budget", budget}, {"seeds", seeds}, {"target_cost", target ? json(*target) : json(nullptr)},
-          {"threads", evaluator.threads()}, {"algorithms", rows}};
+          {"threads", evaluator.threads()}, {"tie_relative", kTieRelative}, {"algorithms", rows}};
 }
 
 void write_compare_outputs(const std::string& dir, const json& result, const std::vector<CompareRun>& runs) {

@@ -16,7 +16,7 @@ double quantile(std::vector<double> v, double q) {
   return v[lo] + (pos - static_cast<double>(lo)) * (v[hi] - v[lo]);
 }
 
-RankTest mann_whitney_u(std::span<const double> a, std::span<const double> b) {
+RankTest mann_whitney_u(std::span<const double> a, std::span<const double> b, double tie_relative) {
   const std::size_t n1 = a.size(), n2 = b.size(), n = n1 + n2;
   RankTest r;
   if (n1 == 0 || n2 == 0) return r;
@@ -28,7 +28,10 @@ RankTest mann_whitney_u(std::span<const double> a, std::span<const double> b) {
   double rank_sum_a = 0, ties = 0;
   for (std::size_t i = 0; i < n;) {
     std::size_t j = i;
-    while (j < n && all[j].first == all[i].first) ++j;
+    const double first = all[i].first;
+    while (j < n && (all[j].first == first ||
+                     all[j].first - first <= tie_relative * std::max(std::abs(first), std::abs(all[j].first))))
+      ++j;
     const double mid = 0.5 * static_cast<double>(i + 1 + j);  // ranks i+1 .. j
     for (std::size_t k = i; k < j; ++k)
       if (all[k].second == 0) rank_sum_a += mid;

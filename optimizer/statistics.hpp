@@ -16,6 +16,9 @@ struct RankTest {
 
 /// Two-sided Mann–Whitney U (Wilcoxon rank-sum) test, normal approximation with tie correction and
 /// continuity correction (as scipy.stats.mannwhitneyu(..., method="asymptotic")).
-RankTest mann_whitney_u(std::span<const double> a, std::span<const double> b);
+/// tie_relative > 0 also ties values that differ by at most tie_relative × the larger magnitude (each
+/// group is the run of sorted values within that of its smallest): differences a cost evaluation
+/// cannot resolve are no evidence of one optimizer beating another.
+RankTest mann_whitney_u(std::span<const double> a, std::span<const double> b, double tie_relative = 0.0);
 
 }  // namespace cdpr::opt

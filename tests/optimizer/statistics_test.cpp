@@ -35,6 +35,20 @@ TEST(MannWhitney, HandlesTiesAsTheTieCorrectedFormulaSays) {
   EXPECT_LT(mann_whitney_u(lo, hi).p_value, 1e-3);
 }
 
+// Two optimizers that reach the same optimum up to rounding: separated at the last bits, tied within 1e-9.
+TEST(MannWhitney, TiesWithinARelativeTolerance) {
+  std::vector<double> a, b;
+  for (int i = 0; i < 10; ++i) a.push_back(1.0 + i * 1e-13), b.push_back(1.0 + 2e-12 + i * 1e-13);
+  EXPECT_LT(mann_whitney_u(a, b).p_value, 1e-3);
+  EXPECT_EQ(mann_whitney_u(a, b, 1e-9).p_value, 1.0);
+  // A real difference survives the tolerance: the same samples spread out by 1e-6.
+  for (int i = 0; i < 10; ++i) b[i] = 1.0 + 1e-6 + i * 1e-13;
+  EXPECT_LT(mann_whitney_u(a, b, 1e-9).p_value, 1e-3);
+  // Groups are anchored at their smallest value, not chained: 1, 1 + 0.6e-9, 1 + 1.2e-9 are two groups.
+  const std::vector<double> x = {1.0, 1.0 + 1.2e-9}, y = {1.0 + 0.6e-9};
+  EXPECT_EQ(mann_whitney_u(x, y, 1e-9).u, mann_whitney_u(std::vector<double>{0, 1}, std::vector<double>{0}).u);
+}
+
 TEST(Quantile, LinearInterpolation) {
   EXPECT_EQ(quantile({3, 1, 2}, 0.5), 2.0);
   EXPECT_EQ(quantile({1, 2, 3, 4}, 0.5), 2.5);
