@@ -56,6 +56,8 @@ BENCHMARK_CAPTURE(BM_BatchedRollout, afsc_cables, kPaper)->Arg(1)->Arg(kLanes)->
 BENCHMARK_CAPTURE(BM_BatchedRollout, afsc_ideal, R"({"plant": {"actuation": "ideal"}})")->Arg(kLanes)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_BatchedRollout, synergetic_cables, R"({"controller": {"type": "synergetic"}})")
     ->Arg(kLanes)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_BatchedRollout, synergetic_ideal, R"({"controller": {"type": "synergetic"}, "plant": {"actuation": "ideal"}})")
+    ->Arg(kLanes)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_BatchedRollout, afsc_six_cables, kSixCables)->Arg(kLanes)->Unit(benchmark::kMillisecond);
 
 // One DA batch: 100 candidates (random gains in the default bounds) through the parallel evaluator.

@@ -57,7 +57,7 @@ def functions(args):
         best = min(rows[a]["median"] for a in algos if rows[a]["median"] is not None)
         cells = [("**" + fmt(rows[a]["median"]) + "**") if rows[a]["median"] == best else fmt(rows[a]["median"]) for a in algos]
         print(f"| {name} | {shift:g} | " + " | ".join(cells) + " |")
-    print("\n### Two-sided Mann–Whitney p-value of each baseline against DA (final costs)\n")
+    print("\n### Two-sided Mann–Whitney p-value of each baseline against DA (final costs; costs within 1e-9 relative count as ties)\n")
     print("| function | " + " | ".join(algos[1:]) + " |")
     print("|---|" + "---|" * (len(algos) - 1))
     for (name, _, _), res in zip(docs, results):
