@@ -12,8 +12,7 @@
 
 namespace cdpr {
 
-/// min(max(x, −708), 708), written as the comparisons x86's minpd/maxpd make in one instruction
-/// (NaN stays NaN).
+/// min(max(x, −708), 708); NaN stays NaN.
 [[gnu::always_inline]] inline double clamp_exp_argument(double x) {
   const double up = x < -708.0 ? -708.0 : x;
   return 708.0 < up ? 708.0 : up;
@@ -25,7 +24,7 @@ template <int N, bool Clamp = true>
   constexpr double shifter = 6755399441055744.0;  // 1.5 · 2^52: adding it rounds to an integer
   // Taylor coefficients 1/i!, i = 0 … 13, evaluated by Estrin's scheme: pairs, then pairs of pairs
   // with r², r⁴, r⁸. Four multiply-add levels deep instead of Horner's thirteen, for four more
-  // operations: the chain, not the arithmetic, is what an exp costs in the rollout.
+  // operations; the shorter chain measured faster in the batched rollout (results/performance.md).
   constexpr double c[14] = {1.0,           1.0,           0.5,            1.0 / 6.0,       1.0 / 24.0,
                             1.0 / 120.0,   1.0 / 720.0,   1.0 / 5040.0,   1.0 / 40320.0,   1.0 / 362880.0,
                             1.0 / 3628800.0, 1.0 / 39916800.0, 1.0 / 479001600.0, 1.0 / 6227020800.0};

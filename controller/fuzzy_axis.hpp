@@ -4,10 +4,10 @@
 // With z_{jk} = a_j b_k (the basis factorises, see fuzzy_basis), F̂ = φᵀz = Σ_j a_j (Σ_k φ_jk b_k) and
 // the update φ_jk += Ts·Γ·σ·a_j b_k is applied as (Ts·Γ·σ·a_j)·b_k.
 //
-// Every loop over inputs or axes is innermost, so the six membership evaluations and the three axes'
-// sums interleave: the step is a chain of dependent operations, and interleaving independent chains
-// is what lets the CPU overlap them (results/performance.md). Each axis sees the same operations in
-// the same order whichever way they are interleaved, so the bits do not depend on it.
+// The six membership evaluations of a step (e and ė of three axes) run together, loops over the
+// inputs innermost, so that their independent dependency chains overlap; axis by axis measured
+// slower (results/performance.md). Each input sees the same operations whichever way they are
+// interleaved, so the bits do not depend on it.
 #include "controller/exp_series.hpp"
 #include "controller/fuzzy_compensator.hpp"
 
@@ -23,7 +23,7 @@ template <bool Recurrence, int N>
 #pragma GCC unroll 32
     for (int i = 0; i < N; ++i) {
       const double beta = k.beta_per_unit * (k.scale * x[i] - k.center);
-      const double up = beta < -100.0 ? -100.0 : beta;  // clamp to ±100, as minpd/maxpd do it
+      const double up = beta < -100.0 ? -100.0 : beta;  // clamp to ±100
       R[i] = 100.0 < up ? 100.0 : up;
     }
     exp_series_n<N, false>(R);  // |β| ≤ 100: no clamp needed

@@ -39,7 +39,7 @@ namespace cdpr {
 }
 
 /// Stage 2: the feasible λ of least |λ|, T = T0 + λ n. Returns false where no λ exists. Where T0 is
-/// in the box this gives T = T0, the stage's shortcut.
+/// in the box this gives λ = 0 and T = T0 (up to the sign of a zero), which is why callers skip it there.
 [[gnu::always_inline]] inline bool four_cable_lambda(const double (&u)[4][3], const double (&T0)[4], double lo,
                                                      double hi, double (&T)[4]) {
   double n[4];  // n_i = (−1)^i det(the other three u): Σ n_i u_i = 0 (a 4 × 4 determinant with a repeated row)

@@ -250,9 +250,12 @@ template <int L>
 #pragma GCC unroll 4
           for (int i = 0; i < 4; ++i) T0[i] = s.T[i][l];
           const bool ok = four_cable_lambda(u, T0, lo, hi, T);
-          s.ok[l] = (s.ok[l] != 0.0) & ok ? 1.0 : 0.0;
+          // Lanes already in the box keep T0, as four_cable_tensions does, so that no lane's bits
+          // depend on whether a neighbour needed stage 2.
+          const bool keep = s.in_box[l] != 0.0;
+          s.ok[l] = (s.ok[l] != 0.0) & (keep | ok) ? 1.0 : 0.0;
 #pragma GCC unroll 4
-          for (int i = 0; i < 4; ++i) s.T[i][l] = T[i];
+          for (int i = 0; i < 4; ++i) s.T[i][l] = keep ? T0[i] : T[i];
         }
       }
       CDPR_LANES {

@@ -112,6 +112,29 @@ TEST(BatchRollout, LanesAreIndependentOfTheirNeighboursAndOfTheBatchSize) {
   }
 }
 
+// The N = 4 closed form runs its second stage (λ, null vector) for every lane of a chunk as soon as one
+// lane's least-norm tensions leave the box; the lanes that did not need it must not notice.
+TEST(BatchRollout, ALaneThatSlacksItsCablesLeavesItsNeighboursBitsAlone) {
+  const JobDocument job = parse_job_text(R"({"simulation": {"duration": 3}})");
+  const ScenarioTables tables = make_tables(job.model, job.scenarios[0]);
+  std::vector<ControllerModel> lanes(kLanes, job.controller);
+  for (int l = 0; l < kLanes; ++l) lanes[l].w(0) = 5.0 + 3.0 * l;
+  lanes[3].v = Vec3(100, 100, 100), lanes[3].w = Vec3(100, 100, 100);  // asks for sideways forces cables cannot give
+  std::vector<Metrics> all(kLanes);
+  rollout_batch(job.model, tables, lanes, all);
+  ASSERT_TRUE(all[3].min_tension.has_value());
+  EXPECT_EQ(*all[3].min_tension, job.model.frame.tension_min) << "lane 3 must reach the lower bound";
+  for (int l = 0; l < kLanes; ++l) {
+    std::vector<Metrics> one(1);
+    rollout_batch(job.model, tables, std::span(lanes).subspan(l, 1), one);
+    EXPECT_EQ(one[0].itae, all[l].itae) << l;
+    EXPECT_EQ(one[0].rmse, all[l].rmse) << l;
+    EXPECT_EQ(*one[0].min_tension, *all[l].min_tension) << l;
+    EXPECT_EQ(*one[0].max_tension, *all[l].max_tension) << l;
+    EXPECT_EQ(one[0].infeasible_fraction, all[l].infeasible_fraction) << l;
+  }
+}
+
 TEST(BatchRollout, ADivergingLaneIsReportedAndLeavesTheOthersAlone) {
   const JobDocument job = parse_job_text(R"({"plant": {"actuation": "ideal"}, "controller": {"type": "synergetic"}})");
   const ScenarioTables tables = make_tables(job.model, job.scenarios[0]);
