@@ -80,8 +80,8 @@ template <int L>
     for (int c = 0; c < 3; ++c) u[i][c] = s.u[i][c][l];
 }
 
-template <int L>
 // One binary, three ISAs chosen at load time: x86-64-v4 (AVX-512), v3 (AVX2 + FMA), baseline x86-64.
+template <int L>
 [[gnu::target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")]] void kernel(
     const RolloutModel& model, const ScenarioTables& tab, const ControllerModel* ctrl, int n, Metrics* out,
     LaneState<L>& s) {
