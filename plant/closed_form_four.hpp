@@ -5,7 +5,7 @@
 // solution, orthogonal to n), so ‖T‖² = ‖T0‖² + λ²‖n‖² and the answer is the feasible λ of least |λ|.
 //
 // In three stages, because the second is rarely needed: where every T0_i already lies in [lo, hi]
-// (at the paper's gains, all but 17 of 20 000 steps), λ = 0 and n is never formed. Sums are pairwise,
+// (at the paper's gains a cable is at a bound in only 17 of 20 000 steps), λ = 0 and n is never formed. Sums are pairwise,
 // so their dependency chains are short.
 
 namespace cdpr {
