@@ -27,8 +27,9 @@ else()
 endif()
 
 # -ffp-contract=off: GCC contracts a*b+c into FMA by default even in ISO C++ mode; off keeps every
-# build to the same IEEE operations, hence the same bits, on any x86-64 (the one exception, by
-# choice, is the batched kernel below).
+# build (and every ISA clone of the batched kernel) to the same IEEE operations, hence the same bits.
+# Fusing in the kernel alone measured ≈ 18 % faster but let chaotic documents drift from rollout()
+# by up to 5e-7 relative (results/performance.md), beyond issue 6's 1e-9.
 add_compile_options(-Wall -Wextra -ffp-contract=off)
 
 # Model code: no I/O (plant/, controller/, rollout/).
@@ -39,12 +40,9 @@ add_library(cdpr_model
 target_include_directories(cdpr_model PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(cdpr_model PUBLIC Eigen3::Eigen)
 # `#pragma omp simd` in the batched kernel (no OpenMP runtime needed for that);
-# -fno-math-errno: sqrt becomes an instruction; -fno-trapping-math: branches on lanes become blends;
-# neither changes an IEEE result. -ffp-contract=fast: the kernel's x86-64-v3/v4 clones (FMA) fuse
-# a·b + c, 25 % of its time (results/performance.md); the default clone has no FMA and does not. Its
-# results therefore match rollout() to ≈1e-11 relative, not to the bit, and match each other on
-# every CPU with FMA.
-set_source_files_properties(rollout/batch_rollout.cpp PROPERTIES COMPILE_OPTIONS "-fopenmp-simd;-fno-math-errno;-fno-trapping-math;-ffp-contract=fast")
+# -fno-math-errno: sqrt becomes an instruction; -fno-trapping-math: branches on lanes become blends.
+# Neither changes an IEEE result.
+set_source_files_properties(rollout/batch_rollout.cpp PROPERTIES COMPILE_OPTIONS "-fopenmp-simd;-fno-math-errno;-fno-trapping-math")
 
 # Optimizers: a box-bounded problem and batch evaluation; nothing about robots, no I/O.
 add_library(cdpr_optimizer optimizer/problem.cpp optimizer/dragonfly.cpp optimizer/test_functions.cpp

@@ -80,7 +80,8 @@ template <int L>
     for (int c = 0; c < 3; ++c) u[i][c] = s.u[i][c][l];
 }
 
-// One binary, three ISAs chosen at load time: x86-64-v4 (AVX-512), v3 (AVX2 + FMA), baseline x86-64.
+// One binary, three ISAs chosen at load time: x86-64-v4 (AVX-512), v3 (AVX2), baseline x86-64; all give
+// the same bits (no FMA contraction, CMakeLists.txt).
 template <int L>
 [[gnu::target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")]] void kernel(
     const RolloutModel& model, const ScenarioTables& tab, const ControllerModel* ctrl, int n, Metrics* out,
@@ -93,7 +94,7 @@ template <int L>
   const double Ts = sim.control_period, h = Ts / S;
   const bool cables = frame.actuation == Actuation::cables;
   const bool four = cables && frame.cables() == 4;
-  const double mhat = c0.nominal_mass, g = c0.gravity, inv_m = 1.0 / tab.mass, limit = sim.divergence_limit;
+  const double mhat = c0.nominal_mass, g = c0.gravity, m = tab.mass, limit = sim.divergence_limit;
   const double lo = frame.tension_min, hi = frame.tension_max;
   const ControllerType type = c0.type;
   const bool fuzzy = c0.adaptive();
@@ -285,7 +286,7 @@ template <int L>
         if (s.on[l] != 0.0) scalar_tensions(l);
     }
 
-    // model.md §4: integrate_held_force's RK4 in its order of operations, with D(t) from the tables.
+    // model.md §4: integrate_held_force's RK4, operation for operation, with D(t) from the tables.
     for (int sub = 0; sub < S; ++sub) {
       const double* D = disturbed ? &tab.disturbance[(static_cast<std::size_t>(k) * S + sub) * 9] : nullptr;
       for (int ax = 0; ax < 3; ++ax) {
@@ -293,9 +294,9 @@ template <int L>
         const double d1 = D ? D[ax] : 0.0, d2 = D ? D[3 + ax] : 0.0, d4 = D ? D[6 + ax] : 0.0;
         CDPR_LANES {
           const double f = s.F[ax][l];
-          const double k1v = (disturbed ? f + d1 : f) * inv_m - gz;  // × 1/m: one division a job, not 3 a step
-          const double k2v = (disturbed ? f + d2 : f) * inv_m - gz;
-          const double k4v = (disturbed ? f + d4 : f) * inv_m - gz;
+          const double k1v = (disturbed ? f + d1 : f) / m - gz;
+          const double k2v = (disturbed ? f + d2 : f) / m - gz;
+          const double k4v = (disturbed ? f + d4 : f) / m - gz;
           const double p = s.P[ax][l], v = s.V[ax][l];
           const double k2p = v + 0.5 * h * k1v, k3p = v + 0.5 * h * k2v, k4p = v + h * k2v;
           s.P[ax][l] = p + (h / 6.0) * (((v + 2.0 * k2p) + 2.0 * k3p) + k4p);

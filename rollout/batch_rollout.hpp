@@ -2,12 +2,11 @@
 // The fast path (issue 6): up to kLanes rollouts of one scenario in lockstep, structure-of-arrays,
 // so the compiler vectorises across candidates. Per job it precomputes what no candidate changes
 // (reference samples, the disturbance's share of each step's state update). The straightforward
-// rollout() stays the reference; tests hold the two to 1e-9 relative in every metric (they differ in
-// the last bits: the fast path fuses multiply-adds where the CPU has FMA).
+// rollout() stays the reference; the two share every formula and agree to the bit (tests hold them
+// to 1e-9 relative in every metric, the issue's requirement, and check the bits).
 //
-// Every metric the product reports (costs, optimize's and simulate's metrics) comes from this path,
-// so a reported ITAE and the cost an optimizer saw for the same gains are the same number; rollout()
-// draws the time series.
+// Every metric the product reports (costs, optimize's and simulate's metrics) comes from this path;
+// rollout() draws the time series.
 #include <span>
 #include <vector>
 

@@ -14,13 +14,13 @@ TEST(TuningProblem, DefaultsAreThePapersSixGainsInTheirBounds) {
   EXPECT_EQ(p.lower_bounds(), std::vector<double>(6, 0.1));
   EXPECT_EQ(p.upper_bounds(), std::vector<double>(6, 100.0));
   EXPECT_EQ(p.terms(), 1);
-  // x = the paper's gains gives the same cost as simulating them: exactly the fast path's ITAE (the
-  // one simulate reports), and the reference rollout()'s to 1e-9.
+  // x = the paper's gains gives the same cost as simulating them: the fast path's ITAE (the one
+  // simulate reports), which is the reference rollout()'s to the bit.
   const std::vector<double> paper = {12.4861, 5.8431, 11.6797, 14.6230, 149.4794, 200.0};
   EXPECT_EQ(p.evaluate_term(paper, 0), rollout_fast(job.model, make_tables(job.model, job.scenarios[0]), job.controller).itae);
   RolloutWorkspace ws;
   const Metrics m = rollout(job.model, job.controller, job.scenarios[0], ws);
-  EXPECT_NEAR(p.evaluate_term(paper, 0), m.itae, 1e-9 * m.itae);
+  EXPECT_EQ(p.evaluate_term(paper, 0), m.itae);
 }
 
 TEST(TuningProblem, ParametersBoundsAndAggregation) {

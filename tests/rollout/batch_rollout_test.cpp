@@ -44,7 +44,8 @@ TEST(BatchRollout, AgreesWithTheScalarRolloutOnRandomDocuments) {
   const char* types[] = {"synergetic", "afsc", "afsmc", "pd"};
   int compared = 0, identical = 0;
   double worst = 0;
-  for (int doc = 0; doc < 24; ++doc) {
+  constexpr int kDocuments = 100;
+  for (int doc = 0; doc < kDocuments; ++doc) {
     nlohmann::json d;
     const bool six = rng.uniform() < 0.3;
     if (six) {
@@ -86,12 +87,14 @@ TEST(BatchRollout, AgreesWithTheScalarRolloutOnRandomDocuments) {
         worst = std::max(worst, relative(a, b));
     }
   }
-  // The two paths share every formula (closed_form_four.hpp, fuzzy_axis.hpp, RK4 order); they differ
-  // only where the fast path fuses a·b + c into one rounding (FMA, where the CPU has it), so the
-  // 1e-9 above has orders of magnitude to spare. What we get is recorded (results/performance.md).
+  // The two paths share every formula (closed_form_four.hpp, fuzzy_axis.hpp, exp_series.hpp, RK4
+  // order) and neither fuses multiply-adds, so they agree to the bit; the 1e-9 above is the issue's
+  // requirement, this is what we get. (With FMA in the kernel alone, 1 lane in 3 200 of a 400-document
+  // run of this test drifted to 5e-7: rounding differences grow on chaotic documents.)
   RecordProperty("identical_lanes", identical);
   RecordProperty("worst_relative_difference", std::to_string(worst));
-  EXPECT_EQ(compared, 24 * kLanes);
+  EXPECT_EQ(compared, kDocuments * kLanes);
+  EXPECT_EQ(identical, compared);
   std::printf("fast vs scalar path: %d of %d lanes bit-identical, worst relative difference %.3g\n", identical,
               compared, worst);
 }
