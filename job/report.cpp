@@ -26,9 +26,11 @@ json simulate_json(const JobDocument& job, std::vector<Sample>* first_series) {
   json scenarios = json::array();
   RolloutWorkspace ws;
   for (std::size_t i = 0; i < job.scenarios.size(); ++i) {
-    // Metrics from the fast path, as optimize reports them; the series from rollout(), which records it.
-    const Metrics m = rollout_fast(job.model, make_tables(job.model, job.scenarios[i]), job.controller);
-    if (i == 0 && first_series) rollout(job.model, job.controller, job.scenarios[i], ws, first_series);
+    // The scenario with a series runs rollout(), which records it; the others the fast path, as optimize
+    // does. Both give the same bits (tests/rollout/batch_rollout_test.cpp), so one rollout each suffices.
+    const Metrics m = i == 0 && first_series
+                          ? rollout(job.model, job.controller, job.scenarios[i], ws, first_series)
+                          : rollout_fast(job.model, make_tables(job.model, job.scenarios[i]), job.controller);
     scenarios.push_back({{"name", job.scenarios[i].name}, {"metrics", metrics_json(m)}});
   }
   return {{"scenarios", scenarios}};

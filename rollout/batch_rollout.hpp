@@ -5,8 +5,8 @@
 // rollout() stays the reference; the two share every formula and agree to the bit (tests hold them
 // to 1e-9 relative in every metric, the requirement, and check the bits).
 //
-// Every metric the product reports (costs, optimize's and simulate's metrics) comes from this path;
-// rollout() draws the time series.
+// Costs, optimize's metrics and simulate's metrics come from this path; rollout() is run where a time
+// series is asked for (it records one), and gives the same bits.
 #include <span>
 #include <vector>
 
