@@ -28,8 +28,10 @@ endif()
 
 # -ffp-contract=off: GCC contracts a*b+c into FMA by default even in ISO C++ mode; off keeps every
 # build (and every ISA clone of the batched kernel) to the same IEEE operations, hence the same bits.
-# Fusing in the kernel alone measured ≈ 18 % faster but let chaotic documents drift from rollout()
-# by up to 5e-7 relative (results/performance.md), beyond issue 6's 1e-9.
+# Letting the compiler fuse in the kernel alone let chaotic documents drift from rollout() by up to
+# 5e-7 relative (results/performance.md), beyond issue 6's 1e-9. Where fusing pays (the compensator
+# and its exp), the shared formulas call std::fma explicitly: it is correctly rounded, so every ISA
+# gives the same bits whether it is an instruction or glibc's fma.
 add_compile_options(-Wall -Wextra -ffp-contract=off)
 
 # Model code: no I/O (plant/, controller/, rollout/).

@@ -7,7 +7,12 @@
 //
 // exp_series_n evaluates N independent arguments together, so that their short dependency chains
 // overlap (results/performance.md). Each element sees exactly the operations of exp_series.
+//
+// The multiply-adds are explicit std::fma: a fused multiply-add is correctly rounded by definition,
+// so every build and every ISA clone (an instruction where the target has FMA, glibc's fma otherwise)
+// gives the same bits, while -ffp-contract=off keeps the compiler from fusing anything else.
 #include <bit>
+#include <cmath>
 #include <cstdint>
 
 namespace cdpr {
@@ -32,14 +37,15 @@ template <int N, bool Clamp = true>
 #pragma GCC unroll 32
   for (int i = 0; i < N; ++i) {
     const double v = Clamp ? clamp_exp_argument(x[i]) : x[i];
-    n[i] = (v * 1.4426950408889634074 + shifter) - shifter;
-    const double r = (v - n[i] * 0.693145751953125) - n[i] * 1.42860682030941723212e-6;
+    n[i] = std::fma(v, 1.4426950408889634074, shifter) - shifter;
+    const double r = std::fma(-n[i], 1.42860682030941723212e-6, std::fma(-n[i], 0.693145751953125, v));
     const double r2 = r * r, r4 = r2 * r2, r8 = r4 * r4;
-    const double q0 = c[0] + c[1] * r, q1 = c[2] + c[3] * r, q2 = c[4] + c[5] * r, q3 = c[6] + c[7] * r;
-    const double q4 = c[8] + c[9] * r, q5 = c[10] + c[11] * r, q6 = c[12] + c[13] * r;
-    const double s0 = q0 + q1 * r2, s1 = q2 + q3 * r2, s2 = q4 + q5 * r2, s3 = q6;
-    const double t0 = s0 + s1 * r4, t1 = s2 + s3 * r4;
-    p[i] = t0 + t1 * r8;
+    const double q0 = std::fma(c[1], r, c[0]), q1 = std::fma(c[3], r, c[2]), q2 = std::fma(c[5], r, c[4]);
+    const double q3 = std::fma(c[7], r, c[6]), q4 = std::fma(c[9], r, c[8]), q5 = std::fma(c[11], r, c[10]);
+    const double q6 = std::fma(c[13], r, c[12]);
+    const double s0 = std::fma(q1, r2, q0), s1 = std::fma(q3, r2, q2), s2 = std::fma(q5, r2, q4), s3 = q6;
+    const double t0 = std::fma(s1, r4, s0), t1 = std::fma(s3, r4, s2);
+    p[i] = std::fma(t1, r8, t0);
   }
   // 2^n: n + 1023 sits in the low mantissa bits of n + shifter + 1023; shift it into the exponent.
 #pragma GCC unroll 32

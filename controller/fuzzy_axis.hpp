@@ -8,6 +8,8 @@
 // inputs innermost, so that their independent dependency chains overlap; axis by axis measured
 // slower (results/performance.md). Each input sees the same operations whichever way they are
 // interleaved, so the bits do not depend on it.
+#include <cmath>
+
 #include "controller/exp_series.hpp"
 #include "controller/fuzzy_compensator.hpp"
 
@@ -93,10 +95,10 @@ template <int Stride, bool Recurrence>
       for (int c = 0; c < kMembership; ++c) {
         double& w = phi[n][(kMembership * j + c) * Stride];
         const double old = w;
-        row += old * b[c];
-        w = old + sa * b[c];
+        row = std::fma(old, b[c], row);  // explicit fusing: the same bits on every ISA (exp_series.hpp)
+        w = std::fma(sa, b[c], old);
       }
-      out[n] += a[j] * row;
+      out[n] = std::fma(a[j], row, out[n]);
     }
     out[n] *= inv[n];
   }
