@@ -17,12 +17,19 @@ void BatchEvaluator::evaluate(const Problem& problem, std::span<const double> xs
   if (static_cast<long long>(xs.size()) != count * d) throw std::invalid_argument("batch: xs.size() != count * dimension");
   const int width = std::max(1, problem.batch_width());
   term_values_.resize(static_cast<std::size_t>(count * terms));
-  // Even shares per thread, each cut into chunks of at most `width` candidates.
+  // Even shares per thread, each cut into chunks of at most `width` candidates. The full chunks are
+  // queued before the shares' part-full tails: the threads take items in queue order, so the short
+  // tails fill in at the end for whichever thread is ahead (longest first balances best). Which
+  // thread runs a chunk, and in what order, changes no result: lanes are independent.
   chunks_.clear();
-  for (int share = 0; share < threads_; ++share) {
-    const int first = static_cast<int>(count * share / threads_), last = static_cast<int>(count * (share + 1) / threads_);
-    for (int c = first; c < last; c += width) chunks_.emplace_back(c, std::min(last, c + width));
-  }
+  for (int pass = 0; pass < 2; ++pass)
+    for (int share = 0; share < threads_; ++share) {
+      const int first = static_cast<int>(count * share / threads_), last = static_cast<int>(count * (share + 1) / threads_);
+      for (int c = first; c < last; c += width) {
+        const bool full = last - c >= width;
+        if (full == (pass == 0)) chunks_.emplace_back(c, std::min(last, c + width));
+      }
+    }
   const long long items = static_cast<long long>(chunks_.size()) * terms;
   std::exception_ptr failure;
   if (scratch_.size() < static_cast<std::size_t>(threads_ * width)) scratch_.resize(static_cast<std::size_t>(threads_ * width));
