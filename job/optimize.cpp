@@ -17,6 +17,14 @@ json diagonal(const Vec3& d) {
   return json::array({json::array({d(0), 0.0, 0.0}), json::array({0.0, d(1), 0.0}), json::array({0.0, 0.0, d(2)})});
 }
 
+// What each thread did (timing only: which thread ran what depends on the schedule).
+json per_thread_json(const opt::BatchEvaluator& evaluator) {
+  json out = json::array();
+  for (const auto& w : evaluator.thread_work())
+    out.push_back({{"term_evaluations", w.term_evaluations}, {"evaluation_s", w.seconds}});
+  return out;
+}
+
 }  // namespace
 
 json convergence_json(const std::vector<opt::ConvergencePoint>& curve) {
@@ -32,13 +40,14 @@ void write_curve_csv(std::ostream& out, const std::vector<opt::ConvergencePoint>
   for (const auto& p : curve) out << p.iteration << ',' << p.evaluations << ',' << p.best_cost << ',' << p.elapsed_s << '\n';
 }
 
-json optimize_json(const JobDocument& job, const opt::Summary& s, int threads) {
+json optimize_json(const JobDocument& job, const opt::Summary& s, const opt::BatchEvaluator& evaluator) {
   json out = {{"algorithm", job.optimizer.algorithm},
               {"best_cost", s.best_cost},
               {"evaluations", s.evaluations},
               {"iterations", s.iterations},
               {"wall_s", s.wall_s},
-              {"threads", threads},
+              {"threads", evaluator.threads()},
+              {"per_thread", per_thread_json(evaluator)},
               {"termination", opt::to_string(s.termination)},
               {"message", s.message}};
   if (job.problem.function) {
@@ -69,7 +78,7 @@ json run_optimize(const JobDocument& job, const OptimizeHooks& hooks, opt::Summa
     const opt::Summary summary = opt::run_algorithm(*problem, evaluator, {job.optimizer.algorithm, job.optimizer.dragonfly},
                                                     hooks.control);
     if (summary_out) *summary_out = summary;
-    return optimize_json(job, summary, evaluator.threads());
+    return optimize_json(job, summary, evaluator);
   }
   opt::Dragonfly da(*problem, job.optimizer.dragonfly);
   if (hooks.resume) da.restore(*hooks.resume);
@@ -83,7 +92,7 @@ json run_optimize(const JobDocument& job, const OptimizeHooks& hooks, opt::Summa
   }
   const opt::Summary summary = da.run(evaluator, control);
   if (summary_out) *summary_out = summary;
-  return optimize_json(job, summary, evaluator.threads());
+  return optimize_json(job, summary, evaluator);
 }
 
 }  // namespace cdpr

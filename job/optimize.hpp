@@ -19,11 +19,12 @@ struct OptimizeHooks {
 };
 
 /// Runs the optimization; returns `cdpr-tune optimize`'s JSON (best_cost, gains or best_x, metrics,
-/// evaluations, wall_s, threads, termination, convergence) and, if asked, the summary.
+/// evaluations, wall_s, threads, per_thread, termination, convergence) and, if asked, the summary.
 nlohmann::json run_optimize(const JobDocument& job, const OptimizeHooks& hooks = {}, opt::Summary* summary = nullptr);
 
-/// The JSON of a finished run (also used to render a run that was resumed elsewhere).
-nlohmann::json optimize_json(const JobDocument& job, const opt::Summary& summary, int threads);
+/// The JSON of a finished run; threads and per_thread (each thread's evaluations and seconds, timing
+/// only) come from the evaluator that ran it.
+nlohmann::json optimize_json(const JobDocument& job, const opt::Summary& summary, const opt::BatchEvaluator& evaluator);
 
 nlohmann::json convergence_json(const std::vector<opt::ConvergencePoint>& curve);
 void write_curve_csv(std::ostream& out, const std::vector<opt::ConvergencePoint>& curve);

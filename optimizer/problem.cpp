@@ -8,7 +8,8 @@
 
 namespace cdpr::opt {
 
-BatchEvaluator::BatchEvaluator(int threads) : threads_(threads > 0 ? threads : omp_get_num_procs()) {}
+BatchEvaluator::BatchEvaluator(int threads)
+    : threads_(threads > 0 ? threads : omp_get_num_procs()), thread_work_(static_cast<std::size_t>(threads_)) {}
 
 void BatchEvaluator::evaluate(const Problem& problem, std::span<const double> xs, std::span<double> costs) {
   const int d = problem.dimension();
@@ -17,28 +18,24 @@ void BatchEvaluator::evaluate(const Problem& problem, std::span<const double> xs
   if (static_cast<long long>(xs.size()) != count * d) throw std::invalid_argument("batch: xs.size() != count * dimension");
   const int width = std::max(1, problem.batch_width());
   term_values_.resize(static_cast<std::size_t>(count * terms));
-  // Even shares per thread, each cut into chunks of at most `width` candidates. The full chunks are
-  // queued before the shares' part-full tails: the threads take items in queue order, so the short
-  // tails fill in at the end for whichever thread is ahead (longest first balances best). Which
-  // thread runs a chunk, and in what order, changes no result: lanes are independent.
+  // Chunks of `width` candidates in order, the one part-full chunk last; the threads take them as
+  // they come free. A part-full chunk costs nearly what a full one does (a vector instruction costs
+  // the same whatever the lanes hold), so there is at most one, whatever the thread count; and a
+  // faster core simply takes more chunks (on this VM one core is 20–30 % slower than the other,
+  // results/performance.md). Which thread runs a chunk changes no result: lanes are independent.
   chunks_.clear();
-  for (int pass = 0; pass < 2; ++pass)
-    for (int share = 0; share < threads_; ++share) {
-      const int first = static_cast<int>(count * share / threads_), last = static_cast<int>(count * (share + 1) / threads_);
-      for (int c = first; c < last; c += width) {
-        const bool full = last - c >= width;
-        if (full == (pass == 0)) chunks_.emplace_back(c, std::min(last, c + width));
-      }
-    }
+  for (int c = 0; c < count; c += width) chunks_.emplace_back(c, std::min<long long>(count, c + width));
   const long long items = static_cast<long long>(chunks_.size()) * terms;
   std::exception_ptr failure;
   if (scratch_.size() < static_cast<std::size_t>(threads_ * width)) scratch_.resize(static_cast<std::size_t>(threads_ * width));
 #pragma omp parallel num_threads(threads_)
   {
-    const std::span<double> out(scratch_.data() + static_cast<std::size_t>(omp_get_thread_num() * width),
-                                static_cast<std::size_t>(width));
+    const int thread = omp_get_thread_num();
+    const std::span<double> out(scratch_.data() + static_cast<std::size_t>(thread * width), static_cast<std::size_t>(width));
+    ThreadWork work;
 #pragma omp for schedule(dynamic, 1)
     for (long long item = 0; item < items; ++item) {
+      const double started = omp_get_wtime();
       const auto [first, last] = chunks_[static_cast<std::size_t>(item / terms)];
       const int t = static_cast<int>(item % terms);
       try {
@@ -50,7 +47,11 @@ void BatchEvaluator::evaluate(const Problem& problem, std::span<const double> xs
 #pragma omp critical(cdpr_batch_failure)
         if (!failure) failure = std::current_exception();
       }
+      work.term_evaluations += last - first;
+      work.seconds += omp_get_wtime() - started;
     }
+    thread_work_[static_cast<std::size_t>(thread)].term_evaluations += work.term_evaluations;
+    thread_work_[static_cast<std::size_t>(thread)].seconds += work.seconds;
   }
   if (failure) std::rethrow_exception(failure);
   for (long long i = 0; i < count; ++i)

@@ -31,9 +31,9 @@ class Problem {
 };
 
 /// Evaluates batches of candidates in parallel with OpenMP over (chunk of candidates × term) items.
-/// The candidates are split evenly among the threads and each share into chunks of at most
-/// batch_width(); every item writes its own slots and the terms are combined in order afterwards,
-/// so the costs are bit-identical for any thread count.
+/// The candidates are cut into chunks of batch_width() (the last may be part-full), which the threads
+/// take as they come free; every item writes its own slots and the terms are combined in order
+/// afterwards, so the costs are bit-identical for any thread count.
 class BatchEvaluator {
  public:
   /// threads = 0: all cores.
@@ -48,13 +48,24 @@ class BatchEvaluator {
   /// Candidates evaluated by this evaluator so far.
   long long evaluations() const { return evaluations_; }
 
+  /// What each thread has done: term evaluations (a candidate of a problem with S terms counts S)
+  /// and the wall seconds spent on them. Evaluations per second that differ between threads show a
+  /// core slower than another; unequal seconds show load imbalance. Depends on timing (the schedule
+  /// is dynamic), so it is not part of any result.
+  struct ThreadWork {
+    long long term_evaluations = 0;
+    double seconds = 0;
+  };
+  const std::vector<ThreadWork>& thread_work() const { return thread_work_; }
+
  private:
   int threads_;
   long long evaluations_ = 0;
+  std::vector<ThreadWork> thread_work_;  // threads_ entries, each written by its own thread only
   std::vector<double> term_values_;
   std::vector<std::pair<int, int>> chunks_;  // [first, last) candidate ranges
   std::vector<double> scratch_;              // per-thread results of one chunk (threads × width)
-  // All three keep their capacity: after the first batch, evaluate() allocates nothing.
+  // All keep their capacity: after the first batch, evaluate() allocates nothing.
 };
 
 }  // namespace cdpr::opt

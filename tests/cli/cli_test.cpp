@@ -104,9 +104,19 @@ TEST(Cli, OptimizePrintsGainsMetricsAndTheCurve) {
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_TRUE(r.err.empty()) << "no progress lines when stderr is not a terminal: " << r.err;
   const auto j = nlohmann::json::parse(r.out);
-  for (const char* key : {"best_cost", "gains", "metrics", "evaluations", "wall_s", "threads", "termination", "convergence"})
+  for (const char* key : {"best_cost", "gains", "metrics", "evaluations", "wall_s", "threads", "per_thread",
+                          "termination", "convergence"})
     EXPECT_TRUE(j.contains(key)) << key;
   EXPECT_EQ(j["evaluations"], 18);
+  // One entry per thread, each within the run's wall time; together they ran every evaluation.
+  ASSERT_EQ(j["per_thread"].size(), j["threads"].get<std::size_t>());
+  long long evaluated = 0;
+  for (const auto& t : j["per_thread"]) {
+    EXPECT_GE(t["evaluation_s"].get<double>(), 0.0);
+    EXPECT_LE(t["evaluation_s"].get<double>(), j["wall_s"].get<double>());
+    evaluated += t["term_evaluations"].get<long long>();
+  }
+  EXPECT_EQ(evaluated, 18);
   EXPECT_EQ(j["termination"], "iterations");
   ASSERT_EQ(j["gains"]["v"].size(), 3u);
   EXPECT_EQ(j["gains"]["v"][0].size(), 3u);

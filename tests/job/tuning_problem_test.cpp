@@ -75,6 +75,7 @@ TEST(TuningProblem, OptimizeIsBitIdenticalOnOneAndTwoThreads) {
   EXPECT_EQ(b["threads"], 2);
   for (auto* j : {&a, &b}) {
     j->erase("wall_s");
+    j->erase("per_thread");
     j->erase("threads");
     for (auto& p : (*j)["convergence"]) p.erase("elapsed_s");
   }

@@ -125,6 +125,7 @@ int wait_iteration(httplib::Client& c, const std::string& id, int n) {
 // The parts of a result that must not depend on timing.
 json timeless(json r) {
   r.erase("wall_s");
+  r.erase("per_thread");
   r.erase("threads");
   r.erase("message");
   for (auto& p : r["convergence"]) p.erase("elapsed_s");
