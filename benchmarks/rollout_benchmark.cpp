@@ -1,5 +1,5 @@
 // Issue 2 and 6 benchmarks: one rollout (scalar and batched), a batch of 100 through the parallel
-// evaluator on 1 and 2 threads, DA's own update, and the paper's full DA job.
+// evaluator on 1 and 2 threads, DA's own update, the paper's full DA job, and the core's clock.
 // Build and run: cmake --build build --target run-benchmarks
 #include <benchmark/benchmark.h>
 
@@ -53,6 +53,9 @@ void BM_BatchedRollout(benchmark::State& state, const char* document) {
   state.counters["table_bytes"] = static_cast<double>((tables.reference.size() + tables.disturbance.size()) * sizeof(double));
 }
 BENCHMARK_CAPTURE(BM_BatchedRollout, afsc_cables, kPaper)->Arg(1)->Arg(kLanes)->Unit(benchmark::kMillisecond);
+// The same for 2 s: its 0.14 MB of tables stay in L2 (the 20 s job's 1.44 MB do not).
+BENCHMARK_CAPTURE(BM_BatchedRollout, afsc_cables_2s, R"({"simulation": {"duration": 2.0}})")
+    ->Arg(kLanes)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_BatchedRollout, afsc_ideal, R"({"plant": {"actuation": "ideal"}})")->Arg(kLanes)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_BatchedRollout, synergetic_cables, R"({"controller": {"type": "synergetic"}})")
     ->Arg(kLanes)->Unit(benchmark::kMillisecond);
@@ -110,6 +113,21 @@ void BM_PaperJob(benchmark::State& state) {
   state.counters["threads"] = static_cast<double>(state.range(0));
 }
 BENCHMARK(BM_PaperJob)->Arg(1)->Arg(2)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
+
+// The core's clock, for turning times into cycles (results/performance.md): a chain of dependent
+// integer adds, one cycle each on every x86-64 core of the last decade. The VM does not expose its
+// clock otherwise. Pin it (taskset -c N) to measure one core.
+void BM_CoreClock(benchmark::State& state) {
+  constexpr long kAdds = 100'000'000;
+  for (auto _ : state) {
+    long x = 0, n = kAdds / 4;
+    __asm__ volatile("1: add $1, %0\n add $1, %0\n add $1, %0\n add $1, %0\n sub $1, %1\n jnz 1b"
+                     : "+r"(x), "+r"(n));
+    benchmark::DoNotOptimize(x);
+  }
+  state.counters["Gcycles"] = benchmark::Counter(1e-9 * kAdds * state.iterations(), benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_CoreClock)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

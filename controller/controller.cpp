@@ -11,8 +11,9 @@ namespace {
 // `sigma` is the quantity the adaptation follows: σ for AFSC, s for AFSMC.
 // Cloned so that the std::fma of fuzzy_axis.hpp is an instruction where the CPU has FMA (x86-64-v3)
 // and glibc's fma elsewhere: the same bits either way, and the same as the batched kernel's.
-[[gnu::target_clones("arch=x86-64-v3", "default")]] Vec3 fuzzy_compensation(const ControllerModel& m, ControllerState& state, const Vec3& e, const Vec3& e_dot,
-                        const Vec3& sigma) {
+[[gnu::target_clones("arch=x86-64-v3", "default")]] Vec3 fuzzy_compensation(const ControllerModel& m,
+                                                                             ControllerState& state, const Vec3& e,
+                                                                             const Vec3& e_dot, const Vec3& sigma) {
   const double gain = m.control_period * m.fuzzy.adaptation_rate;
   const double ea[3] = {e(0), e(1), e(2)}, eda[3] = {e_dot(0), e_dot(1), e_dot(2)};
   const double sa[3] = {sigma(0), sigma(1), sigma(2)};

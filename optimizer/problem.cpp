@@ -21,8 +21,8 @@ void BatchEvaluator::evaluate(const Problem& problem, std::span<const double> xs
   // Chunks of `width` candidates in order, the one part-full chunk last; the threads take them as
   // they come free. A part-full chunk costs nearly what a full one does (a vector instruction costs
   // the same whatever the lanes hold), so there is at most one, whatever the thread count; and a
-  // faster core simply takes more chunks (on this VM one core is 20–30 % slower than the other,
-  // results/performance.md). Which thread runs a chunk changes no result: lanes are independent.
+  // faster core simply takes more chunks. Which thread runs a chunk changes no result: lanes are
+  // independent.
   chunks_.clear();
   for (int c = 0; c < count; c += width) chunks_.emplace_back(c, std::min<long long>(count, c + width));
   const long long items = static_cast<long long>(chunks_.size()) * terms;
