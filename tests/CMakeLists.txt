@@ -18,7 +18,7 @@ cdpr_test(cli_tests cli/cli_test.cpp)
 target_compile_definitions(cli_tests PRIVATE CDPR_TUNE_BINARY="$<TARGET_FILE:cdpr-tune>")
 add_dependencies(cli_tests cdpr-tune)
 cdpr_test(optimizer_tests optimizer/dragonfly_test.cpp optimizer/test_functions_test.cpp optimizer/algorithms_test.cpp
-  optimizer/statistics_test.cpp)
+  optimizer/statistics_test.cpp optimizer/batch_evaluator_test.cpp)
 cdpr_test(tuning_tests job/tuning_problem_test.cpp job/compare_test.cpp)
 cdpr_test(allocation_tests rollout/allocation_test.cpp)
 cdpr_test(server_tests server/service_test.cpp)
