@@ -3,7 +3,7 @@ project(cdpr_tune VERSION 0.1 LANGUAGES CXX)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
-set(CMAKE_CXX_EXTENSIONS OFF)  # ISO C++: no implicit FMA contraction, so results are reproducible
+set(CMAKE_CXX_EXTENSIONS OFF)  # ISO C++ (FMA contraction is switched off separately, below)
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()

@@ -17,10 +17,10 @@
 
 namespace cdpr {
 
-/// min(max(x, −708), 708); NaN stays NaN.
-[[gnu::always_inline]] inline double clamp_exp_argument(double x) {
-  const double up = x < -708.0 ? -708.0 : x;
-  return 708.0 < up ? 708.0 : up;
+/// min(max(x, −limit), limit); NaN stays NaN.
+[[gnu::always_inline]] inline double clamp_symmetric(double x, double limit) {
+  const double up = x < -limit ? -limit : x;
+  return limit < up ? limit : up;
 }
 
 /// Clamp = false skips the clamp, for callers whose arguments are known to lie in [−708, 708].
@@ -36,7 +36,7 @@ template <int N, bool Clamp = true>
   double n[N], p[N];
 #pragma GCC unroll 32
   for (int i = 0; i < N; ++i) {
-    const double v = Clamp ? clamp_exp_argument(x[i]) : x[i];
+    const double v = Clamp ? clamp_symmetric(x[i], 708.0) : x[i];
     n[i] = std::fma(v, 1.4426950408889634074, shifter) - shifter;
     const double r = std::fma(-n[i], 1.42860682030941723212e-6, std::fma(-n[i], 0.693145751953125, v));
     const double r2 = r * r, r4 = r2 * r2, r8 = r4 * r4;

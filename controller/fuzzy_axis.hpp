@@ -24,9 +24,7 @@ template <bool Recurrence, int N>
     double R[N];
 #pragma GCC unroll 32
     for (int i = 0; i < N; ++i) {
-      const double beta = k.beta_per_unit * (k.scale * x[i] - k.center);
-      const double up = beta < -100.0 ? -100.0 : beta;  // clamp to ±100
-      R[i] = 100.0 < up ? 100.0 : up;
+      R[i] = clamp_symmetric(k.beta_per_unit * (k.scale * x[i] - k.center), 100.0);
     }
     exp_series_n<N, false>(R);  // |β| ≤ 100: no clamp needed
 #pragma GCC unroll 32

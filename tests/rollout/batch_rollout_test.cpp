@@ -88,9 +88,10 @@ TEST(BatchRollout, AgreesWithTheScalarRolloutOnRandomDocuments) {
     }
   }
   // The two paths share every formula (closed_form_four.hpp, fuzzy_axis.hpp, exp_series.hpp, RK4
-  // order) and neither fuses multiply-adds, so they agree to the bit; the 1e-9 above is the issue's
-  // requirement, this is what we get. (With FMA in the kernel alone, 1 lane in 3 200 of a 400-document
-  // run of this test drifted to 5e-7: rounding differences grow on chaotic documents.)
+  // order), and the only fused multiply-adds are explicit std::fma in those shared formulas, so they
+  // agree to the bit; the 1e-9 above is the requirement, this is what we get. (With the
+  // compiler fusing in the kernel alone, 1 lane in 3 200 of a 400-document run of this test drifted
+  // to 5e-7: rounding differences grow on chaotic documents.)
   RecordProperty("identical_lanes", identical);
   RecordProperty("worst_relative_difference", std::to_string(worst));
   EXPECT_EQ(compared, kDocuments * kLanes);
