@@ -10,7 +10,11 @@
 
 #include <cstdio>
 
+#include <algorithm>
+#include <climits>
+#include <atomic>
 #include <csignal>
+#include <pthread.h>
 #include <memory>
 #include <thread>
 
@@ -28,7 +32,9 @@ constexpr const char* kUsage =
     "  compare FILE --algorithms a,b,... --seeds K [--out DIR]\n"
     "                                         every algorithm x seed on one budget, with statistics\n"
     "  serve [--listen HOST:PORT] [--data-dir DIR] [--workers N] [--token-file F]\n"
-    "        [--max-body BYTES] [--max-queue N] [--max-evaluations N] [--max-steps N] [--http-threads N]\n"
+    "        [--max-body BYTES] [--max-queue N] [--max-evaluations N] [--max-steps N]\n"
+    "        [--max-rollout-steps N] [--max-neighbour-pairs N] [--max-state-values N] [--max-table-bytes N]\n"
+    "        [--max-series-samples N] [--max-streams N] [--http-threads N]\n"
     "                                         the HTTP job service (defaults: 127.0.0.1:8080, ./var, 1)\n";
 
 struct UsageError : std::runtime_error {
@@ -123,9 +129,19 @@ int compare(const std::vector<std::string>& args) {
   return 0;
 }
 
-cdpr::server::Service* g_service = nullptr;
-
 int serve(const std::vector<std::string>& args) {
+  // SIGINT and SIGTERM are taken by one sigwait thread, not a handler: it calls stop() (which no
+  // signal handler may), and it is joined before the service is destroyed, so a signal during a
+  // job ends the process with exit 0. Blocked here, before any thread exists, so every thread
+  // inherits the mask.
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGINT);
+  sigaddset(&signals, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+  // A client that hangs up mid-answer is an error on that connection's write, not a signal that
+  // ends the service.
+  std::signal(SIGPIPE, SIG_IGN);
   cdpr::server::ServiceOptions o;
   auto number = [](const std::string& flag, const std::string& v) {
     std::size_t used = 0;
@@ -148,7 +164,7 @@ int serve(const std::vector<std::string>& args) {
       o.host = v.substr(0, colon);
       o.port = static_cast<int>(number(a, v.substr(colon + 1)));
     } else if (a == "--data-dir") o.data_dir = v;
-    else if (a == "--workers") o.workers = static_cast<int>(number(a, v));
+    else if (a == "--workers") o.workers = static_cast<int>(std::min<long long>(number(a, v), 1024));
     else if (a == "--token-file") {
       std::ifstream t(v);
       if (!t) throw UsageError("serve: cannot read --token-file " + v);
@@ -156,10 +172,16 @@ int serve(const std::vector<std::string>& args) {
       while (!o.token.empty() && std::isspace(static_cast<unsigned char>(o.token.back()))) o.token.pop_back();
       if (o.token.empty()) throw UsageError("serve: --token-file " + v + " is empty");
     } else if (a == "--max-body") o.max_body = static_cast<std::size_t>(number(a, v));
-    else if (a == "--max-queue") o.max_queue = static_cast<int>(number(a, v));
-    else if (a == "--max-evaluations") o.max_evaluations = number(a, v);
-    else if (a == "--max-steps") o.max_steps = number(a, v);
-    else if (a == "--http-threads") o.http_threads = static_cast<int>(number(a, v));
+    else if (a == "--max-queue") o.max_queue = static_cast<int>(std::min<long long>(number(a, v), INT_MAX));
+    else if (a == "--max-evaluations") o.caps.max_evaluations = number(a, v);
+    else if (a == "--max-steps") o.caps.max_steps = number(a, v);
+    else if (a == "--max-rollout-steps") o.caps.max_rollout_steps = number(a, v);
+    else if (a == "--max-neighbour-pairs") o.caps.max_neighbour_pairs = number(a, v);
+    else if (a == "--max-state-values") o.caps.max_state_values = number(a, v);
+    else if (a == "--max-table-bytes") o.caps.max_table_bytes = number(a, v);
+    else if (a == "--max-series-samples") o.max_series_samples = number(a, v);
+    else if (a == "--max-streams") o.max_streams = static_cast<int>(std::min<long long>(number(a, v), INT_MAX));
+    else if (a == "--http-threads") o.http_threads = static_cast<int>(std::min<long long>(number(a, v), 65536));
     else throw UsageError("serve: unexpected argument " + a);
   }
   std::unique_ptr<cdpr::server::Service> service;
@@ -177,10 +199,17 @@ int serve(const std::vector<std::string>& args) {
     return 1;
   }
   std::cout << "cdpr-tune serving on http://" << o.host << ":" << port << " (data in " << o.data_dir << ")" << std::endl;
-  g_service = service.get();
-  std::signal(SIGINT, [](int) { if (g_service) std::thread([] { g_service->stop(); }).detach(); });
-  std::signal(SIGTERM, [](int) { if (g_service) std::thread([] { g_service->stop(); }).detach(); });
-  service->run();
+  std::atomic<bool> served{false};
+  std::thread waiter([&] {
+    int signal = 0;
+    sigwait(&signals, &signal);
+    if (!served) service->stop();
+  });
+  service->run();  // returns once stop() has stopped the listener
+  served = true;
+  pthread_kill(waiter.native_handle(), SIGTERM);  // wakes the waiter if run() ended by itself
+  waiter.join();
+  service->stop();  // joins the workers (a no-op when the waiter already stopped them)
   return 0;
 }
 

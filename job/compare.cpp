@@ -11,6 +11,7 @@
 #include "job/tuning_problem.hpp"
 #include "optimizer/algorithms.hpp"
 #include "optimizer/statistics.hpp"
+#include "optimizer/tracker.hpp"
 
 namespace cdpr {
 
@@ -85,11 +86,16 @@ json compare_on(const opt::Problem& problem, const opt::AlgorithmOptions& base_o
       o.algorithm = algorithm;
       o.dragonfly.seed = run.seed;
       try {
-        run.summary = opt::run_algorithm(problem, evaluator, o);
+        opt::RunControl control;
+        control.cancel = options.cancel;
+        run.summary = opt::run_algorithm(problem, evaluator, o, control);
+        if (options.cancel && *options.cancel) throw opt::StopRun{opt::Termination::cancelled};
         if (std::isnan(run.summary.best_cost)) throw std::runtime_error("the best cost is NaN");
         if (run.summary.evaluations > budget)
           throw std::runtime_error("used " + std::to_string(run.summary.evaluations) + " evaluations of a budget of " +
                                    std::to_string(budget));
+      } catch (const opt::StopRun&) {
+        throw;
       } catch (const std::exception& e) {
         run.ok = false;
         run.reason = e.what();

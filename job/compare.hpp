@@ -1,6 +1,7 @@
 #pragma once
 // `compare`: every algorithm × seed on the document's problem with one budget, summarised with
 // median / IQR / success rate and a Mann–Whitney test against DA.
+#include <atomic>
 #include <functional>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -15,6 +16,9 @@ namespace cdpr {
 struct CompareOptions {
   std::vector<std::string> algorithms = {"da", "random"};
   int seeds = 10;  // seeds optimizer.seed, optimizer.seed + 1, …
+  /// Set: the run in progress stops before its next batch and run_compare throws
+  /// opt::StopRun{cancelled} (nothing is summarised).
+  const std::atomic<bool>* cancel = nullptr;
 };
 
 /// One algorithm × seed. A run that threw (or met a NaN) has ok = false and the reason.

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <set>
 
@@ -26,7 +27,71 @@ std::string current_path(const std::vector<ParseFrame>& stack, std::size_t depth
   return p;
 }
 
+constexpr std::size_t kDescribeBytes = 60;
+
+// Cuts `s` to at most `n` bytes without splitting a UTF-8 sequence (continuation bytes: 10xxxxxx).
+void cut_at_character(std::string& s, std::size_t n) {
+  if (s.size() <= n) return;
+  while (n > 0 && (static_cast<unsigned char>(s[n]) & 0xC0) == 0x80) --n;
+  s.resize(n);
+}
+
+// Appends a rendering of `v` to `out` until `out` holds more than kDescribeBytes. Every call appends
+// at least one byte before it recurses, so the recursion is at most kDescribeBytes + 1 deep however
+// deep `v` is: untrusted values are never walked to their depth (nlohmann's dump() would be).
+void render(const json& v, std::string& out) {
+  if (out.size() > kDescribeBytes) return;
+  if (v.is_array() || v.is_object()) {
+    const bool array = v.is_array();
+    out += array ? '[' : '{';
+    bool first = true;
+    for (auto it = v.begin(); it != v.end() && out.size() <= kDescribeBytes; ++it) {
+      if (!first) out += ',';
+      first = false;
+      if (!array) out += json(valid_utf8(it.key().substr(0, kDescribeBytes + 1))).dump() + ':';
+      render(*it, out);
+    }
+    out += array ? ']' : '}';
+  } else if (v.is_string()) {
+    // Only the start of a long string: a 1 MB value is not copied to describe it.
+    out += json(valid_utf8(v.get_ref<const std::string&>().substr(0, kDescribeBytes + 1))).dump();
+  } else {
+    out += v.dump();  // number, boolean, null, binary: no recursion
+  }
+}
+
 }  // namespace
+
+std::string valid_utf8(std::string_view text) {
+  std::string out;
+  out.reserve(text.size());
+  const auto byte = [&](std::size_t i) { return static_cast<unsigned char>(text[i]); };
+  for (std::size_t i = 0; i < text.size();) {
+    const unsigned char c = byte(i);
+    // Length of a well-formed sequence starting at i (Unicode 15, Table 3-7), 0 if none.
+    std::size_t n = 0;
+    unsigned char lo = 0x80, hi = 0xBF;  // allowed range of the second byte
+    if (c < 0x80) n = 1;
+    else if (c >= 0xC2 && c <= 0xDF) n = 2;
+    else if (c >= 0xE0 && c <= 0xEF) n = 3, lo = c == 0xE0 ? 0xA0 : 0x80, hi = c == 0xED ? 0x9F : 0xBF;
+    else if (c >= 0xF0 && c <= 0xF4) n = 4, lo = c == 0xF0 ? 0x90 : 0x80, hi = c == 0xF4 ? 0x8F : 0xBF;
+    bool ok = n > 0 && i + n <= text.size();
+    for (std::size_t k = 1; ok && k < n; ++k) {
+      const unsigned char b = byte(i + k);
+      ok = k == 1 ? (b >= lo && b <= hi) : (b >= 0x80 && b <= 0xBF);
+    }
+    if (ok) {
+      out.append(text.substr(i, n));
+      i += n;
+    } else {
+      char hex[8];
+      std::snprintf(hex, sizeof hex, "\\x%02x", c);
+      out += hex;
+      ++i;
+    }
+  }
+  return out;
+}
 
 json parse_json_strict(std::string_view text) {
   std::vector<ParseFrame> stack;
@@ -37,6 +102,9 @@ json parse_json_strict(std::string_view text) {
     switch (event) {
       case json::parse_event_t::object_start:
       case json::parse_event_t::array_start:
+        if (stack.size() >= kMaxJsonDepth)
+          throw JobError(current_path(stack, stack.size()), "expected arrays and objects nested at most " +
+                                                                std::to_string(kMaxJsonDepth) + " deep, found deeper");
         stack.push_back(ParseFrame{event == json::parse_event_t::array_start, 0, {}, {}});
         break;
       case json::parse_event_t::key: {
@@ -69,8 +137,12 @@ json parse_json_strict(std::string_view text) {
 }
 
 std::string describe(const json& value) {
-  std::string s = value.dump();
-  if (s.size() > 60) s = s.substr(0, 57) + "...";
+  std::string s;
+  render(value, s);
+  if (s.size() > kDescribeBytes) {
+    cut_at_character(s, kDescribeBytes - 3);
+    s += "...";
+  }
   return s;
 }
 

@@ -2,6 +2,7 @@
 // Strict reading of JSON values with errors that name the JSON path, the expectation and what was
 // found. Used by the job document and by the HTTP service for its own request bodies.
 #include <nlohmann/json.hpp>
+#include <cstddef>
 #include <initializer_list>
 #include <optional>
 #include <stdexcept>
@@ -14,22 +15,37 @@
 
 namespace cdpr {
 
+/// `text` with every byte that is not part of a well-formed UTF-8 sequence written as "\xNN": what
+/// a message quotes of untrusted input (a parser's "last read", a cut string) stays printable and
+/// serialisable (nlohmann's dump() throws on invalid UTF-8).
+std::string valid_utf8(std::string_view text);
+
 /// A caller's mistake in a document: `path` is the JSON path ("plant.anchors[2]"), what() the
 /// one-line message "<path>: expected …, found …".
+/// Both are made valid UTF-8 (valid_utf8) so that they can always be printed and put in JSON.
 class JobError : public std::runtime_error {
  public:
   JobError(std::string path, const std::string& message)
-      : std::runtime_error((path.empty() ? std::string("document") : path) + ": " + message), path_(std::move(path)) {}
+      : std::runtime_error(valid_utf8((path.empty() ? std::string("document") : path) + ": " + message)),
+        path_(valid_utf8(path)) {}
   const std::string& path() const { return path_; }
 
  private:
   std::string path_;
 };
 
-/// Parses JSON text, rejecting malformed JSON and duplicate keys (which would silently drop a value).
+/// Deepest nesting of arrays and objects parse_json_strict accepts. The job document needs 4
+/// (scenarios[].disturbance.amplitude); a limit keeps every later recursive walk of the value
+/// (dump, comparison, copies) far from the stack's end, whatever the input.
+inline constexpr std::size_t kMaxJsonDepth = 64;
+
+/// Parses JSON text, rejecting malformed JSON, duplicate keys (which would silently drop a value)
+/// and nesting deeper than kMaxJsonDepth.
 nlohmann::json parse_json_strict(std::string_view text);
 
-/// A short rendering of a JSON value for messages ("[1,2]", "\"cable\"", "null").
+/// A short rendering of a JSON value for messages ("[1,2]", "\"cable\"", "null"): at most 60
+/// bytes, cut at a character boundary, and computed without recursing through the value (so any
+/// value, however deep, is safe to describe).
 std::string describe(const nlohmann::json& value);
 
 std::string join_path(const std::string& parent, std::string_view key);

@@ -74,6 +74,11 @@ JobStore::JobStore(const std::string& data_dir) {
   std::error_code ec;
   std::filesystem::create_directories(data_dir, ec);
   path_ = (std::filesystem::path(data_dir) / "jobs.db").string();
+  // A store this service made is never empty (the WAL switch writes its header at once): an empty
+  // file is a truncated store, and opening it would start an empty one over the jobs it lost.
+  if (std::filesystem::is_regular_file(path_, ec) && std::filesystem::file_size(path_, ec) == 0 && !ec)
+    throw StoreError("the job store " + path_ + " is an empty file (0 bytes), so it was truncated: restore it from a "
+                     "backup, or remove it to start an empty store");
   if (sqlite3_open_v2(path_.c_str(), &db_, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_FULLMUTEX, nullptr) !=
       SQLITE_OK)
     throw StoreError("cannot open the job store " + path_ + ": " + (db_ ? sqlite3_errmsg(db_) : "out of memory"));

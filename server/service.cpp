@@ -1,5 +1,6 @@
 #include "server/service.hpp"
 
+#include <malloc.h>
 #include <sys/resource.h>
 #include <sys/syscall.h>
 #include <unistd.h>
@@ -8,7 +9,6 @@
 #include <cmath>
 #include <ctime>
 #include <random>
-#include <regex>
 #include <sstream>
 
 #include "job/checkpoint.hpp"
@@ -58,7 +58,9 @@ std::string fnv1a(const std::string& s) {
 
 void send_json(httplib::Response& res, int status, const json& body) {
   res.status = status;
-  res.set_content(body.dump(), "application/json");
+  // replace: a string that is not UTF-8 can never turn an answer into an exception (JobError and
+  // the parser already keep messages valid; this is the last line of defence).
+  res.set_content(body.dump(-1, ' ', false, json::error_handler_t::replace), "application/json");
 }
 
 void send_error(httplib::Response& res, int status, const std::string& field, const std::string& message) {
@@ -129,10 +131,111 @@ json progress_json(int iteration, int iterations, long long evaluations, long lo
           {"best_cost", std::isfinite(best) ? json(best) : json(nullptr)}, {"elapsed_s", elapsed}, {"eta_s", eta}};
 }
 
+// Longest request path routed. Job ids are 16 hex digits, so every route's path is under 64 bytes;
+// cpp-httplib 0.11 matches routes with std::regex, whose matcher recurses once per character, so
+// this cap is also what bounds that recursion (an 8 000-character path overflowed a thread's stack).
+constexpr std::size_t kMaxPath = 256;
+
+// The route template of a path ("/v1/jobs/{id}/events"), by plain string comparison: the metrics'
+// label and the 405 check need it for any path, including ones no handler matches.
 std::string route_of(const std::string& path) {
-  static const std::regex id(R"(/v1/jobs/[^/:]+)");
-  return std::regex_replace(path, id, "/v1/jobs/{id}");
+  static const std::string prefix = "/v1/jobs/";
+  if (path.size() > kMaxPath) return "(long path)";
+  if (path.compare(0, prefix.size(), prefix) != 0 || path.size() == prefix.size()) return path;
+  const std::size_t end = path.find_first_of("/:", prefix.size());
+  return "/v1/jobs/{id}" + (end == std::string::npos ? std::string() : path.substr(end));
 }
+
+// The methods a route answers (for 405 and its Allow header); empty for an unknown path.
+std::string allowed_methods(const std::string& path) {
+  const std::string route = route_of(path);
+  if (route == "/healthz" || route == "/metrics" || route == "/openapi.json" || route == "/v1/jobs/{id}/convergence" ||
+      route == "/v1/jobs/{id}/events")
+    return "GET";
+  if (route == "/v1/jobs") return "GET, POST";
+  if (route == "/v1/jobs/{id}") return "GET, DELETE";
+  if (route == "/v1/jobs/{id}:cancel" || route == "/v1/simulate") return "POST";
+  return "";
+}
+
+// A whole decimal (page_size) or hexadecimal (page_token) number, every character a digit.
+std::optional<long long> parse_whole(const std::string& text, int base) {
+  if (text.empty() || text.size() > 15) return std::nullopt;
+  for (char c : text)
+    if (!(base == 16 ? std::isxdigit(static_cast<unsigned char>(c)) : std::isdigit(static_cast<unsigned char>(c))))
+      return std::nullopt;
+  return std::stoll(text, nullptr, base);
+}
+
+// Reads a request body through cpp-httplib's content reader, stopping at `max` bytes. The library
+// applies its payload limit to a Content-Length only; a chunked body would otherwise be read whole.
+// False: the body is larger than `max` (413 sent, connection closed) or the read failed.
+bool read_body(const httplib::ContentReader& reader, std::size_t max, std::string& body, httplib::Response& res) {
+  bool too_large = false;
+  const bool ok = reader([&](const char* data, std::size_t length) {
+    if (length > max - std::min(max, body.size())) return !(too_large = true);
+    body.append(data, length);
+    return true;
+  });
+  if (ok && !too_large) return true;
+  too_large = too_large || res.status == 413;  // cpp-httplib's own check of a Content-Length
+  res.set_header("Connection", "close");
+  send_error(res, too_large ? 413 : 400, "", too_large ? "request body too large (--max-body " + std::to_string(max) + " bytes)"
+                                                       : "the request body could not be read");
+  return false;
+}
+
+// A thread pool for cpp-httplib's connections that grows as connections arrive, up to `max`
+// threads. Each connection holds a thread while it is open (cpp-httplib 0.11 is thread-per-
+// connection), so a fixed pool lets idle or streaming clients starve everyone else, /healthz too;
+// threads that are never needed are never started. Beyond `max` connections wait in the queue.
+class ConnectionPool : public httplib::TaskQueue {
+ public:
+  explicit ConnectionPool(std::size_t max) : max_(std::max<std::size_t>(1, max)) {}
+  ~ConnectionPool() override = default;
+
+  void enqueue(std::function<void()> fn) override {
+    {
+      std::lock_guard lock(mutex_);
+      jobs_.push_back(std::move(fn));
+      if (idle_ < jobs_.size() && threads_.size() < max_) threads_.emplace_back([this] { work(); });
+    }
+    wake_.notify_one();
+  }
+
+  void shutdown() override {
+    {
+      std::lock_guard lock(mutex_);
+      shutdown_ = true;
+    }
+    wake_.notify_all();
+    for (auto& t : threads_) t.join();  // enqueue() is not called any more: the listener has stopped
+  }
+
+ private:
+  void work() {
+    std::unique_lock lock(mutex_);
+    while (true) {
+      ++idle_;
+      wake_.wait(lock, [this] { return shutdown_ || !jobs_.empty(); });
+      --idle_;
+      if (jobs_.empty()) return;  // shutting down, nothing left
+      auto fn = std::move(jobs_.front());
+      jobs_.pop_front();
+      lock.unlock();
+      fn();
+      lock.lock();
+    }
+  }
+
+  const std::size_t max_;
+  std::mutex mutex_;
+  std::condition_variable wake_;
+  std::deque<std::function<void()>> jobs_;
+  std::vector<std::thread> threads_;
+  std::size_t idle_ = 0;
+  bool shutdown_ = false;
+};
 
 }  // namespace
 
@@ -141,7 +244,16 @@ Service::Service(ServiceOptions options) : options_(std::move(options)), store_(
   // what cannot resume starts again and says so.
   for (const JobRecord& r : store_.unfinished()) {
     if (r.status == "running") {
-      const bool da = r.kind == "optimize" && r.request.value("optimizer", json::object()).value("algorithm", "da") == "da";
+      // The stored document is read by the one parser that accepted it; one that no longer parses
+      // (a store written by an older build) fails that job, never the service's start.
+      bool da = false;
+      try {
+        const Request request = read_request(r.request);
+        da = request.kind == "optimize" && parse_job_document(request.document).optimizer.algorithm == "da";
+      } catch (const std::exception& e) {
+        store_.finish(r.id, "failed", nullptr, std::string("cannot resume: ") + e.what(), now_utc());
+        continue;
+      }
       if (da) store_.requeue(r.id);
       else store_.restart(r.id, "restarted from scratch after a service restart (only DA jobs resume from a checkpoint)");
     }
@@ -235,7 +347,16 @@ void Service::execute(const JobRecord& rec) {
     const auto& d = job.optimizer.dragonfly;
     const long long budget = opt::budget_of({job.optimizer.algorithm, d});
     const long long scenarios = job.problem.function ? 1 : static_cast<long long>(job.scenarios.size());
-    store_.mark_running(id, now_utc(), progress_json(0, d.iterations, 0, budget, NAN, 0));
+    // A DA job resumed after a restart shows the progress of its checkpoint, not 0, while it runs on.
+    std::optional<opt::DragonflyState> resume;
+    if (request.kind == "optimize" && job.optimizer.algorithm == "da")
+      if (const auto cp = store_.checkpoint(id)) resume = checkpoint_from_json(*cp);
+    if (resume && !resume->convergence.empty()) {
+      const auto& p = resume->convergence.back();
+      store_.mark_running(id, now_utc(), progress_json(p.iteration, d.iterations, p.evaluations, budget, p.best_cost, p.elapsed_s));
+    } else {
+      store_.mark_running(id, now_utc(), progress_json(0, d.iterations, 0, budget, NAN, 0));
+    }
     invalidate(id);
     json result;
     bool cancelled = false;
@@ -244,8 +365,11 @@ void Service::execute(const JobRecord& rec) {
       int done = 0;
       long long evals = 0;
       const auto start = std::chrono::steady_clock::now();
-      // A compare job is many runs; its progress is counted in runs, cancel takes effect between runs.
-      result = run_compare(job, request.compare, nullptr, [&](const CompareRun& r) {
+      // A compare job is many runs; its progress is counted in runs. Cancel reaches the running run
+      // (it stops before its next batch, as an optimize job does) and then ends the job.
+      CompareOptions compare = request.compare;
+      compare.cancel = &run->cancel;
+      result = run_compare(job, compare, nullptr, [&](const CompareRun& r) {
         ++done;
         evals += r.summary.evaluations;
         evaluations_total_ += r.summary.evaluations;
@@ -274,8 +398,8 @@ void Service::execute(const JobRecord& rec) {
         return progress_json(p.iteration, d.iterations, p.evaluations, budget, p.best_cost, p.elapsed_s);
       };
       if (job.optimizer.algorithm == "da") {
-        if (const auto cp = store_.checkpoint(id)) {
-          hooks.resume = checkpoint_from_json(*cp);
+        if (resume) {
+          hooks.resume = std::move(resume);
           last_evals = hooks.resume->evaluations;
         }
         // After every iteration: the convergence point, the progress and the whole DA state, atomically.
@@ -309,11 +433,16 @@ void Service::execute(const JobRecord& rec) {
 void Service::routes() {
   httplib::Server& s = *http_;
   const int pool = std::max(4, options_.http_threads);
-  s.new_task_queue = [pool] { return new httplib::ThreadPool(static_cast<std::size_t>(pool)); };
+  s.new_task_queue = [pool] { return new ConnectionPool(static_cast<std::size_t>(pool)); };
   s.set_tcp_nodelay(true);  // no Nagle: a response's headers and body must not wait for a delayed ACK
   s.set_payload_max_length(options_.max_body);
   s.set_keep_alive_max_count(1000);
   s.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
+    if (req.path.size() > kMaxPath) {
+      res.set_header("Connection", "close");  // its body (if any) is not read
+      send_error(res, 414, "", "request path longer than " + std::to_string(kMaxPath) + " bytes");
+      return httplib::Server::HandlerResponse::Handled;
+    }
     if (options_.token.empty() || req.path == "/healthz") return httplib::Server::HandlerResponse::Unhandled;
     if (req.get_header_value("Authorization") == "Bearer " + options_.token) return httplib::Server::HandlerResponse::Unhandled;
     res.set_header("WWW-Authenticate", "Bearer");
@@ -333,8 +462,12 @@ void Service::routes() {
   });
   s.set_error_handler([](const httplib::Request& req, httplib::Response& res) {
     if (!res.body.empty()) return;
+    const std::string allow = res.status == 404 ? allowed_methods(req.path) : "";
     if (res.status == 413) send_error(res, 413, "", "request body too large");
-    else if (res.status == 404) send_error(res, 404, "", "no route " + req.method + " " + req.path);
+    else if (!allow.empty()) {
+      res.set_header("Allow", allow);
+      send_error(res, 405, "", route_of(req.path) + " answers " + allow + ", not " + req.method);
+    } else if (res.status == 404) send_error(res, 404, "", "no route " + req.method + " " + valid_utf8(req.path));
     else send_error(res, res.status, "", "HTTP " + std::to_string(res.status));
   });
   s.set_logger([this](const httplib::Request& req, const httplib::Response& res) {
@@ -347,12 +480,14 @@ void Service::routes() {
     res.set_content(openapi_document(), "application/json");
   });
 
-  s.Post("/v1/jobs", [this](const httplib::Request& req, httplib::Response& res) {
+  s.Post("/v1/jobs", [this](const httplib::Request& req, httplib::Response& res, const httplib::ContentReader& reader) {
+    std::string text;
+    if (!read_body(reader, options_.max_body, text, res)) return;
     Request request;
     JobDocument job;
     json body;
     try {
-      body = parse_json_strict(req.body);
+      body = parse_json_strict(text);
       request = read_request(body);
       job = parse_job_document(request.document);
       if (request.kind == "compare") {
@@ -360,23 +495,16 @@ void Service::routes() {
         for (const auto& a : request.compare.algorithms)
           if (std::find(names.begin(), names.end(), a) == names.end()) throw JobError("algorithms", "unknown " + a);
       }
+      // Caps (documented flags) on what the job costs, all in saturating arithmetic (job/work.hpp).
+      long long runs = 1, da_runs = job.optimizer.algorithm == "da" ? 1 : 0;
+      if (request.kind == "compare") {
+        const long long seeds = request.compare.seeds;
+        runs = saturating_mul(static_cast<long long>(request.compare.algorithms.size()), seeds);
+        da_runs = saturating_mul(std::count(request.compare.algorithms.begin(), request.compare.algorithms.end(), "da"), seeds);
+      }
+      check_work(estimate_work(job, runs, da_runs), options_.caps);
     } catch (const JobError& e) {
       send_error(res, 400, e.path(), e.what());
-      return;
-    }
-    // Caps (documented flags): evaluations per job, control steps per rollout.
-    const long long runs = request.kind == "compare" ? static_cast<long long>(request.compare.algorithms.size()) * request.compare.seeds : 1;
-    const long long evaluations = opt::budget_of({job.optimizer.algorithm, job.optimizer.dragonfly}) * runs;
-    if (evaluations > options_.max_evaluations) {
-      send_error(res, 400, job.optimizer.dragonfly.stop.max_evaluations ? "optimizer.max_evaluations" : "optimizer.iterations",
-                 "the job asks for " + std::to_string(evaluations) + " evaluations; this service's cap (--max-evaluations) is " +
-                     std::to_string(options_.max_evaluations));
-      return;
-    }
-    const long long steps = static_cast<long long>(job.model.simulation.steps()) * job.model.simulation.substeps;
-    if (!job.problem.function && steps > options_.max_steps) {
-      send_error(res, 400, "simulation", "a rollout of " + std::to_string(steps) +
-                                             " steps; this service's cap (--max-steps) is " + std::to_string(options_.max_steps));
       return;
     }
     const std::string key = req.get_header_value("Idempotency-Key");
@@ -416,21 +544,24 @@ void Service::routes() {
     const std::string status = req.get_param_value("status");
     if (!status.empty() && status != "queued" && status != "running" && status != "succeeded" && status != "failed" &&
         status != "cancelled") {
-      send_error(res, 400, "status", "expected one of queued, running, succeeded, failed, cancelled, found \"" + status + "\"");
+      send_error(res, 400, "status", "expected one of queued, running, succeeded, failed, cancelled, found \"" + valid_utf8(status.substr(0, 40)) + "\"");
       return;
     }
     int page_size = 20;
     long long before = 0;
-    try {
-      if (req.has_param("page_size")) page_size = std::stoi(req.get_param_value("page_size"));
-      if (req.has_param("page_token")) before = std::stoll(req.get_param_value("page_token"), nullptr, 16);
-    } catch (const std::exception&) {
-      send_error(res, 400, req.has_param("page_token") ? "page_token" : "page_size", "expected an integer page_size and the page_token of a next link");
-      return;
+    if (req.has_param("page_size")) {
+      const std::string v = req.get_param_value("page_size");
+      const auto n = parse_whole(v, 10);
+      if (!n || *n < 1 || *n > 1000)
+        return send_error(res, 400, "page_size", "expected an integer from 1 to 1000, found \"" + valid_utf8(v.substr(0, 40)) + "\"");
+      page_size = static_cast<int>(*n);
     }
-    if (page_size < 1 || page_size > 1000) {
-      send_error(res, 400, "page_size", "expected 1 to 1000, found " + std::to_string(page_size));
-      return;
+    if (req.has_param("page_token")) {
+      const std::string v = req.get_param_value("page_token");
+      const auto n = parse_whole(v, 16);
+      if (!n || *n < 1)
+        return send_error(res, 400, "page_token", "expected the page_token of a next link, found \"" + valid_utf8(v.substr(0, 40)) + "\"");
+      before = *n;
     }
     auto rows = store_.list(status, before, page_size + 1);
     json jobs = json::array();
@@ -490,15 +621,24 @@ void Service::routes() {
     const std::string id = req.matches[1];
     if (!store_.get(id)) return send_error(res, 404, "", "no job " + id);
     int after = 0;
-    try {
-      if (req.has_header("Last-Event-ID")) after = std::stoi(req.get_header_value("Last-Event-ID"));
-    } catch (const std::exception&) {
-      return send_error(res, 400, "Last-Event-ID", "expected the id of an earlier event (an iteration number)");
+    if (req.has_header("Last-Event-ID")) {
+      const auto n = parse_whole(req.get_header_value("Last-Event-ID"), 10);
+      if (!n || *n > INT_MAX) return send_error(res, 400, "Last-Event-ID", "expected the id of an earlier event (an iteration number)");
+      after = static_cast<int>(*n);
+    }
+    // Each open stream holds a connection thread: past --max-streams a client is told to come back.
+    if (++streams_ > options_.max_streams) {
+      --streams_;
+      res.set_header("Retry-After", "5");
+      return send_error(res, 503, "", "too many open event streams (" + std::to_string(options_.max_streams) +
+                                          ", --max-streams); retry later or poll GET /v1/jobs/" + id);
     }
     auto last = std::make_shared<int>(after);
     res.set_header("Cache-Control", "no-cache");
     res.set_chunked_content_provider("text/event-stream", [this, id, last](std::size_t, httplib::DataSink& sink) {
-      for (int waited = 0; waited < 600 && !stopping_; ++waited) {  // a call returns after ≤ 30 s of silence
+      // After ≤ 1 s of silence a call writes a keep-alive comment: a client that has gone is noticed
+      // at that write, so its thread and stream slot come back within a second.
+      for (int waited = 0; waited < 20 && !stopping_; ++waited) {
         const auto job = store_.get(id);
         if (!job) {
           sink.done();
@@ -523,7 +663,7 @@ void Service::routes() {
       }
       const std::string ping = ": keep-alive\n\n";
       return sink.write(ping.data(), ping.size());
-    });
+    }, [this](bool) { --streams_; });
   });
 
   s.Post(R"(/v1/jobs/([^/:]+):cancel)", [this](const httplib::Request& req, httplib::Response& res) {
@@ -554,12 +694,14 @@ void Service::routes() {
     res.status = 204;
   });
 
-  s.Post("/v1/simulate", [this](const httplib::Request& req, httplib::Response& res) {
+  s.Post("/v1/simulate", [this](const httplib::Request&, httplib::Response& res, const httplib::ContentReader& reader) {
+    std::string text;
+    if (!read_body(reader, options_.max_body, text, res)) return;
     json body;
     bool series = false;
     JobDocument job;
     try {
-      body = parse_json_strict(req.body);
+      body = parse_json_strict(text);
       if (body.is_object() && body.contains("series")) {
         if (!body["series"].is_boolean()) fail("series", "true or false", body["series"]);
         series = body["series"].get<bool>();
@@ -569,28 +711,52 @@ void Service::routes() {
     } catch (const JobError& e) {
       return send_error(res, 400, e.path(), e.what());
     }
-    const long long steps = static_cast<long long>(job.model.simulation.steps()) * job.model.simulation.substeps *
-                            static_cast<long long>(job.scenarios.size());
+    const long long K = job.model.simulation.steps();
+    const long long steps = saturating_mul(saturating_mul(K, job.model.simulation.substeps),
+                                           static_cast<long long>(job.scenarios.size()));
     if (steps > options_.max_simulate_steps)
-      return send_error(res, 400, "simulation", "a synchronous simulation of " + std::to_string(steps) +
-                                                    " steps; this endpoint's cap is " + std::to_string(options_.max_simulate_steps) +
-                                                    " (submit a job instead)");
+      return send_error(res, 400, "simulation", "expected at most " + std::to_string(options_.max_simulate_steps) +
+                                                    " steps × substeps × scenarios for a synchronous simulation, found " +
+                                                    std::to_string(steps) + " (submit a job instead)");
+    if (series && K + 1 > options_.max_series_samples)
+      return send_error(res, 400, "series", "expected at most " + std::to_string(options_.max_series_samples) +
+                                                " samples in a time series (--max-series-samples), found " +
+                                                std::to_string(K + 1) + " (shorten simulation.duration or simulate from the CLI)");
     std::vector<Sample> samples;
-    json out = simulate_json(job, series ? &samples : nullptr);
-    if (series) {
-      json t = json::array(), p = json::array(), pd = json::array(), err = json::array(), tens = json::array();
-      for (const Sample& s : samples) {
-        t.push_back(s.t);
-        p.push_back({s.position.x(), s.position.y(), s.position.z()});
-        pd.push_back({s.reference.x(), s.reference.y(), s.reference.z()});
-        err.push_back((s.reference - s.position).norm());
-        json tv = json::array();
-        for (int i = 0; i < s.tensions.size(); ++i) tv.push_back(s.tensions(i));
-        tens.push_back(tv);
+    const json out = simulate_json(job, series ? &samples : nullptr);
+    if (!series) return send_json(res, 200, out);
+    // The series is written straight into the answer's text, not built as a JSON tree (≈ 10× its
+    // size in nodes). Same bytes as the tree's dump: keys in order, numbers as nlohmann writes them.
+    std::string answer = out.dump();
+    answer.pop_back();  // the closing brace; "series" sorts after "scenarios", the one other key
+    const auto number = [&answer](double x) { answer += std::isfinite(x) ? json(x).dump() : "null"; };
+    const auto column = [&](const char* key, auto&& write) {
+      answer += std::string(answer.back() == '{' ? "\"" : ",\"") + key + "\":[";
+      for (std::size_t k = 0; k < samples.size(); ++k) {
+        if (k) answer += ',';
+        write(samples[k]);
       }
-      out["series"] = {{"t", t}, {"position", p}, {"reference", pd}, {"error", err}, {"tensions", tens}};
-    }
-    send_json(res, 200, out);
+      answer += ']';
+    };
+    const auto vec3 = [&](const Vec3& v) {
+      answer += '[';
+      for (int i = 0; i < 3; ++i) number(v(i)), answer += i < 2 ? "," : "]";
+    };
+    answer += ",\"series\":{";
+    column("error", [&](const Sample& s) { number((s.reference - s.position).norm()); });
+    column("position", [&](const Sample& s) { vec3(s.position); });
+    column("reference", [&](const Sample& s) { vec3(s.reference); });
+    column("t", [&](const Sample& s) { number(s.t); });
+    column("tensions", [&](const Sample& s) {
+      answer += '[';
+      for (int i = 0; i < s.tensions.size(); ++i) answer += i ? "," : "", number(s.tensions(i));
+      answer += ']';
+    });
+    answer += "}}";
+    samples = {};
+    res.status = 200;
+    res.set_content(std::move(answer), "application/json");
+    malloc_trim(0);  // give the series' pages back to the system: repeated calls must not ratchet RSS up
   });
 
   s.Get("/metrics", [this](const httplib::Request&, httplib::Response& res) {

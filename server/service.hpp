@@ -13,6 +13,7 @@
 #include <thread>
 #include <vector>
 
+#include "job/work.hpp"
 #include "server/job_store.hpp"
 
 namespace httplib {
@@ -29,10 +30,12 @@ struct ServiceOptions {
   std::string token;                // non-empty: every request but /healthz needs "Authorization: Bearer <token>"
   std::size_t max_body = 1 << 20;   // bytes; larger bodies get 413
   int max_queue = 100;              // queued jobs; more get 429 + Retry-After
-  long long max_evaluations = 10'000'000;  // per job (compare: all runs together); more get 400
-  long long max_steps = 10'000'000;        // control steps × substeps per rollout; more get 400
-  long long max_simulate_steps = 1'000'000;  // POST /v1/simulate
-  int http_threads = 256;           // connection threads: keep-alive clients each hold one while connected
+  WorkCaps caps;                    // what one job may ask for (job/work.hpp); more get 400 naming the field
+  long long max_simulate_steps = 1'000'000;  // POST /v1/simulate: steps × substeps × scenarios
+  long long max_series_samples = 100'000;    // POST /v1/simulate with "series": samples (≈ 250 B of JSON each)
+  int http_threads = 1024;          // most connection threads; the pool grows to this as connections arrive
+                                    // (an idle keep-alive client holds one for up to 5 s)
+  int max_streams = 128;            // open /events streams; more get 503 + Retry-After
 };
 
 class Service {
@@ -66,6 +69,7 @@ class Service {
   std::vector<std::thread> workers_;
   std::atomic<bool> stopping_{false};
   std::atomic<long long> evaluations_total_{0}, rollouts_total_{0};
+  std::atomic<int> streams_{0};  // open /events streams
   // GET /v1/jobs/{id} answers from here: the serialised resource, dropped whenever the job changes.
   std::mutex cache_mutex_;
   struct Cached {

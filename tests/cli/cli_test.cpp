@@ -97,6 +97,22 @@ INSTANTIATE_TEST_SUITE_P(
       return name;
     });
 
+// Found by probing (issue 17): 60 000 nested brackets crashed the CLI (exit 139) on its error
+// path, and bytes that are not UTF-8 were echoed back as such.
+TEST(Cli, DeepOrNonUtf8InputIsExitTwoWithOneValidLine) {
+  const std::string deep = std::string(60000, '[') + std::string(60000, ']');
+  for (const std::string& doc : {deep, std::string("\xff"), std::string("{\"plant\":{\"mass\":\xc3\xa9}}"),
+                                 "{\"plant\":{\"actuation\":\"" + std::string(55, 'a') + "\xe2\x82\xac\xe2\x82\xac\"}}"}) {
+    for (const char* command : {"simulate -", "optimize -"}) {
+      const Outcome r = run(command, doc);
+      EXPECT_EQ(r.code, 2) << command << ": " << r.err;
+      EXPECT_TRUE(r.out.empty());
+      EXPECT_EQ(r.err.find('\n'), r.err.size() - 1) << "exactly one line: " << r.err;
+      EXPECT_NO_THROW((void)nlohmann::json(r.err).dump()) << "not UTF-8: " << r.err;
+    }
+  }
+}
+
 TEST(Cli, OptimizePrintsGainsMetricsAndTheCurve) {
   const auto csv = std::filesystem::temp_directory_path() / ("cdpr-curve-" + std::to_string(::getpid()) + ".csv");
   const Outcome r = run("optimize - --curve " + csv.string(), R"({"simulation": {"duration": 0.5},

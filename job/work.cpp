@@ -1,0 +1,79 @@
+#include "job/work.hpp"
+
+#include <algorithm>
+
+namespace cdpr {
+
+long long saturating_mul(long long a, long long b) {
+  long long r;
+  return __builtin_mul_overflow(a, b, &r) ? LLONG_MAX : r;
+}
+
+long long saturating_add(long long a, long long b) {
+  long long r;
+  return __builtin_add_overflow(a, b, &r) ? LLONG_MAX : r;
+}
+
+Work estimate_work(const JobDocument& job, long long runs, long long da_runs) {
+  Work w;
+  w.runs = runs;
+  w.budget_field = runs > 1 ? "seeds" : job.optimizer.dragonfly.stop.max_evaluations ? "optimizer.max_evaluations"
+                                                                                      : "optimizer.iterations";
+  const auto& d = job.optimizer.dragonfly;
+  const long long population = d.population;
+  const long long budget = d.stop.max_evaluations ? *d.stop.max_evaluations : saturating_mul(population, d.iterations);
+  w.evaluations = saturating_mul(budget, runs);
+  const long long dimension = job.problem.function ? job.problem.dim : static_cast<long long>(job.optimizer.parameters.size());
+  w.state_values = saturating_mul(population, dimension);
+  // DA evaluates P candidates an iteration, so a budget below P × iterations ends it early.
+  const long long iterations = std::min<long long>(d.iterations, (budget + population - 1) / population);
+  w.neighbour_pairs = saturating_mul(saturating_mul(saturating_mul(population, population), iterations), da_runs);
+  if (!job.problem.function) {
+    const long long K = job.model.simulation.steps(), S = job.model.simulation.substeps;
+    w.steps_per_rollout = saturating_mul(K, S);
+    w.rollout_steps = saturating_mul(saturating_mul(w.evaluations, static_cast<long long>(job.scenarios.size())),
+                                     w.steps_per_rollout);
+    // make_tables (rollout/batch_rollout.cpp): 9 doubles per sample, and 9 per substep of a
+    // disturbed scenario; all scenarios' tables live for the whole job.
+    long long doubles = 0;
+    for (const Scenario& s : job.scenarios) {
+      doubles = saturating_add(doubles, saturating_mul(K + 1, 9));
+      if (s.disturbed) doubles = saturating_add(doubles, saturating_mul(w.steps_per_rollout, 9));
+    }
+    w.table_bytes = saturating_mul(doubles, static_cast<long long>(sizeof(double)));
+  }
+  return w;
+}
+
+namespace {
+
+[[noreturn]] void refuse(const std::string& field, const std::string& what, long long asked, const char* flag,
+                         long long cap) {
+  const std::string amount = asked == LLONG_MAX ? "more than " + std::to_string(LLONG_MAX) : std::to_string(asked);
+  throw JobError(field, "expected at most " + std::to_string(cap) + " " + what + " (this service's " + flag +
+                            "), found a job that needs " + amount);
+}
+
+}  // namespace
+
+void check_work(const Work& w, const WorkCaps& caps) {
+  const std::string& budget_field = w.budget_field;
+  if (w.evaluations > caps.max_evaluations)
+    refuse(budget_field, "evaluations", w.evaluations, "--max-evaluations", caps.max_evaluations);
+  if (w.state_values > caps.max_state_values)
+    refuse("optimizer.population", "population × dimension values", w.state_values, "--max-state-values",
+           caps.max_state_values);
+  if (w.neighbour_pairs > caps.max_neighbour_pairs)
+    refuse("optimizer.population", "DA neighbour pairs (population² × iterations × DA runs)", w.neighbour_pairs,
+           "--max-neighbour-pairs", caps.max_neighbour_pairs);
+  if (w.steps_per_rollout > caps.max_steps)
+    refuse("simulation", "control steps × substeps per rollout", w.steps_per_rollout, "--max-steps", caps.max_steps);
+  if (w.table_bytes > caps.max_table_bytes)
+    refuse("simulation", "bytes of trajectory and disturbance tables", w.table_bytes, "--max-table-bytes",
+           caps.max_table_bytes);
+  if (w.rollout_steps > caps.max_rollout_steps)
+    refuse(budget_field, "simulated steps (evaluations × scenarios × steps per rollout)", w.rollout_steps,
+           "--max-rollout-steps", caps.max_rollout_steps);
+}
+
+}  // namespace cdpr

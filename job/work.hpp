@@ -1,0 +1,47 @@
+#pragma once
+// What a job asks of the machine, computed before it is accepted, and the caps a service sets on it.
+// Every product saturates at LLONG_MAX instead of wrapping, so no document can make a cap pass by
+// overflowing it (1024 algorithms × 512 seeds × 2^19 × 2^26 evaluations is "too many", not 0).
+#include <climits>
+#include <string>
+#include <vector>
+
+#include "job/job_document.hpp"
+
+namespace cdpr {
+
+/// a × b, or LLONG_MAX when the exact product does not fit (both must be >= 0).
+long long saturating_mul(long long a, long long b);
+/// a + b, or LLONG_MAX when the exact sum does not fit (both must be >= 0).
+long long saturating_add(long long a, long long b);
+
+/// The cost of one job document run `runs` times (compare: algorithms × seeds; optimize: 1).
+struct Work {
+  long long runs = 1;
+  std::string budget_field;         // the field that sets the evaluations: "seeds", "optimizer.iterations", …
+  long long evaluations = 0;        // every run's budget together
+  long long steps_per_rollout = 0;  // K × S (0 for a test function)
+  long long rollout_steps = 0;      // evaluations × scenarios × K × S: the simulation work itself
+  long long neighbour_pairs = 0;    // DA: P² pairs a neighbour search, × iterations × DA runs
+  long long state_values = 0;       // P × dimension: the population one run holds
+  long long table_bytes = 0;        // the per-scenario reference/disturbance tables of a rollout
+};
+
+/// `da_runs` of the `runs` use DA (its neighbour search is the O(P²) part); runs > 1 is a compare job.
+Work estimate_work(const JobDocument& job, long long runs, long long da_runs);
+
+/// The service's limits on one job (`cdpr-tune serve` flags of the same names, ServiceOptions).
+struct WorkCaps {
+  long long max_evaluations = 10'000'000;        // per job, compare runs together
+  long long max_steps = 10'000'000;              // K × S of one rollout
+  long long max_rollout_steps = 1'000'000'000'000;  // per job: ≈ 3 h of two cores at the paper's rate
+  long long max_neighbour_pairs = 10'000'000'000;   // per job: P² × iterations over DA runs
+  long long max_state_values = 10'000'000;       // P × dimension: ≈ 0.5 GB of DA state
+  long long max_table_bytes = 256LL << 20;       // precomputed trajectory and disturbance tables
+};
+
+/// Throws JobError naming the document field that sets the exceeded quantity, the amount asked and
+/// the cap (and the flag that sets it).
+void check_work(const Work& work, const WorkCaps& caps);
+
+}  // namespace cdpr

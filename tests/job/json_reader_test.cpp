@@ -1,0 +1,103 @@
+// The strict JSON reader's defences (issue 17): nesting depth, messages that stay UTF-8 and short
+// however hostile the value, and the saturating arithmetic of the service's work caps.
+#include <gtest/gtest.h>
+
+#include <climits>
+
+#include "job/json_reader.hpp"
+#include "job/work.hpp"
+
+namespace {
+
+using nlohmann::json;
+
+TEST(JsonReader, NestingIsCappedAtItsDepthWithThePathWhereItHappened) {
+  EXPECT_NO_THROW(cdpr::parse_json_strict(std::string(64, '[') + std::string(64, ']')));
+  try {
+    cdpr::parse_json_strict("{\"plant\": {\"anchors\": " + std::string(63, '[') + std::string(63, ']') + "}}");
+    FAIL() << "65 levels were accepted";
+  } catch (const cdpr::JobError& e) {
+    EXPECT_EQ(e.path().rfind("plant.anchors[0][0]", 0), 0u) << e.path();
+    EXPECT_NE(std::string(e.what()).find("nested at most 64 deep"), std::string::npos);
+  }
+  EXPECT_THROW(cdpr::parse_json_strict(std::string(1'000'000, '[') + std::string(1'000'000, ']')), cdpr::JobError);
+}
+
+TEST(JsonReader, DescribeIsShortWhateverTheValue) {
+  // A value built in code can be as deep as memory allows: describe() must not walk it to the end.
+  json deep = json::array();
+  for (int i = 0; i < 200'000; ++i) deep = json::array({std::move(deep)});
+  const std::string d = cdpr::describe(deep);
+  EXPECT_EQ(d, std::string(57, '[') + "...");
+  EXPECT_EQ(cdpr::describe(json{1, 2}), "[1,2]");
+  EXPECT_EQ(cdpr::describe(json{{"a", "b"}}), "{\"a\":\"b\"}");
+  EXPECT_EQ(cdpr::describe(json("cable")), "\"cable\"");
+  EXPECT_EQ(cdpr::describe(json(nullptr)), "null");
+  EXPECT_EQ(cdpr::describe(json(std::string(1'000'000, 'x'))), "\"" + std::string(56, 'x') + "...");
+  // Never cut inside a character: 20 three-byte characters after the quote.
+  std::string euros;
+  for (int i = 0; i < 30; ++i) euros += "\xe2\x82\xac";
+  const std::string e = cdpr::describe(json(euros));
+  EXPECT_EQ(e, "\"" + euros.substr(0, 54) + "...");
+  EXPECT_NO_THROW((void)json(e).dump());
+}
+
+TEST(JsonReader, ValidUtf8EscapesEveryIllFormedByteAndKeepsTheRest) {
+  EXPECT_EQ(cdpr::valid_utf8("plain"), "plain");
+  EXPECT_EQ(cdpr::valid_utf8("\xc3\xa9\xe2\x82\xac\xf0\x9f\x99\x82"), "\xc3\xa9\xe2\x82\xac\xf0\x9f\x99\x82");
+  EXPECT_EQ(cdpr::valid_utf8("a\xff" "b"), "a\\xffb");
+  EXPECT_EQ(cdpr::valid_utf8("\xc3"), "\\xc3");                 // truncated sequence
+  EXPECT_EQ(cdpr::valid_utf8("\xc0\xaf"), "\\xc0\\xaf");        // overlong
+  EXPECT_EQ(cdpr::valid_utf8("\xed\xa0\x80"), "\\xed\\xa0\\x80");  // a surrogate
+  EXPECT_EQ(cdpr::valid_utf8("\xf4\x90\x80\x80"), "\\xf4\\x90\\x80\\x80");  // above U+10FFFF
+  const cdpr::JobError error("a\xff", "found \xe2\x82");
+  EXPECT_EQ(error.path(), "a\\xff");
+  EXPECT_EQ(std::string(error.what()), "a\\xff: found \\xe2\\x82");
+}
+
+TEST(WorkCaps, ProductsSaturateInsteadOfWrapping) {
+  EXPECT_EQ(cdpr::saturating_mul(3, 4), 12);
+  EXPECT_EQ(cdpr::saturating_mul(LLONG_MAX / 2 + 1, 2), LLONG_MAX);
+  EXPECT_EQ(cdpr::saturating_mul(1LL << 32, 1LL << 32), LLONG_MAX);  // 2^64 used to wrap to 0
+  EXPECT_EQ(cdpr::saturating_add(LLONG_MAX, 1), LLONG_MAX);
+  EXPECT_EQ(cdpr::saturating_mul(0, LLONG_MAX), 0);
+}
+
+TEST(WorkCaps, ThePaperJobIsWithinEveryDefaultCapAndEachCapNamesItsField) {
+  const cdpr::JobDocument paper = cdpr::parse_job_text("{}");
+  const cdpr::Work w = cdpr::estimate_work(paper, 1, 1);
+  EXPECT_EQ(w.evaluations, 25'000);
+  EXPECT_EQ(w.steps_per_rollout, 20'000);
+  EXPECT_EQ(w.rollout_steps, 25'000LL * 20'000);
+  EXPECT_EQ(w.neighbour_pairs, 100LL * 100 * 250);
+  EXPECT_EQ(w.state_values, 100 * 6);
+  EXPECT_EQ(w.table_bytes, 20'001LL * 9 * 8);
+  EXPECT_NO_THROW(cdpr::check_work(w, cdpr::WorkCaps{}));
+  const auto field_of = [&](cdpr::WorkCaps caps) {
+    try {
+      cdpr::check_work(w, caps);
+    } catch (const cdpr::JobError& e) {
+      return e.path();
+    }
+    return std::string("accepted");
+  };
+  cdpr::WorkCaps c;
+  c.max_evaluations = 24'999;
+  EXPECT_EQ(field_of(c), "optimizer.iterations");
+  c = {};
+  c.max_neighbour_pairs = 1;
+  EXPECT_EQ(field_of(c), "optimizer.population");
+  c = {};
+  c.max_steps = 19'999;
+  EXPECT_EQ(field_of(c), "simulation");
+  c = {};
+  c.max_rollout_steps = 1;
+  EXPECT_EQ(field_of(c), "optimizer.iterations");
+  // A budget below population × iterations shortens DA's run, and its neighbour searches with it.
+  const cdpr::JobDocument capped = cdpr::parse_job_text(R"({"optimizer": {"max_evaluations": 1000}})");
+  EXPECT_EQ(cdpr::estimate_work(capped, 1, 1).neighbour_pairs, 100LL * 100 * 10);
+  EXPECT_EQ(cdpr::estimate_work(capped, 1, 1).budget_field, "optimizer.max_evaluations");
+  EXPECT_EQ(cdpr::estimate_work(paper, 20, 10).budget_field, "seeds");
+}
+
+}  // namespace
