@@ -34,6 +34,25 @@ endif()
 # gives the same bits whether it is an instruction or glibc's fma.
 add_compile_options(-Wall -Wextra -ffp-contract=off)
 
+# Sanitizer builds (scripts/sanitize.sh): the whole tree instrumented, every finding fatal.
+set(CDPR_SANITIZE "" CACHE STRING "Sanitizers for the whole build, e.g. address,undefined or thread (empty: none)")
+if(CDPR_SANITIZE)
+  add_compile_options(-fsanitize=${CDPR_SANITIZE} -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=${CDPR_SANITIZE})
+  if(CDPR_SANITIZE MATCHES "address")
+    # Eigen/Memory.h stops trusting malloc's 16-byte alignment under __SANITIZE_ADDRESS__ and frees
+    # with its own scheme what libpagmo (not instrumented) allocated with plain malloc
+    # (pagmo::cmaes::~cmaes). glibc's malloc is 16-byte aligned on x86-64: say so.
+    add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
+  endif()
+endif()
+# libFuzzer targets (tests/fuzz/, scripts/fuzz.sh): clang only; the libraries are instrumented for
+# coverage, the targets link libFuzzer's main.
+option(CDPR_BUILD_FUZZERS "Build the libFuzzer targets (needs clang)" OFF)
+if(CDPR_BUILD_FUZZERS)
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
+
 # Model code: no I/O (plant/, controller/, rollout/).
 add_library(cdpr_model
   plant/frame.cpp plant/tension_distribution.cpp plant/dynamics.cpp
@@ -72,4 +91,7 @@ if(CDPR_BUILD_TESTS)
 endif()
 if(CDPR_BUILD_BENCHMARKS)
   add_subdirectory(benchmarks)
+endif()
+if(CDPR_BUILD_FUZZERS)
+  add_subdirectory(tests/fuzz)
 endif()

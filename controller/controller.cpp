@@ -1,6 +1,7 @@
 #include "controller/controller.hpp"
 
 #include "controller/fuzzy_axis.hpp"
+#include "plant/target_clones.hpp"
 
 #include <algorithm>
 
@@ -11,7 +12,7 @@ namespace {
 // `sigma` is the quantity the adaptation follows: σ for AFSC, s for AFSMC.
 // Cloned so that the std::fma of fuzzy_axis.hpp is an instruction where the CPU has FMA (x86-64-v3)
 // and glibc's fma elsewhere: the same bits either way, and the same as the batched kernel's.
-[[gnu::target_clones("arch=x86-64-v3", "default")]] Vec3 fuzzy_compensation(const ControllerModel& m,
+CDPR_TARGET_CLONES("arch=x86-64-v3", "default") Vec3 fuzzy_compensation(const ControllerModel& m,
                                                                              ControllerState& state, const Vec3& e,
                                                                              const Vec3& e_dot, const Vec3& sigma) {
   const double gain = m.control_period * m.fuzzy.adaptation_rate;

@@ -2,6 +2,7 @@
 
 #include "controller/fuzzy_axis.hpp"
 #include "plant/closed_form_four.hpp"
+#include "plant/target_clones.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -83,7 +84,7 @@ template <int L>
 // One binary, three ISAs chosen at load time: x86-64-v4 (AVX-512), v3 (AVX2), baseline x86-64; all give
 // the same bits (no implicit FMA contraction, CMakeLists.txt; the explicit std::fma is exact on each).
 template <int L>
-[[gnu::target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")]] void kernel(
+CDPR_TARGET_CLONES("arch=x86-64-v4", "arch=x86-64-v3", "default") void kernel(
     const RolloutModel& model, const ScenarioTables& tab, const ControllerModel* ctrl, int n, Metrics* out,
     LaneState<L>& s) {
   const Frame& frame = model.frame;

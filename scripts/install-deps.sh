@@ -14,6 +14,7 @@ packages=(
   nlohmann-json3-dev     # the job document and every JSON output
   libgtest-dev           # unit tests
   libbenchmark-dev       # benchmarks/
+  clang libclang-rt-14-dev  # libFuzzer and its sanitizer runtimes (scripts/fuzz.sh)
 )
 missing=()
 for p in "${packages[@]}"; do

@@ -86,7 +86,12 @@ JobStore::JobStore(const std::string& data_dir) {
   try {
     {
       Statement check(db_, "PRAGMA quick_check");
-      if (!check.step() || check.text(0) != "ok") throw StoreError("integrity check failed: " + check.text(0));
+      if (!check.step() || check.text(0) != "ok") {
+        std::string report = check.text(0);  // SQLite's report is several lines: keep the message one
+        for (char& ch : report)
+          if (ch == '\n') ch = ';';
+        throw StoreError("integrity check failed: " + report);
+      }
     }
     exec("PRAGMA journal_mode=WAL");
     exec("PRAGMA synchronous=NORMAL");  // WAL + NORMAL: durable across a crash of the process

@@ -25,6 +25,11 @@ namespace cdpr::server {
 
 using nlohmann::json;
 
+class HttpServer : public httplib::Server {
+ public:
+  using httplib::Server::process_request;
+};
+
 namespace {
 
 std::string now_utc() {
@@ -239,7 +244,7 @@ class ConnectionPool : public httplib::TaskQueue {
 
 }  // namespace
 
-Service::Service(ServiceOptions options) : options_(std::move(options)), store_(options_.data_dir), http_(new httplib::Server) {
+Service::Service(ServiceOptions options) : options_(std::move(options)), store_(options_.data_dir), http_(new HttpServer) {
   // A restarted service picks up what was queued or running: DA resumes from its last checkpoint;
   // what cannot resume starts again and says so.
   for (const JobRecord& r : store_.unfinished()) {
@@ -295,6 +300,46 @@ void Service::stop() {
   http_->stop();
   for (auto& w : workers_)
     if (w.joinable()) w.join();
+}
+
+namespace {
+
+// A connection in memory: reads the request's bytes, collects the answer's. Writable for a bounded
+// number of writes, so a streamed answer (events) ends after its first chunk.
+class MemoryStream : public httplib::Stream {
+ public:
+  explicit MemoryStream(std::string_view in) : in_(in) {}
+  bool is_readable() const override { return true; }
+  bool is_writable() const override { return writes_ < 16; }
+  ssize_t read(char* p, std::size_t n) override {
+    n = std::min(n, in_.size() - at_);
+    std::copy_n(in_.data() + at_, n, p);
+    at_ += n;
+    return static_cast<ssize_t>(n);
+  }
+  ssize_t write(const char* p, std::size_t n) override {
+    ++writes_;
+    out_.append(p, n);
+    return static_cast<ssize_t>(n);
+  }
+  void get_remote_ip_and_port(std::string& ip, int& port) const override { ip = "127.0.0.1", port = 0; }
+  void get_local_ip_and_port(std::string& ip, int& port) const override { ip = "127.0.0.1", port = 0; }
+  socket_t socket() const override { return INVALID_SOCKET; }
+  std::string out_;
+
+ private:
+  std::string_view in_;
+  std::size_t at_ = 0;
+  int writes_ = 0;
+};
+
+}  // namespace
+
+std::string Service::handle_raw(std::string_view request) {
+  MemoryStream stream(request);
+  bool closed = false;
+  http_->process_request(stream, true, closed, [](httplib::Request&) {});
+  return std::move(stream.out_);
 }
 
 void Service::invalidate(const std::string& id) {

@@ -16,8 +16,10 @@
 #include "job/work.hpp"
 #include "server/job_store.hpp"
 
-namespace httplib {
-class Server;
+#include <string_view>
+
+namespace cdpr::server {
+class HttpServer;  // cpp-httplib's Server, with its request processing callable (service.cpp)
 }
 
 namespace cdpr::server {
@@ -50,6 +52,11 @@ class Service {
   void run();
   void stop();
 
+  /// Answers one raw HTTP/1.1 request (bytes as a client sends them) as a connection thread would,
+  /// without a socket: the answer's bytes. For the fuzz target of the request path (tests/fuzz/).
+  /// A streamed answer is cut after its first chunk.
+  std::string handle_raw(std::string_view request);
+
  private:
   struct Running {
     std::atomic<bool> cancel{false};
@@ -61,7 +68,7 @@ class Service {
 
   ServiceOptions options_;
   JobStore store_;
-  std::unique_ptr<httplib::Server> http_;
+  std::unique_ptr<HttpServer> http_;
   std::mutex mutex_;
   std::condition_variable wake_;
   std::deque<std::string> queue_;

@@ -21,7 +21,16 @@ cdpr_test(optimizer_tests optimizer/dragonfly_test.cpp optimizer/test_functions_
   optimizer/statistics_test.cpp optimizer/batch_evaluator_test.cpp)
 cdpr_test(tuning_tests job/tuning_problem_test.cpp job/compare_test.cpp)
 cdpr_test(allocation_tests rollout/allocation_test.cpp)
-cdpr_test(server_tests server/service_test.cpp server/hardening_test.cpp)
+cdpr_test(server_tests server/service_test.cpp server/hardening_test.cpp server/crash_test.cpp)
 target_link_libraries(server_tests PRIVATE cdpr_server)
 target_compile_definitions(server_tests PRIVATE CDPR_TUNE_BINARY="$<TARGET_FILE:cdpr-tune>")
 add_dependencies(server_tests cdpr-tune)
+
+# Load and soak against a real `cdpr-tune serve` (tests/server/soak.cpp); a short run in ctest, the
+# 10-minute run of results/reliability.md by hand.
+add_executable(cdpr_soak server/soak.cpp)
+target_link_libraries(cdpr_soak PRIVATE cdpr_server cdpr_test_support GTest::gtest)
+target_compile_definitions(cdpr_soak PRIVATE CDPR_TUNE_BINARY="$<TARGET_FILE:cdpr-tune>")
+add_dependencies(cdpr_soak cdpr-tune)
+add_test(NAME Soak.Short COMMAND cdpr_soak --seconds 20)
+set_tests_properties(Soak.Short PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)

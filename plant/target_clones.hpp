@@ -1,0 +1,10 @@
+#pragma once
+// CDPR_TARGET_CLONES("arch=x86-64-v3", "default"): one function compiled for several ISAs, chosen
+// at load time (GCC's target_clones). Every clone gives the same bits (CMakeLists.txt: no implicit
+// FMA contraction). Clang 14 supports neither clones of templates nor the arch= levels, so there
+// (the libFuzzer build, scripts/fuzz.sh) the functions are compiled once, for the baseline ISA.
+#if defined(__clang__)
+#define CDPR_TARGET_CLONES(...)
+#else
+#define CDPR_TARGET_CLONES(...) [[gnu::target_clones(__VA_ARGS__)]]
+#endif

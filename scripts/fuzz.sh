@@ -1,0 +1,30 @@
+#!/usr/bin/env bash
+# Builds the libFuzzer targets (clang, -fsanitize=fuzzer,address,undefined) into build-fuzz/ and
+# runs each from its seed corpus (tests/fuzz/corpus/<target>) for FUZZ_SECONDS (default 30) seconds.
+# Any crash, sanitizer report, leak or timeout fails the script; the findings are left in
+# build-fuzz/findings/. results/reliability.md's long run is `FUZZ_SECONDS=1800 bash scripts/fuzz.sh`.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/install-deps.sh
+seconds="${FUZZ_SECONDS:-30}"
+CC=clang CXX=clang++ cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=Release -DCDPR_BUILD_TESTS=OFF \
+  -DCDPR_BUILD_BENCHMARKS=OFF -DCDPR_BUILD_FUZZERS=ON -DCDPR_SANITIZE=address,undefined >/dev/null
+cmake --build build-fuzz -j "$(nproc)" --target fuzz_job_document fuzz_simulate fuzz_checkpoint fuzz_http >/dev/null
+mkdir -p build-fuzz/findings
+export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1" UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
+for target in fuzz_job_document fuzz_simulate fuzz_checkpoint fuzz_http; do
+  work="build-fuzz/corpus/$target"  # the seeds plus what this run finds (the seeds stay untouched)
+  mkdir -p "$work"
+  cp tests/fuzz/corpus/"$target"/* "$work"/
+  log="build-fuzz/$target.log"
+  if ! build-fuzz/tests/fuzz/$target "$work" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 \
+       -max_len=8192 -artifact_prefix=build-fuzz/findings/ -print_final_stats=1 >"$log" 2>&1; then
+    tail -n 60 "$log"
+    echo "fuzz: $target found a failure (artifact in build-fuzz/findings/)" >&2
+    exit 1
+  fi
+  # One line a target: executions, coverage (edges) and corpus size, for results/reliability.md.
+  runs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$log" | grep -o '[0-9]*$')
+  cov=$(grep -o 'cov: [0-9]*' "$log" | tail -1 | grep -o '[0-9]*')
+  echo "fuzz: $target: $runs executions in ${seconds} s, $cov edges covered, $(ls "$work" | wc -l) inputs in the corpus, 0 findings"
+done

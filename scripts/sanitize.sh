@@ -1,0 +1,23 @@
+#!/usr/bin/env bash
+# The test suite under sanitizers, every finding fatal (-fno-sanitize-recover, halt_on_error):
+#   build-asan/: the whole ctest suite under AddressSanitizer + LeakSanitizer + UBSan;
+#   build-tsan/: the service tests (a TSan-built `cdpr-tune serve` and its clients) and the batch
+#                evaluator tests under ThreadSanitizer.
+# Benchmarks are built only in the normal build (scripts/test.sh).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/install-deps.sh
+jobs="$(nproc)"
+
+cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=Release -DCDPR_SANITIZE=address,undefined \
+  -DCDPR_BUILD_TESTS=ON -DCDPR_BUILD_BENCHMARKS=OFF >/dev/null
+cmake --build build-asan -j "$jobs" >/dev/null
+ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:detect_stack_use_after_return=1" \
+UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1" \
+  ctest --test-dir build-asan --output-on-failure -j "$jobs"
+
+cmake -S . -B build-tsan -DCMAKE_BUILD_TYPE=Release -DCDPR_SANITIZE=thread \
+  -DCDPR_BUILD_TESTS=ON -DCDPR_BUILD_BENCHMARKS=OFF >/dev/null
+cmake --build build-tsan -j "$jobs" --target cdpr-tune server_tests optimizer_tests >/dev/null
+TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:suppressions=$PWD/tests/tsan.supp" \
+  ctest --test-dir build-tsan --output-on-failure -j "$jobs" -R '^(Service|Hardening|BatchEvaluator)\.'
