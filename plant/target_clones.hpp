@@ -2,8 +2,10 @@
 // CDPR_TARGET_CLONES("arch=x86-64-v3", "default"): one function compiled for several ISAs, chosen
 // at load time (GCC's target_clones). Every clone gives the same bits (CMakeLists.txt: no implicit
 // FMA contraction). Clang 14 supports neither clones of templates nor the arch= levels, so there
-// (the libFuzzer build, scripts/fuzz.sh) the functions are compiled once, for the baseline ISA.
-#if defined(__clang__)
+// (the libFuzzer build, scripts/fuzz.sh) the functions are compiled once, for the baseline ISA. So
+// they are under ThreadSanitizer: GCC instruments the clones' ifunc resolver, which the dynamic
+// loader runs before the TSan runtime is up (a SIGSEGV at load).
+#if defined(__clang__) || defined(__SANITIZE_THREAD__)
 #define CDPR_TARGET_CLONES(...)
 #else
 #define CDPR_TARGET_CLONES(...) [[gnu::target_clones(__VA_ARGS__)]]

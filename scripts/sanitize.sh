@@ -2,22 +2,26 @@
 # The test suite under sanitizers, every finding fatal (-fno-sanitize-recover, halt_on_error):
 #   build-asan/: the whole ctest suite under AddressSanitizer + LeakSanitizer + UBSan;
 #   build-tsan/: the service tests (a TSan-built `cdpr-tune serve` and its clients) and the batch
-#                evaluator tests under ThreadSanitizer.
+#                evaluator tests under ThreadSanitizer. Built with clang and LLVM's OpenMP runtime
+#                with Archer (libarcher, from libomp-14-dev), which tells TSan about OpenMP's
+#                barriers; GCC's libgomp does not, and TSan then reports every parallel region's
+#                join as a race.
+# Both at -O1: a third of -O3's build time, and the sanitizers' reports keep their frames.
 # Benchmarks are built only in the normal build (scripts/test.sh).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
 jobs="$(nproc)"
 
-cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=Release -DCDPR_SANITIZE=address,undefined \
+cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=None -DCMAKE_CXX_FLAGS=-O1 -DCDPR_SANITIZE=address,undefined \
   -DCDPR_BUILD_TESTS=ON -DCDPR_BUILD_BENCHMARKS=OFF >/dev/null
 cmake --build build-asan -j "$jobs" >/dev/null
 ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:detect_stack_use_after_return=1" \
 UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1" \
   ctest --test-dir build-asan --output-on-failure -j "$jobs"
 
-cmake -S . -B build-tsan -DCMAKE_BUILD_TYPE=Release -DCDPR_SANITIZE=thread \
+CC=clang CXX=clang++ cmake -S . -B build-tsan -DCMAKE_BUILD_TYPE=None -DCMAKE_CXX_FLAGS=-O1 -DCDPR_SANITIZE=thread \
   -DCDPR_BUILD_TESTS=ON -DCDPR_BUILD_BENCHMARKS=OFF >/dev/null
 cmake --build build-tsan -j "$jobs" --target cdpr-tune server_tests optimizer_tests >/dev/null
-TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:suppressions=$PWD/tests/tsan.supp" \
-  ctest --test-dir build-tsan --output-on-failure -j "$jobs" -R '^(Service|Hardening|BatchEvaluator)\.'
+OMP_TOOL_LIBRARIES=/usr/lib/llvm-14/lib/libarcher.so TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:ignore_noninstrumented_modules=1" \
+  ctest --test-dir build-tsan --output-on-failure -j "$jobs" -R '^(Service|Hardening|Crash|BatchEvaluator)\.'

@@ -1,8 +1,12 @@
 #!/usr/bin/env bash
-# Installs the dependencies, builds (Release) and runs every test with ctest.
+# Installs the dependencies, builds (Release) and runs every test with ctest; then the suite under
+# sanitizers (scripts/sanitize.sh) and a smoke run of each fuzz target (scripts/fuzz.sh,
+# FUZZ_SECONDS each, default 30). Any failure stops it with a non-zero exit.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DCDPR_BUILD_TESTS=ON -DCDPR_BUILD_BENCHMARKS=ON
 cmake --build build -j "$(nproc)"
 ctest --test-dir build --output-on-failure -j "$(nproc)"
+bash scripts/sanitize.sh
+bash scripts/fuzz.sh

@@ -44,7 +44,9 @@ TEST(Crash, KillNineAtRandomMomentsLosesAndDuplicatesNoJob) {
   std::mt19937_64 rng(20261215);  // seeded: the same moments on every run
   std::map<std::string, Accepted> accepted;  // id → what the client was told was accepted
   int kills = 0, submitted = 0;
-  for (int round = 0; round < 24; ++round) {
+  // CDPR_CRASH_ROUNDS: more kills for results/reliability.md's long run (scripts/reliability.sh).
+  const int rounds = std::getenv("CDPR_CRASH_ROUNDS") ? std::atoi(std::getenv("CDPR_CRASH_ROUNDS")) : 24;
+  for (int round = 0; round < rounds; ++round) {
     Server s = Server::start(dir);
     ASSERT_GT(s.port, 0) << "round " << round << ": the service did not start after a kill -9";
     auto c = s.client();
@@ -71,7 +73,8 @@ TEST(Crash, KillNineAtRandomMomentsLosesAndDuplicatesNoJob) {
       const int op = static_cast<int>(rng() % 4);
       if (op < 3) {  // submit one of the three kinds (a key per submission: retried after the kill)
         const json doc = job_document(op, static_cast<int>(rng() % 1000));
-        const std::string key = "k" + std::to_string(submitted++);
+        std::string key = std::to_string(submitted++);
+        key.insert(0, 1, 'k');  // (not "k" + …: GCC 12 warns falsely, -Wrestrict)
         auto r = c.Post("/v1/jobs", {{"Idempotency-Key", key}}, doc.dump(), "application/json");
         if (r && r->status == 202) accepted[json::parse(r->body)["id"]] = Accepted{doc, key};
       } else {  // delete a finished job
@@ -87,8 +90,8 @@ TEST(Crash, KillNineAtRandomMomentsLosesAndDuplicatesNoJob) {
     killer.join();
     ++kills;
   }
-  EXPECT_GE(kills, 20);
-  ASSERT_GE(accepted.size(), 20u) << "too few jobs to say anything";
+  EXPECT_GE(kills, std::min(rounds, 20));
+  ASSERT_GE(accepted.size(), static_cast<std::size_t>(rounds) * 3 / 4) << "too few jobs to say anything";
   // Last start: every surviving job finishes, and its key still names it.
   Server s = Server::start(dir);
   ASSERT_GT(s.port, 0);
