@@ -1,4 +1,5 @@
-// cdpr-tune: command-line front end. All I/O of the product happens here and in server/.
+// cdpr-tune: command-line front end. The product's I/O happens here, in server/ and in
+// job/compare.cpp (write_compare_outputs writes the --out files).
 #include <fstream>
 #include <iostream>
 #include <iterator>
@@ -31,6 +32,7 @@ constexpr const char* kUsage =
     "  optimize [FILE|-] [--curve out.csv]    tune the gains (or minimise the test function)\n"
     "  compare FILE --algorithms a,b,... --seeds K [--out DIR]\n"
     "                                         every algorithm x seed on one budget, with statistics\n"
+    "  algorithms                             the optimizers compare and optimizer.algorithm accept\n"
     "  serve [--listen HOST:PORT] [--data-dir DIR] [--workers N] [--token-file F]\n"
     "        [--max-body BYTES] [--max-queue N] [--max-evaluations N] [--max-steps N]\n"
     "        [--max-rollout-steps N] [--max-neighbour-pairs N] [--max-state-values N] [--max-table-bytes N]\n"
@@ -243,6 +245,11 @@ int main(int argc, char** argv) {
     if (command == "optimize") return optimize(args);
     if (command == "compare") return compare(args);
     if (command == "serve") return serve(args);
+    if (command == "algorithms") {  // the registry, one name a line: scripts and docs read it from here
+      if (!args.empty()) throw UsageError("algorithms takes no arguments");
+      for (const auto& name : cdpr::opt::algorithm_names()) std::cout << name << '\n';
+      return 0;
+    }
     throw UsageError("unknown command " + command);
   } catch (const cdpr::JobError& e) {
     std::cerr << "cdpr-tune: " << e.what() << '\n';

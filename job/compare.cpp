@@ -19,9 +19,9 @@ using nlohmann::json;
 
 namespace {
 
-// Final costs within 1e-9 relative of each other count as ties in the rank test: the fast path and
-// the reference rollout agree to that (tests/rollout/batch_rollout_test.cpp), so smaller differences
-// say nothing about the optimizers.
+// Final costs within 1e-9 relative of each other count as ties in the rank test: two optimizers
+// that converge to the same optimum differ there only in the rounding of their last steps, which is
+// no evidence for either (the README says so; the fast and reference paths now agree to the bit).
 constexpr double kTieRelative = 1e-9;
 
 json describe_problem(const JobDocument& job) {
@@ -67,9 +67,7 @@ json compare_on(const opt::Problem& problem, const opt::AlgorithmOptions& base_o
   const auto& names = opt::algorithm_names();
   for (const auto& a : options.algorithms)
     if (std::find(names.begin(), names.end(), a) == names.end()) {
-      std::string list;
-      for (const auto& n : names) list += (list.empty() ? "" : ", ") + n;
-      throw JobError("--algorithms", "expected names from " + list + ", found \"" + a + "\"");
+      throw JobError("--algorithms", "expected names from " + opt::algorithm_list() + ", found \"" + a + "\"");
     }
   opt::BatchEvaluator evaluator(threads);
   opt::AlgorithmOptions base = base_options;

@@ -236,6 +236,7 @@ struct ParameterInfo {
   const char* group;
   int axis;  // 0..2 for per-axis gains, -1 for scalars
   double lower, upper;
+  bool zero_allowed;  // the value's own rule (parse_controller): >= 0 if true, else > 0; bounds obey it too
   std::vector<ControllerType> types;
   double* (*slot)(ControllerModel&, int axis);
 };
@@ -244,21 +245,22 @@ const std::vector<std::pair<std::string, ParameterInfo>>& parameter_registry() {
   using T = ControllerType;
   static const std::vector<std::pair<std::string, ParameterInfo>> registry = [] {
     std::vector<std::pair<std::string, ParameterInfo>> r;
-    auto per_axis = [&r](const char* group, double lo, double hi, std::vector<T> types,
+    auto per_axis = [&r](const char* group, double lo, double hi, bool zero, std::vector<T> types,
                          double* (*slot)(ControllerModel&, int)) {
-      for (int a = 0; a < 3; ++a) r.push_back({std::string(group) + std::to_string(a + 1), {group, a, lo, hi, types, slot}});
+      for (int a = 0; a < 3; ++a)
+        r.push_back({std::string(group) + std::to_string(a + 1), {group, a, lo, hi, zero, types, slot}});
     };
-    per_axis("v", 0.1, 100, {T::synergetic, T::afsc}, [](ControllerModel& c, int a) { return &c.v(a); });
-    per_axis("w", 0.1, 100, {T::synergetic, T::afsc}, [](ControllerModel& c, int a) { return &c.w(a); });
-    r.push_back({"adaptation_rate", {"adaptation_rate", -1, 0, 1e5, {T::afsc, T::afsmc},
+    per_axis("v", 0.1, 100, false, {T::synergetic, T::afsc}, [](ControllerModel& c, int a) { return &c.v(a); });
+    per_axis("w", 0.1, 100, false, {T::synergetic, T::afsc}, [](ControllerModel& c, int a) { return &c.w(a); });
+    r.push_back({"adaptation_rate", {"adaptation_rate", -1, 0, 1e5, true, {T::afsc, T::afsmc},
                                      [](ControllerModel& c, int) { return &c.fuzzy.adaptation_rate; }}});
-    per_axis("lambda", 0.1, 100, {T::afsmc}, [](ControllerModel& c, int a) { return &c.sliding.lambda(a); });
-    per_axis("reaching_gain", 0, 100, {T::afsmc}, [](ControllerModel& c, int a) { return &c.sliding.reaching_gain(a); });
-    per_axis("switching_gain", 0, 10, {T::afsmc}, [](ControllerModel& c, int a) { return &c.sliding.switching_gain(a); });
-    r.push_back({"boundary_layer", {"boundary_layer", -1, 1e-3, 1, {T::afsmc},
+    per_axis("lambda", 0.1, 100, false, {T::afsmc}, [](ControllerModel& c, int a) { return &c.sliding.lambda(a); });
+    per_axis("reaching_gain", 0, 100, true, {T::afsmc}, [](ControllerModel& c, int a) { return &c.sliding.reaching_gain(a); });
+    per_axis("switching_gain", 0, 10, true, {T::afsmc}, [](ControllerModel& c, int a) { return &c.sliding.switching_gain(a); });
+    r.push_back({"boundary_layer", {"boundary_layer", -1, 1e-3, 1, false, {T::afsmc},
                                     [](ControllerModel& c, int) { return &c.sliding.boundary_layer; }}});
-    per_axis("kp", 0, 20000, {T::pd}, [](ControllerModel& c, int a) { return &c.pd.kp(a); });
-    per_axis("kd", 0, 2000, {T::pd}, [](ControllerModel& c, int a) { return &c.pd.kd(a); });
+    per_axis("kp", 0, 20000, true, {T::pd}, [](ControllerModel& c, int a) { return &c.pd.kp(a); });
+    per_axis("kd", 0, 2000, true, {T::pd}, [](ControllerModel& c, int a) { return &c.pd.kd(a); });
     return r;
   }();
   return registry;
@@ -284,6 +286,17 @@ std::pair<double, double> read_interval(const json& v, const std::string& path) 
   const auto b = read_numbers(v, path, 2, 2);
   if (!(b[0] < b[1])) fail(path, "[lower, upper] with lower < upper", v);
   return {b[0], b[1]};
+}
+
+// [lower, upper] of a tuned parameter: lower < upper, and every value in it one the parameter may
+// take (the optimizer reaches the bounds: Φ = 0 would divide by zero).
+std::pair<double, double> read_interval(const json& v, const std::string& path, const ParameterInfo& info) {
+  const auto b = read_interval(v, path);
+  if (info.zero_allowed ? !(b.first >= 0) : !(b.first > 0))
+    fail(path, std::string("[lower, upper] with lower ") + (info.zero_allowed ? ">= 0" : "> 0") + ", as the value of " +
+                   info.group + " must be",
+         v);
+  return b;
 }
 
 void parse_optimizer(ObjectReader r, JobDocument& job) {
@@ -348,9 +361,9 @@ void parse_optimizer(ObjectReader r, JobDocument& job) {
     ObjectReader br(*b, r.path("bounds"));
     for (TunedParameter& t : o.parameters) {
       const ParameterInfo* info = find_parameter(t.name);
-      if (const json* g = br.get(info->group)) std::tie(t.lower, t.upper) = read_interval(*g, br.path(info->group));
+      if (const json* g = br.get(info->group)) std::tie(t.lower, t.upper) = read_interval(*g, br.path(info->group), *info);
       if (info->axis >= 0)
-        if (const json* one = br.get(t.name)) std::tie(t.lower, t.upper) = read_interval(*one, br.path(t.name));
+        if (const json* one = br.get(t.name)) std::tie(t.lower, t.upper) = read_interval(*one, br.path(t.name), *info);
     }
     br.finish();
   }

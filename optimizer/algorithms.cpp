@@ -16,6 +16,12 @@ const std::vector<std::string>& algorithm_names() {
   return names;
 }
 
+std::string algorithm_list() {
+  std::string list;
+  for (const auto& n : algorithm_names()) list += (list.empty() ? "" : ", ") + n;
+  return list;
+}
+
 long long budget_of(const AlgorithmOptions& o) {
   const long long full = static_cast<long long>(o.dragonfly.population) * o.dragonfly.iterations;
   return o.dragonfly.stop.max_evaluations ? *o.dragonfly.stop.max_evaluations : full;

@@ -20,6 +20,8 @@ struct AlgorithmOptions {
 /// "da", "random", NLopt's "crs2", "direct", "direct_l", "isres", "esch", "mlsl", "sbplx", "bobyqa",
 /// pagmo2's "pso", "cmaes", "de", "sade", "abc", "gwo".
 const std::vector<std::string>& algorithm_names();
+/// The same names joined by ", " for messages.
+std::string algorithm_list();
 
 long long budget_of(const AlgorithmOptions& options);
 

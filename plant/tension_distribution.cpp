@@ -134,6 +134,10 @@ double nearest_feasible_tensions(const StructureMatrix& W, const Vec3& tau, doub
     state[t] = Bound::free;
     for (int inner = 0; inner <= n; ++inner) {
       const int f = gather_free(W, state, WF, index);
+      if (f == 0) {  // the last step put every variable on a bound: nothing left to solve, T stands
+        blocked = 0;  // (a decomposition of the empty W_F is undefined: Eigen asserts, found under -O1)
+        break;
+      }
       Vec3 rhs = tau;
       for (int i = 0; i < n; ++i)
         if (state[i] != Bound::free) rhs -= W.col(i) * T(i);

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <limits>
 #include <stdexcept>
+#include <string>
 
 namespace cdpr {
 
@@ -49,7 +50,7 @@ struct alignas(64) LaneState {
   double P[3][L], V[3][L];
   double phi[3][kRules][L];
   double v[3][L], w[3][L], gain[L];  // gain = Ts·Γ
-  double lambda[3][L], reach[3][L], eta[3][L], inv_layer[L];
+  double lambda[3][L], reach[3][L], eta[3][L], layer[L];
   double kp[3][L], kd[3][L];
   double itae[L], iae[L], ise[L], sumsq[L], mae[L], prev_eps[L];
   double tmin[L], tmax[L], diverged_at[L];
@@ -116,7 +117,7 @@ CDPR_TARGET_CLONES("arch=x86-64-v4", "arch=x86-64-v3", "default") void kernel(
       for (int r = 0; r < kRules; ++r) s.phi[ax][r][l] = phi0[r];
     }
     s.gain[l] = c.control_period * c.fuzzy.adaptation_rate;
-    s.inv_layer[l] = 1.0 / c.sliding.boundary_layer;
+    s.layer[l] = c.sliding.boundary_layer;  // Φ itself, divided as the scalar path does: 1/(1/Φ) need not be Φ
     s.itae[l] = s.iae[l] = s.ise[l] = s.sumsq[l] = s.mae[l] = s.prev_eps[l] = 0.0;
     s.tmin[l] = std::numeric_limits<double>::infinity();
     s.tmax[l] = -std::numeric_limits<double>::infinity();
@@ -204,7 +205,7 @@ CDPR_TARGET_CLONES("arch=x86-64-v4", "arch=x86-64-v3", "default") void kernel(
         CDPR_LANES {
           const double edr = vd - s.V[ax][l];
           const double sl = edr + s.lambda[ax][l] * s.e[ax][l];
-          double sat = sl / (1.0 / s.inv_layer[l]);
+          double sat = sl / s.layer[l];  // sat(s/Φ)
           sat = sat < -1.0 ? -1.0 : (sat > 1.0 ? 1.0 : sat);
           s.ed[ax][l] = edr;
           s.sig[ax][l] = sl;
@@ -328,11 +329,32 @@ CDPR_TARGET_CLONES("arch=x86-64-v4", "arch=x86-64-v3", "default") void kernel(
 
 std::size_t batch_state_bytes() { return sizeof(LaneState<kLanes>); }
 
+namespace {
+
+// The kernel reads these from lane 0 for every lane; only gains (and Γ) may differ between lanes.
+const char* lane_mismatch(const ControllerModel& a, const ControllerModel& b) {
+  if (a.type != b.type) return "type";
+  if (a.gain_convention != b.gain_convention) return "gain_convention";
+  if (a.nominal_mass != b.nominal_mass || a.gravity != b.gravity || a.control_period != b.control_period)
+    return "nominal_mass, gravity or control_period";
+  const FuzzyOptions &fa = a.fuzzy, &fb = b.fuzzy;
+  if (fa.centers != fb.centers || fa.width != fb.width || fa.output_centers != fb.output_centers ||
+      fa.input_scale != fb.input_scale)
+    return "fuzzy membership functions";
+  return nullptr;
+}
+
+}  // namespace
+
 void rollout_batch(const RolloutModel& model, const ScenarioTables& tables, std::span<const ControllerModel> controllers,
                    std::span<Metrics> out) {
   const int n = static_cast<int>(controllers.size());
   if (n == 0) return;
   if (n > kLanes) throw std::invalid_argument("rollout_batch: more than kLanes controllers");
+  for (int l = 1; l < n; ++l)
+    if (const char* field = lane_mismatch(controllers[0], controllers[l]))
+      throw std::invalid_argument(std::string("rollout_batch: lane ") + std::to_string(l) + " differs from lane 0 in " +
+                                  field + " (only gains may differ between lanes)");
   if (n <= kLanes / 2) {  // a half-width kernel for small tails: same operations per lane, half the work
     LaneState<kLanes / 2> state;
     kernel<kLanes / 2>(model, tables, controllers.data(), n, out.data(), state);

@@ -2,8 +2,11 @@
 // The fast path (issue 6): up to kLanes rollouts of one scenario in lockstep, structure-of-arrays,
 // so the compiler vectorises across candidates. Per job it precomputes what no candidate changes
 // (reference samples, the disturbance's share of each step's state update). The straightforward
-// rollout() stays the reference; the two share every formula and agree to the bit (tests hold them
-// to 1e-9 relative in every metric, the issue's requirement, and check the bits).
+// rollout() stays the reference. The two evaluate the same formulas in the same IEEE order: the
+// tension closed form, the fuzzy axis and the exp are shared headers; the control laws, RK4 and the
+// metrics are written in each (issue 11 folds them into one). They agree to the bit (tests hold
+// them to 1e-9 relative in every metric, the issue's requirement, and check the bits). All lanes
+// must share the controller's structure (type, convention, m̂, fuzzy sets): only gains differ.
 //
 // Costs, optimize's metrics and simulate's metrics come from this path; rollout() is run where a time
 // series is asked for (it records one), and gives the same bits.

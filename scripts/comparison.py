@@ -15,8 +15,9 @@ import statistics
 import subprocess
 import sys
 
-ALGORITHMS = "da,random,crs2,direct,direct_l,isres,esch,mlsl,sbplx,bobyqa,pso,cmaes,de,sade,abc,gwo"
 BIN = os.environ.get("CDPR_TUNE", "build/cdpr-tune")
+# Every algorithm the binary offers, from its registry (`cdpr-tune algorithms`), not from a copy.
+ALGORITHMS = ",".join(subprocess.run([BIN, "algorithms"], capture_output=True, text=True, check=True).stdout.split())
 # (name, upper bound, shift): shift = 0.2·ub moves every optimum off the origin (DA's Lévy flight is
 # biased toward 0), except schwefel, whose optimum (420.97 per coordinate) would leave the box.
 FUNCTIONS = [("sphere", 100), ("schwefel_2_22", 10), ("schwefel_1_2", 100), ("schwefel_2_21", 100),

@@ -6,7 +6,9 @@
 #                with Archer (libarcher, from libomp-14-dev), which tells TSan about OpenMP's
 #                barriers; GCC's libgomp does not, and TSan then reports every parallel region's
 #                join as a race.
-# Both at -O1: a third of -O3's build time, and the sanitizers' reports keep their frames.
+# Both at -O1 without NDEBUG: half of -O3's build time, the reports keep their frames, and Eigen's
+# and our assertions are checked too. The soak is a load test of the Release build (scripts/test.sh):
+# under ASan its 1 000 connection threads' fake stacks and quarantine are what it would measure.
 # Benchmarks are built only in the normal build (scripts/test.sh).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -18,7 +20,7 @@ cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=None -DCMAKE_CXX_FLAGS=-O1 -DCDPR_SA
 cmake --build build-asan -j "$jobs" >/dev/null
 ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:detect_stack_use_after_return=1" \
 UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1" \
-  ctest --test-dir build-asan --output-on-failure -j "$jobs"
+  ctest --test-dir build-asan --output-on-failure -j "$jobs" -E '^Soak\.'
 
 CC=clang CXX=clang++ cmake -S . -B build-tsan -DCMAKE_BUILD_TYPE=None -DCMAKE_CXX_FLAGS=-O1 -DCDPR_SANITIZE=thread \
   -DCDPR_BUILD_TESTS=ON -DCDPR_BUILD_BENCHMARKS=OFF >/dev/null

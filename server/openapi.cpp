@@ -1,11 +1,15 @@
 #include "server/service.hpp"
 
+#include <nlohmann/json.hpp>
+
+#include "optimizer/algorithms.hpp"
+
 namespace cdpr::server {
 
 // OpenAPI 3.1: every route the service answers, its bodies and its errors. tests/server checks it
 // against the running server.
 std::string openapi_document() {
-  return R"JSON({
+  std::string text = R"JSON({
   "openapi": "3.1.0",
   "info": {"title": "cdpr-tune", "version": "0.1.0",
            "description": "Tuning jobs for cable-driven parallel robot controllers: submit, follow, cancel, compare. Long-running operations in the style of Google AIP-151."},
@@ -83,7 +87,7 @@ std::string openapi_document() {
       "JobDocument": {"type": "object", "description": "shared/spec/job-document.md: plant, trajectory, initial_state, simulation, controller, scenarios, cost, optimizer, problem; every field optional, unknown fields rejected"},
       "JobRequest": {"allOf": [{"$ref": "#/components/schemas/JobDocument"}, {"type": "object", "properties": {
                       "kind": {"enum": ["optimize", "compare"], "default": "optimize"},
-                      "algorithms": {"type": "array", "items": {"type": "string"}, "description": "compare only"},
+                      "algorithms": {"type": "array", "items": {"enum": @ALGORITHMS@}, "description": "compare only"},
                       "seeds": {"type": "integer", "minimum": 1, "maximum": 1000, "description": "compare only"}}}]},
       "Point": {"type": "object", "properties": {"iteration": {"type": "integer"}, "evaluations": {"type": "integer"},
                 "best_cost": {"type": ["number", "null"]}, "elapsed_s": {"type": "number"}}},
@@ -99,6 +103,10 @@ std::string openapi_document() {
     }
   }
 })JSON";
+  // The algorithm enum comes from the registry (cdpr-tune algorithms), not from a copy.
+  const std::string names = nlohmann::json(opt::algorithm_names()).dump();
+  text.replace(text.find("@ALGORITHMS@"), 12, names);
+  return text;
 }
 
 }  // namespace cdpr::server

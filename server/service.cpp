@@ -115,8 +115,7 @@ Request read_request(const json& body) {
       const auto& names = opt::algorithm_names();
       for (std::size_t i = 0; i < a.size(); ++i) {
         if (!a[i].is_string() || std::find(names.begin(), names.end(), a[i].get<std::string>()) == names.end())
-          fail(index_path("algorithms", i), "an algorithm name (da, random, crs2, direct, direct_l, isres, esch, mlsl, "
-                                            "sbplx, bobyqa, pso, cmaes, de, sade, abc, gwo)", a[i]);
+          fail(index_path("algorithms", i), "an algorithm name (" + opt::algorithm_list() + ")", a[i]);
         r.compare.algorithms.push_back(a[i].get<std::string>());
       }
     }

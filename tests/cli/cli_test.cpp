@@ -9,6 +9,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <vector>
 
 namespace {
 
@@ -180,6 +181,17 @@ TEST(Cli, CompareWritesEveryOutputFile) {
   EXPECT_EQ(run("compare " + doc.string() + " --seeds zero", "").code, 2);
   std::filesystem::remove_all(dir);
   std::filesystem::remove(doc);
+}
+
+TEST(Cli, AlgorithmsListsTheRegistry) {
+  const Outcome r = run("algorithms", "");
+  ASSERT_EQ(r.code, 0) << r.err;
+  std::istringstream lines(r.out);
+  std::vector<std::string> names;
+  for (std::string l; std::getline(lines, l);) names.push_back(l);
+  ASSERT_EQ(names.size(), 16u) << r.out;
+  EXPECT_EQ(names.front(), "da");
+  EXPECT_EQ(names.back(), "gwo");
 }
 
 TEST(Cli, UnknownCommandAndMissingFileAreUsageErrors) {

@@ -111,6 +111,15 @@ INSTANTIATE_TEST_SUITE_P(
         Rejected{"unknown disturbance field", R"({"scenarios": [{"disturbance": {"amplitud": [1,1,1]}}]})",
                  "scenarios[0].disturbance.amplitud", "unknown field"},
         Rejected{"document not an object", R"([1, 2])", "", "an object"},
+        // Tuned bounds obey the value's own rule (issue 11): Φ = 0 is refused as a value, so [0, 1]
+        // must be refused as its bounds, or the optimizer reaches Φ = 0.
+        Rejected{"boundary layer bounds reaching 0",
+                 R"({"controller": {"type": "afsmc"}, "optimizer": {"parameters": ["boundary_layer"], "bounds": {"boundary_layer": [0, 1]}}})",
+                 "optimizer.bounds.boundary_layer", "lower > 0"},
+        Rejected{"v bounds reaching 0", R"({"optimizer": {"bounds": {"v": [0, 10]}}})", "optimizer.bounds.v", "lower > 0"},
+        Rejected{"negative switching gain bounds",
+                 R"({"controller": {"type": "afsmc"}, "optimizer": {"parameters": ["switching_gain1"], "bounds": {"switching_gain1": [-1, 1]}}})",
+                 "optimizer.bounds.switching_gain1", "lower >= 0"},
         Rejected{"waypoint durations of wrong length",
                  R"({"trajectory": {"type": "waypoints", "points": [[2,2,1],[2,2.5,1]], "durations": [1, 2]}})",
                  "trajectory.durations", "1 numbers"}),

@@ -71,7 +71,11 @@ TEST(BatchRollout, AgreesWithTheScalarRolloutOnRandomDocuments) {
         c.v(a) = rng.uniform(0.1, 100), c.w(a) = rng.uniform(0.1, 200);
         c.pd.kp(a) = rng.uniform(0, 5000), c.pd.kd(a) = rng.uniform(0, 500);
         c.sliding.lambda(a) = rng.uniform(0.1, 50), c.sliding.reaching_gain(a) = rng.uniform(0, 50);
+        c.sliding.switching_gain(a) = rng.uniform(0, 10);
       }
+      // Φ varied too: the kernel once divided by 1/(1/Φ), which differs from Φ in its last bit for
+      // about 1 Φ in 40 (issue 11).
+      c.sliding.boundary_layer = rng.uniform(0.001, 1);
       c.fuzzy.adaptation_rate = rng.uniform(0, 1e5);
     }
     std::vector<Metrics> fast(kLanes);
@@ -87,8 +91,10 @@ TEST(BatchRollout, AgreesWithTheScalarRolloutOnRandomDocuments) {
         worst = std::max(worst, relative(a, b));
     }
   }
-  // The two paths share every formula (closed_form_four.hpp, fuzzy_axis.hpp, exp_series.hpp, RK4
-  // order), and the only fused multiply-adds are explicit std::fma in those shared formulas, so they
+  // The two paths evaluate the same formulas in the same IEEE order: the tension closed form, the
+  // fuzzy axis and the exp are shared headers (closed_form_four.hpp, fuzzy_axis.hpp, exp_series.hpp);
+  // the control laws, RK4 and the metrics are still written once per path, in the same order
+  // (issue 11 is to write them once). The only fused multiply-adds are explicit std::fma, so they
   // agree to the bit; the 1e-9 above is the issue's requirement, this is what we get. (With the
   // compiler fusing in the kernel alone, 1 lane in 3 200 of a 400-document run of this test drifted
   // to 5e-7: rounding differences grow on chaotic documents.)
