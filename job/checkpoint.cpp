@@ -2,7 +2,9 @@
 
 #include <bit>
 #include <cstdio>
+#include <cstdint>
 #include <cstdlib>
+#include <limits>
 
 #include "job/json_reader.hpp"
 
@@ -18,9 +20,36 @@ std::string bits(double v) {
   return b;
 }
 
+// Every character a digit of `base` and the value within 64 bits; else JobError. (strtoull alone
+// would stop at the first other character, skip spaces, accept a sign and saturate: a damaged
+// checkpoint must be refused, not read as something else. Found by tests/fuzz/fuzz_checkpoint.)
+std::uint64_t word(const json& s, int base, std::size_t max_digits, const char* what) {
+  if (!s.is_string()) throw JobError("checkpoint", std::string("expected ") + what);
+  const std::string& t = s.get_ref<const std::string&>();
+  if (t.empty() || t.size() > max_digits) throw JobError("checkpoint", std::string("expected ") + what);
+  std::uint64_t v = 0;
+  for (char c : t) {
+    const int d = c >= '0' && c <= '9' ? c - '0' : (base == 16 && c >= 'a' && c <= 'f') ? c - 'a' + 10 : -1;
+    if (d < 0 || v > (UINT64_MAX - static_cast<std::uint64_t>(d)) / static_cast<std::uint64_t>(base))
+      throw JobError("checkpoint", std::string("expected ") + what);
+    v = v * static_cast<std::uint64_t>(base) + static_cast<std::uint64_t>(d);
+  }
+  return v;
+}
+
 double unbits(const json& s) {
   if (!s.is_string() || s.get_ref<const std::string&>().size() != 16) throw JobError("checkpoint", "expected 16 hex digits");
-  return std::bit_cast<double>(static_cast<std::uint64_t>(std::strtoull(s.get_ref<const std::string&>().c_str(), nullptr, 16)));
+  return std::bit_cast<double>(word(s, 16, 16, "16 hex digits"));
+}
+
+// An integer of type T, exactly (nlohmann's get<int>() of 1e20 would be an out-of-range conversion).
+template <class T>
+T whole(const json& v, const char* name) {
+  if (!v.is_number_integer()) throw JobError("checkpoint", std::string("expected an integer ") + name);
+  if (v.is_number_unsigned() ? v.get<std::uint64_t>() > static_cast<std::uint64_t>(std::numeric_limits<T>::max())
+                             : (v.get<std::int64_t>() < 0 || v.get<std::int64_t>() > std::numeric_limits<T>::max()))
+    throw JobError("checkpoint", std::string("expected an integer ") + name + " in range");
+  return static_cast<T>(v.get<std::int64_t>());
 }
 
 json vec(const std::vector<double>& v) {
@@ -30,6 +59,7 @@ json vec(const std::vector<double>& v) {
 }
 
 std::vector<double> unvec(const json& a) {
+  if (!a.is_array()) throw JobError("checkpoint", "expected an array of 16-hex-digit words");
   std::vector<double> v;
   for (const auto& x : a) v.push_back(unbits(x));
   return v;
@@ -52,8 +82,9 @@ json checkpoint_json(const opt::DragonflyState& s) {
 opt::DragonflyState checkpoint_from_json(const json& j) {
   try {
     opt::DragonflyState s;
-    s.iteration = j.at("iteration").get<int>();
-    s.evaluations = j.at("evaluations").get<long long>();
+    if (!j.is_object()) throw JobError("checkpoint", "expected an object");
+    s.iteration = whole<int>(j.at("iteration"), "iteration");
+    s.evaluations = whole<long long>(j.at("evaluations"), "evaluations");
     s.positions = unvec(j.at("positions"));
     s.steps = unvec(j.at("steps"));
     s.food = unvec(j.at("food"));
@@ -61,18 +92,20 @@ opt::DragonflyState checkpoint_from_json(const json& j) {
     s.enemy = unvec(j.at("enemy"));
     s.enemy_cost = unbits(j.at("enemy_cost"));
     const auto& rng = j.at("random");
-    if (rng.size() != s.random.size()) throw JobError("checkpoint", "expected 4 random words");
-    for (std::size_t i = 0; i < s.random.size(); ++i) s.random[i] = std::stoull(rng[i].get<std::string>());
+    if (!rng.is_array() || rng.size() != s.random.size()) throw JobError("checkpoint", "expected 4 random words");
+    for (std::size_t i = 0; i < s.random.size(); ++i) s.random[i] = word(rng[i], 10, 20, "a decimal random word");
     s.stale_neighbours = unvec(j.at("stale_neighbours"));
-    s.first_stale_iteration = j.at("first_stale_iteration").get<int>();
-    for (const auto& p : j.at("convergence"))
-      s.convergence.push_back({p.at(0).get<int>(), p.at(1).get<long long>(), unbits(p.at(2)), unbits(p.at(3))});
+    s.first_stale_iteration = whole<int>(j.at("first_stale_iteration"), "first_stale_iteration");
+    const json& curve = j.at("convergence");
+    if (!curve.is_array()) throw JobError("checkpoint", "expected the convergence array");
+    for (const auto& p : curve) {
+      if (!p.is_array() || p.size() != 4) throw JobError("checkpoint", "expected convergence points of 4 values");
+      s.convergence.push_back({whole<int>(p[0], "iteration"), whole<long long>(p[1], "evaluations"), unbits(p[2]), unbits(p[3])});
+    }
     s.elapsed_s = unbits(j.at("elapsed_s"));
     return s;
   } catch (const json::exception& e) {
     throw JobError("checkpoint", std::string("unreadable: ") + e.what());
-  } catch (const std::invalid_argument&) {
-    throw JobError("checkpoint", "unreadable random state");
   }
 }
 

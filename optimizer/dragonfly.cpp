@@ -183,6 +183,11 @@ void Dragonfly::iterate(BatchEvaluator& evaluator) {
   const double e = mc;
 
   evaluator.evaluate(problem_, state_.positions, fitness_);  // step 2: one batch, all agents
+  // A NaN cost would silently never become Food or Enemy; it is an error, as in every other
+  // algorithm (optimizer/tracker.cpp). The state is left as it was before this iteration's batch.
+  for (int i = 0; i < n; ++i)
+    if (std::isnan(fitness_[i]))
+      throw std::runtime_error("the problem returned NaN (evaluation " + std::to_string(state_.evaluations + i + 1) + ")");
   state_.evaluations += n;
   for (int i = 0; i < n; ++i) {
     const double* xi = state_.positions.data() + i * q_;

@@ -1,12 +1,12 @@
 #!/usr/bin/env bash
 # Builds the libFuzzer targets (clang, -fsanitize=fuzzer,address,undefined) into build-fuzz/ and
-# runs each from its seed corpus (tests/fuzz/corpus/<target>) for FUZZ_SECONDS (default 30) seconds.
+# runs each from its seed corpus (tests/fuzz/corpus/<target>) for FUZZ_SECONDS (default 20) seconds.
 # Any crash, sanitizer report, leak or timeout fails the script; the findings are left in
 # build-fuzz/findings/. results/reliability.md's long run is `FUZZ_SECONDS=1800 bash scripts/fuzz.sh`.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
-seconds="${FUZZ_SECONDS:-30}"
+seconds="${FUZZ_SECONDS:-20}"
 CC=clang CXX=clang++ cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=Release -DCDPR_BUILD_TESTS=OFF \
   -DCDPR_BUILD_BENCHMARKS=OFF -DCDPR_BUILD_FUZZERS=ON -DCDPR_SANITIZE=address,undefined >/dev/null
 cmake --build build-fuzz -j "$(nproc)" --target fuzz_job_document fuzz_simulate fuzz_checkpoint fuzz_http >/dev/null

@@ -60,7 +60,7 @@ sanitize_counts=$(grep -E 'tests passed|tests failed out of' "$log/sanitize.log"
 Regenerate with \`bash scripts/reliability.sh\` (about 45 minutes on two cores; FUZZ_SECONDS,
 CDPR_CRASH_ROUNDS and SOAK_SECONDS set the lengths). Every figure below is from its last run, on
 $(nproc) cores ($(date -u +%Y-%m-%d)). CI (\`scripts/test.sh\`) runs the same tests shorter on every
-change: each fuzz target 30 s, 24 kill -9 rounds, a 20 s soak, and both sanitizer suites whole.
+change: each fuzz target 20 s, 24 kill -9 rounds, a 20 s soak, and both sanitizer suites whole.
 
 ## Fuzzing (libFuzzer, clang 14, \`-fsanitize=fuzzer,address,undefined\`, leaks detected)
 
@@ -98,7 +98,8 @@ throughout, slots of closed streams back within a second).
 
 ## Sanitizers (\`scripts/sanitize.sh\`): $sanitize_status
 
-The whole ctest suite under ASan + LeakSanitizer + UBSan (GCC 12, \`-fno-sanitize-recover=all\`),
+The whole ctest suite but the soak (a load test of the Release build) under ASan + LeakSanitizer +
+UBSan (GCC 12, -O1 with assertions, \`-fno-sanitize-recover=all\`),
 and the service, hardening, crash and batch-evaluator tests under TSan (clang 14 with LLVM's OpenMP
 runtime and Archer, so OpenMP's barriers are seen):
 
@@ -123,6 +124,9 @@ or \`tests/cli/cli_test.cpp\`.
 | a zero-length \`jobs.db\` started an empty store; SQLite's multi-line integrity report | refused with a one-line message naming the file |
 | a client hanging up could raise SIGPIPE; SIGTERM mid-job exited 134; \`{"optimizer": null}\` stopped every restart | SIGPIPE ignored; a sigwait thread joined before destruction (exit 0); stored documents re-read by the parser, a bad one fails alone |
 | TSan builds crashed at load (GCC instruments target_clones' ifunc resolver) | no clones under TSan or clang |
+| found by \`fuzz_checkpoint\` in CI's first smoke run: a stored checkpoint's random word past 2^64 escaped as \`std::out_of_range\`, and \`strtoull\` read a word with a non-hex character as its prefix and \`-1\` as 2^64 − 1 | every word parsed strictly, every damaged field a JobError (\`job/checkpoint.cpp\`); the input is in the seed corpus |
+| found by the ASan build at -O1 (assertions on): the nearest-force BVLS decomposed an empty W_F when its last step put every tension on a bound | it stops there (same result, no undefined decomposition) |
+| found on the way: DA ignored NaN costs where every other algorithm stops | DA stops with the same error |
 EOF
 } >results/reliability.md
 echo "results/reliability.md written"

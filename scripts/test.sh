@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Installs the dependencies, builds (Release) and runs every test with ctest; then the suite under
 # sanitizers (scripts/sanitize.sh) and a smoke run of each fuzz target (scripts/fuzz.sh,
-# FUZZ_SECONDS each, default 30). Any failure stops it with a non-zero exit.
+# FUZZ_SECONDS each, default 20). Any failure stops it with a non-zero exit.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh

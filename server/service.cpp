@@ -18,17 +18,14 @@
 #include "optimizer/algorithms.hpp"
 #include "optimizer/tracker.hpp"
 
+#include "server/job_request.hpp"
 // Last: httplib.h pulls in <resolv.h>, whose `_res` macro would break Eigen headers included after it.
-#include <httplib.h>
+#include "server/http_support.hpp"
 
 namespace cdpr::server {
 
 using nlohmann::json;
 
-class HttpServer : public httplib::Server {
- public:
-  using httplib::Server::process_request;
-};
 
 namespace {
 
@@ -61,185 +58,12 @@ std::string fnv1a(const std::string& s) {
   return b;
 }
 
-void send_json(httplib::Response& res, int status, const json& body) {
-  res.status = status;
-  // replace: a string that is not UTF-8 can never turn an answer into an exception (JobError and
-  // the parser already keep messages valid; this is the last line of defence).
-  res.set_content(body.dump(-1, ' ', false, json::error_handler_t::replace), "application/json");
-}
 
-void send_error(httplib::Response& res, int status, const std::string& field, const std::string& message) {
-  send_json(res, status, {{"error", {{"field", field.empty() ? json(nullptr) : json(field)}, {"message", message}}}});
-}
 
-bool finished(const std::string& status) { return status == "succeeded" || status == "failed" || status == "cancelled"; }
 
-json resource(const JobRecord& r) {
-  json j = {{"id", r.id}, {"kind", r.kind}, {"status", r.status}, {"created_at", r.created_at},
-            {"started_at", r.started_at.empty() ? json(nullptr) : json(r.started_at)},
-            {"finished_at", r.finished_at.empty() ? json(nullptr) : json(r.finished_at)},
-            {"progress", r.progress}, {"document", r.request}};
-  if (!r.result.is_null()) j["result"] = r.result;
-  if (!r.error.empty()) j["error"] = r.error;
-  if (!r.note.empty()) j["note"] = r.note;
-  return j;
-}
 
-// Service-level fields of a job request, removed before the rest is read as a job document.
-struct Request {
-  std::string kind = "optimize";
-  CompareOptions compare;
-  json document;
-};
 
-Request read_request(const json& body) {
-  if (!body.is_object()) fail("", "a job document (a JSON object)", body);
-  Request r;
-  r.document = body;
-  if (body.contains("kind")) {
-    const json& k = body["kind"];
-    if (!k.is_string() || (k != "optimize" && k != "compare")) fail("kind", "one of \"optimize\", \"compare\"", k);
-    r.kind = k.get<std::string>();
-    r.document.erase("kind");
-  }
-  for (const char* f : {"algorithms", "seeds"}) {
-    if (!body.contains(f)) continue;
-    if (r.kind != "compare") throw JobError(f, "only compare jobs take this field (set \"kind\": \"compare\")");
-    r.document.erase(f);
-  }
-  if (r.kind == "compare") {
-    if (body.contains("algorithms")) {
-      const json& a = body["algorithms"];
-      if (!a.is_array() || a.empty()) fail("algorithms", "a non-empty array of algorithm names", a);
-      r.compare.algorithms.clear();
-      const auto& names = opt::algorithm_names();
-      for (std::size_t i = 0; i < a.size(); ++i) {
-        if (!a[i].is_string() || std::find(names.begin(), names.end(), a[i].get<std::string>()) == names.end())
-          fail(index_path("algorithms", i), "an algorithm name (" + opt::algorithm_list() + ")", a[i]);
-        r.compare.algorithms.push_back(a[i].get<std::string>());
-      }
-    }
-    if (body.contains("seeds")) {
-      const json& s = body["seeds"];
-      if (!s.is_number_integer() || s.get<long long>() < 1 || s.get<long long>() > 1000)
-        fail("seeds", "an integer from 1 to 1000", s);
-      r.compare.seeds = s.get<int>();
-    }
-  }
-  return r;
-}
 
-json progress_json(int iteration, int iterations, long long evaluations, long long budget, double best, double elapsed) {
-  const double eta = evaluations > 0 && budget > evaluations ? elapsed * static_cast<double>(budget - evaluations) / evaluations : 0.0;
-  return {{"iteration", iteration}, {"iterations", iterations}, {"evaluations", evaluations}, {"budget", budget},
-          {"best_cost", std::isfinite(best) ? json(best) : json(nullptr)}, {"elapsed_s", elapsed}, {"eta_s", eta}};
-}
-
-// Longest request path routed. Job ids are 16 hex digits, so every route's path is under 64 bytes;
-// cpp-httplib 0.11 matches routes with std::regex, whose matcher recurses once per character, so
-// this cap is also what bounds that recursion (an 8 000-character path overflowed a thread's stack).
-constexpr std::size_t kMaxPath = 256;
-
-// The route template of a path ("/v1/jobs/{id}/events"), by plain string comparison: the metrics'
-// label and the 405 check need it for any path, including ones no handler matches.
-std::string route_of(const std::string& path) {
-  static const std::string prefix = "/v1/jobs/";
-  if (path.size() > kMaxPath) return "(long path)";
-  if (path.compare(0, prefix.size(), prefix) != 0 || path.size() == prefix.size()) return path;
-  const std::size_t end = path.find_first_of("/:", prefix.size());
-  return "/v1/jobs/{id}" + (end == std::string::npos ? std::string() : path.substr(end));
-}
-
-// The methods a route answers (for 405 and its Allow header); empty for an unknown path.
-std::string allowed_methods(const std::string& path) {
-  const std::string route = route_of(path);
-  if (route == "/healthz" || route == "/metrics" || route == "/openapi.json" || route == "/v1/jobs/{id}/convergence" ||
-      route == "/v1/jobs/{id}/events")
-    return "GET";
-  if (route == "/v1/jobs") return "GET, POST";
-  if (route == "/v1/jobs/{id}") return "GET, DELETE";
-  if (route == "/v1/jobs/{id}:cancel" || route == "/v1/simulate") return "POST";
-  return "";
-}
-
-// A whole decimal (page_size) or hexadecimal (page_token) number, every character a digit.
-std::optional<long long> parse_whole(const std::string& text, int base) {
-  if (text.empty() || text.size() > 15) return std::nullopt;
-  for (char c : text)
-    if (!(base == 16 ? std::isxdigit(static_cast<unsigned char>(c)) : std::isdigit(static_cast<unsigned char>(c))))
-      return std::nullopt;
-  return std::stoll(text, nullptr, base);
-}
-
-// Reads a request body through cpp-httplib's content reader, stopping at `max` bytes. The library
-// applies its payload limit to a Content-Length only; a chunked body would otherwise be read whole.
-// False: the body is larger than `max` (413 sent, connection closed) or the read failed.
-bool read_body(const httplib::ContentReader& reader, std::size_t max, std::string& body, httplib::Response& res) {
-  bool too_large = false;
-  const bool ok = reader([&](const char* data, std::size_t length) {
-    if (length > max - std::min(max, body.size())) return !(too_large = true);
-    body.append(data, length);
-    return true;
-  });
-  if (ok && !too_large) return true;
-  too_large = too_large || res.status == 413;  // cpp-httplib's own check of a Content-Length
-  res.set_header("Connection", "close");
-  send_error(res, too_large ? 413 : 400, "", too_large ? "request body too large (--max-body " + std::to_string(max) + " bytes)"
-                                                       : "the request body could not be read");
-  return false;
-}
-
-// A thread pool for cpp-httplib's connections that grows as connections arrive, up to `max`
-// threads. Each connection holds a thread while it is open (cpp-httplib 0.11 is thread-per-
-// connection), so a fixed pool lets idle or streaming clients starve everyone else, /healthz too;
-// threads that are never needed are never started. Beyond `max` connections wait in the queue.
-class ConnectionPool : public httplib::TaskQueue {
- public:
-  explicit ConnectionPool(std::size_t max) : max_(std::max<std::size_t>(1, max)) {}
-  ~ConnectionPool() override = default;
-
-  void enqueue(std::function<void()> fn) override {
-    {
-      std::lock_guard lock(mutex_);
-      jobs_.push_back(std::move(fn));
-      if (idle_ < jobs_.size() && threads_.size() < max_) threads_.emplace_back([this] { work(); });
-    }
-    wake_.notify_one();
-  }
-
-  void shutdown() override {
-    {
-      std::lock_guard lock(mutex_);
-      shutdown_ = true;
-    }
-    wake_.notify_all();
-    for (auto& t : threads_) t.join();  // enqueue() is not called any more: the listener has stopped
-  }
-
- private:
-  void work() {
-    std::unique_lock lock(mutex_);
-    while (true) {
-      ++idle_;
-      wake_.wait(lock, [this] { return shutdown_ || !jobs_.empty(); });
-      --idle_;
-      if (jobs_.empty()) return;  // shutting down, nothing left
-      auto fn = std::move(jobs_.front());
-      jobs_.pop_front();
-      lock.unlock();
-      fn();
-      lock.lock();
-    }
-  }
-
-  const std::size_t max_;
-  std::mutex mutex_;
-  std::condition_variable wake_;
-  std::deque<std::function<void()>> jobs_;
-  std::vector<std::thread> threads_;
-  std::size_t idle_ = 0;
-  bool shutdown_ = false;
-};
 
 }  // namespace
 
@@ -301,45 +125,7 @@ void Service::stop() {
     if (w.joinable()) w.join();
 }
 
-namespace {
-
-// A connection in memory: reads the request's bytes, collects the answer's. Writable for a bounded
-// number of writes, so a streamed answer (events) ends after its first chunk.
-class MemoryStream : public httplib::Stream {
- public:
-  explicit MemoryStream(std::string_view in) : in_(in) {}
-  bool is_readable() const override { return true; }
-  bool is_writable() const override { return writes_ < 16; }
-  ssize_t read(char* p, std::size_t n) override {
-    n = std::min(n, in_.size() - at_);
-    std::copy_n(in_.data() + at_, n, p);
-    at_ += n;
-    return static_cast<ssize_t>(n);
-  }
-  ssize_t write(const char* p, std::size_t n) override {
-    ++writes_;
-    out_.append(p, n);
-    return static_cast<ssize_t>(n);
-  }
-  void get_remote_ip_and_port(std::string& ip, int& port) const override { ip = "127.0.0.1", port = 0; }
-  void get_local_ip_and_port(std::string& ip, int& port) const override { ip = "127.0.0.1", port = 0; }
-  socket_t socket() const override { return INVALID_SOCKET; }
-  std::string out_;
-
- private:
-  std::string_view in_;
-  std::size_t at_ = 0;
-  int writes_ = 0;
-};
-
-}  // namespace
-
-std::string Service::handle_raw(std::string_view request) {
-  MemoryStream stream(request);
-  bool closed = false;
-  http_->process_request(stream, true, closed, [](httplib::Request&) {});
-  return std::move(stream.out_);
-}
+std::string Service::handle_raw(std::string_view request) { return answer_raw(*http_, request); }
 
 void Service::invalidate(const std::string& id) {
   unsigned long long generation;
@@ -528,25 +314,11 @@ void Service::routes() {
     std::string text;
     if (!read_body(reader, options_.max_body, text, res)) return;
     Request request;
-    JobDocument job;
     json body;
     try {
       body = parse_json_strict(text);
       request = read_request(body);
-      job = parse_job_document(request.document);
-      if (request.kind == "compare") {
-        const auto& names = opt::algorithm_names();
-        for (const auto& a : request.compare.algorithms)
-          if (std::find(names.begin(), names.end(), a) == names.end()) throw JobError("algorithms", "unknown " + a);
-      }
-      // Caps (documented flags) on what the job costs, all in saturating arithmetic (job/work.hpp).
-      long long runs = 1, da_runs = job.optimizer.algorithm == "da" ? 1 : 0;
-      if (request.kind == "compare") {
-        const long long seeds = request.compare.seeds;
-        runs = saturating_mul(static_cast<long long>(request.compare.algorithms.size()), seeds);
-        da_runs = saturating_mul(std::count(request.compare.algorithms.begin(), request.compare.algorithms.end(), "da"), seeds);
-      }
-      check_work(estimate_work(job, runs, da_runs), options_.caps);
+      parse_checked(request, options_.caps);  // the document, then its cost against the caps (job/work.hpp)
     } catch (const JobError& e) {
       send_error(res, 400, e.path(), e.what());
       return;

@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <limits>
+#include <stdexcept>
 
 #include "optimizer/test_functions.hpp"
 
@@ -54,6 +56,28 @@ TEST(Algorithms, EveryAlgorithmRespectsBoundsAndBudget) {
     EXPECT_EQ(s.best_cost, FunctionProblem(TestFunction::rastrigin, 4, std::vector<double>(4, 1.5), -5.12, 5.12)
                                .evaluate_term(s.best_x, 0))
         << name << ": best_x is the point that scored best_cost";
+  }
+}
+
+// A cost that is NaN is an error for every algorithm, DA included (it used to ignore it: a NaN is
+// never below Food's cost nor above Enemy's), and the message says which evaluation it was.
+TEST(Algorithms, ANaNCostIsAnErrorForEveryAlgorithm) {
+  class AllNaN : public Problem {
+   public:
+    int dimension() const override { return 2; }
+    std::vector<double> lower_bounds() const override { return {-1, -1}; }
+    std::vector<double> upper_bounds() const override { return {1, 1}; }
+    double evaluate_term(std::span<const double>, int) const override { return std::numeric_limits<double>::quiet_NaN(); }
+  };
+  for (const std::string& name : algorithm_names()) {
+    AllNaN p;
+    BatchEvaluator eval(1);
+    try {
+      run_algorithm(p, eval, options(name));
+      ADD_FAILURE() << name << " ran on through NaN costs";
+    } catch (const std::runtime_error& e) {
+      EXPECT_NE(std::string(e.what()).find("NaN"), std::string::npos) << name << ": " << e.what();
+    }
   }
 }
 

@@ -231,6 +231,20 @@ TEST(Hardening, IdleConnectionsAndOpenStreamsDoNotStarveHealthz) {
   post(c, "/v1/jobs/" + id + ":cancel", json::object(), 200);
 }
 
+// Item 5: a long synchronous simulation (at POST /v1/simulate's cap) does not hold up /healthz.
+TEST(Hardening, ALongSimulateDoesNotBlockHealthz) {
+  Server s = Server::start(fresh_dir("longsim"));
+  std::thread simulate([&] {
+    auto c = s.client();
+    post(c, "/v1/simulate", {{"simulation", {{"duration", 999.0}}}}, 200);  // 999 000 steps, ≈ 1 s
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  double worst = 0;
+  for (int i = 0; i < 10; ++i) worst = std::max(worst, healthz_seconds(s.port));
+  simulate.join();
+  EXPECT_LT(worst, 0.5);
+}
+
 // Defect 6: std::regex route matching recursed once per character of the path.
 TEST(Hardening, LongPathsAreRefusedBeforeRouting) {
   Server s = Server::start(fresh_dir("path"));

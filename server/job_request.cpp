@@ -1,0 +1,80 @@
+#include "server/job_request.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "optimizer/algorithms.hpp"
+
+namespace cdpr::server {
+
+using nlohmann::json;
+
+Request read_request(const json& body) {
+  if (!body.is_object()) fail("", "a job document (a JSON object)", body);
+  Request r;
+  r.document = body;
+  if (body.contains("kind")) {
+    const json& k = body["kind"];
+    if (!k.is_string() || (k != "optimize" && k != "compare")) fail("kind", "one of \"optimize\", \"compare\"", k);
+    r.kind = k.get<std::string>();
+    r.document.erase("kind");
+  }
+  for (const char* f : {"algorithms", "seeds"}) {
+    if (!body.contains(f)) continue;
+    if (r.kind != "compare") throw JobError(f, "only compare jobs take this field (set \"kind\": \"compare\")");
+    r.document.erase(f);
+  }
+  if (r.kind == "compare") {
+    if (body.contains("algorithms")) {
+      const json& a = body["algorithms"];
+      if (!a.is_array() || a.empty()) fail("algorithms", "a non-empty array of algorithm names", a);
+      r.compare.algorithms.clear();
+      const auto& names = opt::algorithm_names();
+      for (std::size_t i = 0; i < a.size(); ++i) {
+        if (!a[i].is_string() || std::find(names.begin(), names.end(), a[i].get<std::string>()) == names.end())
+          fail(index_path("algorithms", i), "an algorithm name (" + opt::algorithm_list() + ")", a[i]);
+        r.compare.algorithms.push_back(a[i].get<std::string>());
+      }
+    }
+    if (body.contains("seeds")) {
+      const json& s = body["seeds"];
+      if (!s.is_number_integer() || s.get<long long>() < 1 || s.get<long long>() > 1000)
+        fail("seeds", "an integer from 1 to 1000", s);
+      r.compare.seeds = s.get<int>();
+    }
+  }
+  return r;
+}
+
+JobDocument parse_checked(const Request& request, const WorkCaps& caps) {
+  JobDocument job = parse_job_document(request.document);
+  long long runs = 1, da_runs = job.optimizer.algorithm == "da" ? 1 : 0;
+  if (request.kind == "compare") {
+    const auto& a = request.compare.algorithms;
+    runs = saturating_mul(static_cast<long long>(a.size()), request.compare.seeds);
+    da_runs = saturating_mul(std::count(a.begin(), a.end(), "da"), request.compare.seeds);
+  }
+  check_work(estimate_work(job, runs, da_runs), caps);
+  return job;
+}
+
+bool finished(const std::string& status) { return status == "succeeded" || status == "failed" || status == "cancelled"; }
+
+json resource(const JobRecord& r) {
+  json j = {{"id", r.id}, {"kind", r.kind}, {"status", r.status}, {"created_at", r.created_at},
+            {"started_at", r.started_at.empty() ? json(nullptr) : json(r.started_at)},
+            {"finished_at", r.finished_at.empty() ? json(nullptr) : json(r.finished_at)},
+            {"progress", r.progress}, {"document", r.request}};
+  if (!r.result.is_null()) j["result"] = r.result;
+  if (!r.error.empty()) j["error"] = r.error;
+  if (!r.note.empty()) j["note"] = r.note;
+  return j;
+}
+
+json progress_json(int iteration, int iterations, long long evaluations, long long budget, double best, double elapsed) {
+  const double eta = evaluations > 0 && budget > evaluations ? elapsed * static_cast<double>(budget - evaluations) / evaluations : 0.0;
+  return {{"iteration", iteration}, {"iterations", iterations}, {"evaluations", evaluations}, {"budget", budget},
+          {"best_cost", std::isfinite(best) ? json(best) : json(nullptr)}, {"elapsed_s", elapsed}, {"eta_s", eta}};
+}
+
+}  // namespace cdpr::server

@@ -1,0 +1,36 @@
+#pragma once
+// A job request as the service accepts, stores and runs it, without HTTP: the service-level fields
+// ("kind", "algorithms", "seeds") around a job document, the checks it passes before it is accepted
+// (the document, then its cost against the caps), and the job resource's JSON.
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "job/compare.hpp"
+#include "job/job_document.hpp"
+#include "job/work.hpp"
+#include "server/job_store.hpp"
+
+namespace cdpr::server {
+
+/// Service-level fields of a job request, removed before the rest is read as a job document.
+struct Request {
+  std::string kind = "optimize";
+  CompareOptions compare;
+  nlohmann::json document;
+};
+
+/// Reads the service-level fields; JobError naming the field. Stored requests are re-read by it too.
+Request read_request(const nlohmann::json& body);
+
+/// The request's job document, parsed, and what running it costs checked against `caps`.
+JobDocument parse_checked(const Request& request, const WorkCaps& caps);
+
+bool finished(const std::string& status);
+
+/// GET /v1/jobs/{id}: id, kind, status, times, progress, document, result or error, note.
+nlohmann::json resource(const JobRecord& r);
+
+nlohmann::json progress_json(int iteration, int iterations, long long evaluations, long long budget, double best,
+                             double elapsed);
+
+}  // namespace cdpr::server
