@@ -17,7 +17,8 @@ for target in fuzz_job_document fuzz_simulate fuzz_checkpoint fuzz_http; do
   mkdir -p "$work"
   cp tests/fuzz/corpus/"$target"/* "$work"/
   log="build-fuzz/$target.log"
-  if ! build-fuzz/tests/fuzz/$target "$work" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 \
+  # A fixed seed (FUZZ_SEED) makes the smoke run reproducible: the same inputs in the same order.
+  if ! build-fuzz/tests/fuzz/$target "$work" -seed="${FUZZ_SEED:-1}" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 \
        -max_len=8192 -artifact_prefix=build-fuzz/findings/ -print_final_stats=1 >"$log" 2>&1; then
     tail -n 60 "$log"
     echo "fuzz: $target found a failure (artifact in build-fuzz/findings/)" >&2
