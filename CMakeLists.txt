@@ -33,6 +33,10 @@ endif()
 # and its exp), the shared formulas call std::fma explicitly: it is correctly rounded, so every ISA
 # gives the same bits whether it is an instruction or glibc's fma.
 add_compile_options(-Wall -Wextra -ffp-contract=off)
+if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+  # clang (fuzz and TSan builds) reports each `omp simd` loop it leaves scalar; GCC vectorises them.
+  add_compile_options(-Wno-pass-failed)
+endif()
 
 # Sanitizer builds (scripts/sanitize.sh): the whole tree instrumented, every finding fatal.
 set(CDPR_SANITIZE "" CACHE STRING "Sanitizers for the whole build, e.g. address,undefined or thread (empty: none)")

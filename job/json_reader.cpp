@@ -48,13 +48,13 @@ void render(const json& v, std::string& out) {
     for (auto it = v.begin(); it != v.end() && out.size() <= kDescribeBytes; ++it) {
       if (!first) out += ',';
       first = false;
-      if (!array) out += json(valid_utf8(it.key().substr(0, kDescribeBytes + 1))).dump() + ':';
+      if (!array) out += json(printable_utf8(it.key().substr(0, kDescribeBytes + 1))).dump() + ':';
       render(*it, out);
     }
     out += array ? ']' : '}';
   } else if (v.is_string()) {
     // Only the start of a long string: a 1 MB value is not copied to describe it.
-    out += json(valid_utf8(v.get_ref<const std::string&>().substr(0, kDescribeBytes + 1))).dump();
+    out += json(printable_utf8(v.get_ref<const std::string&>().substr(0, kDescribeBytes + 1))).dump();
   } else {
     out += v.dump();  // number, boolean, null, binary: no recursion
   }
@@ -62,7 +62,7 @@ void render(const json& v, std::string& out) {
 
 }  // namespace
 
-std::string valid_utf8(std::string_view text) {
+std::string printable_utf8(std::string_view text) {
   std::string out;
   out.reserve(text.size());
   const auto byte = [&](std::size_t i) { return static_cast<unsigned char>(text[i]); };
@@ -71,7 +71,7 @@ std::string valid_utf8(std::string_view text) {
     // Length of a well-formed sequence starting at i (Unicode 15, Table 3-7), 0 if none.
     std::size_t n = 0;
     unsigned char lo = 0x80, hi = 0xBF;  // allowed range of the second byte
-    if (c < 0x80) n = 1;
+    if (c < 0x80) n = c < 0x20 || c == 0x7f ? 0 : 1;  // controls are escaped too
     else if (c >= 0xC2 && c <= 0xDF) n = 2;
     else if (c >= 0xE0 && c <= 0xEF) n = 3, lo = c == 0xE0 ? 0xA0 : 0x80, hi = c == 0xED ? 0x9F : 0xBF;
     else if (c >= 0xF0 && c <= 0xF4) n = 4, lo = c == 0xF0 ? 0x90 : 0x80, hi = c == 0xF4 ? 0x8F : 0xBF;

@@ -15,19 +15,20 @@
 
 namespace cdpr {
 
-/// `text` with every byte that is not part of a well-formed UTF-8 sequence written as "\xNN": what
-/// a message quotes of untrusted input (a parser's "last read", a cut string) stays printable and
-/// serialisable (nlohmann's dump() throws on invalid UTF-8).
-std::string valid_utf8(std::string_view text);
+/// `text` with every byte that is not part of a well-formed UTF-8 sequence, and every ASCII control
+/// character (a newline in a key, say), written as "\xNN": what a message quotes of untrusted input
+/// (a key, a parser's "last read", a cut string) stays one printable line and serialisable
+/// (nlohmann's dump() throws on invalid UTF-8).
+std::string printable_utf8(std::string_view text);
 
 /// A caller's mistake in a document: `path` is the JSON path ("plant.anchors[2]"), what() the
 /// one-line message "<path>: expected …, found …".
-/// Both are made valid UTF-8 (valid_utf8) so that they can always be printed and put in JSON.
+/// Both are made printable UTF-8 (printable_utf8): one line, always printable and serialisable.
 class JobError : public std::runtime_error {
  public:
   JobError(std::string path, const std::string& message)
-      : std::runtime_error(valid_utf8((path.empty() ? std::string("document") : path) + ": " + message)),
-        path_(valid_utf8(path)) {}
+      : std::runtime_error(printable_utf8((path.empty() ? std::string("document") : path) + ": " + message)),
+        path_(printable_utf8(path)) {}
   const std::string& path() const { return path_; }
 
  private:

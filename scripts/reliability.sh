@@ -122,7 +122,7 @@ or \`tests/cli/cli_test.cpp\`.
 | \`page_size=5abc\` read as 5; resumed jobs showed iteration 0; 404 for other methods | whole-string parsing; the checkpoint's progress on resume; 405 with \`Allow\` |
 | pagmo tests could not run under ASan (Eigen's aligned free of malloc'd memory) | \`EIGEN_MALLOC_ALREADY_ALIGNED=1\` in the ASan build |
 | a zero-length \`jobs.db\` started an empty store; SQLite's multi-line integrity report | refused with a one-line message naming the file |
-| a client hanging up could raise SIGPIPE; SIGTERM mid-job exited 134; \`{"optimizer": null}\` stopped every restart | SIGPIPE ignored; a sigwait thread joined before destruction (exit 0); stored documents re-read by the parser, a bad one fails alone |
+| SIGTERM mid-job exited 134; \`{"optimizer": null}\` stopped every restart | a sigwait thread joined before destruction (exit 0); stored documents re-read by the parser, a bad one fails alone |
 | TSan builds crashed at load (GCC instruments target_clones' ifunc resolver) | no clones under TSan or clang |
 | found by \`fuzz_checkpoint\` in CI's first smoke run: a stored checkpoint's random word past 2^64 escaped as \`std::out_of_range\`, and \`strtoull\` read a word with a non-hex character as its prefix and \`-1\` as 2^64 − 1 | every word parsed strictly, every damaged field a JobError (\`job/checkpoint.cpp\`); the input is in the seed corpus |
 | found by the ASan build at -O1 (assertions on): the nearest-force BVLS decomposed an empty W_F when its last step put every tension on a bound | it stops there (same result, no undefined decomposition) |

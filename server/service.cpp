@@ -297,7 +297,7 @@ void Service::routes() {
     else if (!allow.empty()) {
       res.set_header("Allow", allow);
       send_error(res, 405, "", route_of(req.path) + " answers " + allow + ", not " + req.method);
-    } else if (res.status == 404) send_error(res, 404, "", "no route " + req.method + " " + valid_utf8(req.path));
+    } else if (res.status == 404) send_error(res, 404, "", "no route " + req.method + " " + printable_utf8(req.path));
     else send_error(res, res.status, "", "HTTP " + std::to_string(res.status));
   });
   s.set_logger([this](const httplib::Request& req, const httplib::Response& res) {
@@ -360,7 +360,7 @@ void Service::routes() {
     const std::string status = req.get_param_value("status");
     if (!status.empty() && status != "queued" && status != "running" && status != "succeeded" && status != "failed" &&
         status != "cancelled") {
-      send_error(res, 400, "status", "expected one of queued, running, succeeded, failed, cancelled, found \"" + valid_utf8(status.substr(0, 40)) + "\"");
+      send_error(res, 400, "status", "expected one of queued, running, succeeded, failed, cancelled, found \"" + printable_utf8(status.substr(0, 40)) + "\"");
       return;
     }
     int page_size = 20;
@@ -369,14 +369,14 @@ void Service::routes() {
       const std::string v = req.get_param_value("page_size");
       const auto n = parse_whole(v, 10);
       if (!n || *n < 1 || *n > 1000)
-        return send_error(res, 400, "page_size", "expected an integer from 1 to 1000, found \"" + valid_utf8(v.substr(0, 40)) + "\"");
+        return send_error(res, 400, "page_size", "expected an integer from 1 to 1000, found \"" + printable_utf8(v.substr(0, 40)) + "\"");
       page_size = static_cast<int>(*n);
     }
     if (req.has_param("page_token")) {
       const std::string v = req.get_param_value("page_token");
       const auto n = parse_whole(v, 16);
       if (!n || *n < 1)
-        return send_error(res, 400, "page_token", "expected the page_token of a next link, found \"" + valid_utf8(v.substr(0, 40)) + "\"");
+        return send_error(res, 400, "page_token", "expected the page_token of a next link, found \"" + printable_utf8(v.substr(0, 40)) + "\"");
       before = *n;
     }
     auto rows = store_.list(status, before, page_size + 1);

@@ -15,7 +15,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   } catch (const cdpr::JobError& e) {
     const std::string_view m = e.what();
     if (m.empty() || m.find('\n') != std::string_view::npos) std::abort();
-    if (cdpr::valid_utf8(m) != m) std::abort();  // a message must print and serialise as it is
+    if (cdpr::printable_utf8(m) != m) std::abort();  // a message must print and serialise as it is
   }
   return 0;
 }

@@ -44,14 +44,24 @@ TEST(JsonReader, DescribeIsShortWhateverTheValue) {
   EXPECT_NO_THROW((void)json(e).dump());
 }
 
-TEST(JsonReader, ValidUtf8EscapesEveryIllFormedByteAndKeepsTheRest) {
-  EXPECT_EQ(cdpr::valid_utf8("plain"), "plain");
-  EXPECT_EQ(cdpr::valid_utf8("\xc3\xa9\xe2\x82\xac\xf0\x9f\x99\x82"), "\xc3\xa9\xe2\x82\xac\xf0\x9f\x99\x82");
-  EXPECT_EQ(cdpr::valid_utf8("a\xff" "b"), "a\\xffb");
-  EXPECT_EQ(cdpr::valid_utf8("\xc3"), "\\xc3");                 // truncated sequence
-  EXPECT_EQ(cdpr::valid_utf8("\xc0\xaf"), "\\xc0\\xaf");        // overlong
-  EXPECT_EQ(cdpr::valid_utf8("\xed\xa0\x80"), "\\xed\\xa0\\x80");  // a surrogate
-  EXPECT_EQ(cdpr::valid_utf8("\xf4\x90\x80\x80"), "\\xf4\\x90\\x80\\x80");  // above U+10FFFF
+TEST(JsonReader, PrintableUtf8EscapesEveryIllFormedByteAndControlAndKeepsTheRest) {
+  EXPECT_EQ(cdpr::printable_utf8("plain"), "plain");
+  EXPECT_EQ(cdpr::printable_utf8("\xc3\xa9\xe2\x82\xac\xf0\x9f\x99\x82"), "\xc3\xa9\xe2\x82\xac\xf0\x9f\x99\x82");
+  EXPECT_EQ(cdpr::printable_utf8("a\xff" "b"), "a\\xffb");
+  // Found by fuzz_job_document (results/reliability.md's run): a key holding a newline ("sc\narios")
+  // made the unknown-field message two lines.
+  EXPECT_EQ(cdpr::printable_utf8("sc\narios\t\x7f"), "sc\\x0aarios\\x09\\x7f");
+  try {
+    cdpr::parse_job_text("{\"sc\\narios\": 1}");
+    ADD_FAILURE() << "accepted";
+  } catch (const cdpr::JobError& e) {
+    EXPECT_EQ(std::string(e.what()).find('\n'), std::string::npos) << e.what();
+    EXPECT_EQ(e.path(), "sc\\x0aarios");
+  }
+  EXPECT_EQ(cdpr::printable_utf8("\xc3"), "\\xc3");                 // truncated sequence
+  EXPECT_EQ(cdpr::printable_utf8("\xc0\xaf"), "\\xc0\\xaf");        // overlong
+  EXPECT_EQ(cdpr::printable_utf8("\xed\xa0\x80"), "\\xed\\xa0\\x80");  // a surrogate
+  EXPECT_EQ(cdpr::printable_utf8("\xf4\x90\x80\x80"), "\\xf4\\x90\\x80\\x80");  // above U+10FFFF
   const cdpr::JobError error("a\xff", "found \xe2\x82");
   EXPECT_EQ(error.path(), "a\\xff");
   EXPECT_EQ(std::string(error.what()), "a\\xff: found \\xe2\\x82");
