@@ -52,6 +52,13 @@ json optimize_json(const JobDocument& job, const opt::Summary& s, const opt::Bat
               {"message", s.message}};
   if (job.problem.function) {
     out["best_x"] = s.best_x;
+  } else if (s.evaluations == 0 || s.best_x.size() != job.optimizer.parameters.size()) {
+    // Stopped before its first evaluation (cancelled, or the service stopping): there is no best
+    // point to report (DA's Food is still its zero initial value, the others have none). Reading
+    // gains from an empty best_x was undefined behaviour: UBSan found it when a service was
+    // stopped right after a random-search job started.
+    out["gains"] = nullptr;
+    out["metrics"] = json::array();
   } else {
     const TuningProblem problem(job);
     const ControllerModel best = problem.controller_at(s.best_x);

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
+
 #include "job/optimize.hpp"
 
 namespace cdpr {
@@ -60,6 +62,24 @@ TEST(TuningProblem, RejectsParametersOfAnotherController) {
   EXPECT_THROW(parse_job_text(R"({"problem": {"type": "function", "name": "spherical"}})"), JobError);
   EXPECT_THROW(parse_job_text(R"({"problem": {"type": "function", "name": "sphere", "dim": 3, "shift": [1, 2]}})"),
                JobError);
+}
+
+// A run cancelled before its first evaluation (a service stopped just after a job started) has no
+// best point: its result says so instead of reading gains from an empty vector (undefined
+// behaviour, found by UBSan in results/reliability.md's sanitizer run).
+TEST(TuningProblem, ARunStoppedBeforeItsFirstEvaluationReportsNoGains) {
+  for (const char* algorithm : {"da", "random", "pso", "sbplx"}) {
+    const JobDocument job = parse_job_text(std::string(R"({"simulation": {"duration": 0.2}, "optimizer": {"algorithm": ")") +
+                                           algorithm + R"(", "population": 4, "iterations": 2}})");
+    std::atomic<bool> cancel{true};
+    OptimizeHooks hooks;
+    hooks.control.cancel = &cancel;
+    const auto out = run_optimize(job, hooks);
+    EXPECT_EQ(out["termination"], "cancelled") << algorithm;
+    EXPECT_EQ(out["evaluations"], 0) << algorithm;
+    EXPECT_TRUE(out["gains"].is_null()) << algorithm << ": " << out.dump();
+    EXPECT_TRUE(out["metrics"].empty()) << algorithm;
+  }
 }
 
 // 1 vs 2 threads over (candidate × scenario) pairs: the same bits.
