@@ -127,6 +127,8 @@ or \`tests/cli/cli_test.cpp\`.
 | found by \`fuzz_checkpoint\` in CI's first smoke run: a stored checkpoint's random word past 2^64 escaped as \`std::out_of_range\`, and \`strtoull\` read a word with a non-hex character as its prefix and \`-1\` as 2^64 − 1 | every word parsed strictly, every damaged field a JobError (\`job/checkpoint.cpp\`); the input is in the seed corpus |
 | found by the ASan build at -O1 (assertions on): the nearest-force BVLS decomposed an empty W_F when its last step put every tension on a bound | it stops there (same result, no undefined decomposition) |
 | found on the way: DA ignored NaN costs where every other algorithm stops | DA stops with the same error |
+| found by \`fuzz_job_document\` in the long run (425 522 executions): a key holding a newline made a two-line error message | control characters are escaped like ill-formed bytes (\`printable_utf8\`); the input is in the seed corpus |
+| found by UBSan in the long run's sanitizer suite: a service stopped right after a random-search job started built the result's gains from an empty best point | a run stopped before its first evaluation reports \`"gains": null\` and no metrics |
 EOF
 } >results/reliability.md
 echo "results/reliability.md written"

@@ -34,3 +34,7 @@ target_compile_definitions(cdpr_soak PRIVATE CDPR_TUNE_BINARY="$<TARGET_FILE:cdp
 add_dependencies(cdpr_soak cdpr-tune)
 add_test(NAME Soak.Short COMMAND cdpr_soak --seconds 20)
 set_tests_properties(Soak.Short PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)
+
+# allocation_test.cpp replaces operator new/delete with malloc/free to count allocations; GCC 12
+# at -O1 (the sanitizer builds) sees the inlined pair and warns that free meets new.
+set_source_files_properties(rollout/allocation_test.cpp PROPERTIES COMPILE_OPTIONS "-Wno-mismatched-new-delete")
