@@ -1,6 +1,6 @@
 // Regression tests for the defects a hostile-but-fair probe found (issue 17, "Defects already
-// known"), each against a real `cdpr-tune serve` process on loopback. Each fails on the build
-// before its fix: a crash, a 500, a 202 for unbounded work, or a starved /healthz.
+// known"), each against a real `cdpr-tune serve` process on loopback, with the probe's own input:
+// before the fixes these were a crash, a 500, a 202 for unbounded work, or a starved /healthz.
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <sys/socket.h>
