@@ -70,7 +70,7 @@ target_link_libraries(cdpr_model PUBLIC Eigen3::Eigen)
 set_source_files_properties(rollout/closed_loop.cpp PROPERTIES COMPILE_OPTIONS "-fopenmp-simd;-fno-math-errno;-fno-trapping-math")
 
 # Optimizers: a box-bounded problem and batch evaluation; nothing about robots, no I/O.
-add_library(cdpr_optimizer optimizer/problem.cpp optimizer/dragonfly.cpp optimizer/test_functions.cpp
+add_library(cdpr_optimizer optimizer/problem.cpp optimizer/broker.cpp optimizer/dragonfly.cpp optimizer/test_functions.cpp
   optimizer/tracker.cpp optimizer/algorithms.cpp optimizer/nlopt_baselines.cpp optimizer/pagmo_baselines.cpp
   optimizer/statistics.cpp)
 target_include_directories(cdpr_optimizer PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

@@ -1,6 +1,12 @@
 #include "job/compare.hpp"
 
 #include <algorithm>
+#include <chrono>
+#include <condition_variable>
+#include <deque>
+#include <mutex>
+#include <optional>
+#include <thread>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -53,23 +59,27 @@ long long evaluations_to(const opt::Summary& s, double target) {
 }  // namespace
 
 json run_compare(const JobDocument& job, const CompareOptions& options, std::vector<CompareRun>* runs_out,
-                 const std::function<void(const CompareRun&)>& progress) {
+                 const std::function<void(const CompareRun&)>& progress, opt::EvaluationBroker* broker) {
   const auto problem = make_problem(job);
-  return compare_on(*problem, opt::AlgorithmOptions{"da", job.optimizer.dragonfly}, job.optimizer.threads,
-                    describe_problem(job), options, runs_out, progress);
+  std::optional<opt::EvaluationBroker> own;
+  if (!broker) broker = &own.emplace(job.optimizer.threads);
+  return compare_on(*problem, opt::AlgorithmOptions{"da", job.optimizer.dragonfly}, *broker, describe_problem(job),
+                    options, runs_out, progress);
 }
 
-json compare_on(const opt::Problem& problem, const opt::AlgorithmOptions& base_options, int threads,
+json compare_on(const opt::Problem& problem, const opt::AlgorithmOptions& base_options, opt::EvaluationBroker& broker,
                 const json& description, const CompareOptions& options, std::vector<CompareRun>* runs_out,
                 const std::function<void(const CompareRun&)>& progress) {
   if (options.seeds < 1) throw JobError("--seeds", "expected an integer >= 1, found " + std::to_string(options.seeds));
   if (options.algorithms.empty()) throw JobError("--algorithms", "expected at least one algorithm, found none");
+  if (options.concurrency < 0)
+    throw JobError("--concurrency", "expected an integer >= 0 (0: fill the lanes), found " + std::to_string(options.concurrency));
   const auto& names = opt::algorithm_names();
   for (const auto& a : options.algorithms)
     if (std::find(names.begin(), names.end(), a) == names.end()) {
       throw JobError("--algorithms", "expected names from " + opt::algorithm_list() + ", found \"" + a + "\"");
     }
-  opt::BatchEvaluator evaluator(threads);
+  const auto started = std::chrono::steady_clock::now();
   opt::AlgorithmOptions base = base_options;
   const auto target = base.dragonfly.stop.target_cost;
   base.dragonfly.stop.target_cost.reset();  // run the whole budget; the target only scores the runs
@@ -80,27 +90,84 @@ json compare_on(const opt::Problem& problem, const opt::AlgorithmOptions& base_o
       CompareRun run;
       run.algorithm = algorithm;
       run.seed = base.dragonfly.seed + static_cast<std::uint64_t>(k);
+      runs.push_back(std::move(run));
+    }
+  const int total = static_cast<int>(runs.size());
+  const int concurrency = std::min(total, options.concurrency > 0 ? options.concurrency
+                                                                   : 2 * std::max(1, problem.batch_width()) * broker.threads());
+
+  // `concurrency` threads take the runs in order; each run evaluates through its own broker client,
+  // so a serial optimizer's one point waits in the broker for others to share its chunk. The
+  // caller's thread reports each finished run and watches the cancel flag.
+  opt::EvaluationBroker::Account lanes;
+  std::atomic<bool> stop{false};
+  std::atomic<int> next{0};
+  std::mutex mutex;
+  std::condition_variable finished_cv;
+  std::deque<int> finished;  // run indices; −1 − i: run i was cancelled
+  auto work = [&] {
+    for (int i = next++; i < total && !stop; i = next++) {
+      CompareRun& run = runs[static_cast<std::size_t>(i)];
       opt::AlgorithmOptions o = base;
-      o.algorithm = algorithm;
+      o.algorithm = run.algorithm;
       o.dragonfly.seed = run.seed;
+      bool cancelled = false;
       try {
+        opt::EvaluationBroker::Client client(broker, &stop, &lanes);
         opt::RunControl control;
-        control.cancel = options.cancel;
-        run.summary = opt::run_algorithm(problem, evaluator, o, control);
-        if (options.cancel && *options.cancel) throw opt::StopRun{opt::Termination::cancelled};
-        if (std::isnan(run.summary.best_cost)) throw std::runtime_error("the best cost is NaN");
-        if (run.summary.evaluations > budget)
+        control.cancel = &stop;
+        run.summary = opt::run_algorithm(problem, client, o, control);
+        cancelled = stop.load();
+        if (!cancelled && std::isnan(run.summary.best_cost)) throw std::runtime_error("the best cost is NaN");
+        if (!cancelled && run.summary.evaluations > budget)
           throw std::runtime_error("used " + std::to_string(run.summary.evaluations) + " evaluations of a budget of " +
                                    std::to_string(budget));
       } catch (const opt::StopRun&) {
-        throw;
+        cancelled = true;
       } catch (const std::exception& e) {
         run.ok = false;
         run.reason = e.what();
+      } catch (...) {
+        run.ok = false;
+        run.reason = "an unknown exception";
       }
-      if (progress) progress(run);
-      runs.push_back(std::move(run));
+      {
+        std::lock_guard lock(mutex);
+        finished.push_back(cancelled ? -1 - i : i);
+      }
+      finished_cv.notify_one();
     }
+  };
+  std::vector<std::thread> threads;
+  threads.reserve(static_cast<std::size_t>(concurrency));
+  for (int t = 0; t < concurrency; ++t) threads.emplace_back(work);
+  std::exception_ptr failure;
+  bool cancelled = false;
+  for (int reported = 0; reported < total && !stop;) {
+    std::unique_lock lock(mutex);
+    finished_cv.wait_for(lock, std::chrono::milliseconds(20), [&] { return !finished.empty(); });
+    if (options.cancel && options.cancel->load()) stop = true;
+    while (!finished.empty() && !stop) {
+      const int i = finished.front();
+      finished.pop_front();
+      ++reported;
+      if (i < 0) {
+        cancelled = stop = true;
+        break;
+      }
+      lock.unlock();
+      try {
+        if (progress) progress(runs[static_cast<std::size_t>(i)]);
+      } catch (...) {
+        failure = std::current_exception();
+        stop = true;
+      }
+      lock.lock();
+    }
+  }
+  for (auto& t : threads) t.join();
+  if (failure) std::rethrow_exception(failure);
+  if (cancelled || (options.cancel && options.cancel->load())) throw opt::StopRun{opt::Termination::cancelled};
 
   std::vector<double> da_costs;
   for (const auto& r : runs)
@@ -144,10 +211,14 @@ json compare_on(const opt::Problem& problem, const opt::AlgorithmOptions& base_o
     rows.push_back(row);
   }
   if (runs_out) *runs_out = std::move(runs);
+  const opt::LaneCounts counts = lanes.counts();
   json seeds = json::array();
   for (int k = 0; k < options.seeds; ++k) seeds.push_back(base.dragonfly.seed + static_cast<std::uint64_t>(k));
   return {{"problem", description}, {"budget", budget}, {"seeds", seeds}, {"target_cost", target ? json(*target) : json(nullptr)},
-          {"threads", evaluator.threads()}, {"tie_relative", kTieRelative}, {"algorithms", rows}};
+          {"threads", broker.threads()}, {"concurrency", concurrency},
+          {"lanes", {{"evaluations", counts.evaluations}, {"chunks", counts.chunks}, {"occupancy", counts.occupancy()}}},
+          {"wall_s", std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count()},
+          {"tie_relative", kTieRelative}, {"algorithms", rows}};
 }
 
 void write_compare_outputs(const std::string& dir, const json& result, const std::vector<CompareRun>& runs) {

@@ -9,6 +9,7 @@
 
 #include "job/job_document.hpp"
 #include "optimizer/algorithms.hpp"
+#include "optimizer/broker.hpp"
 #include "optimizer/run.hpp"
 
 namespace cdpr {
@@ -16,8 +17,13 @@ namespace cdpr {
 struct CompareOptions {
   std::vector<std::string> algorithms = {"da", "random"};
   int seeds = 10;  // seeds optimizer.seed, optimizer.seed + 1, …
-  /// Set: the run in progress stops before its next batch and run_compare throws
-  /// opt::StopRun{cancelled} (nothing is summarised).
+  /// Runs at a time, each in its own thread, their evaluations gathered by one evaluation broker
+  /// (optimizer/broker.hpp). 0: 2 × batch width × the broker's threads (16 lanes' worth of serial
+  /// runs on 2 cores, twice over, so that full chunks are ready before every run waits).
+  int concurrency = 0;
+  /// Set: every run stops at its next evaluation (the chunk being computed finishes) and
+  /// run_compare throws opt::StopRun{cancelled} once every run's thread has joined (nothing is
+  /// summarised).
   const std::atomic<bool>* cancel = nullptr;
 };
 
@@ -30,16 +36,20 @@ struct CompareRun {
   opt::Summary summary;
 };
 
-/// Runs everything (sequentially; each run uses the document's threads). Runs are not stopped at
-/// optimizer.target_cost: it only defines success_rate and median_evaluations_to_target, so that
-/// final costs stay comparable. `progress` is called after each run. Throws JobError for an unknown
-/// algorithm or seeds < 1.
+/// Runs everything, `concurrency` runs at a time on one evaluation broker: `broker` if given (the
+/// service's, shared by its jobs), else one of optimizer.threads threads. Each run's result is
+/// bit-identical to the same run alone. Runs are not stopped at optimizer.target_cost: it only
+/// defines success_rate and median_evaluations_to_target, so that final costs stay comparable.
+/// `progress` is called in the caller's thread after each run, in the order they finish; if it
+/// throws, every run is cancelled and joined and the exception goes on. Throws JobError for an
+/// unknown algorithm, seeds < 1 or concurrency < 0.
 nlohmann::json run_compare(const JobDocument& job, const CompareOptions& options, std::vector<CompareRun>* runs = nullptr,
-                           const std::function<void(const CompareRun&)>& progress = {});
+                           const std::function<void(const CompareRun&)>& progress = {},
+                           opt::EvaluationBroker* broker = nullptr);
 
 /// The same on any problem: `base` carries DA's population and iterations (the budget), the first
 /// seed and the target; "problem" in the result is `description`.
-nlohmann::json compare_on(const opt::Problem& problem, const opt::AlgorithmOptions& base, int threads,
+nlohmann::json compare_on(const opt::Problem& problem, const opt::AlgorithmOptions& base, opt::EvaluationBroker& broker,
                           const nlohmann::json& description, const CompareOptions& options,
                           std::vector<CompareRun>* runs = nullptr,
                           const std::function<void(const CompareRun&)>& progress = {});

@@ -22,7 +22,7 @@ long long budget_of(const AlgorithmOptions& o) {
 namespace {
 
 // Uniform sampling in batches of `population`: the floor every method must beat.
-Summary run_random(const Problem& problem, BatchEvaluator& evaluator, const AlgorithmOptions& o,
+Summary run_random(const Problem& problem, Evaluator& evaluator, const AlgorithmOptions& o,
                    const RunControl& control) {
   const long long budget = budget_of(o);
   const int n = o.dragonfly.population, d = problem.dimension();
@@ -46,7 +46,7 @@ Summary run_random(const Problem& problem, BatchEvaluator& evaluator, const Algo
 class DragonflyAlgorithm final : public Algorithm {
  public:
   DragonflyAlgorithm(const Problem& problem, const AlgorithmOptions& o) : da_(problem, with_budget(o)) {}
-  Summary run(BatchEvaluator& evaluator, const RunControl& control) override { return da_.run(evaluator, control); }
+  Summary run(Evaluator& evaluator, const RunControl& control) override { return da_.run(evaluator, control); }
   bool checkpoints() const override { return true; }
   AlgorithmState state() const override { return da_.state(); }
   void restore(const AlgorithmState& state) override { da_.restore(std::get<DragonflyState>(state)); }
@@ -61,11 +61,11 @@ class DragonflyAlgorithm final : public Algorithm {
 };
 
 // An algorithm that runs start to end in one call (a library's optimiser, random sampling).
-template <Summary (*Run)(const Problem&, BatchEvaluator&, const AlgorithmOptions&, const RunControl&)>
+template <Summary (*Run)(const Problem&, Evaluator&, const AlgorithmOptions&, const RunControl&)>
 class OneShot final : public Algorithm {
  public:
   OneShot(const Problem& problem, const AlgorithmOptions& o) : problem_(problem), options_(o) {}
-  Summary run(BatchEvaluator& evaluator, const RunControl& control) override {
+  Summary run(Evaluator& evaluator, const RunControl& control) override {
     return Run(problem_, evaluator, options_, control);
   }
 
@@ -155,7 +155,7 @@ std::unique_ptr<Algorithm> make_algorithm(const Problem& problem, const Algorith
   return info->make(problem, o);
 }
 
-Summary run_algorithm(const Problem& problem, BatchEvaluator& evaluator, const AlgorithmOptions& o,
+Summary run_algorithm(const Problem& problem, Evaluator& evaluator, const AlgorithmOptions& o,
                       const RunControl& control) {
   return make_algorithm(problem, o)->run(evaluator, control);
 }

@@ -37,7 +37,7 @@ class Algorithm {
   virtual ~Algorithm() = default;
   /// Runs (from the restored state, if any) until a stop condition. Throws std::invalid_argument for
   /// invalid options; lets an evaluation's exception through after the algorithm has stopped.
-  virtual Summary run(BatchEvaluator& evaluator, const RunControl& control) = 0;
+  virtual Summary run(Evaluator& evaluator, const RunControl& control) = 0;
   virtual bool checkpoints() const { return false; }
   /// The state after the last completed iteration; valid in RunControl::on_iteration.
   virtual AlgorithmState state() const;
@@ -72,7 +72,7 @@ long long budget_of(const AlgorithmOptions& options);
 std::unique_ptr<Algorithm> make_algorithm(const Problem& problem, const AlgorithmOptions& options);
 
 /// make_algorithm(…)->run(…).
-Summary run_algorithm(const Problem& problem, BatchEvaluator& evaluator, const AlgorithmOptions& options,
+Summary run_algorithm(const Problem& problem, Evaluator& evaluator, const AlgorithmOptions& options,
                       const RunControl& control = {});
 
 }  // namespace cdpr::opt

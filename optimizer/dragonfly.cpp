@@ -208,7 +208,7 @@ void Dragonfly::iterate(Tracker& tracker) {
   state_.random = random_.state();
 }
 
-Summary Dragonfly::run(BatchEvaluator& evaluator, const RunControl& control) {
+Summary Dragonfly::run(Evaluator& evaluator, const RunControl& control) {
   const StopOptions& stop = options_.stop;
   const long long budget = stop.max_evaluations.value_or(static_cast<long long>(options_.population) * options_.iterations);
   // The tracker continues from the state's counts (a restored run); its iteration callback keeps the
@@ -228,7 +228,12 @@ Summary Dragonfly::run(BatchEvaluator& evaluator, const RunControl& control) {
       termination = *reason;
       break;
     }
-    iterate(tracker);
+    try {
+      iterate(tracker);
+    } catch (const StopRun& stop) {  // cancelled while its batch waited in an evaluation broker:
+      termination = stop.reason;     // nothing of the iteration was counted or kept
+      break;
+    }
     tracker.end_iteration(state_.iteration);
   }
   if (termination == Termination::iterations && stop.target_cost && tracker.best_cost() <= *stop.target_cost)

@@ -52,7 +52,7 @@ class Dragonfly {
   Dragonfly(const Problem& problem, DragonflyOptions options);
 
   /// Runs from the current state (fresh, or restored) until a stop condition.
-  Summary run(BatchEvaluator& evaluator, const RunControl& control = {});
+  Summary run(Evaluator& evaluator, const RunControl& control = {});
 
   const DragonflyState& state() const { return state_; }
   /// Throws std::invalid_argument when the state does not fit this problem and population.

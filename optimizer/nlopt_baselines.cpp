@@ -50,7 +50,7 @@ struct OptDeleter {
 
 }  // namespace
 
-Summary run_nlopt(const Problem& problem, BatchEvaluator& evaluator, const AlgorithmOptions& o, const RunControl& control) {
+Summary run_nlopt(const Problem& problem, Evaluator& evaluator, const AlgorithmOptions& o, const RunControl& control) {
   const unsigned d = static_cast<unsigned>(problem.dimension());
   const long long budget = budget_of(o);
   Tracker tracker(problem, evaluator, budget, o.dragonfly.stop, control, o.dragonfly.population);

@@ -58,7 +58,7 @@ struct TrackedObjectives {
 
 }  // namespace
 
-Summary run_nsga2(const Problem& problem, BatchEvaluator& evaluator, const AlgorithmOptions& o, const RunControl& control) {
+Summary run_nsga2(const Problem& problem, Evaluator& evaluator, const AlgorithmOptions& o, const RunControl& control) {
   const int M = problem.objectives();
   if (M < 2) throw std::invalid_argument("algorithm: nsga2 needs a problem with 2 or more objectives (optimizer.objectives)");
   const long long budget = budget_of(o);
@@ -82,7 +82,7 @@ Summary run_nsga2(const Problem& problem, BatchEvaluator& evaluator, const Algor
   return tracker.summary(t, "nsga2");
 }
 
-Summary run_pagmo(const Problem& problem, BatchEvaluator& evaluator, const AlgorithmOptions& o, const RunControl& control) {
+Summary run_pagmo(const Problem& problem, Evaluator& evaluator, const AlgorithmOptions& o, const RunControl& control) {
   const long long budget = budget_of(o);
   const unsigned P = static_cast<unsigned>(std::min<long long>(o.dragonfly.population, budget));
   const unsigned seed = static_cast<unsigned>(o.dragonfly.seed);

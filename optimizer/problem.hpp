@@ -1,7 +1,9 @@
 #pragma once
 // What an optimizer sees: a box-bounded problem and a batch evaluation. Nothing here knows about
 // robots (pagmo2's split of problem and batch evaluator).
+#include <atomic>
 #include <cstddef>
+#include <exception>
 #include <span>
 #include <vector>
 
@@ -43,22 +45,53 @@ class Problem {
   }
 };
 
+/// What an optimizer evaluates through (Tracker): the candidates' costs or objectives. Two
+/// implementations: BatchEvaluator (a run alone, on its own threads) and EvaluationBroker::Client
+/// (optimizer/broker.hpp: many runs gathered into shared chunks). Either gives every candidate the
+/// bits it gets alone. One thread uses an evaluator at a time.
+class Evaluator {
+ public:
+  virtual ~Evaluator() = default;
+  /// costs[i] = cost of the candidate xs[i·d .. i·d + d) (row-major, d = problem.dimension()).
+  /// An exception thrown by an evaluation is rethrown here after the batch (the first failed
+  /// candidate's); StopRun (optimizer/tracker.hpp) when the run was cancelled meanwhile.
+  virtual void evaluate(const Problem& problem, std::span<const double> xs, std::span<double> costs) = 0;
+  /// fs[i·M + j] = objective j of candidate i (M = problem.objectives()); otherwise as evaluate().
+  virtual void evaluate_objectives(const Problem& problem, std::span<const double> xs, std::span<double> fs) = 0;
+};
+
 /// Evaluates batches of candidates in parallel with OpenMP over (chunk of candidates × term) items.
 /// The candidates are cut into chunks of batch_width() (the last may be part-full), which the threads
 /// take as they come free; every item writes its own slots and the terms are combined in order
 /// afterwards, so the costs are bit-identical for any thread count.
-class BatchEvaluator {
+class BatchEvaluator final : public Evaluator {
  public:
   /// threads = 0: all cores.
   explicit BatchEvaluator(int threads = 0);
 
   int threads() const { return threads_; }
 
-  /// costs[i] = cost of the candidate xs[i·d .. i·d + d) (row-major, d = problem.dimension()).
-  /// An exception thrown by an evaluation is rethrown here after the batch.
-  void evaluate(const Problem& problem, std::span<const double> xs, std::span<double> costs);
-  /// fs[i·M + j] = objective j of candidate i (M = problem.objectives()); otherwise as evaluate().
-  void evaluate_objectives(const Problem& problem, std::span<const double> xs, std::span<double> fs);
+  void evaluate(const Problem& problem, std::span<const double> xs, std::span<double> costs) override;
+  void evaluate_objectives(const Problem& problem, std::span<const double> xs, std::span<double> fs) override;
+
+  /// One problem's part of a gathered batch (EvaluationBroker): `out` is count × objectives
+  /// (objectives = 1: the costs, as evaluate(); problem.objectives(): as evaluate_objectives()).
+  struct Segment {
+    const Problem* problem = nullptr;
+    std::span<const double> xs;
+    std::span<double> out;
+    int objectives = 1;
+    /// Set before a chunk of this segment starts: the chunk is skipped and `cancelled` set.
+    const std::atomic<bool>* cancel = nullptr;
+    bool cancelled = false;
+    /// Empty, or one entry a candidate: the exception its evaluation threw (alone, so that it is
+    /// the candidate's and not a neighbour's in the chunk), null for those that did not throw.
+    std::vector<std::exception_ptr> failures;
+  };
+  /// Evaluates every segment in one parallel region: each segment is cut into its own chunks (so a
+  /// chunk holds one problem's candidates), and the threads take the chunks of all segments as they
+  /// come free. A chunk that throws is evaluated again candidate by candidate to find which threw.
+  void evaluate_segments(std::span<Segment> segments);
 
   /// Candidates evaluated by this evaluator so far.
   long long evaluations() const { return evaluations_; }
@@ -76,12 +109,17 @@ class BatchEvaluator {
  private:
   void run(const Problem& problem, std::span<const double> xs, std::span<double> out, int M);
 
+  struct Item {  // a chunk of one segment under one term
+    int segment, first, last, term;
+  };
   int threads_;
   long long evaluations_ = 0;
   std::vector<ThreadWork> thread_work_;  // threads_ entries, each written by its own thread only
-  std::vector<double> term_values_;
-  std::vector<std::pair<int, int>> chunks_;  // [first, last) candidate ranges
-  std::vector<double> scratch_;              // per-thread results of one chunk (threads × width)
+  std::vector<double> term_values_;      // every segment's candidates × terms × M, segment after segment
+  std::vector<std::size_t> offsets_;     // where each segment's term values start
+  std::vector<Item> items_;
+  std::vector<double> scratch_;          // per-thread results of one chunk (threads × width × M)
+  std::vector<Segment> one_;             // evaluate()'s single segment
   // All keep their capacity: after the first batch, evaluate() allocates nothing.
 };
 

@@ -7,7 +7,7 @@
 
 namespace cdpr::opt {
 
-Tracker::Tracker(const Problem& problem, BatchEvaluator& evaluator, long long budget, const StopOptions& stop,
+Tracker::Tracker(const Problem& problem, Evaluator& evaluator, long long budget, const StopOptions& stop,
                  const RunControl& control, long long record_every, TrackerStart start)
     : problem_(problem), evaluator_(evaluator), budget_(budget), stop_(stop), control_(control),
       record_every_(std::max(1LL, record_every)), next_record_(start.evaluations + record_every_),

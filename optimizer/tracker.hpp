@@ -38,7 +38,7 @@ struct TrackerStart {
 class Tracker {
  public:
   /// budget ≥ 1: evaluations allowed in all. record_every: evaluations between curve points (evaluate()).
-  Tracker(const Problem& problem, BatchEvaluator& evaluator, long long budget, const StopOptions& stop,
+  Tracker(const Problem& problem, Evaluator& evaluator, long long budget, const StopOptions& stop,
           const RunControl& control, long long record_every, TrackerStart start = {});
 
   /// The first stop condition that holds before a batch of `next_batch` evaluations, in the order
@@ -76,7 +76,7 @@ class Tracker {
   void count_objectives(std::span<const double> x, std::span<double> f, int M);
 
   const Problem& problem_;
-  BatchEvaluator& evaluator_;
+  Evaluator& evaluator_;
   long long budget_;
   StopOptions stop_;
   RunControl control_;

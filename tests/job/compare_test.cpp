@@ -4,6 +4,10 @@
 
 #include <filesystem>
 #include <fstream>
+#include <thread>
+
+#include "job/tuning_problem.hpp"
+#include "optimizer/tracker.hpp"
 
 #include "optimizer/test_functions.hpp"
 
@@ -39,7 +43,8 @@ TEST(Compare, AFailingRunIsReportedAndTheOthersFinish) {
     o.algorithms = {"da", "random", "bobyqa"};
     o.seeds = 3;
     std::vector<CompareRun> runs;
-    const auto j = compare_on(p, base, 1, {{"type", "faulty"}}, o, &runs);
+    opt::EvaluationBroker broker(1);
+    const auto j = compare_on(p, base, broker, {{"type", "faulty"}}, o, &runs);
     ASSERT_EQ(j["algorithms"].size(), 3u);
     // bobyqa starts at the centre and never goes near x0 > 0.9: it succeeds.
     EXPECT_EQ(j["algorithms"][2]["failures"].size(), 0u);
@@ -63,7 +68,8 @@ TEST(Compare, StatisticsOnAKnownProblem) {
   o.algorithms = {"da", "random", "sade"};
   o.seeds = 5;
   std::vector<CompareRun> runs;
-  const auto j = compare_on(p, base, 2, {{"type", "sphere"}}, o, &runs);
+  opt::EvaluationBroker broker(2);
+  const auto j = compare_on(p, base, broker, {{"type", "sphere"}}, o, &runs);
   EXPECT_EQ(j["budget"], 1000);
   ASSERT_EQ(runs.size(), 15u);
   for (const auto& row : j["algorithms"]) {
@@ -92,6 +98,103 @@ TEST(Compare, StatisticsOnAKnownProblem) {
   EXPECT_NE(text.find("<polyline"), std::string::npos);
   EXPECT_NE(text.find("sade"), std::string::npos);
   std::filesystem::remove_all(dir);
+}
+
+// The tuning problem on the batched kernel: a compare's runs, gathered into shared 8-lane chunks on
+// 2 threads, compute what each run computes alone on 1 thread, bit for bit.
+TEST(Compare, TuningRunsUnderTheBrokerEqualEachRunAlone) {
+  const JobDocument job = parse_job_text(R"({"simulation": {"duration": 2.0},
+      "optimizer": {"population": 10, "iterations": 6, "seed": 3}})");
+  CompareOptions o;
+  o.algorithms = {"da", "random", "crs2", "isres", "bobyqa", "cmaes", "pso", "de", "gwo"};
+  o.seeds = 2;
+  std::vector<CompareRun> runs;
+  opt::EvaluationBroker broker(2);
+  const auto j = run_compare(job, o, &runs, {}, &broker);
+  ASSERT_EQ(runs.size(), o.algorithms.size() * 2);
+  EXPECT_GT(j["lanes"]["occupancy"].get<double>(), 0.5);
+  EXPECT_EQ(j["concurrency"], 18);
+  const auto problem = make_problem(job);
+  for (const CompareRun& r : runs) {
+    ASSERT_TRUE(r.ok) << r.algorithm << ": " << r.reason;
+    opt::AlgorithmOptions a{r.algorithm, job.optimizer.dragonfly};
+    a.dragonfly.seed = r.seed;
+    opt::BatchEvaluator alone(1);
+    const opt::Summary s = opt::run_algorithm(*problem, alone, a);
+    const std::string what = r.algorithm + " seed " + std::to_string(r.seed);
+    EXPECT_EQ(s.best_cost, r.summary.best_cost) << what;
+    EXPECT_EQ(s.best_x, r.summary.best_x) << what;
+    ASSERT_EQ(s.convergence.size(), r.summary.convergence.size()) << what;
+    for (std::size_t k = 0; k < s.convergence.size(); ++k) {
+      EXPECT_EQ(s.convergence[k].evaluations, r.summary.convergence[k].evaluations) << what;
+      EXPECT_EQ(s.convergence[k].best_cost, r.summary.convergence[k].best_cost) << what;
+    }
+  }
+}
+
+// A slow problem that checks the bound on live runs while it evaluates.
+class Slow : public opt::Problem {
+ public:
+  explicit Slow(const opt::EvaluationBroker& broker, int bound) : broker_(broker), bound_(bound) {}
+  int dimension() const override { return 2; }
+  std::vector<double> lower_bounds() const override { return {-1, -1}; }
+  std::vector<double> upper_bounds() const override { return {1, 1}; }
+  int batch_width() const override { return 8; }
+  double evaluate_term(std::span<const double> x, int) const override {
+    if (broker_.live() > bound_) ++over_bound;
+    std::this_thread::sleep_for(std::chrono::microseconds(200));
+    return x[0] * x[0] + x[1] * x[1];
+  }
+  mutable std::atomic<int> over_bound{0};
+
+ private:
+  const opt::EvaluationBroker& broker_;
+  int bound_;
+};
+
+// Cancel mid-compare: every run stops within a chunk, every thread joins, StopRun reaches the
+// caller. A progress callback that throws does the same with its exception. At most `concurrency`
+// runs are live at any time.
+TEST(Compare, CancelAndAThrowingProgressStopEveryRunAndJoin) {
+  opt::AlgorithmOptions base;
+  base.dragonfly.population = 20;
+  base.dragonfly.iterations = 1000;  // 20 000 evaluations a run: minutes, were it not stopped
+  CompareOptions o;
+  o.algorithms = {"da", "crs2", "cmaes", "bobyqa"};
+  o.seeds = 3;
+  o.concurrency = 5;
+  {
+    opt::EvaluationBroker broker(2);
+    Slow p(broker, 5);
+    std::atomic<bool> cancel{false};
+    o.cancel = &cancel;
+    std::thread canceller([&] {
+      std::this_thread::sleep_for(std::chrono::milliseconds(300));
+      cancel = true;
+    });
+    const auto t0 = std::chrono::steady_clock::now();
+    EXPECT_THROW(compare_on(p, base, broker, {{"type", "slow"}}, o), opt::StopRun);
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    canceller.join();
+    EXPECT_LT(s, 2.0);
+    EXPECT_EQ(broker.live(), 0);
+    EXPECT_EQ(p.over_bound.load(), 0);
+  }
+  {
+    opt::EvaluationBroker broker(2);
+    Slow p(broker, 5);
+    o.cancel = nullptr;
+    base.dragonfly.iterations = 5;  // 100 evaluations: the first run to finish reports, and throws
+    int calls = 0;
+    EXPECT_THROW(compare_on(p, base, broker, {{"type", "slow"}}, o, nullptr,
+                            [&](const CompareRun&) {
+                              ++calls;
+                              throw std::runtime_error("progress failed");
+                            }),
+                 std::runtime_error);
+    EXPECT_EQ(calls, 1);
+    EXPECT_EQ(broker.live(), 0);
+  }
 }
 
 }  // namespace

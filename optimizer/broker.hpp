@@ -1,0 +1,139 @@
+#pragma once
+// The evaluation broker: many optimizer runs, one set of lanes and cores.
+//
+// Most optimizers ask for one point at a time (NLopt's, pagmo's cmaes, de, sade, abc, gwo), and a
+// point alone fills one lane of an 8-lane kernel on one core. Run side by side, each in its own
+// thread and blocked in its objective callback, their pending points make full chunks: the broker
+// gathers every live run's pending candidates, cuts them into chunks of the problem's batch_width()
+// (never mixing two problems, or two cancel flags, in one chunk) and evaluates them on one
+// BatchEvaluator, all cores, in rounds.
+//
+// When a round starts: as soon as the full chunks pending would keep every thread busy, and
+// otherwise only once every live run is waiting. A part-full chunk is therefore flushed only when no
+// live run could add to it: an idle lane is one that nobody could have filled.
+//
+// The same bits: a candidate's cost does not depend on its lane or its neighbours (Problem's
+// contract, tested for the kernel), so a run under the broker computes exactly what it computes
+// alone. Only its timing changes.
+#include <atomic>
+#include <condition_variable>
+#include <cstddef>
+#include <deque>
+#include <functional>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+#include "optimizer/problem.hpp"
+
+namespace cdpr::opt {
+
+/// Lanes used by a group of runs (a compare job, a service job) or by the whole broker.
+struct LaneCounts {
+  long long evaluations = 0;  // candidates × terms evaluated
+  long long chunks = 0;       // kernel calls (a chunk under one term)
+  long long lanes = 0;        // lanes those calls offered: chunks × batch_width()
+  long long rounds = 0;       // parallel regions (broker totals only)
+  /// evaluations / lanes; 1 when nothing has run.
+  double occupancy() const { return lanes > 0 ? static_cast<double>(evaluations) / static_cast<double>(lanes) : 1.0; }
+};
+
+class EvaluationBroker {
+ public:
+  /// threads = 0: all cores. `on_dispatcher_start` runs first in the dispatcher thread, which runs
+  /// every parallel region (the service lowers its priority there, as it does its job threads').
+  explicit EvaluationBroker(int threads = 0, std::function<void()> on_dispatcher_start = {});
+  /// Joins the dispatcher; every Client must be gone.
+  ~EvaluationBroker();
+  EvaluationBroker(const EvaluationBroker&) = delete;
+  EvaluationBroker& operator=(const EvaluationBroker&) = delete;
+
+  int threads() const { return evaluator_.threads(); }
+
+  /// A group's lane counts, for clients that name it; updated by the dispatcher after each round.
+  class Account {
+   public:
+    LaneCounts counts() const;
+
+   private:
+    friend class EvaluationBroker;
+    std::atomic<long long> evaluations_{0}, chunks_{0}, lanes_{0};
+  };
+
+  /// One run's evaluator. The run is live, counted by the flush rule, from construction to
+  /// destruction: create it in the run's thread just before the run, destroy it right after.
+  /// `cancel`: once set, the run's pending candidates are skipped and its evaluate throws
+  /// StopRun{cancelled} (within the chunk being computed).
+  class Client final : public Evaluator {
+   public:
+    explicit Client(EvaluationBroker& broker, const std::atomic<bool>* cancel = nullptr, Account* account = nullptr);
+    ~Client() override;
+    Client(const Client&) = delete;
+    Client& operator=(const Client&) = delete;
+
+    void evaluate(const Problem& problem, std::span<const double> xs, std::span<double> costs) override;
+    void evaluate_objectives(const Problem& problem, std::span<const double> xs, std::span<double> fs) override;
+
+   private:
+    friend class EvaluationBroker;
+    struct Group {  // what candidates must share to share a chunk
+      const Problem* problem;
+      const std::atomic<bool>* cancel;
+      Account* account;
+      int objectives;
+      bool operator==(const Group&) const = default;
+    };
+    Group group() const { return {problem_, cancel_, account_, objectives_}; }
+    void submit(const Problem& problem, std::span<const double> xs, std::span<double> out, int M);
+
+    EvaluationBroker& broker_;
+    const std::atomic<bool>* cancel_;
+    Account* account_;
+    // The request in flight (guarded by the broker's mutex).
+    const Problem* problem_ = nullptr;
+    std::span<const double> xs_;
+    std::span<double> out_;
+    int objectives_ = 1;
+    long long count_ = 0, taken_ = 0, done_ = 0;
+    bool cancelled_ = false;
+    std::exception_ptr failure_;
+    long long failed_at_ = -1;
+    std::condition_variable ready_;
+  };
+
+  /// Everything the broker has evaluated.
+  LaneCounts counts() const;
+  /// The evaluator's per-thread work (a copy, taken between rounds).
+  std::vector<BatchEvaluator::ThreadWork> thread_work() const;
+  /// Runs live now and of those waiting on the broker.
+  int live() const;
+
+ private:
+  void dispatch();
+  bool ready() const;  // under mutex_
+  struct Piece {       // candidates [first, first + count) of a client's request, at `at` in its segment
+    Client* client;
+    long long first, count, at;
+  };
+  struct Group {  // one segment of a round: one problem, one cancel flag, one account, one M
+    Client::Group key;
+    long long untaken = 0;
+    std::vector<double> xs, out;
+    std::vector<Piece> pieces;
+  };
+
+  BatchEvaluator evaluator_;
+  mutable std::mutex mutex_;
+  std::condition_variable work_;
+  std::deque<Client*> pending_;  // clients with candidates not yet taken, in arrival order
+  int live_ = 0, waiting_ = 0;
+  bool stopping_ = false;
+  LaneCounts totals_;
+  std::vector<Group> groups_;  // the round's segments (capacity kept between rounds)
+  std::vector<BatchEvaluator::Segment> segments_;
+  std::vector<BatchEvaluator::ThreadWork> thread_work_;  // copy for readers
+  std::function<void()> on_start_;
+  std::thread dispatcher_;  // last: starts once everything above exists
+};
+
+}  // namespace cdpr::opt
