@@ -30,7 +30,7 @@ constexpr const char* kUsage =
     "usage: cdpr-tune <command> [options]\n"
     "  simulate [FILE|-] [--series out.csv]   closed-loop rollouts of the document's gains\n"
     "  optimize [FILE|-] [--curve out.csv]    tune the gains (or minimise the test function)\n"
-    "  compare FILE --algorithms a,b,... --seeds K [--out DIR]\n"
+    "  compare FILE --algorithms a,b,... --seeds K [--concurrency C] [--out DIR]\n"
     "                                         every algorithm x seed on one budget, with statistics\n"
     "  algorithms [--details]                 the optimizers compare and optimizer.algorithm accept\n"
     "  serve [--listen HOST:PORT] [--data-dir DIR] [--workers N] [--token-file F]\n"
@@ -109,6 +109,18 @@ int compare(const std::vector<std::string>& args) {
       }
       if (used != v.size() || k < 1) throw cdpr::JobError("--seeds", "expected an integer >= 1, found \"" + v + "\"");
       options.seeds = k;
+    } else if (args[i] == "--concurrency" && i + 1 < args.size()) {
+      const std::string v = args[++i];
+      std::size_t used = 0;
+      int k = -1;
+      try {
+        k = std::stoi(v, &used);
+      } catch (const std::exception&) {
+        used = 0;
+      }
+      if (used != v.size() || k < 0)
+        throw cdpr::JobError("--concurrency", "expected an integer >= 0 (0: fill the lanes), found \"" + v + "\"");
+      options.concurrency = k;
     } else if (args[i] == "--out" && i + 1 < args.size()) {
       out_dir = args[++i];
     } else if (file.empty() && (args[i] == "-" || args[i].rfind("--", 0) != 0)) {

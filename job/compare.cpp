@@ -94,7 +94,7 @@ json compare_on(const opt::Problem& problem, const opt::AlgorithmOptions& base_o
     }
   const int total = static_cast<int>(runs.size());
   const int concurrency = std::min(total, options.concurrency > 0 ? options.concurrency
-                                                                   : 2 * std::max(1, problem.batch_width()) * broker.threads());
+                                                                   : 4 * std::max(1, problem.batch_width()) * broker.threads());
 
   // `concurrency` threads take the runs in order; each run evaluates through its own broker client,
   // so a serial optimizer's one point waits in the broker for others to share its chunk. The

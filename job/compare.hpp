@@ -18,8 +18,9 @@ struct CompareOptions {
   std::vector<std::string> algorithms = {"da", "random"};
   int seeds = 10;  // seeds optimizer.seed, optimizer.seed + 1, …
   /// Runs at a time, each in its own thread, their evaluations gathered by one evaluation broker
-  /// (optimizer/broker.hpp). 0: 2 × batch width × the broker's threads (16 lanes' worth of serial
-  /// runs on 2 cores, twice over, so that full chunks are ready before every run waits).
+  /// (optimizer/broker.hpp). 0: 4 × batch width × the broker's threads (64 on 2 cores): while a
+  /// thread computes one chunk of serial runs, the next chunks' runs are already waiting (measured
+  /// in results/performance.md: 16 runs on 2 cores keep 72 % of DA's rate, 32 runs 95 %, 64 100 %).
   int concurrency = 0;
   /// Set: every run stops at its next evaluation (the chunk being computed finishes) and
   /// run_compare throws opt::StopRun{cancelled} once every run's thread has joined (nothing is

@@ -4,13 +4,15 @@
 // Most optimizers ask for one point at a time (NLopt's, pagmo's cmaes, de, sade, abc, gwo), and a
 // point alone fills one lane of an 8-lane kernel on one core. Run side by side, each in its own
 // thread and blocked in its objective callback, their pending points make full chunks: the broker
-// gathers every live run's pending candidates, cuts them into chunks of the problem's batch_width()
-// (never mixing two problems, or two cancel flags, in one chunk) and evaluates them on one
-// BatchEvaluator, all cores, in rounds.
+// gathers every live run's pending candidates into chunks of the problem's batch_width() (never
+// mixing two problems, or two cancel flags, in one chunk) and its threads, one a core, evaluate
+// them, each chunk on a one-thread BatchEvaluator.
 //
-// When a round starts: as soon as the full chunks pending would keep every thread busy, and
-// otherwise only once every live run is waiting. A part-full chunk is therefore flushed only when no
-// live run could add to it: an idle lane is one that nobody could have filled.
+// A thread takes the next full chunk as soon as it is free: no round, no barrier between chunks.
+// A part-full chunk is taken only when every live run is waiting (its request not yet answered),
+// so no run could still add a candidate to it: an idle lane is one that nobody could have filled.
+// (A first version ran OpenMP rounds of every pending chunk: the wait for the round's last chunk,
+// and libgomp's spinning between rounds, cost a fifth of the throughput; results/performance.md.)
 //
 // The same bits: a candidate's cost does not depend on its lane or its neighbours (Problem's
 // contract, tested for the kernel), so a run under the broker computes exactly what it computes
@@ -33,22 +35,21 @@ struct LaneCounts {
   long long evaluations = 0;  // candidates × terms evaluated
   long long chunks = 0;       // kernel calls (a chunk under one term)
   long long lanes = 0;        // lanes those calls offered: chunks × batch_width()
-  long long rounds = 0;       // parallel regions (broker totals only)
   /// evaluations / lanes; 1 when nothing has run.
   double occupancy() const { return lanes > 0 ? static_cast<double>(evaluations) / static_cast<double>(lanes) : 1.0; }
 };
 
 class EvaluationBroker {
  public:
-  /// threads = 0: all cores. `on_dispatcher_start` runs first in the dispatcher thread, which runs
-  /// every parallel region (the service lowers its priority there, as it does its job threads').
-  explicit EvaluationBroker(int threads = 0, std::function<void()> on_dispatcher_start = {});
-  /// Joins the dispatcher; every Client must be gone.
+  /// threads = 0: all cores. `on_thread_start` runs first in each evaluation thread (the service
+  /// lowers their priority there, as it does its job threads').
+  explicit EvaluationBroker(int threads = 0, std::function<void()> on_thread_start = {});
+  /// Joins the evaluation threads; every Client must be gone.
   ~EvaluationBroker();
   EvaluationBroker(const EvaluationBroker&) = delete;
   EvaluationBroker& operator=(const EvaluationBroker&) = delete;
 
-  int threads() const { return evaluator_.threads(); }
+  int threads() const { return threads_; }
 
   /// A group's lane counts, for clients that name it; updated by the dispatcher after each round.
   class Account {
@@ -103,37 +104,36 @@ class EvaluationBroker {
 
   /// Everything the broker has evaluated.
   LaneCounts counts() const;
-  /// The evaluator's per-thread work (a copy, taken between rounds).
+  /// Each evaluation thread's work so far (term evaluations and seconds, as BatchEvaluator's).
   std::vector<BatchEvaluator::ThreadWork> thread_work() const;
   /// Runs live now and of those waiting on the broker.
   int live() const;
 
  private:
-  void dispatch();
-  bool ready() const;  // under mutex_
-  struct Piece {       // candidates [first, first + count) of a client's request, at `at` in its segment
+  struct Piece {  // candidates [first, first + count) of a client's request, at `at` in the chunk
     Client* client;
     long long first, count, at;
   };
-  struct Group {  // one segment of a round: one problem, one cancel flag, one account, one M
-    Client::Group key;
-    long long untaken = 0;
+  struct Chunk {  // what a thread evaluates at once: one group's candidates, at most batch_width()
+    Client::Group key{};
     std::vector<double> xs, out;
     std::vector<Piece> pieces;
+    BatchEvaluator::Segment segment;
   };
+  void work(int thread);
+  bool take(Chunk& chunk);  // under mutex_: the next chunk to evaluate, if any
+  void answer_cancelled();  // under mutex_: cancelled runs' requests answered without evaluation
 
-  BatchEvaluator evaluator_;
+  const int threads_;
   mutable std::mutex mutex_;
   std::condition_variable work_;
   std::deque<Client*> pending_;  // clients with candidates not yet taken, in arrival order
   int live_ = 0, waiting_ = 0;
   bool stopping_ = false;
   LaneCounts totals_;
-  std::vector<Group> groups_;  // the round's segments (capacity kept between rounds)
-  std::vector<BatchEvaluator::Segment> segments_;
-  std::vector<BatchEvaluator::ThreadWork> thread_work_;  // copy for readers
+  std::vector<BatchEvaluator::ThreadWork> thread_work_;
   std::function<void()> on_start_;
-  std::thread dispatcher_;  // last: starts once everything above exists
+  std::vector<std::thread> workers_;  // last: start once everything above exists
 };
 
 }  // namespace cdpr::opt

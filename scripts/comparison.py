@@ -1,11 +1,15 @@
 #!/usr/bin/env python3
 """Regenerates results/comparison-test-functions.md and results/comparison-paper-scenario.md by
-running `cdpr-tune compare` (jobs in parallel, one thread each).
+running `cdpr-tune compare`.
 
 usage:
   scripts/comparison.py functions [--seeds 30] [--jobs 2]
-  scripts/comparison.py paper [--population 100 --iterations 250 --seeds 10] [--jobs 2]
-The defaults are the issue's settings; results/ says which were used.
+  scripts/comparison.py paper [--population 100 --iterations 250 --seeds 10] [--only NAME,...] [--render]
+`functions` runs its jobs in parallel, one thread each. `paper` runs one compare job at a time on
+every core (the evaluation broker gathers all 16 algorithms' runs into the kernel's lanes), saves each
+job's result as comparison-paper-scenario/NAME/result.json and prints the page; --only runs some of
+the jobs, --render only prints the page from the saved results. The defaults are the issue's
+settings; results/ says which were used.
 """
 import argparse
 import concurrent.futures as cf
@@ -80,30 +84,56 @@ def functions(args):
     print(f"\nFailed runs in all: {len(fails)}" + "".join(f"\n- {n} / {a} / seed {f['seed']}: {f['reason']}" for n, a, f in fails))
 
 
-def paper(args):
-    opt = {"population": args.population, "iterations": args.iterations, "seed": 1, "threads": 1}
-    jobs = [("scenario-one", "scenario one (cables)", {"optimizer": opt}),
+def paper_jobs(args):
+    opt = {"population": args.population, "iterations": args.iterations, "seed": 1, "threads": 0}
+    here = os.path.dirname(os.path.abspath(__file__))
+    with open(os.path.join(here, "..", "examples", "realistic-lab-cdpr.json")) as f:
+        realistic = json.load(f)
+    realistic["optimizer"] = opt
+    return [("scenario-one", "scenario one (cables)", {"optimizer": opt}),
             ("robust-ensemble", "scenario one + two (cables, mean ITAE)",
              {"scenarios": [{"name": "nominal"}, {"name": "two", "mass_scale": 1.1, "disturbance": {"type": "sinusoid"}}],
-              "optimizer": opt})]
-    os.makedirs(os.path.join(args.out, "comparison-paper-scenario"), exist_ok=True)
-    def run(job):
-        name, _, doc = job
-        return compare(doc, args.seeds, os.path.join(args.out, "comparison-paper-scenario", name))
-    with cf.ThreadPoolExecutor(args.jobs) as pool:
-        results = list(pool.map(run, jobs))
-    print(f"Command: `python3 scripts/comparison.py paper --population {args.population} --iterations {args.iterations} "
-          f"--seeds {args.seeds} --jobs {args.jobs}` (budget {args.population * args.iterations} evaluations per run).\n")
-    for (name, label, _), res in zip(jobs, results):
+              "optimizer": opt}),
+            ("realistic", "the realistic lab CDPR (examples/realistic-lab-cdpr.json: noise, quantisation, "
+             "differenced velocity, 2-period delay, motor lag, constraints; scenarios one and two)", realistic)]
+
+
+def paper(args):
+    jobs = paper_jobs(args)
+    base = os.path.join(args.out, "comparison-paper-scenario")
+    only = set(args.only.split(",")) if args.only else {name for name, _, _ in jobs}
+    if not args.render:
+        for name, _, doc in jobs:
+            if name not in only:
+                continue
+            res = compare(doc, args.seeds, os.path.join(base, name))
+            res["command"] = (f"python3 scripts/comparison.py paper --population {args.population} "
+                              f"--iterations {args.iterations} --seeds {args.seeds} --only {name}")
+            with open(os.path.join(base, name, "result.json"), "w") as f:
+                json.dump(res, f, indent=1)
+            print(f"{name}: {res['wall_s']:.0f} s, lane occupancy {res['lanes']['occupancy']:.3f}", file=sys.stderr)
+    for name, label, _ in jobs:
+        path = os.path.join(base, name, "result.json")
+        if not os.path.exists(path):
+            continue
+        with open(path) as f:
+            res = json.load(f)
+        lanes = res["lanes"]
         print(f"### {label}\n")
+        print(f"Command: `{res['command']}`. Budget {res['budget']} evaluations per run, {len(res['seeds'])} seeds; "
+              f"wall time of the whole job {res['wall_s'] / 60:.1f} min on {res['threads']} threads, "
+              f"{res['concurrency']} runs at a time, {lanes['evaluations']:,} rollouts in {lanes['chunks']:,} "
+              f"8-lane chunks (lane occupancy {lanes['occupancy']:.3f}).\n")
         print(f"Plot: [comparison-paper-scenario/{name}/convergence.svg](comparison-paper-scenario/{name}/convergence.svg); "
               f"table, per-seed curves: `comparison-paper-scenario/{name}/`.\n")
-        print("| algorithm | median ITAE | IQR | min | max | p vs DA | median wall [s] | failed runs |")
-        print("|---|---|---|---|---|---|---|---|")
+        print("| algorithm | median cost | IQR | min | max | p vs DA | median evaluations | median wall [s] | failed runs |")
+        print("|---|---|---|---|---|---|---|---|---|")
         for r in sorted(res["algorithms"], key=lambda r: (r["median"] is None, r["median"] or 0)):
             walls = [w for w in r["wall_s"] if w is not None]
+            evals = [e for e in r["evaluations"] if e is not None]
             print(f"| {r['algorithm']} | {fmt(r['median'])} | {fmt(r['iqr'])} | {fmt(r['min'])} | {fmt(r['max'])} | "
-                  f"{fmt(r['p_value_vs_da'])} | {statistics.median(walls) if walls else float('nan'):.1f} | {len(r['failures'])} |")
+                  f"{fmt(r['p_value_vs_da'])} | {statistics.median(evals) if evals else float('nan'):.0f} | "
+                  f"{statistics.median(walls) if walls else float('nan'):.0f} | {len(r['failures'])} |")
         print()
 
 
@@ -114,6 +144,8 @@ ap.add_argument("--population", type=int, default=100)
 ap.add_argument("--iterations", type=int, default=250)
 ap.add_argument("--jobs", type=int, default=2)
 ap.add_argument("--out", default="results")
+ap.add_argument("--only", help="paper: the jobs to run (scenario-one, robust-ensemble, realistic)")
+ap.add_argument("--render", action="store_true", help="paper: print the page from the saved results only")
 a = ap.parse_args()
 if a.seeds is None:
     a.seeds = 30 if a.what == "functions" else 10

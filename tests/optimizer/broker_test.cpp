@@ -125,7 +125,9 @@ TEST(EvaluationBroker, EveryAlgorithmComputesTheSameBitsAsAlone) {
 }
 
 // Ten serial runs of one point at a time on chunks of 8: a part-full chunk is evaluated only while
-// every live run waits (none is between evaluations), and the lanes are nearly all used.
+// every live run waits (none is between evaluations), and the lanes are nearly all used. (Checked
+// while the chunk computes, which on one thread is the moment it was taken; on two, the other
+// thread may answer runs meanwhile, so there only the counts are checked.)
 TEST(EvaluationBroker, APartFullChunkOnlyWhenEveryLiveRunWaits) {
   for (int threads : {1, 2}) {
     Lanes8 problem;
@@ -135,7 +137,7 @@ TEST(EvaluationBroker, APartFullChunkOnlyWhenEveryLiveRunWaits) {
     problem.on_chunk = [&](int count) {
       if (count == 8) return;
       ++part_full;
-      if (evaluating.load() < broker.live()) ++violations;
+      if (threads == 1 && evaluating.load() < broker.live()) ++violations;
     };
     std::latch all_live(kRuns);
     std::vector<std::thread> runs;
