@@ -10,5 +10,13 @@ add_custom_target(run-benchmarks
   DEPENDS cdpr_benchmarks
   USES_TERMINAL)
 
+# Issue 13: a compare of every algorithm on the evaluation broker against DA's own rate (≈ 1 min).
+add_executable(cdpr_compare_benchmark compare_benchmark.cpp)
+target_link_libraries(cdpr_compare_benchmark PRIVATE cdpr_job benchmark::benchmark)
+add_custom_target(run-compare-benchmark
+  COMMAND cdpr_compare_benchmark --benchmark_counters_tabular=true
+  DEPENDS cdpr_compare_benchmark
+  USES_TERMINAL)
+
 add_executable(cdpr_status_latency status_latency.cpp)
 target_link_libraries(cdpr_status_latency PRIVATE cdpr_server)

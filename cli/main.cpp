@@ -33,7 +33,7 @@ constexpr const char* kUsage =
     "  compare FILE --algorithms a,b,... --seeds K [--concurrency C] [--out DIR]\n"
     "                                         every algorithm x seed on one budget, with statistics\n"
     "  algorithms [--details]                 the optimizers compare and optimizer.algorithm accept\n"
-    "  serve [--listen HOST:PORT] [--data-dir DIR] [--workers N] [--token-file F]\n"
+    "  serve [--listen HOST:PORT] [--data-dir DIR] [--workers N] [--threads N] [--token-file F]\n"
     "        [--max-body BYTES] [--max-queue N] [--max-evaluations N] [--max-steps N]\n"
     "        [--max-rollout-steps N] [--max-neighbour-pairs N] [--max-state-values N] [--max-table-bytes N]\n"
     "        [--max-series-samples N] [--max-streams N] [--http-threads N]\n"
@@ -179,6 +179,7 @@ int serve(const std::vector<std::string>& args) {
       o.port = static_cast<int>(number(a, v.substr(colon + 1)));
     } else if (a == "--data-dir") o.data_dir = v;
     else if (a == "--workers") o.workers = static_cast<int>(std::min<long long>(number(a, v), 1024));
+    else if (a == "--threads") o.threads = static_cast<int>(std::min<long long>(number(a, v), 1024));
     else if (a == "--token-file") {
       std::ifstream t(v);
       if (!t) throw UsageError("serve: cannot read --token-file " + v);

@@ -18,9 +18,9 @@ json diagonal(const Vec3& d) {
 }
 
 // What each thread did (timing only: which thread ran what depends on the schedule).
-json per_thread_json(const opt::BatchEvaluator& evaluator) {
+json per_thread_json(const std::vector<opt::BatchEvaluator::ThreadWork>& work) {
   json out = json::array();
-  for (const auto& w : evaluator.thread_work())
+  for (const auto& w : work)
     out.push_back({{"term_evaluations", w.term_evaluations}, {"evaluation_s", w.seconds}});
   return out;
 }
@@ -40,16 +40,18 @@ void write_curve_csv(std::ostream& out, const std::vector<opt::ConvergencePoint>
   for (const auto& p : curve) out << p.iteration << ',' << p.evaluations << ',' << p.best_cost << ',' << p.elapsed_s << '\n';
 }
 
-json optimize_json(const JobDocument& job, const opt::Summary& s, const opt::BatchEvaluator& evaluator) {
+json optimize_json(const JobDocument& job, const opt::Summary& s, const Execution& execution) {
   json out = {{"algorithm", job.optimizer.algorithm},
               {"best_cost", s.best_cost},
               {"evaluations", s.evaluations},
               {"iterations", s.iterations},
               {"wall_s", s.wall_s},
-              {"threads", evaluator.threads()},
-              {"per_thread", per_thread_json(evaluator)},
+              {"threads", execution.threads},
+              {"per_thread", per_thread_json(execution.per_thread)},
               {"termination", opt::to_string(s.termination)},
               {"message", s.message}};
+  if (const auto& l = execution.lanes)
+    out["lanes"] = {{"evaluations", l->evaluations}, {"chunks", l->chunks}, {"occupancy", l->occupancy()}};
   if (job.problem.function) {
     out["best_x"] = s.best_x;
   } else if (!job.optimizer.objectives.empty()) {
@@ -128,10 +130,32 @@ json run_optimize(const JobDocument& job, const OptimizeHooks& hooks, opt::Summa
       hooks.checkpoint(algorithm->state());
     };
   }
-  opt::BatchEvaluator evaluator(job.optimizer.threads);
-  const opt::Summary summary = algorithm->run(evaluator, control);
+  opt::Summary summary;
+  Execution execution;
+  if (hooks.broker) {
+    // On a shared broker: per_thread is what its threads did while this run was live (other jobs'
+    // chunks included), lanes are this run's own.
+    opt::EvaluationBroker::Account lanes;
+    const auto before = hooks.broker->thread_work();
+    {
+      opt::EvaluationBroker::Client client(*hooks.broker, control.cancel, &lanes);
+      summary = algorithm->run(client, control);
+    }
+    execution.threads = hooks.broker->threads();
+    execution.per_thread = hooks.broker->thread_work();
+    for (std::size_t t = 0; t < before.size(); ++t) {
+      execution.per_thread[t].term_evaluations -= before[t].term_evaluations;
+      execution.per_thread[t].seconds -= before[t].seconds;
+    }
+    execution.lanes = lanes.counts();
+  } else {
+    opt::BatchEvaluator evaluator(job.optimizer.threads);
+    summary = algorithm->run(evaluator, control);
+    execution.threads = evaluator.threads();
+    execution.per_thread = evaluator.thread_work();
+  }
   if (summary_out) *summary_out = summary;
-  return optimize_json(job, summary, evaluator);
+  return optimize_json(job, summary, execution);
 }
 
 }  // namespace cdpr

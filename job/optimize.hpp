@@ -7,6 +7,7 @@
 
 #include "job/job_document.hpp"
 #include "optimizer/algorithms.hpp"
+#include "optimizer/broker.hpp"
 
 namespace cdpr {
 
@@ -18,15 +19,25 @@ struct OptimizeHooks {
   /// Resume from a saved state instead of starting afresh (std::invalid_argument if the algorithm
   /// cannot, or the state does not fit).
   std::optional<opt::AlgorithmState> resume;
+  /// Set: the run evaluates through a client of this broker (the service's, shared by its jobs)
+  /// instead of an evaluator of optimizer.threads threads of its own. The same bits either way.
+  opt::EvaluationBroker* broker = nullptr;
 };
 
 /// Runs the optimization; returns `cdpr-tune optimize`'s JSON (best_cost, gains or best_x, metrics,
 /// evaluations, wall_s, threads, per_thread, termination, convergence) and, if asked, the summary.
 nlohmann::json run_optimize(const JobDocument& job, const OptimizeHooks& hooks = {}, opt::Summary* summary = nullptr);
 
-/// The JSON of a finished run; threads and per_thread (each thread's evaluations and seconds, timing
-/// only) come from the evaluator that ran it.
-nlohmann::json optimize_json(const JobDocument& job, const opt::Summary& summary, const opt::BatchEvaluator& evaluator);
+/// How a run was evaluated (timing only, never part of the deterministic result): the threads,
+/// each thread's evaluations and seconds, and, for a run on a broker, the lanes of its chunks.
+struct Execution {
+  int threads = 0;
+  std::vector<opt::BatchEvaluator::ThreadWork> per_thread;
+  std::optional<opt::LaneCounts> lanes;
+};
+
+/// The JSON of a finished run; threads, per_thread and lanes from `execution`.
+nlohmann::json optimize_json(const JobDocument& job, const opt::Summary& summary, const Execution& execution);
 
 nlohmann::json convergence_json(const std::vector<opt::ConvergencePoint>& curve);
 void write_curve_csv(std::ostream& out, const std::vector<opt::ConvergencePoint>& curve);

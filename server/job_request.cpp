@@ -19,7 +19,7 @@ Request read_request(const json& body) {
     r.kind = k.get<std::string>();
     r.document.erase("kind");
   }
-  for (const char* f : {"algorithms", "seeds"}) {
+  for (const char* f : {"algorithms", "seeds", "concurrency"}) {
     if (!body.contains(f)) continue;
     if (r.kind != "compare") throw JobError(f, "only compare jobs take this field (set \"kind\": \"compare\")");
     r.document.erase(f);
@@ -41,6 +41,12 @@ Request read_request(const json& body) {
       if (!s.is_number_integer() || s.get<long long>() < 1 || s.get<long long>() > 1000)
         fail("seeds", "an integer from 1 to 1000", s);
       r.compare.seeds = s.get<int>();
+    }
+    if (body.contains("concurrency")) {
+      const json& c = body["concurrency"];
+      if (!c.is_number_integer() || c.get<long long>() < 0 || c.get<long long>() > 1024)
+        fail("concurrency", "an integer from 0 (fill the lanes) to 1024", c);
+      r.compare.concurrency = c.get<int>();
     }
   }
   return r;

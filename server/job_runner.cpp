@@ -36,8 +36,9 @@ std::string checkpointing_algorithms() {
 
 }  // namespace
 
-JobRunner::JobRunner(JobStore& store, int workers, int max_queue, std::function<void(const std::string&)> changed)
-    : store_(store), workers_count_(std::max(1, workers)), max_queue_(max_queue), changed_(std::move(changed)) {}
+JobRunner::JobRunner(JobStore& store, opt::EvaluationBroker& broker, int workers, int max_queue,
+                     std::function<void(const std::string&)> changed)
+    : store_(store), broker_(broker), workers_count_(std::max(1, workers)), max_queue_(max_queue), changed_(std::move(changed)) {}
 
 JobRunner::~JobRunner() { stop(); }
 
@@ -174,8 +175,9 @@ void JobRunner::execute(const JobRecord& rec) {
       int done = 0;
       long long evals = 0;
       const auto start = std::chrono::steady_clock::now();
-      // A compare job is many runs; its progress is counted in runs. Cancel reaches the running run
-      // (it stops before its next batch, as an optimize job does) and then ends the job.
+      // A compare job is many runs, evaluated concurrently on the service's broker; its progress is
+      // counted in runs finished. Cancel reaches every running run (each stops at its next
+      // evaluation, within the chunk being computed) and then ends the job.
       CompareOptions compare = request.compare;
       compare.cancel = &run->cancel;
       result = run_compare(job, compare, nullptr, [&](const CompareRun& r) {
@@ -189,9 +191,10 @@ void JobRunner::execute(const JobRecord& rec) {
                               nullptr);
         changed_(id);
         if (run->cancel) throw opt::StopRun{opt::Termination::cancelled};
-      });
+      }, &broker_);
     } else {
       OptimizeHooks hooks;
+      hooks.broker = &broker_;
       hooks.control.cancel = &run->cancel;
       long long last_evals = 0;
       auto last_time = std::chrono::steady_clock::now();

@@ -16,6 +16,7 @@
 #include <utility>
 #include <vector>
 
+#include "optimizer/broker.hpp"
 #include "server/job_store.hpp"
 
 namespace cdpr::server {
@@ -23,7 +24,9 @@ namespace cdpr::server {
 class JobRunner {
  public:
   /// `changed(id)`: called (from any thread) after the stored job changed.
-  JobRunner(JobStore& store, int workers, int max_queue, std::function<void(const std::string&)> changed);
+  /// Every job evaluates through `broker` (compare runs and optimize runs alike).
+  JobRunner(JobStore& store, opt::EvaluationBroker& broker, int workers, int max_queue,
+            std::function<void(const std::string&)> changed);
   ~JobRunner();
   JobRunner(const JobRunner&) = delete;
   JobRunner& operator=(const JobRunner&) = delete;
@@ -57,6 +60,7 @@ class JobRunner {
   void execute(const JobRecord& job);
 
   JobStore& store_;
+  opt::EvaluationBroker& broker_;
   const int workers_count_, max_queue_;
   std::function<void(const std::string&)> changed_;
   std::mutex mutex_;

@@ -26,6 +26,16 @@ std::string prometheus_text(const ServiceCounters& c) {
     << "# TYPE cdpr_running_job_rollouts_per_second gauge\n";
   for (const auto& [id, rate] : c.running_rates)
     m << "cdpr_running_job_rollouts_per_second{job=\"" << id << "\"} " << rate << "\n";
+  m << "# HELP cdpr_lane_evaluations_total Rollouts (candidate x scenario) the evaluation broker ran.\n"
+    << "# TYPE cdpr_lane_evaluations_total counter\ncdpr_lane_evaluations_total " << c.lanes.evaluations << "\n"
+    << "# HELP cdpr_lane_chunks_total Kernel calls (chunks of up to batch_width candidates) the broker ran.\n"
+    << "# TYPE cdpr_lane_chunks_total counter\ncdpr_lane_chunks_total " << c.lanes.chunks << "\n"
+    << "# HELP cdpr_lanes_total Lanes those kernel calls offered (occupancy = evaluations / lanes).\n"
+    << "# TYPE cdpr_lanes_total counter\ncdpr_lanes_total " << c.lanes.lanes << "\n"
+    << "# HELP cdpr_lane_occupancy Evaluations over lanes offered since the start (1 before any).\n"
+    << "# TYPE cdpr_lane_occupancy gauge\ncdpr_lane_occupancy " << c.lanes.occupancy() << "\n"
+    << "# HELP cdpr_broker_live_runs Optimizer runs evaluating through the broker now.\n"
+    << "# TYPE cdpr_broker_live_runs gauge\ncdpr_broker_live_runs " << c.live_runs << "\n";
   m << "# HELP cdpr_http_requests_total HTTP requests by method, route and status code.\n"
     << "# TYPE cdpr_http_requests_total counter\n";
   for (const auto& [key, n] : c.requests) {

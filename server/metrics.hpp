@@ -1,6 +1,7 @@
 #pragma once
 // GET /metrics: the Prometheus text exposition (version 0.0.4), without HTTP. Jobs by status,
-// evaluations and rollouts run, each running job's rate, and the requests answered.
+// evaluations and rollouts run, each running job's rate, the evaluation broker's lanes, and the
+// requests answered.
 #include <map>
 #include <mutex>
 #include <string>
@@ -8,6 +9,7 @@
 #include <utility>
 #include <vector>
 
+#include "optimizer/broker.hpp"
 #include "server/job_store.hpp"
 
 namespace cdpr::server {
@@ -28,6 +30,8 @@ struct ServiceCounters {
   long long evaluations_total = 0, rollouts_total = 0;
   std::vector<std::pair<std::string, double>> running_rates;  // job id, rollouts per second
   std::map<std::tuple<std::string, std::string, int>, long long> requests;
+  opt::LaneCounts lanes;  // the evaluation broker's
+  int live_runs = 0;      // optimizer runs evaluating through it now
 };
 
 std::string prometheus_text(const ServiceCounters& counters);

@@ -88,7 +88,9 @@ std::string openapi_document() {
       "JobRequest": {"allOf": [{"$ref": "#/components/schemas/JobDocument"}, {"type": "object", "properties": {
                       "kind": {"enum": ["optimize", "compare"], "default": "optimize"},
                       "algorithms": {"type": "array", "items": {"enum": @ALGORITHMS@}, "description": "compare only"},
-                      "seeds": {"type": "integer", "minimum": 1, "maximum": 1000, "description": "compare only"}}}]},
+                      "seeds": {"type": "integer", "minimum": 1, "maximum": 1000, "description": "compare only"},
+                      "concurrency": {"type": "integer", "minimum": 0, "maximum": 1024, "default": 0,
+                                      "description": "compare only: runs at a time on the evaluation broker (0: 4 x lanes x threads)"}}}]},
       "Point": {"type": "object", "properties": {"iteration": {"type": "integer"}, "evaluations": {"type": "integer"},
                 "best_cost": {"type": ["number", "null"]}, "elapsed_s": {"type": "number"}}},
       "Progress": {"type": ["object", "null"], "properties": {"iteration": {"type": "integer"}, "iterations": {"type": "integer"},

@@ -1,6 +1,9 @@
 #include "server/service.hpp"
 
 #include <malloc.h>
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
 
 #include <chrono>
 #include <climits>
@@ -42,7 +45,9 @@ std::string fnv1a(const std::string& s) {
 
 Service::Service(ServiceOptions options)
     : options_(std::move(options)), store_(options_.data_dir), http_(new HttpServer),
-      runner_(store_, options_.workers, options_.max_queue, [this](const std::string& id) { invalidate(id); }) {
+      // Evaluation computes at nice 10, as the job threads do: request handlers preempt it at once.
+      broker_(options_.threads, [] { setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), 10); }),
+      runner_(store_, broker_, options_.workers, options_.max_queue, [this](const std::string& id) { invalidate(id); }) {
   runner_.recover();
   routes();
 }
@@ -355,7 +360,7 @@ void Service::routes() {
 
   s.Get("/metrics", [this](const httplib::Request&, httplib::Response& res) {
     const ServiceCounters counters{store_.count_by_status(), runner_.evaluations_total(), runner_.rollouts_total(),
-                                   runner_.running_rates(), requests_.snapshot()};
+                                   runner_.running_rates(), requests_.snapshot(), broker_.counts(), broker_.live()};
     res.set_content(prometheus_text(counters), "text/plain; version=0.0.4");
   });
 }

@@ -32,7 +32,9 @@ struct ServiceOptions {
   std::string host = "127.0.0.1";   // loopback by default
   int port = 8080;                  // 0: any free port
   std::string data_dir = "./var";
-  int workers = 1;                  // jobs at a time; each uses optimizer.threads (0 = all cores)
+  int workers = 1;                  // jobs at a time, all evaluated by one broker on `threads` threads
+  int threads = 0;                  // the evaluation broker's threads (0 = all cores); a job's
+                                    // optimizer.threads applies to the CLI only (the bits are the same)
   std::string token;                // non-empty: every request but /healthz needs "Authorization: Bearer <token>"
   std::size_t max_body = 1 << 20;   // bytes; larger bodies get 413
   int max_queue = 100;              // queued jobs; more get 429 + Retry-After
@@ -68,6 +70,9 @@ class Service {
   ServiceOptions options_;
   JobStore store_;
   std::unique_ptr<HttpServer> http_;
+  // Every job's evaluations go through this one broker (optimizer/broker.hpp): two jobs at once
+  // share its lanes and cores instead of each starting threads for all cores.
+  opt::EvaluationBroker broker_;
   JobRunner runner_;
   std::atomic<bool> stopping_{false};
   std::atomic<int> streams_{0};  // open /events streams

@@ -135,6 +135,7 @@ inline json timeless(json r) {
   r.erase("wall_s");
   r.erase("per_thread");
   r.erase("threads");
+  r.erase("lanes");  // how the broker happened to share chunks: timing, like wall_s
   r.erase("message");
   for (auto& p : r["convergence"]) p.erase("elapsed_s");
   return r;

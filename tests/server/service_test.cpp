@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
+#include "job/compare.hpp"
 #include "job/optimize.hpp"
 
 #include "server/server_process.hpp"  // last: httplib's <resolv.h> macros must not meet Eigen
@@ -65,6 +66,77 @@ TEST(Service, CompareJobRunsEveryAlgorithmAndSeed) {
   EXPECT_EQ(done["progress"]["iterations"], 6);
 }
 
+const json kLong = {{"simulation", {{"duration", 2.0}}}, {"optimizer", {{"population", 16}, {"iterations", 400}}}};
+
+// A compare job over HTTP runs on the service's broker and computes what the CLI's compare does:
+// the same final costs, evaluations and p-values (its runs concurrent in both).
+TEST(Service, CompareJobOverHttpEqualsTheCliAndReportsItsLanes) {
+  Server s = Server::start(fresh_dir("compare-cli"));
+  auto c = s.client();
+  const json doc = {{"simulation", {{"duration", 1.0}}}, {"optimizer", {{"population", 8}, {"iterations", 5}}}};
+  json request = doc;
+  request["kind"] = "compare";
+  request["algorithms"] = {"da", "cmaes", "bobyqa", "crs2"};
+  request["seeds"] = 2;
+  const json done = wait_finished(c, post(c, "/v1/jobs", request, 202)["id"]);
+  ASSERT_EQ(done["status"], "succeeded") << done.dump();
+  cdpr::CompareOptions o;
+  o.algorithms = {"da", "cmaes", "bobyqa", "crs2"};
+  o.seeds = 2;
+  const json cli = cdpr::run_compare(cdpr::parse_job_document(doc), o);
+  ASSERT_EQ(done["result"]["algorithms"].size(), 4u);
+  for (std::size_t a = 0; a < 4; ++a) {
+    const json& http = done["result"]["algorithms"][a];
+    EXPECT_EQ(http["final_costs"], cli["algorithms"][a]["final_costs"]) << http["algorithm"];
+    EXPECT_EQ(http["evaluations"], cli["algorithms"][a]["evaluations"]) << http["algorithm"];
+    EXPECT_EQ(http["p_value_vs_da"], cli["algorithms"][a]["p_value_vs_da"]) << http["algorithm"];
+  }
+  EXPECT_GT(done["result"]["lanes"]["chunks"].get<long long>(), 0);
+  EXPECT_LE(done["result"]["lanes"]["occupancy"].get<double>(), 1.0);
+  EXPECT_EQ(done["result"]["concurrency"], 8);
+}
+
+// Two workers, two jobs at once, one broker: both give the CLI's bits, and /metrics shows the lanes.
+TEST(Service, TwoJobsAtOnceShareOneBroker) {
+  Server s = Server::start(fresh_dir("two-jobs"), {"--workers", "2"});
+  auto c = s.client();
+  json second = kSmall;
+  second["optimizer"]["seed"] = 7;
+  const std::string a = post(c, "/v1/jobs", kSmall, 202)["id"], b = post(c, "/v1/jobs", second, 202)["id"];
+  const json da = wait_finished(c, a), db = wait_finished(c, b);
+  ASSERT_EQ(da["status"], "succeeded") << da.dump();
+  ASSERT_EQ(db["status"], "succeeded") << db.dump();
+  EXPECT_EQ(timeless(da["result"]), timeless(cdpr::run_optimize(cdpr::parse_job_document(kSmall))));
+  EXPECT_EQ(timeless(db["result"]), timeless(cdpr::run_optimize(cdpr::parse_job_document(second))));
+  EXPECT_EQ(da["result"]["lanes"]["evaluations"], 48);  // 8 agents × 6 iterations, one scenario
+  auto m = c.Get("/metrics");
+  ASSERT_TRUE(m);
+  EXPECT_NE(m->body.find("cdpr_lane_evaluations_total 96\n"), std::string::npos) << m->body;
+  EXPECT_NE(m->body.find("cdpr_broker_live_runs 0\n"), std::string::npos);
+  EXPECT_NE(m->body.find("cdpr_lane_occupancy "), std::string::npos);
+}
+
+// Cancelling a compare job stops every one of its runs promptly.
+TEST(Service, CancellingACompareJobStopsEveryRun) {
+  Server s = Server::start(fresh_dir("compare-cancel"));
+  auto c = s.client();
+  json request = kLong;
+  request["kind"] = "compare";
+  request["algorithms"] = {"da", "cmaes", "direct", "sbplx"};
+  request["seeds"] = 3;
+  const std::string id = post(c, "/v1/jobs", request, 202)["id"];
+  for (int i = 0; i < 500 && get(c, "/v1/jobs/" + id)["status"] != "running"; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  const auto t0 = std::chrono::steady_clock::now();
+  post(c, "/v1/jobs/" + id + ":cancel", json::object(), 200);
+  const json done = wait_finished(c, id, 10);
+  EXPECT_EQ(done["status"], "cancelled");
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 3.0);
+  auto m = c.Get("/metrics");
+  ASSERT_TRUE(m);
+  EXPECT_NE(m->body.find("cdpr_broker_live_runs 0\n"), std::string::npos) << "every run's thread has left the broker";
+}
+
 TEST(Service, EventStreamHasOneProgressEventPerIterationThenStatusAndResumes) {
   Server s = Server::start(fresh_dir("sse"));
   auto c = s.client();
@@ -84,8 +156,6 @@ TEST(Service, EventStreamHasOneProgressEventPerIterationThenStatusAndResumes) {
   EXPECT_EQ(resumed.find("id: 4\n"), std::string::npos);
   EXPECT_EQ(resumed.rfind("id: 5\n", 0), 0u) << resumed;
 }
-
-const json kLong = {{"simulation", {{"duration", 2.0}}}, {"optimizer", {{"population", 16}, {"iterations", 400}}}};
 
 TEST(Service, CancelTakesEffectWithinAnIteration) {
   Server s = Server::start(fresh_dir("cancel"));
