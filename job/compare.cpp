@@ -93,8 +93,9 @@ json compare_on(const opt::Problem& problem, const opt::AlgorithmOptions& base_o
       runs.push_back(std::move(run));
     }
   const int total = static_cast<int>(runs.size());
-  const int concurrency = std::min(total, options.concurrency > 0 ? options.concurrency
-                                                                   : 4 * std::max(1, problem.batch_width()) * broker.threads());
+  const int concurrency = std::min(total, options.concurrency > 0
+                                             ? options.concurrency
+                                             : std::min(256, 4 * std::max(1, problem.batch_width()) * broker.threads()));
 
   // `concurrency` threads take the runs in order; each run evaluates through its own broker client,
   // so a serial optimizer's one point waits in the broker for others to share its chunk. The
@@ -140,7 +141,13 @@ json compare_on(const opt::Problem& problem, const opt::AlgorithmOptions& base_o
   };
   std::vector<std::thread> threads;
   threads.reserve(static_cast<std::size_t>(concurrency));
-  for (int t = 0; t < concurrency; ++t) threads.emplace_back(work);
+  try {
+    for (int t = 0; t < concurrency; ++t) threads.emplace_back(work);
+  } catch (...) {  // no thread to be had (a limit of the system): stop and join the ones started
+    stop = true;
+    for (auto& t : threads) t.join();
+    throw;
+  }
   std::exception_ptr failure;
   bool cancelled = false;
   for (int reported = 0; reported < total && !stop;) {

@@ -18,7 +18,7 @@ struct CompareOptions {
   std::vector<std::string> algorithms = {"da", "random"};
   int seeds = 10;  // seeds optimizer.seed, optimizer.seed + 1, …
   /// Runs at a time, each in its own thread, their evaluations gathered by one evaluation broker
-  /// (optimizer/broker.hpp). 0: 4 × batch width × the broker's threads (64 on 2 cores): while a
+  /// (optimizer/broker.hpp). 0: 4 × batch width × the broker's threads, at most 256 (64 on 2 cores): while a
   /// thread computes one chunk of serial runs, the next chunks' runs are already waiting (measured
   /// in results/performance.md: 16 runs on 2 cores keep 72 % of DA's rate, 32 runs 95 %, 64 100 %).
   int concurrency = 0;

@@ -1,6 +1,7 @@
 #include "job/job_document.hpp"
 
 #include "optimizer/algorithms.hpp"
+#include "plant/tension_distribution.hpp"
 
 #include <Eigen/Dense>
 #include <algorithm>
@@ -204,49 +205,29 @@ Scenario parse_scenario(ObjectReader r) {
   return s;
 }
 
-// Point-in-convex-hull test of the anchors' horizontal projection (boundary counts inside).
-bool inside_horizontal_hull(const std::vector<Vec3>& anchors, const Vec3& p) {
-  using P2 = Eigen::Vector2d;
-  std::vector<P2> pts;
-  for (const Vec3& a : anchors) pts.emplace_back(a.x(), a.y());
-  std::sort(pts.begin(), pts.end(), [](const P2& a, const P2& b) { return a.x() < b.x() || (a.x() == b.x() && a.y() < b.y()); });
-  auto cross = [](const P2& o, const P2& a, const P2& b) {
-    return (a.x() - o.x()) * (b.y() - o.y()) - (a.y() - o.y()) * (b.x() - o.x());
-  };
-  std::vector<P2> hull(2 * pts.size());
-  std::size_t k = 0;
-  for (std::size_t i = 0; i < pts.size(); ++i) {  // Andrew's monotone chain
-    while (k >= 2 && cross(hull[k - 2], hull[k - 1], pts[i]) <= 0) --k;
-    hull[k++] = pts[i];
-  }
-  for (std::size_t i = pts.size() - 1, t = k + 1; i-- > 0;) {
-    while (k >= t && cross(hull[k - 2], hull[k - 1], pts[i]) <= 0) --k;
-    hull[k++] = pts[i];
-  }
-  hull.resize(k - 1);
-  const P2 q(p.x(), p.y());
-  const double eps = 1e-9;
-  if (hull.size() < 3) return false;  // zero horizontal area: no pose holds the EE sideways
-  for (std::size_t i = 0; i < hull.size(); ++i)
-    if (cross(hull[i], hull[(i + 1) % hull.size()], q) < -eps) return false;
-  return true;
-}
-
+// The start pose must be one the cables can hold the end-effector at rest in: W has rank 3 there,
+// and (with cables) some T in [T_min, T_max] gives W T = m̂ g e_z, the hover force of §8.5. Nothing
+// else is asked of the frame: anchors may lie above and below the end-effector (fully constrained
+// frames), and whether the trajectory stays wrench-feasible is the workspace analysis's question.
 void check_start_pose(const JobDocument& job, const std::string& path) {
   const Frame& f = job.model.frame;
   const Vec3& p = job.model.initial_state.position;
-  double lowest = f.anchors[0].z();
-  for (const Vec3& a : f.anchors) lowest = std::min(lowest, a.z());
   const json found = json::array({p.x(), p.y(), p.z()});
-  if (!(p.z() < lowest))
-    fail(path, "a start position below the anchors' lowest height z = " + describe(json(lowest)), found);
-  if (!inside_horizontal_hull(f.anchors, p))
-    fail(path, "a start position inside the horizontal convex hull of the anchors", found);
   CableGeometry g;
   cable_geometry(f, p, g);
   Eigen::FullPivLU<Eigen::MatrixXd> lu(Eigen::MatrixXd(g.structure));
   lu.setThreshold(1e-9);
   if (lu.rank() < 3) fail(path, "a start position where W has rank 3 (the cables span every direction)", found);
+  if (f.actuation != Actuation::cables) return;
+  TensionDistribution hover;
+  tension_distribution(g.structure, Vec3(0.0, 0.0, f.mass * f.gravity), f.tension_min, f.tension_max, hover);
+  if (!hover.feasible) {
+    char limits[96];
+    std::snprintf(limits, sizeof limits, "%g, %g", f.tension_min, f.tension_max);
+    fail(path, std::string("a start position where the cables hold the end-effector at rest (W T = m g e_z with T in [") +
+                   limits + "] N; outside the frame, or above a suspended frame's anchors, they cannot)",
+         found);
+  }
 }
 
 

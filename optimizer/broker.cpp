@@ -15,7 +15,17 @@ EvaluationBroker::EvaluationBroker(int threads, std::function<void()> on_thread_
     : threads_(threads > 0 ? threads : omp_get_num_procs()), thread_work_(static_cast<std::size_t>(threads_)),
       on_start_(std::move(on_thread_start)) {
   workers_.reserve(static_cast<std::size_t>(threads_));
-  for (int t = 0; t < threads_; ++t) workers_.emplace_back([this, t] { work(t); });
+  try {
+    for (int t = 0; t < threads_; ++t) workers_.emplace_back([this, t] { work(t); });
+  } catch (...) {  // no thread to be had: stop the ones started, or their destructors terminate
+    {
+      std::lock_guard lock(mutex_);
+      stopping_ = true;
+    }
+    work_.notify_all();
+    for (auto& w : workers_) w.join();
+    throw;
+  }
 }
 
 EvaluationBroker::~EvaluationBroker() {
@@ -46,12 +56,14 @@ EvaluationBroker::Client::Client(EvaluationBroker& broker, const std::atomic<boo
     : broker_(broker), cancel_(cancel), account_(account) {
   std::lock_guard lock(broker_.mutex_);
   ++broker_.live_;
+  broker_.clients_.push_back(this);
 }
 
 EvaluationBroker::Client::~Client() {
   {
     std::lock_guard lock(broker_.mutex_);
     --broker_.live_;
+    std::erase(broker_.clients_, this);
   }
   broker_.work_.notify_all();  // the runs left may all be waiting now: their part-full chunks go
 }
@@ -86,7 +98,6 @@ void EvaluationBroker::Client::submit(const Problem& problem, std::span<const do
   failure_ = nullptr;
   failed_at_ = -1;
   broker_.pending_.push_back(this);
-  ++broker_.waiting_;
   broker_.work_.notify_all();
   ready_.wait(lock, [this] { return done_ == count_; });
   if (failure_) std::rethrow_exception(failure_);
@@ -101,31 +112,32 @@ void EvaluationBroker::answer_cancelled() {
     c->cancelled_ = true;
     c->done_ += c->count_ - c->taken_;
     c->taken_ = c->count_;
-    if (c->done_ == c->count_) {
-      --waiting_;
-      c->ready_.notify_one();
-    }
+    if (c->done_ == c->count_) c->ready_.notify_one();
   }
   std::erase_if(pending_, [](const Client* c) { return c->taken_ == c->count_; });
 }
 
-// The next chunk: the first group (in arrival order) with a full chunk pending; else, when every
-// live run waits, the first group's candidates, part-full.
+bool EvaluationBroker::group_waits(const Client::Group& group) const {
+  for (const Client* c : clients_)
+    if (!c->waiting() && (c->problem_ == nullptr || c->group() == group)) return false;
+  return true;
+}
+
+// The next chunk: oldest request first, the first group that has a full chunk pending or whose
+// part-full chunk nobody could add to.
 bool EvaluationBroker::take(Chunk& chunk) {
   answer_cancelled();
-  if (pending_.empty()) return false;
   const Client* from = nullptr;
   for (std::size_t i = 0; i < pending_.size() && !from; ++i) {
     const Client& c = *pending_[i];
-    bool first = true;  // the first of its group: the group's sum is counted here once
+    bool first = true;  // the first of its group: the group is looked at here once
     for (std::size_t j = 0; j < i && first; ++j) first = pending_[j]->group() != c.group();
     if (!first) continue;
     long long untaken = 0;
     for (std::size_t j = i; j < pending_.size(); ++j)
       if (pending_[j]->group() == c.group()) untaken += pending_[j]->count_ - pending_[j]->taken_;
-    if (untaken >= std::max(1, c.problem_->batch_width())) from = &c;
+    if (untaken >= std::max(1, c.problem_->batch_width()) || group_waits(c.group())) from = &c;
   }
-  if (!from && waiting_ == live_) from = pending_.front();
   if (!from) return false;
 
   chunk.key = from->group();
@@ -154,6 +166,7 @@ bool EvaluationBroker::take(Chunk& chunk) {
   seg.cancel = chunk.key.cancel;
   seg.cancelled = false;
   seg.failures.clear();
+  seg.failed_terms.clear();
   return true;
 }
 
@@ -165,7 +178,9 @@ void EvaluationBroker::work(int thread) {
   while (true) {
     if (!take(chunk)) {
       if (stopping_) return;  // no client is left (the destructor's precondition)
-      work_.wait(lock);
+      // Woken by a request, a client leaving or, within 20 ms, a cancel flag set meanwhile (it
+      // notifies nobody): a cancelled request stuck in a part-full chunk is answered by then.
+      work_.wait_for(lock, std::chrono::milliseconds(20));
       continue;
     }
     lock.unlock();
@@ -193,19 +208,17 @@ void EvaluationBroker::work(int thread) {
       }
       if (failure && !c.failure_) c.failure_ = failure;
       c.done_ += p.count;
-      if (c.done_ == c.count_) {
-        --waiting_;
-        c.ready_.notify_one();
-      }
+      if (c.done_ == c.count_) c.ready_.notify_one();
     }
     const Problem& problem = *seg.problem;
     const long long terms = problem.terms(), width = std::max(1, problem.batch_width());
-    const long long n = static_cast<long long>(chunk.xs.size()) / problem.dimension();
-    totals_.evaluations += n * terms, totals_.chunks += terms, totals_.lanes += terms * width;
+    const long long n = seg.cancelled ? 0 : static_cast<long long>(chunk.xs.size()) / problem.dimension();
+    const long long chunks = n > 0 ? terms : 0;  // a skipped (cancelled) chunk used no lanes
+    totals_.evaluations += n * terms, totals_.chunks += chunks, totals_.lanes += chunks * width;
     if (Account* a = chunk.key.account) {
       a->evaluations_ += n * terms;
-      a->chunks_ += terms;
-      a->lanes_ += terms * width;
+      a->chunks_ += chunks;
+      a->lanes_ += chunks * width;
     }
     thread_work_[static_cast<std::size_t>(thread)].term_evaluations += n * terms;
     thread_work_[static_cast<std::size_t>(thread)].seconds += seconds;

@@ -8,9 +8,12 @@
 // mixing two problems, or two cancel flags, in one chunk) and its threads, one a core, evaluate
 // them, each chunk on a one-thread BatchEvaluator.
 //
-// A thread takes the next full chunk as soon as it is free: no round, no barrier between chunks.
-// A part-full chunk is taken only when every live run is waiting (its request not yet answered),
-// so no run could still add a candidate to it: an idle lane is one that nobody could have filled.
+// A thread takes the next chunk as soon as it is free: no round, no barrier between chunks. It looks
+// at the pending requests oldest first: a group with a full chunk pending gives one; a group with
+// only a part-full one gives it when every live run that could add to it (a run whose last request
+// was of that group, or which has made none yet) is waiting for its answer. So an idle lane is one
+// that nobody could have filled, and a small job beside a large one is served in its turn (its
+// runs cannot share the large job's chunks, and need not wait for them).
 // (A first version ran OpenMP rounds of every pending chunk: the wait for the round's last chunk,
 // and libgomp's spinning between rounds, cost a fifth of the throughput; results/performance.md.)
 //
@@ -86,6 +89,7 @@ class EvaluationBroker {
     };
     Group group() const { return {problem_, cancel_, account_, objectives_}; }
     void submit(const Problem& problem, std::span<const double> xs, std::span<double> out, int M);
+    bool waiting() const { return done_ < count_; }  // a request in flight (under the mutex)
 
     EvaluationBroker& broker_;
     const std::atomic<bool>* cancel_;
@@ -106,7 +110,7 @@ class EvaluationBroker {
   LaneCounts counts() const;
   /// Each evaluation thread's work so far (term evaluations and seconds, as BatchEvaluator's).
   std::vector<BatchEvaluator::ThreadWork> thread_work() const;
-  /// Runs live now and of those waiting on the broker.
+  /// Runs live now.
   int live() const;
 
  private:
@@ -123,12 +127,14 @@ class EvaluationBroker {
   void work(int thread);
   bool take(Chunk& chunk);  // under mutex_: the next chunk to evaluate, if any
   void answer_cancelled();  // under mutex_: cancelled runs' requests answered without evaluation
+  bool group_waits(const Client::Group& group) const;  // under mutex_: no live run could add to it
 
   const int threads_;
   mutable std::mutex mutex_;
   std::condition_variable work_;
   std::deque<Client*> pending_;  // clients with candidates not yet taken, in arrival order
-  int live_ = 0, waiting_ = 0;
+  std::vector<Client*> clients_;  // the live ones
+  int live_ = 0;
   bool stopping_ = false;
   LaneCounts totals_;
   std::vector<BatchEvaluator::ThreadWork> thread_work_;

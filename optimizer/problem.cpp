@@ -30,6 +30,7 @@ void BatchEvaluator::run(const Problem& problem, std::span<const double> xs, std
   s.cancel = nullptr;
   s.cancelled = false;
   s.failures.clear();
+  s.failed_terms.clear();
   evaluate_segments(one_);
   for (const std::exception_ptr& f : s.failures)
     if (f) std::rethrow_exception(f);
@@ -102,7 +103,10 @@ void BatchEvaluator::evaluate_segments(std::span<Segment> segments) {
 #pragma omp critical(cdpr_batch_failure)
             {
               seg.failures.resize(seg.out.size() / static_cast<std::size_t>(M));
-              if (!seg.failures[static_cast<std::size_t>(i)]) seg.failures[static_cast<std::size_t>(i)] = std::current_exception();
+              seg.failed_terms.resize(seg.failures.size());
+              const auto k = static_cast<std::size_t>(i);
+              if (!seg.failures[k] || item.term < seg.failed_terms[k])
+                seg.failures[k] = std::current_exception(), seg.failed_terms[k] = item.term;
             }
           }
       }

@@ -85,8 +85,10 @@ class BatchEvaluator final : public Evaluator {
     const std::atomic<bool>* cancel = nullptr;
     bool cancelled = false;
     /// Empty, or one entry a candidate: the exception its evaluation threw (alone, so that it is
-    /// the candidate's and not a neighbour's in the chunk), null for those that did not throw.
+    /// the candidate's and not a neighbour's in the chunk), null for those that did not throw; of
+    /// several terms that threw, the lowest's (`failed_terms`), whichever thread came first.
     std::vector<std::exception_ptr> failures;
+    std::vector<int> failed_terms;
   };
   /// Evaluates every segment in one parallel region: each segment is cut into its own chunks (so a
   /// chunk holds one problem's candidates), and the threads take the chunks of all segments as they

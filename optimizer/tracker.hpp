@@ -6,8 +6,9 @@
 // Two ways to drive it. A library that calls back point by point or batch by batch uses evaluate(),
 // which throws StopRun the moment a condition holds and records a curve point every `record_every`
 // evaluations. An algorithm with its own iterations (DA) asks should_stop() before each iteration,
-// evaluates with evaluate_batch() (never throws StopRun) and closes each iteration with
-// end_iteration(), one curve point per iteration.
+// evaluates with evaluate_batch() (which throws StopRun only when a broker's client was cancelled
+// while the batch waited: nothing of it is counted) and closes each iteration with end_iteration(),
+// one curve point per iteration.
 #include <chrono>
 #include <limits>
 #include <optional>

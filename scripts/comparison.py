@@ -126,15 +126,16 @@ def paper(args):
               f"8-lane chunks (lane occupancy {lanes['occupancy']:.3f}).\n")
         print(f"Plot: [comparison-paper-scenario/{name}/convergence.svg](comparison-paper-scenario/{name}/convergence.svg); "
               f"table, per-seed curves: `comparison-paper-scenario/{name}/`.\n")
-        print("| algorithm | median cost | IQR | min | max | p vs DA | median evaluations | median wall [s] | failed runs |")
-        print("|---|---|---|---|---|---|---|---|---|")
+        # No per-run wall time: the runs share the lanes (up to `concurrency` at once), so a run's
+        # elapsed time says how long it waited beside the others, not what it cost.
+        print("| algorithm | median cost | IQR | min | max | p vs DA | median evaluations | failed runs |")
+        print("|---|---|---|---|---|---|---|---|")
         fine = lambda v: "—" if v is None else f"{v:.7g}"  # the optima differ in the 5th digit
         for r in sorted(res["algorithms"], key=lambda r: (r["median"] is None, r["median"] or 0)):
-            walls = [w for w in r["wall_s"] if w is not None]
             evals = [e for e in r["evaluations"] if e is not None]
             print(f"| {r['algorithm']} | {fine(r['median'])} | {fmt(r['iqr'])} | {fine(r['min'])} | {fine(r['max'])} | "
                   f"{fmt(r['p_value_vs_da'])} | {statistics.median(evals) if evals else float('nan'):.0f} | "
-                  f"{statistics.median(walls) if walls else float('nan'):.0f} | {len(r['failures'])} |")
+                  f"{len(r['failures'])} |")
         print()
 
 

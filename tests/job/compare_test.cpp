@@ -100,13 +100,17 @@ TEST(Compare, StatisticsOnAKnownProblem) {
   std::filesystem::remove_all(dir);
 }
 
-// The tuning problem on the batched kernel: a compare's runs, gathered into shared 8-lane chunks on
-// 2 threads, compute what each run computes alone on 1 thread, bit for bit.
+// The tuning problem on the batched kernel: a compare of all 16 single-objective algorithms, its runs
+// gathered into shared 8-lane chunks on 2 threads, computes what each run computes alone on 1
+// thread, bit for bit.
 TEST(Compare, TuningRunsUnderTheBrokerEqualEachRunAlone) {
   const JobDocument job = parse_job_text(R"({"simulation": {"duration": 2.0},
       "optimizer": {"population": 10, "iterations": 6, "seed": 3}})");
   CompareOptions o;
-  o.algorithms = {"da", "random", "crs2", "isres", "bobyqa", "cmaes", "pso", "de", "gwo"};
+  o.algorithms.clear();
+  for (const auto& info : opt::algorithm_registry())
+    if (!info.multi_objective) o.algorithms.push_back(info.name);
+  ASSERT_EQ(o.algorithms.size(), 16u);
   o.seeds = 2;
   std::vector<CompareRun> runs;
   opt::EvaluationBroker broker(2);
@@ -114,7 +118,7 @@ TEST(Compare, TuningRunsUnderTheBrokerEqualEachRunAlone) {
   ASSERT_EQ(runs.size(), o.algorithms.size() * 2);
   EXPECT_GT(j["lanes"]["occupancy"].get<double>(), 0.0);  // how full: timing (results/ measure it)
   EXPECT_LE(j["lanes"]["occupancy"].get<double>(), 1.0);
-  EXPECT_EQ(j["concurrency"], 18);  // every run at once: fewer than the default 4 × 8 × 2
+  EXPECT_EQ(j["concurrency"], 32);  // every run at once: fewer than the default 4 × 8 × 2
   const auto problem = make_problem(job);
   for (const CompareRun& r : runs) {
     ASSERT_TRUE(r.ok) << r.algorithm << ": " << r.reason;

@@ -120,6 +120,34 @@ TEST(TuningProblem, SmallDaBudgetBeatsThePapersGainsOnScenarioOne) {
   }
 }
 
+// Issue 14, item 0: a fully constrained frame (an 8-cable cube, four anchors at the top corners and
+// four at the bottom), as a new user types it, is accepted and tunes like a suspended one: DA beats
+// the paper's gains on it, the best gains track without a slack or infeasible step, and every cable
+// stays taut, some of them pulling downward.
+TEST(FullyConstrained, TheEightCableCubeTunesLikeASuspendedFrame) {
+  const std::string cube = R"({"plant": {"anchors": [[0,0,3],[3,0,3],[3,3,3],[0,3,3],[0,0,0],[3,0,0],[3,3,0],[0,3,0]],
+                                          "mass": 2.0, "tension_limits": [1.0, 500.0]},
+                               "trajectory": {"type": "circle", "center": [1.5,1.5,1.5], "radius": 0.5},
+                               "simulation": {"duration": 5.0},
+                               "optimizer": {"population": 10, "iterations": 6, "seed": 2}})";
+  const JobDocument job = parse_job_text(cube);
+  ASSERT_EQ(job.model.frame.cables(), 8);
+  const Metrics paper = rollout(job.model, make_tables(job.model, job.scenarios[0]), job.controller);
+  EXPECT_FALSE(paper.diverged);
+  const auto result = run_optimize(job);
+  EXPECT_LT(result["best_cost"].get<double>(), paper.itae);
+  const auto& m = result["metrics"][0]["metrics"];
+  EXPECT_FALSE(m["diverged"].get<bool>());
+  EXPECT_EQ(m["infeasible_fraction"], 0.0);
+  EXPECT_GE(m["min_tension"].get<double>(), 1.0);
+  // A suspended frame could not start here: the same point below the top anchors only, with a
+  // tension floor the top cables alone cannot balance, is refused at the start pose.
+  EXPECT_THROW(parse_job_text(R"({"plant": {"anchors": [[0,0,3],[3,0,3],[3,3,3],[0,3,3]], "mass": 2.0,
+                                            "tension_limits": [100.0, 500.0]},
+                                  "trajectory": {"type": "circle", "center": [1.5,1.5,1.5], "radius": 0.5}})"),
+               JobError);
+}
+
 // Constraints (issue 12): every satisfying candidate costs less than every violating one, less
 // violation costs less, divergence costs more still; aggregation over scenarios keeps that order.
 TEST(Constraints, RankSatisfyingAboveViolatingAboveDiverged) {

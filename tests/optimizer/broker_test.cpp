@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <latch>
+#include <memory>
 #include <mutex>
 #include <thread>
 
@@ -119,8 +120,7 @@ TEST(EvaluationBroker, EveryAlgorithmComputesTheSameBitsAsAlone) {
     for (const Job& j : jobs) evaluations += j.brokered.evaluations * 2;  // two terms each
     EXPECT_EQ(account.counts().evaluations, evaluations);
     EXPECT_EQ(broker.counts().evaluations, evaluations);
-    EXPECT_EQ(account.counts().lanes, account.counts().chunks * 8);  // occupancy is timing: not checked
-    EXPECT_LE(account.counts().evaluations, account.counts().lanes);
+    EXPECT_LE(account.counts().evaluations, account.counts().lanes);  // how full: timing, not checked
   }
 }
 
@@ -132,7 +132,7 @@ TEST(EvaluationBroker, APartFullChunkOnlyWhenEveryLiveRunWaits) {
   for (int threads : {1, 2}) {
     Lanes8 problem;
     EvaluationBroker broker(threads);
-    constexpr int kRuns = 10, kEvaluations = 60;
+    constexpr int kRuns = 10, kEvaluations = 61;  // 610 candidates: no schedule fills chunks of 8 exactly
     std::atomic<int> evaluating{0}, part_full{0}, violations{0};
     problem.on_chunk = [&](int count) {
       if (count == 8) return;
@@ -162,51 +162,126 @@ TEST(EvaluationBroker, APartFullChunkOnlyWhenEveryLiveRunWaits) {
     // alone, with fewer live runs to share with); the rule above is what holds. At scale the
     // lanes are full: 0.9999 in the paper-budget comparison (results/comparison-paper-scenario.md).
     EXPECT_LE(c.occupancy(), 1.0);
-    EXPECT_GT(part_full.load(), 0) << "10 runs never fill chunks of 8 exactly";
+    EXPECT_GT(part_full.load(), 0) << "610 candidates never fill chunks of 8 exactly";
   }
 }
 
-// A run whose cancel flag is set throws StopRun from the evaluation it waits in and the others go on;
-// a candidate that throws fails only its own run, with its own exception.
-TEST(EvaluationBroker, CancelAndFailuresStayWithTheirRun) {
+// A cancelled request that waits in a part-full chunk (another run of its group is still computing)
+// is answered without being evaluated, within the 20 ms the broker's threads look again; the chunk
+// rule then goes on as before.
+TEST(EvaluationBroker, ACancelledRequestInAPartFullChunkIsAnsweredUnevaluated) {
   Lanes8 problem;
-  EvaluationBroker broker(2);
+  std::atomic<int> chunks{0};
+  problem.on_chunk = [&](int) { ++chunks; };
+  EvaluationBroker broker(1);
   std::atomic<bool> cancel{false};
-  std::atomic<int> stopped{0}, failed{0}, finished{0};
+  auto thinking = std::make_unique<EvaluationBroker::Client>(broker, &cancel);  // live, never submits
+  std::atomic<bool> stopped{false};
+  std::thread run([&] {
+    EvaluationBroker::Client client(broker, &cancel);
+    const double x[3] = {0.1, 0.2, 0.3};
+    double cost = 0;
+    try {
+      client.evaluate(problem, x, std::span(&cost, 1));
+    } catch (const StopRun& s) {
+      stopped = s.reason == Termination::cancelled;
+    }
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  EXPECT_EQ(chunks.load(), 0) << "a part-full chunk went while a run of its group was computing";
+  cancel = true;
+  run.join();
+  EXPECT_TRUE(stopped.load());
+  EXPECT_EQ(chunks.load(), 0) << "the cancelled candidate was evaluated";
+  thinking.reset();
+  EvaluationBroker::Client alone(broker);  // the only live run: its part-full chunk goes at once
+  const double x[3] = {0.4, 0.5, 0.6};
+  double cost = 0;
+  alone.evaluate(problem, x, std::span(&cost, 1));
+  EXPECT_EQ(cost, problem.combine(std::vector<double>{problem.evaluate_term(x, 0), problem.evaluate_term(x, 1)}));
+  EXPECT_EQ(chunks.load(), 2);  // one chunk, two terms
+}
+
+// Eight runs in lockstep share every chunk; one of them evaluates a candidate that throws: that run
+// alone gets the exception (traced to its candidate by evaluating the chunk's candidates alone),
+// the others get their costs, bit-identical to evaluating them directly.
+TEST(EvaluationBroker, AFailureInASharedChunkStaysWithItsRun) {
   class Throwing : public Lanes8 {
    public:
     double evaluate_term(std::span<const double> x, int term) const override {
       if (x[0] > 4) throw std::runtime_error("candidate " + std::to_string(x[0]));
       return Lanes8::evaluate_term(x, term);
     }
-  } throwing;
+  } problem;
+  std::atomic<int> full{0};
+  problem.on_chunk = [&](int count) { full += count == 8; };
+  EvaluationBroker broker(1);
+  std::atomic<int> failed{0}, finished{0}, wrong{0};
+  std::latch all_live(8);
   std::vector<std::thread> runs;
-  for (int r = 0; r < 9; ++r)
+  for (int r = 0; r < 8; ++r)
     runs.emplace_back([&, r] {
-      EvaluationBroker::Client client(broker, r == 0 ? &cancel : nullptr);
+      EvaluationBroker::Client client(broker);
+      all_live.arrive_and_wait();
       try {
-        for (int k = 0; k < 200; ++k) {
-          const double x[3] = {r == 1 && k == 50 ? 4.5 : 0.01 * k, 0, 0};
+        for (int k = 0; k < 20; ++k) {
+          const double x[3] = {r == 3 && k == 10 ? 4.5 : 0.05 * k - 0.1 * r, 0.3, -0.2};
           double cost = 0;
-          client.evaluate(r == 1 ? static_cast<const Problem&>(throwing) : problem, x, std::span(&cost, 1));
-          if (r == 0 && k == 20) cancel = true;
+          client.evaluate(problem, x, std::span(&cost, 1));
+          if (cost != problem.combine(std::vector<double>{problem.evaluate_term(x, 0), problem.evaluate_term(x, 1)})) ++wrong;
         }
         ++finished;
-      } catch (const StopRun& s) {
-        EXPECT_EQ(s.reason, Termination::cancelled);
-        EXPECT_EQ(r, 0);
-        ++stopped;
       } catch (const std::runtime_error& e) {
-        EXPECT_EQ(r, 1);
+        EXPECT_EQ(r, 3);
         EXPECT_STREQ(e.what(), "candidate 4.500000");
         ++failed;
       }
     });
   for (auto& t : runs) t.join();
-  EXPECT_EQ(stopped.load(), 1);
   EXPECT_EQ(failed.load(), 1);
   EXPECT_EQ(finished.load(), 7);
+  EXPECT_EQ(wrong.load(), 0);
+  EXPECT_GT(full.load(), 0) << "the runs shared chunks";
   EXPECT_EQ(broker.live(), 0);
+}
+
+// A one-run job beside a 64-run job on one thread: the large job always has a full chunk pending,
+// but the small one's request is served in its turn (within a few chunks), not when the large job
+// ends: its part-full chunk waits only for runs that could add to it.
+TEST(EvaluationBroker, ASmallJobBesideALargeOneIsServedInItsTurn) {
+  Lanes8 problem;
+  EvaluationBroker broker(1);
+  EvaluationBroker::Account large, small;
+  constexpr int kRuns = 64, kEvaluations = 100;  // always 8 or more of its candidates pending
+  std::atomic<int> done{0};
+  std::latch started(kRuns + 1);
+  std::vector<std::thread> runs;
+  for (int r = 0; r < kRuns; ++r)
+    runs.emplace_back([&, r] {
+      EvaluationBroker::Client client(broker, nullptr, &large);
+      started.arrive_and_wait();
+      for (int k = 0; k < kEvaluations; ++k) {
+        const double x[3] = {0.01 * r, 0.001 * k, 0};
+        double cost = 0;
+        client.evaluate(problem, x, std::span(&cost, 1));
+        ++done;
+      }
+    });
+  Lanes8 other;  // another job: its own problem, never in the large job's chunks
+  int done_when_served = 0;
+  {
+    EvaluationBroker::Client client(broker, nullptr, &small);
+    started.arrive_and_wait();
+    while (done.load() < 200) std::this_thread::yield();  // the large job is under way
+    const double x[3] = {1, 2, 3};
+    double cost = 0;
+    client.evaluate(other, x, std::span(&cost, 1));
+    done_when_served = done.load();
+  }
+  for (auto& t : runs) t.join();
+  EXPECT_LT(done_when_served, kRuns * kEvaluations / 2) << "the small job waited for the large one";
+  EXPECT_EQ(small.counts().evaluations, 2);
+  EXPECT_EQ(large.counts().evaluations, 2LL * kRuns * kEvaluations);
 }
 
 // A batch with one throwing candidate among eight: the run gets that candidate's exception, the
