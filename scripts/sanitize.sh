@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # The test suite under sanitizers, every finding fatal (-fno-sanitize-recover, halt_on_error):
 #   build-asan/: the whole ctest suite under AddressSanitizer + LeakSanitizer + UBSan;
-#   build-tsan/: the service tests (a TSan-built `cdpr-tune serve` and its clients) and the batch
-#                evaluator tests under ThreadSanitizer. Built with clang and LLVM's OpenMP runtime
+#   build-tsan/: the service tests (a TSan-built `cdpr-tune serve` and its clients), the batch
+#                evaluator, evaluation broker and compare tests under ThreadSanitizer. Built with clang and LLVM's OpenMP runtime
 #                with Archer (libarcher, from libomp-14-dev), which tells TSan about OpenMP's
 #                barriers; GCC's libgomp does not, and TSan then reports every parallel region's
 #                join as a race.
@@ -26,6 +26,6 @@ UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1" CDPR_CRASH_ROUNDS=8 \
 
 CC=clang CXX=clang++ cmake -S . -B build-tsan -DCMAKE_BUILD_TYPE=None -DCMAKE_CXX_FLAGS=-O1 -DCDPR_SANITIZE=thread \
   -DCDPR_BUILD_TESTS=ON -DCDPR_BUILD_BENCHMARKS=OFF >/dev/null
-cmake --build build-tsan -j "$jobs" --target cdpr-tune server_tests optimizer_tests >/dev/null
+cmake --build build-tsan -j "$jobs" --target cdpr-tune server_tests optimizer_tests tuning_tests >/dev/null
 OMP_TOOL_LIBRARIES=/usr/lib/llvm-14/lib/libarcher.so TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:ignore_noninstrumented_modules=1" CDPR_CRASH_ROUNDS=8 \
-  ctest --test-dir build-tsan --output-on-failure -j "$jobs" -R '^(Service|Hardening|Crash|BatchEvaluator)\.'
+  ctest --test-dir build-tsan --output-on-failure -j "$jobs" -R '^(Service|Hardening|Crash|BatchEvaluator|EvaluationBroker|Compare)\.'
