@@ -114,7 +114,7 @@ json compare_on(const opt::Problem& problem, const opt::AlgorithmOptions& base_o
       o.dragonfly.seed = run.seed;
       bool cancelled = false;
       try {
-        opt::EvaluationBroker::Client client(broker, &stop, &lanes);
+        opt::EvaluationBroker::Client client(broker, &stop, &lanes, &problem);
         opt::RunControl control;
         control.cancel = &stop;
         run.summary = opt::run_algorithm(problem, client, o, control);

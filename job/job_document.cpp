@@ -225,7 +225,7 @@ void check_start_pose(const JobDocument& job, const std::string& path) {
     char limits[96];
     std::snprintf(limits, sizeof limits, "%g, %g", f.tension_min, f.tension_max);
     fail(path, std::string("a start position where the cables hold the end-effector at rest (W T = m g e_z with T in [") +
-                   limits + "] N; outside the frame, or above a suspended frame's anchors, they cannot)",
+                   limits + "] N; outside the frame, above a suspended frame's anchors, or with a floor T_min too high for the frame, they cannot)",
          found);
   }
 }

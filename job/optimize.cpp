@@ -138,7 +138,7 @@ json run_optimize(const JobDocument& job, const OptimizeHooks& hooks, opt::Summa
     opt::EvaluationBroker::Account lanes;
     const auto before = hooks.broker->thread_work();
     {
-      opt::EvaluationBroker::Client client(*hooks.broker, control.cancel, &lanes);
+      opt::EvaluationBroker::Client client(*hooks.broker, control.cancel, &lanes, problem.get());
       summary = algorithm->run(client, control);
     }
     execution.threads = hooks.broker->threads();

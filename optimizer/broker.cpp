@@ -52,8 +52,9 @@ int EvaluationBroker::live() const {
   return live_;
 }
 
-EvaluationBroker::Client::Client(EvaluationBroker& broker, const std::atomic<bool>* cancel, Account* account)
-    : broker_(broker), cancel_(cancel), account_(account) {
+EvaluationBroker::Client::Client(EvaluationBroker& broker, const std::atomic<bool>* cancel, Account* account,
+                                 const Problem* problem)
+    : broker_(broker), cancel_(cancel), account_(account), problem_(problem) {
   std::lock_guard lock(broker_.mutex_);
   ++broker_.live_;
   broker_.clients_.push_back(this);
@@ -180,7 +181,8 @@ void EvaluationBroker::work(int thread) {
       if (stopping_) return;  // no client is left (the destructor's precondition)
       // Woken by a request, a client leaving or, within 20 ms, a cancel flag set meanwhile (it
       // notifies nobody): a cancelled request stuck in a part-full chunk is answered by then.
-      work_.wait_for(lock, std::chrono::milliseconds(20));
+      if (clients_.empty()) work_.wait(lock);  // nothing to cancel: sleep until a request or the end
+      else work_.wait_for(lock, std::chrono::milliseconds(20));
       continue;
     }
     lock.unlock();

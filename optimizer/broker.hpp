@@ -54,7 +54,7 @@ class EvaluationBroker {
 
   int threads() const { return threads_; }
 
-  /// A group's lane counts, for clients that name it; updated by the dispatcher after each round.
+  /// A group's lane counts, for clients that name it; updated after each chunk.
   class Account {
    public:
     LaneCounts counts() const;
@@ -67,10 +67,13 @@ class EvaluationBroker {
   /// One run's evaluator. The run is live, counted by the flush rule, from construction to
   /// destruction: create it in the run's thread just before the run, destroy it right after.
   /// `cancel`: once set, the run's pending candidates are skipped and its evaluate throws
-  /// StopRun{cancelled} (within the chunk being computed).
+  /// StopRun{cancelled} (within the chunk being computed). `problem`: the problem the run will
+  /// evaluate, if known; until its first request a client without one holds back every group's
+  /// part-full chunks (it could join any), a client with one only its own group's.
   class Client final : public Evaluator {
    public:
-    explicit Client(EvaluationBroker& broker, const std::atomic<bool>* cancel = nullptr, Account* account = nullptr);
+    explicit Client(EvaluationBroker& broker, const std::atomic<bool>* cancel = nullptr, Account* account = nullptr,
+                    const Problem* problem = nullptr);
     ~Client() override;
     Client(const Client&) = delete;
     Client& operator=(const Client&) = delete;

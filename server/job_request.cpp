@@ -44,8 +44,8 @@ Request read_request(const json& body) {
     }
     if (body.contains("concurrency")) {
       const json& c = body["concurrency"];
-      if (!c.is_number_integer() || c.get<long long>() < 0 || c.get<long long>() > 1024)
-        fail("concurrency", "an integer from 0 (fill the lanes) to 1024", c);
+      if (!c.is_number_integer() || c.get<long long>() < 0 || c.get<long long>() > 256)
+        fail("concurrency", "an integer from 0 (fill the lanes) to 256 (threads a job may start)", c);
       r.compare.concurrency = c.get<int>();
     }
   }
