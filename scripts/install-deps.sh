@@ -13,6 +13,7 @@ packages=(
   curl                   # the README's example requests
   nlohmann-json3-dev     # the job document and every JSON output
   libgtest-dev           # unit tests
+  libglpk-dev            # tests: the linear program the workspace margin is checked against
   libbenchmark-dev       # benchmarks/
   clang libclang-rt-14-dev  # libFuzzer and its sanitizer runtimes (scripts/fuzz.sh)
 )

@@ -12,7 +12,13 @@ function(cdpr_test name)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
 endfunction()
 
-cdpr_test(plant_tests plant/frame_test.cpp plant/tension_distribution_test.cpp plant/dynamics_test.cpp plant/sensing_test.cpp)
+cdpr_test(plant_tests plant/frame_test.cpp plant/tension_distribution_test.cpp plant/dynamics_test.cpp plant/sensing_test.cpp
+  plant/workspace_test.cpp)
+# GLPK: the linear program the capacity margin is tested against (tests only).
+find_library(GLPK_LIBRARY glpk REQUIRED)
+find_path(GLPK_INCLUDE_DIR glpk.h REQUIRED)
+target_include_directories(plant_tests PRIVATE ${GLPK_INCLUDE_DIR})
+target_link_libraries(plant_tests PRIVATE ${GLPK_LIBRARY})
 cdpr_test(controller_tests controller/fuzzy_compensator_test.cpp controller/controller_test.cpp controller/exp_series_test.cpp)
 cdpr_test(rollout_tests rollout/trajectory_test.cpp rollout/rollout_test.cpp rollout/closed_loop_test.cpp rollout/validation_test.cpp)
 cdpr_test(job_tests job/job_document_test.cpp job/json_reader_test.cpp)
