@@ -15,6 +15,7 @@
 
 #include "job/svg_plot.hpp"
 #include "job/tuning_problem.hpp"
+#include "job/workspace_check.hpp"
 #include "optimizer/algorithms.hpp"
 #include "optimizer/statistics.hpp"
 #include "optimizer/tracker.hpp"
@@ -60,11 +61,14 @@ long long evaluations_to(const opt::Summary& s, double target) {
 
 json run_compare(const JobDocument& job, const CompareOptions& options, std::vector<CompareRun>* runs_out,
                  const std::function<void(const CompareRun&)>& progress, opt::EvaluationBroker* broker) {
+  const json checks = run_checks(job);  // before the budget is spent: under "error" this throws
   const auto problem = make_problem(job);
   std::optional<opt::EvaluationBroker> own;
   if (!broker) broker = &own.emplace(job.optimizer.threads);
-  return compare_on(*problem, opt::AlgorithmOptions{"da", job.optimizer.dragonfly}, *broker, describe_problem(job),
-                    options, runs_out, progress);
+  json out = compare_on(*problem, opt::AlgorithmOptions{"da", job.optimizer.dragonfly}, *broker, describe_problem(job),
+                        options, runs_out, progress);
+  out["checks"] = checks;
+  return out;
 }
 
 json compare_on(const opt::Problem& problem, const opt::AlgorithmOptions& base_options, opt::EvaluationBroker& broker,

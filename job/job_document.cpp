@@ -436,6 +436,17 @@ JobDocument parse_job_document(const json& document) {
     cr.finish();
   }
   if (const json* p = root.get("problem")) parse_problem(ObjectReader(*p, "problem"), job.problem);
+  if (const json* c = root.get("checks")) {
+    ObjectReader cr(*c, "checks");
+    job.checks.workspace = cr.choice("workspace", job.checks.workspace,
+                                     {{"error", WorkspaceCheck::error}, {"warn", WorkspaceCheck::warn}, {"off", WorkspaceCheck::off}});
+    if (const json* b = cr.get_nullable("force_box")) {
+      const Vec3 box = read_vec3(*b, cr.path("force_box"));
+      if (!(box.array() >= 0).all()) fail(cr.path("force_box"), "half-widths [bx, by, bz] >= 0 (newtons)", *b);
+      job.checks.force_box = box;
+    }
+    cr.finish();
+  }
   if (const json* o = root.get("optimizer")) parse_optimizer(ObjectReader(*o, "optimizer"), job);
   else parse_optimizer(ObjectReader(json::object(), "optimizer"), job);
   root.finish();

@@ -44,6 +44,16 @@ struct ProblemSpec {
   double lower = -100, upper = 100;
 };
 
+/// checks.workspace: what a trajectory that leaves the wrench-feasible workspace does (issue 14,
+/// job/workspace_check.hpp): "error" (default) refuses the job, "warn" runs it and says so in the
+/// result, "off" skips the check.
+enum class WorkspaceCheck { error, warn, off };
+
+struct ChecksSpec {
+  WorkspaceCheck workspace = WorkspaceCheck::error;
+  std::optional<Vec3> force_box;  // checks.force_box: the required forces' half-widths [N]; none: derived
+};
+
 struct JobDocument {
   RolloutModel model;             // plant, trajectory, initial state, simulation
   ControllerModel controller;     // bound to the model (nominal mass, gravity, Ts)
@@ -51,6 +61,7 @@ struct JobDocument {
   CostOptions cost;
   OptimizerSpec optimizer;
   ProblemSpec problem;
+  ChecksSpec checks;
   nlohmann::json source;          // the document as submitted
 };
 

@@ -5,6 +5,7 @@
 
 #include "job/report.hpp"
 #include "job/tuning_problem.hpp"
+#include "job/workspace_check.hpp"
 #include "optimizer/algorithms.hpp"
 
 namespace cdpr {
@@ -120,6 +121,7 @@ json optimize_json(const JobDocument& job, const opt::Summary& s, const Executio
 }
 
 json run_optimize(const JobDocument& job, const OptimizeHooks& hooks, opt::Summary* summary_out) {
+  const json checks = run_checks(job);  // before the budget is spent: under "error" this throws
   const auto problem = make_problem(job);
   const auto algorithm = opt::make_algorithm(*problem, {job.optimizer.algorithm, job.optimizer.dragonfly});
   if (hooks.resume) algorithm->restore(*hooks.resume);
@@ -155,7 +157,9 @@ json run_optimize(const JobDocument& job, const OptimizeHooks& hooks, opt::Summa
     execution.per_thread = evaluator.thread_work();
   }
   if (summary_out) *summary_out = summary;
-  return optimize_json(job, summary, execution);
+  json out = optimize_json(job, summary, execution);
+  out["checks"] = checks;
+  return out;
 }
 
 }  // namespace cdpr

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <iomanip>
 
+#include "job/workspace_check.hpp"
 #include "rollout/rollout.hpp"
 
 namespace cdpr {
@@ -25,6 +26,7 @@ json metrics_json(const Metrics& m) {
 }
 
 json simulate_json(const JobDocument& job, std::vector<Sample>* first_series) {
+  const json checks = run_checks(job);  // under "error" a trajectory out of the workspace throws here
   json scenarios = json::array();
   for (std::size_t i = 0; i < job.scenarios.size(); ++i) {
     // The closed loop optimize scores with; recording the series does not change a bit
@@ -33,7 +35,7 @@ json simulate_json(const JobDocument& job, std::vector<Sample>* first_series) {
         rollout(job.model, make_tables(job.model, job.scenarios[i]), job.controller, i == 0 ? first_series : nullptr);
     scenarios.push_back({{"name", job.scenarios[i].name}, {"metrics", metrics_json(m)}});
   }
-  return {{"scenarios", scenarios}};
+  return {{"checks", checks}, {"scenarios", scenarios}};
 }
 
 std::string simulate_text(const JobDocument& job, bool series) {
@@ -43,7 +45,7 @@ std::string simulate_text(const JobDocument& job, bool series) {
   // The series is written straight into the answer's text, not built as a JSON tree (≈ 10× its
   // size in nodes). Same bytes as the tree's dump: keys in order, numbers as nlohmann writes them.
   std::string answer = out.dump(-1, ' ', false, json::error_handler_t::replace);
-  answer.pop_back();  // the closing brace; "series" sorts after "scenarios", the one other key
+  answer.pop_back();  // the closing brace; "series" sorts after "checks" and "scenarios", the other keys
   const auto number = [&answer](double x) { answer += std::isfinite(x) ? json(x).dump() : "null"; };
   const auto column = [&](const char* key, auto&& write) {
     answer += std::string(answer.back() == '{' ? "\"" : ",\"") + key + "\":[";

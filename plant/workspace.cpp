@@ -2,61 +2,59 @@
 
 #include <Eigen/Geometry>  // cross products
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
 
 namespace cdpr {
-namespace {
-
-// h(n) = max over T ∈ [lo, hi]^N of n·(W T) = Σ_k max(lo a_k, hi a_k), a_k = n·w_k: the support
-// function of Z. Also the facet's cables at a limit: a_k > 0 at T_max, a_k < 0 at T_min.
-double support(const StructureMatrix& W, const Vec3& n, double lo, double hi) {
-  double h = 0;
-  for (int k = 0; k < W.cols(); ++k) {
-    const double a = n.dot(W.col(k));
-    h += a > 0 ? hi * a : lo * a;
-  }
-  return h;
-}
-
-}  // namespace
-
 CapacityMargin capacity_margin(const StructureMatrix& W, double lo, double hi, const ForceBox& box) {
   const int n = static_cast<int>(W.cols());
+  // W's rows as plain arrays: the inner loop over cables below is the whole cost (N² / 2 facet pairs
+  // × N cables), and on fixed arrays the compiler vectorises it.
+  // Padded with zero columns to a multiple of 4 (a zero column adds max(0, 0) = 0), so the sum runs
+  // in four independent accumulators instead of one chain of dependent additions.
+  static_assert(kMaxCables % 4 == 0);
+  const int padded = (n + 3) / 4 * 4;
+  double wx[kMaxCables] = {}, wy[kMaxCables] = {}, wz[kMaxCables] = {};
+  for (int k = 0; k < n; ++k) wx[k] = W(0, k), wy[k] = W(1, k), wz[k] = W(2, k);
   CapacityMargin best;
   best.margin = std::numeric_limits<double>::infinity();
-  // One facet direction: the box's furthest vertex along it, c + Σ_a sign(n_a) b_a e_a, against h(n).
-  // Cables skip_i, skip_j span the facet; every other cable is at a limit on it.
-  auto consider = [&](const Vec3& normal, int skip_i, int skip_j) {
-    Vec3 vertex = box.center;
-    for (int a = 0; a < 3; ++a) vertex(a) += normal(a) >= 0 ? box.half_widths(a) : -box.half_widths(a);
-    const double m = support(W, normal, lo, hi) - normal.dot(vertex);
-    if (!(m < best.margin)) return;
-    best.margin = m;
-    best.force = vertex;
-    best.normal = normal;
-    best.at_max = best.at_min = 0;
-    for (int k = 0; k < n; ++k) {
-      if (k == skip_i || k == skip_j) continue;
-      const double a = normal.dot(W.col(k));
-      if (a > 1e-12) best.at_max |= 1u << k;
-      else if (a < -1e-12) best.at_min |= 1u << k;
-    }
+  int best_i = -1, best_j = -1;
+  // The facet pair (i, j) with unit normal `normal`, both orientations at once: with a_k = n·w_k,
+  // h(n) = Σ max(lo a_k, hi a_k) = lo n·s + (hi − lo) Σ max(a_k, 0) and
+  // h(−n) = −Σ min(lo a_k, hi a_k) = −lo n·s − (hi − lo) (n·s − Σ max(a_k, 0)), s = Σ_k w_k
+  // (the support function of Z). The box's furthest vertex along ±n lies Σ_a |n_a| b_a beyond ±n·c,
+  // so the margins are h(±n) ∓ n·c − Σ_a |n_a| b_a.
+  Vec3 sum = Vec3::Zero();
+  for (int k = 0; k < n; ++k) sum += Vec3(wx[k], wy[k], wz[k]);
+  auto consider = [&](const Vec3& normal, int i, int j) {
+    double part[4] = {0, 0, 0, 0};
+    for (int k = 0; k < padded; k += 4)
+      for (int l = 0; l < 4; ++l)
+        part[l] += std::max(normal.x() * wx[k + l] + normal.y() * wy[k + l] + normal.z() * wz[k + l], 0.0);
+    const double positive = (part[0] + part[1]) + (part[2] + part[3]);
+    const double ns = normal.dot(sum);
+    const double up = lo * ns + (hi - lo) * positive, down = lo * ns + (hi - lo) * (ns - positive);
+    const double spread = std::abs(normal.x()) * box.half_widths.x() + std::abs(normal.y()) * box.half_widths.y() +
+                          std::abs(normal.z()) * box.half_widths.z();
+    const double nc = normal.dot(box.center);
+    const double m_up = up - nc - spread, m_down = -down + nc - spread;
+    if (m_up < best.margin) best.margin = m_up, best.normal = normal, best_i = i, best_j = j;
+    if (m_down < best.margin) best.margin = m_down, best.normal = -normal, best_i = i, best_j = j;
   };
   Vec3 first = Vec3::Zero();  // the first facet normal; all others parallel to it: W has rank 2
   bool flat = true;
   for (int i = 0; i < n; ++i)
     for (int j = i + 1; j < n; ++j) {
-      const Vec3 cross = W.col(i).cross(W.col(j));
+      const Vec3 cross(wy[i] * wz[j] - wz[i] * wy[j], wz[i] * wx[j] - wx[i] * wz[j], wx[i] * wy[j] - wy[i] * wx[j]);
       const double norm = cross.norm();
       // Parallel generators span no facet. (Columns of W are unit vectors: the threshold is absolute.)
       if (!(norm > 1e-12)) continue;
       const Vec3 normal = cross / norm;
       if (first.isZero()) first = normal;
-      else if (first.cross(normal).norm() > 1e-9) flat = false;
+      else if (flat && first.cross(normal).norm() > 1e-9) flat = false;
       consider(normal, i, j);
-      consider(-normal, i, j);
     }
   if (first.isZero() || !std::isfinite(best.margin)) {  // every generator parallel, or NaN (the EE at an anchor)
     best = CapacityMargin{};
@@ -71,10 +69,17 @@ CapacityMargin capacity_margin(const StructureMatrix& W, double lo, double hi, c
   if (flat)
     for (int k = 0; k < n; ++k) {
       const Vec3 edge = first.cross(W.col(k));
-      if (!(edge.norm() > 1e-12)) continue;
-      consider(edge.normalized(), k, k);
-      consider(-edge.normalized(), k, k);
+      if (edge.norm() > 1e-12) consider(edge.normalized(), k, k);
     }
+  // The binding facet: its vertex of the box and which cables are at which limit on it.
+  best.force = box.center;
+  for (int a = 0; a < 3; ++a) best.force(a) += best.normal(a) >= 0 ? box.half_widths(a) : -box.half_widths(a);
+  for (int k = 0; k < n; ++k) {
+    if (k == best_i || k == best_j) continue;
+    const double a = best.normal.x() * wx[k] + best.normal.y() * wy[k] + best.normal.z() * wz[k];
+    if (a > 1e-12) best.at_max |= 1u << k;
+    else if (a < -1e-12) best.at_min |= 1u << k;
+  }
   return best;
 }
 

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "job/workspace_check.hpp"
 #include "optimizer/algorithms.hpp"
 
 namespace cdpr::server {
@@ -61,6 +62,7 @@ JobDocument parse_checked(const Request& request, const WorkCaps& caps) {
     da_runs = saturating_mul(std::count(a.begin(), a.end(), "da"), request.compare.seeds);
   }
   check_work(estimate_work(job, runs, da_runs), caps);
+  run_checks(job);  // a trajectory out of the workspace is a 400 now, not a failed job later
   return job;
 }
 

@@ -353,8 +353,14 @@ void Service::routes() {
       return send_error(res, 400, "series", "expected at most " + std::to_string(options_.max_series_samples) +
                                                 " samples in a time series (--max-series-samples), found " +
                                                 std::to_string(K + 1) + " (shorten simulation.duration or simulate from the CLI)");
+    std::string answer;
+    try {
+      answer = simulate_text(job, series);  // the workspace check first (job/workspace_check.hpp)
+    } catch (const JobError& e) {
+      return send_error(res, 400, e.path(), e.what());
+    }
     res.status = 200;
-    res.set_content(simulate_text(job, series), "application/json");
+    res.set_content(answer, "application/json");
     malloc_trim(0);  // give the series' pages back to the system: repeated calls must not ratchet RSS up
   });
 

@@ -93,6 +93,9 @@ INSTANTIATE_TEST_SUITE_P(
                       std::pair{R"({"controler": {}})", "controler"},
                       std::pair{R"({"controller": {"w": [1, 2, 3, 4]}})", "controller.w"},
                       std::pair{R"({"plant": {"mass": 1e400}})", "plant.mass"},
+                      std::pair{R"({"trajectory": {"type": "line", "start": [2, 2, 1.5], "end": [4.6, 2, 1.5], "duration": 4}})",
+                                "trajectory: expected a reference inside the wrench-feasible workspace"},
+                      std::pair{R"({"checks": {"workspace": "warm"}})", "checks.workspace"},
                       std::pair{R"({"plant": )", "malformed JSON"}),
     [](const auto& info) {
       std::string name = "case" + std::to_string(info.index) + "_";

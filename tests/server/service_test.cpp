@@ -224,6 +224,10 @@ TEST(Service, EveryClassOfBadDocumentIsA400WithItsPath) {
       {R"({"sensing": {"position_noise": -1}})", "sensing.position_noise"},
       {R"({"plant": {"motor": {"time_constant": -1}}})", "plant.motor.time_constant"},
       {R"({"cost": {"constraints": {"min_tension": 9, "max_tension": 3}}})", "cost.constraints.min_tension"},
+      {R"({"trajectory": {"type": "line", "start": [2, 2, 1.5], "end": [4.6, 2, 1.5], "duration": 4}})", "trajectory"},
+      {R"({"kind": "compare", "trajectory": {"type": "line", "start": [2, 2, 1.5], "end": [2, 2, 3.2], "duration": 4}})",
+       "trajectory"},
+      {R"({"checks": {"force_box": [1, -1, 0]}})", "checks.force_box"},
       {R"({"plant": )", ""},
       {R"([1, 2])", ""}};
   for (const auto& [body, field] : cases) {
@@ -278,6 +282,11 @@ TEST(Service, LimitsAnswerWithTheirCodes) {
   EXPECT_EQ(sim["series"]["t"].size(), 501u);
   EXPECT_EQ(sim["scenarios"].size(), 1u);
   EXPECT_EQ(post(c, "/v1/simulate", json{{"simulation", {{"duration", 2000.0}}}}, 400)["error"]["field"], "simulation");
+  const json outside = {{"trajectory", {{"type", "line"}, {"start", {2, 2, 1.5}}, {"end", {4.6, 2, 1.5}}, {"duration", 1}}}};
+  EXPECT_EQ(post(c, "/v1/simulate", outside, 400)["error"]["field"], "trajectory");
+  json warned = outside;
+  warned["checks"] = {{"workspace", "warn"}};
+  EXPECT_EQ(post(c, "/v1/simulate", warned, 200)["checks"]["workspace"]["status"], "failed");
 }
 
 // kill -9 in the middle of a DA job; a new process on the same store resumes it from its last

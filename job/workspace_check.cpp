@@ -1,0 +1,138 @@
+#include "job/workspace_check.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <bit>
+#include <cstdio>
+
+namespace cdpr {
+
+using nlohmann::json;
+
+namespace {
+
+json vec_json(const Vec3& v) { return json::array({v.x(), v.y(), v.z()}); }
+
+// Cables (numbered from 1, as the series' T1…TN) set in `mask`, as "3", "1, 2 and 4".
+std::string cable_list(unsigned mask, int n) {
+  std::vector<int> cables;
+  for (int k = 0; k < n; ++k)
+    if (mask >> k & 1u) cables.push_back(k + 1);
+  std::string s;
+  for (std::size_t i = 0; i < cables.size(); ++i)
+    s += (i == 0 ? "" : i + 1 == cables.size() ? " and " : ", ") + std::to_string(cables[i]);
+  return s;
+}
+
+json cable_array(unsigned mask, int n) {
+  json a = json::array();
+  for (int k = 0; k < n; ++k)
+    if (mask >> k & 1u) a.push_back(k + 1);
+  return a;
+}
+
+}  // namespace
+
+ForceBox required_forces(const JobDocument& job) {
+  const Frame& f = job.model.frame;
+  ForceBox box;
+  box.center = Vec3(0, 0, f.mass * f.gravity);
+  if (job.checks.force_box) {
+    box.half_widths = *job.checks.force_box;
+    return box;
+  }
+  const SimulationOptions& sim = job.model.simulation;
+  Vec3 accel = Vec3::Zero();  // max_k |P̈_d,a(t_k)|
+  for (long long k = 0, K = sim.steps(); k <= K; ++k)
+    accel = accel.cwiseMax(job.model.trajectory.at(static_cast<double>(k) * sim.control_period).acceleration.cwiseAbs());
+  for (const Scenario& s : job.scenarios) {
+    Vec3 b = s.mass_scale * f.mass * accel;
+    if (s.disturbed) b += s.disturbance.amplitude.cwiseAbs();
+    b.z() += std::abs(s.mass_scale - 1.0) * f.mass * f.gravity;
+    box.half_widths = box.half_widths.cwiseMax(b);
+  }
+  return box;
+}
+
+WorkspaceReport check_trajectory(const JobDocument& job) {
+  WorkspaceReport r;
+  r.box = required_forces(job);
+  r.min_margin = INFINITY;
+  const Frame& f = job.model.frame;
+  const SimulationOptions& sim = job.model.simulation;
+  CableGeometry g;
+  for (long long k = 0, K = sim.steps(); k <= K; ++k) {
+    const double t = static_cast<double>(k) * sim.control_period;  // t_k as the rollout's tables take it
+    const Vec3 p = job.model.trajectory.at(t).position;
+    cable_geometry(f, p, g);
+    const CapacityMargin m = capacity_margin(g.structure, f.tension_min, f.tension_max, r.box);
+    if (m.margin < r.min_margin) r.min_margin = m.margin, r.min_margin_t = t, r.min_margin_position = p;
+    if (!m.feasible() && !r.first_violation) r.first_violation = WorkspaceReport::Violation{t, p, m};
+  }
+  return r;
+}
+
+std::string describe_violation(const JobDocument& job, const WorkspaceReport& report) {
+  const auto& v = *report.first_violation;
+  const Frame& f = job.model.frame;
+  const int n = f.cables();
+  char head[400];
+  std::snprintf(head, sizeof head,
+                "expected a reference inside the wrench-feasible workspace (every force of the box [%g, %g, %g] ± [%g, %g, %g] N "
+                "feasible with T in [%g, %g] N), found it leaves at t = %.4g s, P_d = [%.4g, %.4g, %.4g] m",
+                report.box.center.x(), report.box.center.y(), report.box.center.z(), report.box.half_widths.x(), report.box.half_widths.y(), report.box.half_widths.z(),
+                f.tension_min, f.tension_max, v.t, v.position.x(), v.position.y(), v.position.z());
+  std::string s = head;
+  if (!std::isfinite(v.margin.margin)) {
+    s += ": the cables there do not span every direction (a flat or degenerate pose)";
+  } else {
+    char force[160];
+    std::snprintf(force, sizeof force, ": the force [%.4g, %.4g, %.4g] N lies %.4g N outside the facet where ",
+                  v.margin.force.x(), v.margin.force.y(), v.margin.force.z(), -v.margin.margin);
+    s += force;
+    char limit[64];
+    std::string parts;
+    if (v.margin.at_min) {
+      std::snprintf(limit, sizeof limit, " at T_min = %g N", f.tension_min);
+      parts += (std::popcount(v.margin.at_min) > 1 ? "cables " : "cable ") + cable_list(v.margin.at_min, n) +
+               (std::popcount(v.margin.at_min) > 1 ? " are" : " is") + limit;
+    }
+    if (v.margin.at_max) {
+      std::snprintf(limit, sizeof limit, " at T_max = %g N", f.tension_max);
+      parts += (parts.empty() ? "" : " and ") + std::string(std::popcount(v.margin.at_max) > 1 ? "cables " : "cable ") +
+               cable_list(v.margin.at_max, n) + (std::popcount(v.margin.at_max) > 1 ? " are" : " is") + limit;
+    }
+    s += parts.empty() ? "no cable is at a limit" : parts;
+  }
+  return s;
+}
+
+json run_checks(const JobDocument& job) {
+  json w;
+  if (job.problem.function || job.model.frame.actuation != Actuation::cables) {
+    w = {{"status", "not_applicable"}};
+  } else if (job.checks.workspace == WorkspaceCheck::off) {
+    w = {{"status", "off"}};
+  } else {
+    const WorkspaceReport r = check_trajectory(job);
+    if (r.first_violation && job.checks.workspace == WorkspaceCheck::error)
+      throw JobError("trajectory", describe_violation(job, r) + " (checks.workspace \"warn\" runs it anyway)");
+    w = {{"status", r.first_violation ? "failed" : "passed"},
+         {"force_box", {{"center", vec_json(r.box.center)}, {"half_widths", vec_json(r.box.half_widths)}}},
+         {"min_margin", std::isfinite(r.min_margin) ? json(r.min_margin) : json(nullptr)},
+         {"min_margin_at", {{"t", r.min_margin_t}, {"position", vec_json(r.min_margin_position)}}}};
+    if (r.first_violation) {
+      const auto& v = *r.first_violation;
+      const int n = job.model.frame.cables();
+      w["message"] = "trajectory: " + describe_violation(job, r);
+      w["violation"] = {{"t", v.t},
+                        {"position", vec_json(v.position)},
+                        {"force", vec_json(v.margin.force)},
+                        {"cables_at_min", cable_array(v.margin.at_min, n)},
+                        {"cables_at_max", cable_array(v.margin.at_max, n)}};
+    }
+  }
+  return {{"workspace", w}};
+}
+
+}  // namespace cdpr
