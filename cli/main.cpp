@@ -22,6 +22,7 @@
 #include "job/compare.hpp"
 #include "server/service.hpp"
 #include "job/optimize.hpp"
+#include "job/presets.hpp"
 #include "job/report.hpp"
 
 namespace {
@@ -33,6 +34,7 @@ constexpr const char* kUsage =
     "  compare FILE --algorithms a,b,... --seeds K [--concurrency C] [--out DIR]\n"
     "                                         every algorithm x seed on one budget, with statistics\n"
     "  algorithms [--details]                 the optimizers compare and optimizer.algorithm accept\n"
+    "  presets                                the frames plant.preset accepts, with their default trajectories\n"
     "  serve [--listen HOST:PORT] [--data-dir DIR] [--workers N] [--threads N] [--token-file F]\n"
     "        [--max-body BYTES] [--max-queue N] [--max-evaluations N] [--max-steps N]\n"
     "        [--max-rollout-steps N] [--max-neighbour-pairs N] [--max-state-values N] [--max-table-bytes N]\n"
@@ -268,6 +270,13 @@ int main(int argc, char** argv) {
                     << (a.multi_objective ? "multi-objective" : "single-objective") << '\t' << a.description;
         std::cout << '\n';
       }
+      return 0;
+    }
+    if (command == "presets") {  // the frame presets plant.preset accepts, as JSON (GET /v1/presets gives the same)
+      if (!args.empty()) throw UsageError("presets takes no arguments");
+      nlohmann::json list = nlohmann::json::array();
+      for (const auto& p : cdpr::frame_presets()) list.push_back(cdpr::preset_json(p));
+      std::cout << nlohmann::json{{"presets", list}}.dump(2) << '\n';
       return 0;
     }
     throw UsageError("unknown command " + command);

@@ -1,5 +1,6 @@
 #include "job/job_document.hpp"
 
+#include "job/presets.hpp"
 #include "optimizer/algorithms.hpp"
 #include "plant/tension_distribution.hpp"
 
@@ -35,7 +36,14 @@ void parse_sensing(ObjectReader r, SensingOptions& s) {
   r.finish();
 }
 
-void parse_plant(ObjectReader r, Frame& f) {
+// plant.preset first (job/presets.hpp), then every other plant field over it. Returns the preset.
+const FramePreset* parse_plant(ObjectReader r, Frame& f) {
+  const FramePreset* preset = nullptr;
+  if (const json* p = r.get("preset")) {
+    if (p->is_string()) preset = find_preset(p->get<std::string>());
+    if (!preset) fail(r.path("preset"), preset_names() + " (cdpr-tune presets lists them)", *p);
+    f = preset->frame;
+  }
   if (const json* a = r.get("anchors")) {
     const std::string path = r.path("anchors");
     if (!a->is_array()) fail(path, "an array of 3 to " + std::to_string(kMaxCables) + " anchor positions [x, y, z]", *a);
@@ -57,6 +65,7 @@ void parse_plant(ObjectReader r, Frame& f) {
   }
   r.finish();
   check(f.validate(), r.path());
+  return preset;
 }
 
 void parse_trajectory(ObjectReader r, Trajectory& traj) {
@@ -64,7 +73,8 @@ void parse_trajectory(ObjectReader r, Trajectory& traj) {
   const Kind kind = r.choice("type", Kind::circle,
                              {{"circle", Kind::circle}, {"line", Kind::line}, {"waypoints", Kind::waypoints}});
   if (kind == Kind::circle) {
-    CircleTrajectory c;
+    // Fields not given keep the circle in place: the paper's, or the plant preset's.
+    CircleTrajectory c = std::get<CircleTrajectory>(traj.shape);
     c.center = r.vec3("center", c.center);
     c.radius = r.non_negative("radius", c.radius);
     c.angular_rate = r.number("angular_rate", c.angular_rate);
@@ -384,7 +394,9 @@ JobDocument parse_job_document(const json& document) {
   JobDocument job;
   job.source = document;
   ObjectReader root(document, "");
-  if (const json* p = root.get("plant")) parse_plant(ObjectReader(*p, "plant"), job.model.frame);
+  if (const json* p = root.get("plant"))
+    if (const FramePreset* preset = parse_plant(ObjectReader(*p, "plant"), job.model.frame))
+      job.model.trajectory.shape = preset->trajectory;  // the preset's default, unless "trajectory" is given
   if (const json* t = root.get("trajectory")) parse_trajectory(ObjectReader(*t, "trajectory"), job.model.trajectory);
   if (const json* s = root.get("simulation")) parse_simulation(ObjectReader(*s, "simulation"), job.model.simulation);
   if (const json* s = root.get("sensing")) parse_sensing(ObjectReader(*s, "sensing"), job.model.sensing);

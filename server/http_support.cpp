@@ -31,7 +31,7 @@ std::string route_of(const std::string& path) {
 std::string allowed_methods(const std::string& path) {
   const std::string route = route_of(path);
   if (route == "/healthz" || route == "/metrics" || route == "/openapi.json" || route == "/v1/jobs/{id}/convergence" ||
-      route == "/v1/jobs/{id}/events")
+      route == "/v1/jobs/{id}/events" || route == "/v1/presets")
     return "GET";
   if (route == "/v1/jobs") return "GET, POST";
   if (route == "/v1/jobs/{id}") return "GET, DELETE";

@@ -68,6 +68,11 @@ std::string openapi_document() {
       "get": {"summary": "Server-Sent Events: one progress event per iteration (id = iteration), a final status event, then the stream ends",
         "responses": {"200": {"description": "text/event-stream", "content": {"text/event-stream": {"schema": {"type": "string"}}}},
                       "400": {"$ref": "#/components/responses/Error"}, "401": {"$ref": "#/components/responses/Error"}, "404": {"$ref": "#/components/responses/Error"}}}},
+    "/v1/presets": {
+      "get": {"summary": "The frame presets plant.preset accepts, each with the plant fields and the default trajectory it stands for (cdpr-tune presets)",
+        "responses": {"200": {"description": "Presets", "content": {"application/json": {"schema": {"type": "object", "required": ["presets"],
+                        "properties": {"presets": {"type": "array", "items": {"type": "object", "required": ["name", "description", "plant", "trajectory"]}}}}}}},
+                      "401": {"$ref": "#/components/responses/Error"}}}},
     "/v1/simulate": {
       "post": {"summary": "Synchronous simulation of a document's gains (at most 1e6 steps); \"series\": true adds the time series",
         "requestBody": {"required": true, "content": {"application/json": {"schema": {"allOf": [{"$ref": "#/components/schemas/JobDocument"},
@@ -84,7 +89,7 @@ std::string openapi_document() {
       "Status": {"type": "string", "enum": ["queued", "running", "succeeded", "failed", "cancelled"]},
       "Error": {"type": "object", "required": ["error"], "properties": {"error": {"type": "object", "required": ["message"],
                 "properties": {"field": {"type": ["string", "null"], "description": "JSON path of the offending field"}, "message": {"type": "string"}}}}},
-      "JobDocument": {"type": "object", "description": "shared/spec/job-document.md: plant (with motor), sensing, trajectory, initial_state, simulation (with delay_steps), controller, scenarios (with noise_seed), cost (with constraints), optimizer (with objectives for nsga2), problem; every field optional, unknown fields rejected"},
+      "JobDocument": {"type": "object", "description": "shared/spec/job-document.md: plant (with motor and preset), sensing, trajectory, initial_state, simulation (with delay_steps), controller, scenarios (with noise_seed), cost (with constraints), optimizer (with objectives for nsga2), problem, checks (workspace: error, warn or off; force_box); every field optional, unknown fields rejected"},
       "JobRequest": {"allOf": [{"$ref": "#/components/schemas/JobDocument"}, {"type": "object", "properties": {
                       "kind": {"enum": ["optimize", "compare"], "default": "optimize"},
                       "algorithms": {"type": "array", "items": {"enum": @ALGORITHMS@}, "description": "compare only"},

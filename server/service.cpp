@@ -12,6 +12,7 @@
 #include <thread>
 
 #include "job/optimize.hpp"
+#include "job/presets.hpp"
 #include "job/report.hpp"
 #include "server/events.hpp"
 #include "server/job_request.hpp"
@@ -146,6 +147,11 @@ void Service::routes() {
   });
 
   s.Get("/healthz", [](const httplib::Request&, httplib::Response& res) { send_json(res, 200, {{"status", "ok"}}); });
+  s.Get("/v1/presets", [](const httplib::Request&, httplib::Response& res) {  // the same as `cdpr-tune presets`
+    json list = json::array();
+    for (const FramePreset& p : frame_presets()) list.push_back(preset_json(p));
+    send_json(res, 200, {{"presets", list}});
+  });
   s.Get("/openapi.json", [](const httplib::Request&, httplib::Response& res) {
     res.set_content(openapi_document(), "application/json");
   });

@@ -188,6 +188,21 @@ TEST(Cli, CompareWritesEveryOutputFile) {
   std::filesystem::remove(doc);
 }
 
+// `presets` lists each preset with the fields it stands for; each one simulates by name alone.
+TEST(Cli, PresetsListsFramesThatSimulateByName) {
+  const Outcome r = run("presets", "");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  ASSERT_GE(j["presets"].size(), 3u);
+  for (const auto& p : j["presets"]) {
+    ASSERT_TRUE(p["plant"].contains("anchors")) << p.dump();
+    const Outcome s = run("simulate -", R"({"simulation": {"duration": 0.5}, "plant": {"preset": )" + p["name"].dump() + "}}");
+    ASSERT_EQ(s.code, 0) << s.err;
+    EXPECT_EQ(nlohmann::json::parse(s.out)["checks"]["workspace"]["status"], "passed") << p["name"];
+  }
+  EXPECT_EQ(run("presets --all", "").code, 2);
+}
+
 TEST(Cli, AlgorithmsListsTheRegistry) {
   const Outcome r = run("algorithms", "");
   ASSERT_EQ(r.code, 0) << r.err;

@@ -10,6 +10,7 @@
 #include <optional>
 #include <random>
 
+#include "job/presets.hpp"
 #include "test_support.hpp"
 
 namespace cdpr {
@@ -110,13 +111,12 @@ TEST(Workspace, FlatAndDegeneratePoses) {
   EXPECT_EQ(capacity_margin(paper, paper.anchors[1], weight).margin, -INFINITY);
 }
 
-// The 8-cable cube (anchors at the top and bottom corners).
-Frame cube8(double lo, double hi) {
-  return frame_of({{0, 0, 3}, {3, 0, 3}, {3, 3, 3}, {0, 3, 3}, {0, 0, 0}, {3, 0, 0}, {3, 3, 0}, {0, 3, 0}}, lo, hi);
-}
-
-Frame rectangle6(double lo, double hi) {
-  return frame_of({{0, 0, 3}, {3, 0, 3}, {6, 0, 3}, {6, 4, 3}, {3, 4, 3}, {0, 4, 3}}, lo, hi);
+// A preset's frame with other tension limits.
+Frame preset_with(const char* name, double lo, double hi) {
+  Frame f = find_preset(name)->frame;
+  f.tension_min = lo;
+  f.tension_max = hi;
+  return f;
 }
 
 // For every frame, 1 200 random points of a box around its anchors (some outside, some above) and
@@ -185,11 +185,20 @@ TEST(Workspace, PaperFrameAgreesWithLinearProgram) {
   check_against_lp(tight, 2);
 }
 
-TEST(Workspace, SixAndEightCableFramesAgreeWithLinearProgram) {
-  check_against_lp(rectangle6(0.0, 10000.0), 3);
-  check_against_lp(rectangle6(5.0, 200.0), 4);
-  check_against_lp(cube8(0.0, 10000.0), 5);
-  check_against_lp(cube8(10.0, 100.0), 6);
+// Every preset (job/presets.hpp) as it is, and with other tension limits.
+TEST(Workspace, PresetFramesAgreeWithLinearProgram) {
+  std::uint64_t seed = 3;
+  for (const FramePreset& p : frame_presets()) {
+    SCOPED_TRACE(p.name);
+    check_against_lp(p.frame, seed++);
+  }
+  check_against_lp(preset_with("rectangle-6", 0.0, 10000.0), seed++);
+  check_against_lp(preset_with("rectangle-6", 5.0, 200.0), seed++);
+  check_against_lp(preset_with("cube-8", 0.0, 10000.0), seed++);
+  check_against_lp(preset_with("cube-8", 10.0, 100.0), seed++);
+}
+
+TEST(Workspace, OtherFramesAgreeWithLinearProgram) {
   std::mt19937_64 rng(9);
   for (int n : {5, 7, 12}) check_against_lp(test::random_frame(n, rng), 10 + n);
 }

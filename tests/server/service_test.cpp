@@ -13,6 +13,7 @@
 
 #include "job/compare.hpp"
 #include "job/optimize.hpp"
+#include "job/presets.hpp"
 
 #include "server/server_process.hpp"  // last: httplib's <resolv.h> macros must not meet Eigen
 
@@ -355,6 +356,17 @@ TEST(Service, ACorruptStoreIsAClearStartUpError) {
   EXPECT_EQ(-s.pid, 1);
 }
 
+TEST(Service, PresetsAreTheClisList) {
+  Server s = Server::start(fresh_dir("presets"));
+  auto c = s.client();
+  const json listed = get(c, "/v1/presets");
+  ASSERT_GE(listed["presets"].size(), 3u);
+  EXPECT_EQ(listed["presets"][0]["name"], "paper-4");
+  json cli = json::array();  // what `cdpr-tune presets` prints (tests/cli/cli_test.cpp runs it)
+  for (const auto& p : cdpr::frame_presets()) cli.push_back(cdpr::preset_json(p));
+  EXPECT_EQ(listed["presets"], cli);
+}
+
 TEST(Service, OpenApiDescribesEveryRouteAndEveryDescribedRouteAnswers) {
   Server s = Server::start(fresh_dir("openapi"));
   auto c = s.client();
@@ -364,7 +376,8 @@ TEST(Service, OpenApiDescribesEveryRouteAndEveryDescribedRouteAnswers) {
   const std::vector<std::pair<std::string, std::string>> served = {
       {"get", "/healthz"}, {"get", "/metrics"}, {"get", "/openapi.json"}, {"post", "/v1/jobs"}, {"get", "/v1/jobs"},
       {"get", "/v1/jobs/{id}"}, {"delete", "/v1/jobs/{id}"}, {"post", "/v1/jobs/{id}:cancel"},
-      {"get", "/v1/jobs/{id}/convergence"}, {"get", "/v1/jobs/{id}/events"}, {"post", "/v1/simulate"}};
+      {"get", "/v1/jobs/{id}/convergence"}, {"get", "/v1/jobs/{id}/events"}, {"post", "/v1/simulate"},
+      {"get", "/v1/presets"}};
   for (const auto& [method, path] : served) EXPECT_TRUE(doc["paths"][path].contains(method)) << method << " " << path;
   std::size_t described = 0;
   for (const auto& [path, item] : doc["paths"].items())
