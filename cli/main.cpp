@@ -12,6 +12,7 @@
 #include <cstdio>
 
 #include <algorithm>
+#include <cmath>
 #include <climits>
 #include <atomic>
 #include <csignal>
@@ -24,6 +25,7 @@
 #include "job/optimize.hpp"
 #include "job/presets.hpp"
 #include "job/report.hpp"
+#include "job/workspace_map.hpp"
 
 namespace {
 
@@ -35,10 +37,12 @@ constexpr const char* kUsage =
     "                                         every algorithm x seed on one budget, with statistics\n"
     "  algorithms [--details]                 the optimizers compare and optimizer.algorithm accept\n"
     "  presets                                the frames plant.preset accepts, with their default trajectories\n"
+    "  workspace [FILE|-] [--grid STEP] [--slices z1,z2,...] [--json F] [--csv F] [--svg F]\n"
+    "                                         the frame's wrench-feasible workspace for the job's forces\n"
     "  serve [--listen HOST:PORT] [--data-dir DIR] [--workers N] [--threads N] [--token-file F]\n"
     "        [--max-body BYTES] [--max-queue N] [--max-evaluations N] [--max-steps N]\n"
     "        [--max-rollout-steps N] [--max-neighbour-pairs N] [--max-state-values N] [--max-table-bytes N]\n"
-    "        [--max-series-samples N] [--max-streams N] [--http-threads N]\n"
+    "        [--max-series-samples N] [--max-workspace-points N] [--max-streams N] [--http-threads N]\n"
     "                                         the HTTP job service (defaults: 127.0.0.1:8080, ./var, 1)\n";
 
 struct UsageError : std::runtime_error {
@@ -52,21 +56,56 @@ std::string read_input(const std::string& file) {
   return std::string(std::istreambuf_iterator<char>(in), {});
 }
 
-// [FILE|-] plus one optional "--flag value"; returns the file.
-std::string parse_args(const char* command, const std::vector<std::string>& args, const char* flag, std::string& value) {
+// [FILE|-] plus optional "--flag value" pairs; returns the file.
+std::string parse_args(const char* command, const std::vector<std::string>& args,
+                       std::initializer_list<std::pair<const char*, std::string*>> flags) {
   std::string file = "-";
   bool have_file = false;
   for (std::size_t i = 0; i < args.size(); ++i) {
-    if (args[i] == flag && i + 1 < args.size()) value = args[++i];
-    else if (!have_file && (args[i] == "-" || args[i].rfind("--", 0) != 0)) file = args[i], have_file = true;
+    bool matched = false;
+    for (const auto& [flag, value] : flags)
+      if (args[i] == flag && i + 1 < args.size()) *value = args[++i], matched = true;
+    if (matched) continue;
+    if (!have_file && (args[i] == "-" || args[i].rfind("--", 0) != 0)) file = args[i], have_file = true;
     else throw UsageError(std::string(command) + ": unexpected argument " + args[i]);
   }
   return file;
 }
 
+// The whole of `text` as an integer >= `minimum`, else a JobError at `flag` saying `expected`.
+int integer_flag(const std::string& flag, const std::string& text, int minimum, const std::string& expected) {
+  std::size_t used = 0;
+  int k = minimum - 1;
+  try {
+    k = std::stoi(text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used != text.size() || k < minimum) throw cdpr::JobError(flag, "expected " + expected + ", found \"" + text + "\"");
+  return k;
+}
+
+// The whole of `text` as a finite number, else a JobError at `flag`.
+double number_flag(const std::string& flag, const std::string& text, const std::string& expected) {
+  std::size_t used = 0;
+  double v = NAN;
+  try {
+    v = std::stod(text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used != text.size() || !std::isfinite(v)) throw cdpr::JobError(flag, "expected " + expected + ", found \"" + text + "\"");
+  return v;
+}
+
+void write_file(const std::string& path, const std::string& text) {
+  std::ofstream out(path, std::ios::binary);
+  if (!out || !(out << text)) throw UsageError("cannot write " + path);
+}
+
 int optimize(const std::vector<std::string>& args) {
   std::string curve_path;
-  const std::string file = parse_args("optimize", args, "--curve", curve_path);
+  const std::string file = parse_args("optimize", args, {{"--curve", &curve_path}});
   const cdpr::JobDocument job = cdpr::parse_job_text(read_input(file));
   cdpr::OptimizeHooks hooks;
   if (::isatty(STDERR_FILENO)) {
@@ -101,28 +140,9 @@ int compare(const std::vector<std::string>& args) {
       for (std::string a; std::getline(list, a, ',');)
         if (!a.empty()) options.algorithms.push_back(a);
     } else if (args[i] == "--seeds" && i + 1 < args.size()) {
-      const std::string v = args[++i];
-      std::size_t used = 0;
-      int k = 0;
-      try {
-        k = std::stoi(v, &used);
-      } catch (const std::exception&) {
-        used = 0;
-      }
-      if (used != v.size() || k < 1) throw cdpr::JobError("--seeds", "expected an integer >= 1, found \"" + v + "\"");
-      options.seeds = k;
+      options.seeds = integer_flag("--seeds", args[++i], 1, "an integer >= 1");
     } else if (args[i] == "--concurrency" && i + 1 < args.size()) {
-      const std::string v = args[++i];
-      std::size_t used = 0;
-      int k = -1;
-      try {
-        k = std::stoi(v, &used);
-      } catch (const std::exception&) {
-        used = 0;
-      }
-      if (used != v.size() || k < 0)
-        throw cdpr::JobError("--concurrency", "expected an integer >= 0 (0: fill the lanes), found \"" + v + "\"");
-      options.concurrency = k;
+      options.concurrency = integer_flag("--concurrency", args[++i], 0, "an integer >= 0 (0: fill the lanes)");
     } else if (args[i] == "--out" && i + 1 < args.size()) {
       out_dir = args[++i];
     } else if (file.empty() && (args[i] == "-" || args[i].rfind("--", 0) != 0)) {
@@ -197,6 +217,7 @@ int serve(const std::vector<std::string>& args) {
     else if (a == "--max-state-values") o.caps.max_state_values = number(a, v);
     else if (a == "--max-table-bytes") o.caps.max_table_bytes = number(a, v);
     else if (a == "--max-series-samples") o.max_series_samples = number(a, v);
+    else if (a == "--max-workspace-points") o.max_workspace_points = number(a, v);
     else if (a == "--max-streams") o.max_streams = static_cast<int>(std::min<long long>(number(a, v), INT_MAX));
     else if (a == "--http-threads") o.http_threads = static_cast<int>(std::min<long long>(number(a, v), 65536));
     else throw UsageError("serve: unexpected argument " + a);
@@ -232,7 +253,7 @@ int serve(const std::vector<std::string>& args) {
 
 int simulate(const std::vector<std::string>& args) {
   std::string series_path;
-  const std::string file = parse_args("simulate", args, "--series", series_path);
+  const std::string file = parse_args("simulate", args, {{"--series", &series_path}});
   const cdpr::JobDocument job = cdpr::parse_job_text(read_input(file));
   std::vector<cdpr::Sample> series;
   const auto out = cdpr::simulate_json(job, series_path.empty() ? nullptr : &series);
@@ -241,6 +262,31 @@ int simulate(const std::vector<std::string>& args) {
     if (!csv) throw UsageError("cannot write " + series_path);
     cdpr::write_series_csv(csv, series, job.model.frame.actuation == cdpr::Actuation::cables ? job.model.frame.cables() : 0);
   }
+  std::cout << out.dump(2) << '\n';
+  return 0;
+}
+
+int workspace(const std::vector<std::string>& args) {
+  std::string grid, slices, json_path, csv_path, svg_path;
+  const std::string file = parse_args("workspace", args, {{"--grid", &grid}, {"--slices", &slices}, {"--json", &json_path},
+                                                          {"--csv", &csv_path}, {"--svg", &svg_path}});
+  const cdpr::JobDocument job = cdpr::parse_job_text(read_input(file));
+  cdpr::WorkspaceMapOptions options;
+  if (!grid.empty()) options.step = number_flag("--grid", grid, "a grid step > 0 (metres)");
+  std::stringstream list(slices);
+  for (std::string z; std::getline(list, z, ',');)
+    if (!z.empty()) options.slices.push_back(number_flag("--slices", z, "heights z1,z2,... (metres)"));
+  options.validate("--grid", "--slices");
+  const cdpr::WorkspaceMap map = cdpr::workspace_map(job, options, "--grid");
+  nlohmann::json out = cdpr::workspace_json(job, map);
+  if (!json_path.empty()) write_file(json_path, out.dump(1));
+  if (!csv_path.empty()) {
+    std::ostringstream csv;
+    cdpr::write_workspace_csv(csv, map);
+    write_file(csv_path, csv.str());
+  }
+  if (!svg_path.empty()) write_file(svg_path, cdpr::workspace_svg(job, map));
+  out.erase("margins");  // the summary; --json and --csv have every point
   std::cout << out.dump(2) << '\n';
   return 0;
 }
@@ -260,6 +306,7 @@ int main(int argc, char** argv) {
     if (command == "optimize") return optimize(args);
     if (command == "compare") return compare(args);
     if (command == "serve") return serve(args);
+    if (command == "workspace") return workspace(args);
     if (command == "algorithms") {  // the registry, one name a line: scripts and docs read it from here
       const bool details = args.size() == 1 && args[0] == "--details";
       if (!args.empty() && !details) throw UsageError("algorithms takes no arguments but --details");

@@ -12,19 +12,19 @@ namespace {
 const char* kColors[] = {"#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f",
                          "#bcbd22", "#17becf", "#393b79", "#637939", "#8c6d31", "#843c39", "#7b4173", "#000000"};
 
-std::string fmt(double v, const char* f = "%.1f") {
+}  // namespace
+
+std::string svg_number(double v, const char* f) {
   char b[64];
   std::snprintf(b, sizeof b, f, v);
   return b;
 }
 
-std::string escape(const std::string& s) {
+std::string svg_escape(const std::string& s) {
   std::string o;
   for (char c : s) o += c == '<' ? "&lt;" : c == '>' ? "&gt;" : c == '&' ? "&amp;" : std::string(1, c);
   return o;
 }
-
-}  // namespace
 
 std::string svg_line_plot(const std::vector<PlotSeries>& series, const std::string& title, const std::string& xlabel,
                           const std::string& ylabel, bool log_y) {
@@ -58,40 +58,40 @@ std::string svg_line_plot(const std::vector<PlotSeries>& series, const std::stri
   std::ostringstream o;
   o << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << W << "\" height=\"" << H
     << "\" font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n"
-    << "<text x=\"" << left + pw / 2 << "\" y=\"22\" text-anchor=\"middle\" font-size=\"15\">" << escape(title) << "</text>\n"
+    << "<text x=\"" << left + pw / 2 << "\" y=\"22\" text-anchor=\"middle\" font-size=\"15\">" << svg_escape(title) << "</text>\n"
     << "<rect x=\"" << left << "\" y=\"" << top << "\" width=\"" << pw << "\" height=\"" << ph
     << "\" fill=\"none\" stroke=\"#444\"/>\n";
   if (log_y && !decades) {
     for (int i = 0; i <= 5; ++i) {
       const double v = std::pow(10, std::log10(y0) + (std::log10(y1) - std::log10(y0)) * i / 5), y = Y(v);
-      o << "<line x1=\"" << left << "\" x2=\"" << left + pw << "\" y1=\"" << fmt(y) << "\" y2=\"" << fmt(y)
-        << "\" stroke=\"#ddd\"/><text x=\"" << left - 6 << "\" y=\"" << fmt(y + 4) << "\" text-anchor=\"end\">"
-        << fmt(v, "%.4g") << "</text>\n";
+      o << "<line x1=\"" << left << "\" x2=\"" << left + pw << "\" y1=\"" << svg_number(y) << "\" y2=\"" << svg_number(y)
+        << "\" stroke=\"#ddd\"/><text x=\"" << left - 6 << "\" y=\"" << svg_number(y + 4) << "\" text-anchor=\"end\">"
+        << svg_number(v, "%.4g") << "</text>\n";
     }
   } else if (log_y) {
     const int a = static_cast<int>(std::round(std::log10(y0))), b = static_cast<int>(std::round(std::log10(y1)));
     const int step = std::max(1, (b - a) / 8);
     for (int e = a; e <= b; e += step) {
       const double y = Y(std::pow(10, e));
-      o << "<line x1=\"" << left << "\" x2=\"" << left + pw << "\" y1=\"" << fmt(y) << "\" y2=\"" << fmt(y)
-        << "\" stroke=\"#ddd\"/><text x=\"" << left - 6 << "\" y=\"" << fmt(y + 4) << "\" text-anchor=\"end\">1e"
+      o << "<line x1=\"" << left << "\" x2=\"" << left + pw << "\" y1=\"" << svg_number(y) << "\" y2=\"" << svg_number(y)
+        << "\" stroke=\"#ddd\"/><text x=\"" << left - 6 << "\" y=\"" << svg_number(y + 4) << "\" text-anchor=\"end\">1e"
         << e << "</text>\n";
     }
   } else {
     for (int i = 0; i <= 5; ++i) {
       const double v = y0 + (y1 - y0) * i / 5, y = Y(v);
-      o << "<line x1=\"" << left << "\" x2=\"" << left + pw << "\" y1=\"" << fmt(y) << "\" y2=\"" << fmt(y)
-        << "\" stroke=\"#ddd\"/><text x=\"" << left - 6 << "\" y=\"" << fmt(y + 4) << "\" text-anchor=\"end\">"
-        << fmt(v, "%.3g") << "</text>\n";
+      o << "<line x1=\"" << left << "\" x2=\"" << left + pw << "\" y1=\"" << svg_number(y) << "\" y2=\"" << svg_number(y)
+        << "\" stroke=\"#ddd\"/><text x=\"" << left - 6 << "\" y=\"" << svg_number(y + 4) << "\" text-anchor=\"end\">"
+        << svg_number(v, "%.3g") << "</text>\n";
     }
   }
   for (int i = 0; i <= 5; ++i) {
     const double v = x0 + (x1 - x0) * i / 5, x = X(v);
-    o << "<text x=\"" << fmt(x) << "\" y=\"" << top + ph + 18 << "\" text-anchor=\"middle\">" << fmt(v, "%.4g") << "</text>\n";
+    o << "<text x=\"" << svg_number(x) << "\" y=\"" << top + ph + 18 << "\" text-anchor=\"middle\">" << svg_number(v, "%.4g") << "</text>\n";
   }
-  o << "<text x=\"" << left + pw / 2 << "\" y=\"" << H - 15 << "\" text-anchor=\"middle\">" << escape(xlabel) << "</text>\n"
+  o << "<text x=\"" << left + pw / 2 << "\" y=\"" << H - 15 << "\" text-anchor=\"middle\">" << svg_escape(xlabel) << "</text>\n"
     << "<text x=\"18\" y=\"" << top + ph / 2 << "\" text-anchor=\"middle\" transform=\"rotate(-90 18 " << top + ph / 2
-    << ")\">" << escape(ylabel) << "</text>\n";
+    << ")\">" << svg_escape(ylabel) << "</text>\n";
   for (std::size_t k = 0; k < series.size(); ++k) {
     const auto& s = series[k];
     const char* color = kColors[k % (sizeof kColors / sizeof *kColors)];
@@ -99,19 +99,19 @@ std::string svg_line_plot(const std::vector<PlotSeries>& series, const std::stri
     if (!s.lo.empty()) {
       std::string pts;
       for (std::size_t i = 0; i < s.x.size(); ++i)
-        if (ok(s.hi[i]) && ok(s.lo[i])) pts += fmt(X(s.x[i])) + "," + fmt(Y(s.hi[i])) + " ";
+        if (ok(s.hi[i]) && ok(s.lo[i])) pts += svg_number(X(s.x[i])) + "," + svg_number(Y(s.hi[i])) + " ";
       for (std::size_t i = s.x.size(); i-- > 0;)
-        if (ok(s.hi[i]) && ok(s.lo[i])) pts += fmt(X(s.x[i])) + "," + fmt(Y(s.lo[i])) + " ";
+        if (ok(s.hi[i]) && ok(s.lo[i])) pts += svg_number(X(s.x[i])) + "," + svg_number(Y(s.lo[i])) + " ";
       o << "<polygon points=\"" << pts << "\" fill=\"" << color << "\" fill-opacity=\"0.15\" stroke=\"none\"/>\n";
     }
     std::string pts;
     for (std::size_t i = 0; i < s.x.size(); ++i)
-      if (ok(s.y[i])) pts += fmt(X(s.x[i])) + "," + fmt(Y(s.y[i])) + " ";
+      if (ok(s.y[i])) pts += svg_number(X(s.x[i])) + "," + svg_number(Y(s.y[i])) + " ";
     o << "<polyline points=\"" << pts << "\" fill=\"none\" stroke=\"" << color << "\" stroke-width=\"1.8\"/>\n";
     const double ly = top + 14 + 18 * k;
     o << "<line x1=\"" << left + pw + 12 << "\" x2=\"" << left + pw + 36 << "\" y1=\"" << ly << "\" y2=\"" << ly
       << "\" stroke=\"" << color << "\" stroke-width=\"3\"/><text x=\"" << left + pw + 42 << "\" y=\"" << ly + 4 << "\">"
-      << escape(s.label) << "</text>\n";
+      << svg_escape(s.label) << "</text>\n";
   }
   o << "</svg>\n";
   return o.str();

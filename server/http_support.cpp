@@ -35,7 +35,7 @@ std::string allowed_methods(const std::string& path) {
     return "GET";
   if (route == "/v1/jobs") return "GET, POST";
   if (route == "/v1/jobs/{id}") return "GET, DELETE";
-  if (route == "/v1/jobs/{id}:cancel" || route == "/v1/simulate") return "POST";
+  if (route == "/v1/jobs/{id}:cancel" || route == "/v1/simulate" || route == "/v1/workspace") return "POST";
   return "";
 }
 

@@ -73,6 +73,15 @@ std::string openapi_document() {
         "responses": {"200": {"description": "Presets", "content": {"application/json": {"schema": {"type": "object", "required": ["presets"],
                         "properties": {"presets": {"type": "array", "items": {"type": "object", "required": ["name", "description", "plant", "trajectory"]}}}}}}},
                       "401": {"$ref": "#/components/responses/Error"}}}},
+    "/v1/workspace": {
+      "post": {"summary": "The wrench-feasible workspace of the document's frame for its required forces (cdpr-tune workspace): capacity margins on a grid over the frame's bounding box; Accept: text/csv for the grid as CSV, image/svg+xml for horizontal slices with the anchors and the trajectory",
+        "requestBody": {"required": true, "content": {"application/json": {"schema": {"allOf": [{"$ref": "#/components/schemas/JobDocument"},
+                        {"type": "object", "properties": {"grid": {"type": "number", "exclusiveMinimum": 0, "default": 0.1, "description": "grid step [m]"},
+                                                          "slices": {"type": "array", "items": {"type": "number"}, "maxItems": 12, "description": "heights of the SVG's slices [m]"}}}]}}}},
+        "responses": {"200": {"description": "The map", "content": {
+                        "application/json": {"schema": {"type": "object", "required": ["grid", "feasible_fraction", "margins", "checks"]}},
+                        "text/csv": {"schema": {"type": "string"}}, "image/svg+xml": {"schema": {"type": "string"}}}},
+                      "400": {"$ref": "#/components/responses/Error"}, "401": {"$ref": "#/components/responses/Error"}, "413": {"$ref": "#/components/responses/Error"}}}},
     "/v1/simulate": {
       "post": {"summary": "Synchronous simulation of a document's gains (at most 1e6 steps); \"series\": true adds the time series",
         "requestBody": {"required": true, "content": {"application/json": {"schema": {"allOf": [{"$ref": "#/components/schemas/JobDocument"},

@@ -14,6 +14,7 @@
 #include "job/optimize.hpp"
 #include "job/presets.hpp"
 #include "job/report.hpp"
+#include "job/workspace_map.hpp"
 #include "server/events.hpp"
 #include "server/job_request.hpp"
 #include "server/metrics.hpp"
@@ -368,6 +369,41 @@ void Service::routes() {
     res.status = 200;
     res.set_content(answer, "application/json");
     malloc_trim(0);  // give the series' pages back to the system: repeated calls must not ratchet RSS up
+  });
+
+  s.Post("/v1/workspace", [this](const httplib::Request& req, httplib::Response& res, const httplib::ContentReader& reader) {
+    std::string text;
+    if (!read_body(reader, options_.max_body, text, res)) return;
+    WorkspaceMapOptions map_options;
+    map_options.max_points = options_.max_workspace_points;
+    std::string answer;
+    const std::string accept = req.get_header_value("Accept");
+    const bool csv = accept.find("text/csv") != std::string::npos, svg = accept.find("image/svg+xml") != std::string::npos;
+    try {
+      json body = parse_json_strict(text);
+      if (body.is_object() && body.contains("grid")) {  // the map's own fields, then the job document
+        map_options.step = read_number(body["grid"], "grid");
+        body.erase("grid");
+      }
+      if (body.is_object() && body.contains("slices")) {
+        map_options.slices = read_numbers(body["slices"], "slices", 0, 12);
+        body.erase("slices");
+      }
+      map_options.validate("grid", "slices");
+      const JobDocument job = parse_job_document(body);
+      const WorkspaceMap map = workspace_map(job, map_options, "grid");
+      if (csv) {
+        std::ostringstream out;
+        write_workspace_csv(out, map);
+        answer = out.str();
+      } else {
+        answer = svg ? workspace_svg(job, map) : workspace_json(job, map).dump(-1, ' ', false, json::error_handler_t::replace);
+      }
+    } catch (const JobError& e) {
+      return send_error(res, 400, e.path(), e.what());
+    }
+    res.status = 200;
+    res.set_content(answer, csv ? "text/csv" : svg ? "image/svg+xml" : "application/json");
   });
 
   s.Get("/metrics", [this](const httplib::Request&, httplib::Response& res) {

@@ -41,6 +41,7 @@ struct ServiceOptions {
   WorkCaps caps;                    // what one job may ask for (job/work.hpp); more get 400 naming the field
   long long max_simulate_steps = 1'000'000;  // POST /v1/simulate: steps × substeps × scenarios
   long long max_series_samples = 100'000;    // POST /v1/simulate with "series": samples (≈ 250 B of JSON each)
+  long long max_workspace_points = 1'000'000;  // POST /v1/workspace: grid points (≈ 1 µs each with 4 cables, 5 µs with 16)
   int http_threads = 1024;          // most connection threads; the pool grows to this as connections arrive
                                     // (an idle keep-alive client holds one for up to 5 s)
   int max_streams = 128;            // open /events streams; more get 503 + Retry-After

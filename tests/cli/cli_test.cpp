@@ -203,6 +203,30 @@ TEST(Cli, PresetsListsFramesThatSimulateByName) {
   EXPECT_EQ(run("presets --all", "").code, 2);
 }
 
+TEST(Cli, WorkspaceWritesItsMapsAndRefusesABadGrid) {
+  const auto dir = std::filesystem::temp_directory_path() / ("cdpr-ws-" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  const Outcome r = run("workspace - --grid 0.5 --csv " + (dir / "m.csv").string() + " --svg " + (dir / "m.svg").string() +
+                            " --json " + (dir / "m.json").string(),
+                        R"({"plant": {"preset": "cube-8"}})");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto summary = nlohmann::json::parse(r.out);
+  EXPECT_FALSE(summary.contains("margins")) << "the summary on stdout";
+  const auto full = nlohmann::json::parse(slurp(dir / "m.json"));
+  ASSERT_EQ(full["margins"].size(), 7u * 7u * 7u);
+  int feasible = 0;
+  for (const auto& m : full["margins"]) feasible += m.is_number() && m.get<double>() >= 0;
+  EXPECT_EQ(summary["feasible_fraction"].get<double>(), feasible / 343.0);
+  EXPECT_GT(feasible, 0);
+  EXPECT_EQ(slurp(dir / "m.csv").rfind("x,y,z,margin\n", 0), 0u);
+  EXPECT_EQ(slurp(dir / "m.svg").rfind("<svg", 0), 0u);
+  std::filesystem::remove_all(dir);
+  const Outcome bad = run("workspace - --grid fine", "{}");
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_EQ(bad.err.rfind("cdpr-tune: --grid: expected", 0), 0u) << bad.err;
+  EXPECT_EQ(run("workspace - --grid 0.0001", "{}").code, 2);
+}
+
 TEST(Cli, AlgorithmsListsTheRegistry) {
   const Outcome r = run("algorithms", "");
   ASSERT_EQ(r.code, 0) << r.err;

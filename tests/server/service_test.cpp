@@ -14,6 +14,7 @@
 #include "job/compare.hpp"
 #include "job/optimize.hpp"
 #include "job/presets.hpp"
+#include "job/workspace_map.hpp"
 
 #include "server/server_process.hpp"  // last: httplib's <resolv.h> macros must not meet Eigen
 
@@ -367,6 +368,31 @@ TEST(Service, PresetsAreTheClisList) {
   EXPECT_EQ(listed["presets"], cli);
 }
 
+// POST /v1/workspace gives the library's map in each format, and 400s at the field it names.
+TEST(Service, WorkspaceMapsAsJsonCsvAndSvg) {
+  Server s = Server::start(fresh_dir("workspace"));
+  auto c = s.client();
+  const json body = {{"plant", {{"preset", "rectangle-6"}}}, {"grid", 0.5}};
+  const json map = post(c, "/v1/workspace", body, 200);
+  cdpr::WorkspaceMapOptions options;
+  options.step = 0.5;
+  const cdpr::JobDocument job = cdpr::parse_job_document({{"plant", {{"preset", "rectangle-6"}}}});
+  EXPECT_EQ(map, cdpr::workspace_json(job, cdpr::workspace_map(job, options, "grid")));
+  auto csv = c.Post("/v1/workspace", {{"Accept", "text/csv"}}, body.dump(), "application/json");
+  ASSERT_TRUE(csv);
+  EXPECT_EQ(csv->status, 200);
+  EXPECT_EQ(csv->get_header_value("Content-Type"), "text/csv");
+  EXPECT_EQ(csv->body.rfind("x,y,z,margin\n", 0), 0u);
+  auto svg = c.Post("/v1/workspace", {{"Accept", "image/svg+xml"}}, body.dump(), "application/json");
+  ASSERT_TRUE(svg);
+  EXPECT_EQ(svg->get_header_value("Content-Type"), "image/svg+xml");
+  EXPECT_EQ(svg->body.rfind("<svg", 0), 0u);
+  EXPECT_EQ(post(c, "/v1/workspace", {{"grid", -1}}, 400)["error"]["field"], "grid");
+  EXPECT_EQ(post(c, "/v1/workspace", {{"grid", 0.001}}, 400)["error"]["field"], "grid") << "over --max-workspace-points";
+  EXPECT_EQ(post(c, "/v1/workspace", {{"slices", {1, "two"}}}, 400)["error"]["field"], "slices[1]");
+  EXPECT_EQ(post(c, "/v1/workspace", {{"plant", {{"preset", "cube"}}}}, 400)["error"]["field"], "plant.preset");
+}
+
 TEST(Service, OpenApiDescribesEveryRouteAndEveryDescribedRouteAnswers) {
   Server s = Server::start(fresh_dir("openapi"));
   auto c = s.client();
@@ -377,7 +403,7 @@ TEST(Service, OpenApiDescribesEveryRouteAndEveryDescribedRouteAnswers) {
       {"get", "/healthz"}, {"get", "/metrics"}, {"get", "/openapi.json"}, {"post", "/v1/jobs"}, {"get", "/v1/jobs"},
       {"get", "/v1/jobs/{id}"}, {"delete", "/v1/jobs/{id}"}, {"post", "/v1/jobs/{id}:cancel"},
       {"get", "/v1/jobs/{id}/convergence"}, {"get", "/v1/jobs/{id}/events"}, {"post", "/v1/simulate"},
-      {"get", "/v1/presets"}};
+      {"get", "/v1/presets"}, {"post", "/v1/workspace"}};
   for (const auto& [method, path] : served) EXPECT_TRUE(doc["paths"][path].contains(method)) << method << " " << path;
   std::size_t described = 0;
   for (const auto& [path, item] : doc["paths"].items())

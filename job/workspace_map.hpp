@@ -1,0 +1,53 @@
+#pragma once
+// `cdpr-tune workspace` and POST /v1/workspace (issue 14): the wrench-feasible workspace of a job's
+// frame for its required forces (job/workspace_check.hpp), as a grid of capacity margins over the
+// frame's bounding box (JSON, CSV) and horizontal slices a person can look at (SVG), with the
+// anchors and the job's trajectory drawn in.
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <ostream>
+#include <string>
+#include <vector>
+
+#include "job/job_document.hpp"
+#include "plant/workspace.hpp"
+
+namespace cdpr {
+
+struct WorkspaceMapOptions {
+  double step = 0.1;            // grid spacing [m] (--grid); > 0
+  std::vector<double> slices;   // heights of the SVG's slices [m] (--slices); empty: the trajectory's mean height and 3 more
+  long long max_points = kMaxWorkspacePoints;  // the 3-D grid's cap (the service sets its own)
+
+  /// Throws JobError naming `step_field` / `slices_field` (the flag or the JSON field).
+  void validate(const std::string& step_field, const std::string& slices_field) const;
+};
+
+struct WorkspaceMap {
+  ForceBox box;
+  Vec3 lower, upper;       // the box mapped: the anchors' bounding box, down to the floor z = 0 if above it
+  WorkspaceGrid grid;      // margins on it
+  std::vector<WorkspaceGrid> slices;  // one 2-D grid (nz = 1) per slice height
+  nlohmann::json checks;   // the trajectory's check, as run_checks reports it under "warn"
+  std::vector<Vec3> path;  // the reference sampled for drawing (≤ 400 points)
+};
+
+/// The region a map covers: x, y over the anchors; z from min(0, lowest anchor) to the highest
+/// (a suspended frame's room goes down to the floor).
+void workspace_bounds(const Frame& frame, Vec3& lower, Vec3& upper);
+
+/// Throws JobError at `step_field` when the grid would exceed options.max_points.
+WorkspaceMap workspace_map(const JobDocument& job, const WorkspaceMapOptions& options, const std::string& step_field);
+
+/// {"frame", "force_box", "grid": {lower, upper, step, nx, ny, nz}, "feasible_fraction",
+///  "margin_min", "margin_max", "checks", "margins": [...] (x fastest; null: not a pose)}.
+nlohmann::json workspace_json(const JobDocument& job, const WorkspaceMap& map);
+
+/// x,y,z,margin per grid point (margin empty where the pose is not one: at an anchor).
+void write_workspace_csv(std::ostream& out, const WorkspaceMap& map);
+
+/// The slices side by side: margin as colour (bands in fractions of the weight), infeasible grey,
+/// anchors (filled: above the slice), the trajectory's projection, its first violation if any.
+std::string workspace_svg(const JobDocument& job, const WorkspaceMap& map);
+
+}  // namespace cdpr
