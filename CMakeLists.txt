@@ -68,6 +68,9 @@ target_link_libraries(cdpr_model PUBLIC Eigen3::Eigen)
 # -fno-math-errno: sqrt becomes an instruction; -fno-trapping-math: branches on lanes become blends.
 # Neither changes an IEEE result.
 set_source_files_properties(rollout/closed_loop.cpp PROPERTIES COMPILE_OPTIONS "-fopenmp-simd;-fno-math-errno;-fno-trapping-math")
+# The one-lane instance of the closed loop's dual Newton method (plant/dual_newton.hpp) reads its
+# `omp simd` lane loops too.
+set_source_files_properties(plant/tension_distribution.cpp PROPERTIES COMPILE_OPTIONS "-fopenmp-simd")
 
 # Optimizers: a box-bounded problem and batch evaluation; nothing about robots, no I/O.
 add_library(cdpr_optimizer optimizer/problem.cpp optimizer/broker.cpp optimizer/dragonfly.cpp optimizer/test_functions.cpp

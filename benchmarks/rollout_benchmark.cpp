@@ -65,6 +65,18 @@ BENCHMARK_CAPTURE(BM_BatchedRollout, synergetic_cables, R"({"controller": {"type
 BENCHMARK_CAPTURE(BM_BatchedRollout, synergetic_ideal, R"({"controller": {"type": "synergetic"}, "plant": {"actuation": "ideal"}})")
     ->Arg(kLanes)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_BatchedRollout, afsc_six_cables, kSixCables)->Arg(kLanes)->Unit(benchmark::kMillisecond);
+// Issue 14: the 6- and 8-cable presets on their default circles (the dual Newton method's lanes), and
+// rollouts whose commands the cables cannot meet on most steps (the nearest-force path): the circle
+// run so fast that its centripetal force is more than the cables can give sideways (99.8 % and 53 %
+// of the steps infeasible).
+BENCHMARK_CAPTURE(BM_BatchedRollout, afsc_rectangle6, R"({"plant": {"preset": "rectangle-6"}})")
+    ->Arg(1)->Arg(kLanes)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_BatchedRollout, afsc_cube8, R"({"plant": {"preset": "cube-8"}})")
+    ->Arg(1)->Arg(kLanes)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_BatchedRollout, afsc_four_infeasible, R"({"trajectory": {"angular_rate": 6.0}})")
+    ->Arg(kLanes)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_BatchedRollout, afsc_six_infeasible, R"({"plant": {"preset": "rectangle-6"}, "trajectory": {"angular_rate": 4.0}})")
+    ->Arg(kLanes)->Unit(benchmark::kMillisecond);
 
 // The realistic example (examples/realistic-lab-cdpr.json: noise, quantisation, differencing with a
 // low-pass, 2 ms delay, 5 ms motor lag, a 5 N tension floor), its first scenario at the paper's gains.

@@ -1,6 +1,7 @@
 #include "plant/tension_distribution.hpp"
 
 #include "plant/closed_form_four.hpp"
+#include "plant/dual_newton.hpp"
 
 #include <Eigen/Dense>
 #include <Eigen/QR>
@@ -238,9 +239,29 @@ void minimum_norm_tensions(const StructureMatrix& W, double lo, double hi, Tensi
 }
 
 void tension_distribution(const StructureMatrix& W, const Vec3& tau, double lo, double hi,
-                          TensionDistribution& out, TensionMethod method) {
+                          TensionDistribution& out, TensionMethod method, DualStart* start) {
   const int n = static_cast<int>(W.cols());
   out.tensions.resize(n);
+  if (method == TensionMethod::automatic && n >= 5) {
+    // The batched rollout's method, on one lane (plant/dual_newton.hpp): the same bits.
+    DualNewtonLanes<1> d;
+    for (int i = 0; i < n; ++i)
+      for (int c = 0; c < 3; ++c) d.w[i][c][0] = W(c, i);
+    for (int c = 0; c < 3; ++c) d.tau[c][0] = tau(c), d.y[c][0] = start ? start->y[c] : 0.0;
+    d.warm[0] = start && start->valid ? 1.0 : 0.0;
+    d.run[0] = 1.0;
+    dual_newton_lanes<1>(d, n, lo, hi);
+    if (start) {
+      for (int c = 0; c < 3; ++c) start->y[c] = d.y[c][0];
+      start->valid = d.ok[0] != 0.0;
+    }
+    if (d.ok[0] != 0.0) {
+      for (int i = 0; i < n; ++i) out.tensions(i) = d.T[i][0];
+      out.force = Vec3(d.F[0][0], d.F[1][0], d.F[2][0]);
+      out.feasible = true;
+      return;
+    }
+  }
   if (method == TensionMethod::automatic && n == 4) {
     if (closed_form_four(W, tau, lo, hi, out.tensions, out.force)) {
       out.feasible = true;
@@ -266,13 +287,25 @@ void tension_distribution(const StructureMatrix& W, const Vec3& tau, double lo, 
   }
   if (dual_newton(W, tau, lo, hi, out.tensions)) {
     out.feasible = true;
-    out.force = W * out.tensions;
-    return;
+  } else {
+    const double residual = nearest_feasible_tensions(W, tau, lo, hi, out.tensions);
+    out.feasible = residual <= 1e-9 * std::max(1.0, tau.norm());
+    minimum_norm_tensions(W, lo, hi, out.tensions);
   }
-  const double residual = nearest_feasible_tensions(W, tau, lo, hi, out.tensions);
-  out.feasible = residual <= 1e-9 * std::max(1.0, tau.norm());
-  minimum_norm_tensions(W, lo, hi, out.tensions);
   out.force = W * out.tensions;
+  // N ≥ 5: the next step's warm start from this answer (a fully constrained frame's cold start, with
+  // every cable below a tension floor at y0, would otherwise come here every step).
+  if (start && n >= 5) {
+    start->valid = false;
+    if (out.feasible) {
+      double w[kMaxCables][3][1], T[kMaxCables];
+      for (int i = 0; i < n; ++i) {
+        T[i] = out.tensions(i);
+        for (int c = 0; c < 3; ++c) w[i][c][0] = W(c, i);
+      }
+      start->valid = recover_dual(w, T, n, lo, hi, start->y);
+    }
+  }
 }
 
 }  // namespace cdpr

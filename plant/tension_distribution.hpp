@@ -7,9 +7,18 @@
 namespace cdpr {
 
 /// Which method solves the distribution. `automatic` picks the closed form for N = 3 and N = 4 and
-/// the general active-set method otherwise; `general` forces the general method (a slow reference
-/// path that tests compare the closed forms against).
+/// the lockstep dual Newton method of plant/dual_newton.hpp for N ≥ 5 (what the batched rollout
+/// runs), each falling back to the general method where it finds no answer; `general` forces the
+/// general method (dual Newton with a line search, BVLS and an active-set method: a slow reference
+/// path that tests compare the others against).
 enum class TensionMethod { automatic, general };
+
+/// A warm start for the automatic method at N ≥ 5: the previous step's dual solution y (T = clamp(Wᵀy)).
+/// A rollout keeps one and passes it every step; valid = false starts from the unconstrained y0.
+struct DualStart {
+  double y[3] = {0, 0, 0};
+  bool valid = false;
+};
 
 struct TensionDistribution {
   TensionVector tensions;  // T [N]
@@ -18,8 +27,10 @@ struct TensionDistribution {
 };
 
 /// Solves the distribution for W (3 × N, N ≤ kMaxCables) and command τ into `out`. Allocates nothing.
+/// `start` (automatic, N ≥ 5): in, the warm start; out, this step's y (valid where it converged).
 void tension_distribution(const StructureMatrix& W, const Vec3& tau, double t_min, double t_max,
-                          TensionDistribution& out, TensionMethod method = TensionMethod::automatic);
+                          TensionDistribution& out, TensionMethod method = TensionMethod::automatic,
+                          DualStart* start = nullptr);
 
 /// Box-constrained least squares, argmin ‖W T − τ‖₂ over [t_min, t_max]^N (Stark & Parker's BVLS;
 /// free-set subproblems solved in the minimum-norm sense). Returns the residual ‖W T − τ‖₂.

@@ -4,6 +4,7 @@
 #include "controller/fuzzy_axis.hpp"
 #include "plant/dynamics.hpp"
 #include "plant/closed_form_four.hpp"
+#include "plant/dual_newton.hpp"
 #include "plant/target_clones.hpp"
 
 #include <algorithm>
@@ -39,6 +40,9 @@ struct alignas(64) LaneState {
   double u[4][3][L], T[4][L], ok[L], in_box[L];
   double Tap[kMaxCables][L];      // the tensions applied over [t_k, t_{k+1}) (ideal: the force)
   double stepinf[L];              // 1 if this step's command was infeasible
+  // N ≥ 5: the dual Newton method's lanes (plant/dual_newton.hpp) and each lane's warm start.
+  DualNewtonLanes<L> dual;
+  double y[3][L], yvalid[L];
 };
 
 // F̂ for the three axes of lane l, added to τ; φ updated (fuzzy_axis.hpp).
@@ -134,6 +138,39 @@ template <int L>
   }
 }
 
+// model.md §3, N ≥ 5: every live lane's command tensions for τ on the geometry at Pc, by the
+// lockstep dual Newton method (plant/dual_newton.hpp), warm-started from the lane's previous step
+// exactly as tension_distribution() is by its DualStart. s.dual.T, s.dual.F hold the answer where
+// s.ok = 1; s.ok = 0 on a live lane: the general method must run (dead lanes: s.ok = 1).
+template <int L>
+[[gnu::always_inline]] inline void general_command(const Frame& frame, const double (*Pc)[L], LaneState<L>& s,
+                                                   double lo, double hi) {
+  DualNewtonLanes<L>& d = s.dual;
+  const int N = frame.cables();
+  for (int i = 0; i < N; ++i) {
+    const Vec3& A = frame.anchors[i];
+    const double ax0 = A.x(), ay0 = A.y(), az0 = A.z();
+    CDPR_LANES {  // w_i = −u_i, u_i = (P − A_i)/‖P − A_i‖ as cable_geometry computes them
+      const double rx = Pc[0][l] - ax0, ry = Pc[1][l] - ay0, rz = Pc[2][l] - az0;
+      const double inv = 1.0 / std::sqrt(rx * rx + ry * ry + rz * rz);
+      d.w[i][0][l] = -(rx * inv), d.w[i][1][l] = -(ry * inv), d.w[i][2][l] = -(rz * inv);
+    }
+  }
+  CDPR_LANES {
+    for (int c = 0; c < 3; ++c) d.tau[c][l] = s.tau[c][l], d.y[c][l] = s.y[c][l];
+    d.warm[l] = s.yvalid[l];
+    d.run[l] = s.on[l];
+  }
+  dual_newton_lanes<L>(d, N, lo, hi);
+  CDPR_LANES {
+    for (int c = 0; c < 3; ++c) s.y[c][l] = d.y[c][l];
+    s.yvalid[l] = d.ok[l];
+    s.ok[l] = (d.ok[l] != 0.0) | (s.on[l] == 0.0) ? 1.0 : 0.0;
+  }
+}
+
+bool uses_dual_newton(const Frame& frame) { return frame.actuation == Actuation::cables && frame.cables() >= 5; }
+
 // The delay lines the threads keep (one per thread, shared by every kernel instantiation).
 constexpr std::size_t kKeptDelayDoubles = 32768;  // 256 KB: d = 255 on 16 cables × 8 lanes
 thread_local std::vector<double> t_delay_line;
@@ -157,7 +194,9 @@ struct SeriesObserver {
 
 // One binary, three ISAs chosen at load time: x86-64-v4 (AVX-512), v3 (AVX2), baseline x86-64; all give
 // the same bits (no implicit FMA contraction, CMakeLists.txt; the explicit std::fma is exact on each).
-template <int L, class Observer>
+// Dual: N ≥ 5 with cables, the instance with the dual Newton method's lanes (plant/dual_newton.hpp);
+// the others do not contain it (inlined but never run, it slowed the four-cable loop by a half).
+template <int L, class Observer, bool Dual>
 CDPR_TARGET_CLONES("arch=x86-64-v4", "arch=x86-64-v3", "default") void kernel(
     const RolloutModel& model, const ScenarioTables& tab, const ControllerModel* ctrl, int n, Metrics* out,
     LaneState<L>& s, Observer& observer) {
@@ -169,6 +208,10 @@ CDPR_TARGET_CLONES("arch=x86-64-v4", "arch=x86-64-v3", "default") void kernel(
   const double Ts = sim.control_period, h = Ts / S;
   const bool cables = frame.actuation == Actuation::cables;
   const bool four = cables && frame.cables() == 4;
+  constexpr bool general = Dual;  // the lockstep dual Newton method (cables, N ≥ 5)
+  // Where the fast method finds no answer: N = 4 and 3, the automatic method (closed form, then
+  // nearest force); N ≥ 5, the general method, as tension_distribution() falls back to it.
+  const TensionMethod fallback = general ? TensionMethod::general : TensionMethod::automatic;
   const double mhat = c0.nominal_mass, g = c0.gravity, m = tab.mass, limit = sim.divergence_limit;
   const double lo = frame.tension_min, hi = frame.tension_max;
   const ControllerType type = c0.type;
@@ -225,13 +268,27 @@ CDPR_TARGET_CLONES("arch=x86-64-v4", "arch=x86-64-v3", "default") void kernel(
     s.infeasible[l] = 0;
     s.rate[l] = 0.0;
     for (int i = 0; i < NT; ++i) s.Tprev[i][l] = tab.hover[static_cast<std::size_t>(i)];  // T^a_{−1} = T_h
+    s.y[0][l] = s.y[1][l] = s.y[2][l] = 0.0;
+    s.yvalid[l] = 0.0;  // the first step starts cold, as a new DualStart does
   }
   CableGeometry geometry;
   TensionDistribution dist;
-  // The scalar tension distribution for lane l (N ≠ 4, or the N = 4 closed form found no feasible λ).
+  // The scalar tension distribution for lane l (N = 3; N = 4 where the closed form found no feasible
+  // λ; N ≥ 5 where the dual Newton method did not converge).
+  DualStart start;  // N ≥ 5: a fallback lane's warm start for its next step, as tension_distribution() recovers it
+  auto fallback_tensions = [&](const double (*Pc)[L], int l) {
+    cable_geometry(frame, Vec3(Pc[0][l], Pc[1][l], Pc[2][l]), geometry);
+    start.valid = false;
+    for (int c = 0; c < 3; ++c) start.y[c] = s.y[c][l];
+    tension_distribution(geometry.structure, Vec3(s.tau[0][l], s.tau[1][l], s.tau[2][l]), lo, hi, dist, fallback,
+                         general ? &start : nullptr);
+    if (general) {
+      for (int c = 0; c < 3; ++c) s.y[c][l] = start.y[c];
+      s.yvalid[l] = start.valid ? 1.0 : 0.0;
+    }
+  };
   auto scalar_tensions = [&](int l) {
-    cable_geometry(frame, Vec3(s.P[0][l], s.P[1][l], s.P[2][l]), geometry);
-    tension_distribution(geometry.structure, Vec3(s.tau[0][l], s.tau[1][l], s.tau[2][l]), lo, hi, dist);
+    fallback_tensions(s.P, l);
     for (int ax = 0; ax < 3; ++ax) s.F[ax][l] = dist.force(ax);
     for (int i = 0; i < dist.tensions.size(); ++i) s.Tap[i][l] = dist.tensions(i);
     s.tmin[l] = std::min(s.tmin[l], dist.tensions.minCoeff());
@@ -254,11 +311,14 @@ CDPR_TARGET_CLONES("arch=x86-64-v4", "arch=x86-64-v3", "default") void kernel(
           s.stepinf[l] = 0.0;
           s.ok[l] = (s.ok[l] != 0.0) | (s.on[l] == 0.0) ? 1.0 : 0.0;
         }
+      } else if constexpr (general) {
+        general_command(frame, Pc, s, lo, hi);  // W(P̃_k)
+        for (int i = 0; i < NT; ++i) CDPR_LANES s.Tap[i][l] = s.dual.T[i][l];
+        CDPR_LANES s.stepinf[l] = 0.0;
       }
       for (int l = 0; l < n; ++l) {
-        if (s.on[l] == 0.0 || (four && s.ok[l] != 0.0)) continue;
-        cable_geometry(frame, Vec3(Pc[0][l], Pc[1][l], Pc[2][l]), geometry);  // W(P̃_k)
-        tension_distribution(geometry.structure, Vec3(s.tau[0][l], s.tau[1][l], s.tau[2][l]), lo, hi, dist);
+        if (s.on[l] == 0.0 || ((four || general) && s.ok[l] != 0.0)) continue;
+        fallback_tensions(Pc, l);  // W(P̃_k)
         for (int i = 0; i < NT; ++i) s.Tap[i][l] = dist.tensions(i);
         s.stepinf[l] = dist.feasible ? 0.0 : 1.0;
       }
@@ -432,6 +492,25 @@ CDPR_TARGET_CLONES("arch=x86-64-v4", "arch=x86-64-v3", "default") void kernel(
       for (int l = 0; fallback != 0.0 && l < n; ++l)
         if (s.ok[l] == 0.0) scalar_tensions(l);
       if (fallback != 0.0) copy_to_padding(s.F, n), copy_to_padding(s.Tap, n);
+    } else if (general && !effects) {
+      if constexpr (general) general_command(frame, s.P, s, lo, hi);
+      for (int i = 0; i < NT; ++i)
+        CDPR_LANES {
+          const double T = s.dual.T[i][l];
+          s.Tap[i][l] = T;
+          const bool use = (s.on[l] != 0.0) & (s.yvalid[l] != 0.0);
+          s.tmin[l] = use & (T < s.tmin[l]) ? T : s.tmin[l];
+          s.tmax[l] = use & (T > s.tmax[l]) ? T : s.tmax[l];
+        }
+      CDPR_LANES {
+        for (int c = 0; c < 3; ++c) s.F[c][l] = s.dual.F[c][l];
+        s.stepinf[l] = 0.0;
+      }
+      double fallback_lanes = 0.0;
+      for (int l = 0; l < L; ++l) fallback_lanes += 1.0 - s.ok[l];
+      for (int l = 0; fallback_lanes != 0.0 && l < n; ++l)
+        if (s.ok[l] == 0.0) scalar_tensions(l);
+      if (fallback_lanes != 0.0) copy_to_padding(s.F, n), copy_to_padding(s.Tap, n);
     } else if (!effects) {
       for (int l = 0; l < n; ++l)
         if (s.on[l] != 0.0) scalar_tensions(l);
@@ -519,14 +598,16 @@ void rollout_batch(const RolloutModel& model, const ScenarioTables& tables, std:
     if (const char* field = lane_mismatch(controllers[0], controllers[l]))
       throw std::invalid_argument(std::string("rollout_batch: lane ") + std::to_string(l) + " differs from lane 0 in " +
                                   field + " (only gains may differ between lanes)");
+  const bool dual = uses_dual_newton(model.frame);
+  NoObserver none;
   if (n <= kLanes / 2) {  // a half-width kernel for small tails: same operations per lane, half the work
     LaneState<kLanes / 2> state;
-    NoObserver none;
-    kernel<kLanes / 2>(model, tables, controllers.data(), n, out.data(), state, none);
+    if (dual) kernel<kLanes / 2, NoObserver, true>(model, tables, controllers.data(), n, out.data(), state, none);
+    else kernel<kLanes / 2, NoObserver, false>(model, tables, controllers.data(), n, out.data(), state, none);
   } else {
     LaneState<kLanes> state;
-    NoObserver none;
-    kernel<kLanes>(model, tables, controllers.data(), n, out.data(), state, none);
+    if (dual) kernel<kLanes, NoObserver, true>(model, tables, controllers.data(), n, out.data(), state, none);
+    else kernel<kLanes, NoObserver, false>(model, tables, controllers.data(), n, out.data(), state, none);
   }
 }
 
@@ -540,7 +621,8 @@ Metrics rollout(const RolloutModel& model, const ScenarioTables& tables, const C
   series->reserve(series->size() + static_cast<std::size_t>(tables.steps) + 1);
   LaneState<1> state;
   SeriesObserver observer{series};
-  kernel<1>(model, tables, &controller, 1, &m, state, observer);
+  if (uses_dual_newton(model.frame)) kernel<1, SeriesObserver, true>(model, tables, &controller, 1, &m, state, observer);
+  else kernel<1, SeriesObserver, false>(model, tables, &controller, 1, &m, state, observer);
   return m;
 }
 

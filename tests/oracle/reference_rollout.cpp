@@ -174,6 +174,7 @@ Metrics effects_rollout(const RolloutModel& model, const ControllerModel& contro
   ControllerState cs;
   reset(controller, cs);
   PlantState x = model.initial_state;
+  DualStart start;  // N ≥ 5: each step warm-starts from the last, as every rollout does
   Vec3 Pm_prev = Vec3::Zero(), Vh = Vec3::Zero();
   std::deque<Eigen::VectorXd> commands;  // T^c_0 … T^c_k
   Eigen::VectorXd applied_prev = hover;   // T^a_{−1} = T_h
@@ -214,7 +215,7 @@ Metrics effects_rollout(const RolloutModel& model, const ControllerModel& contro
     bool step_infeasible = false;
     if (cables) {
       cable_geometry(frame, Pm, geometry);
-      tension_distribution(geometry.structure, tau, frame.tension_min, frame.tension_max, tension, method);
+      tension_distribution(geometry.structure, tau, frame.tension_min, frame.tension_max, tension, method, &start);
       for (int i = 0; i < N; ++i) command(i) = tension.tensions(i);
       step_infeasible = !tension.feasible;
       if (step_infeasible) ++infeasible;
@@ -281,6 +282,7 @@ Metrics reference_rollout(const RolloutModel& model, const ControllerModel& cont
   ControllerState cs;
   CableGeometry geometry;
   TensionDistribution tension;
+  DualStart start;  // N ≥ 5: each step warm-starts from the last, as every rollout does
   reset(controller, cs);
   PlantState x = model.initial_state;
   Metrics m;
@@ -301,7 +303,7 @@ Metrics reference_rollout(const RolloutModel& model, const ControllerModel& cont
     Vec3 force = tau;
     if (cables) {
       cable_geometry(frame, x.position, geometry);
-      tension_distribution(geometry.structure, tau, frame.tension_min, frame.tension_max, tension, method);
+      tension_distribution(geometry.structure, tau, frame.tension_min, frame.tension_max, tension, method, &start);
       force = tension.force;
       min_t = std::min(min_t, tension.tensions.minCoeff());
       max_t = std::max(max_t, tension.tensions.maxCoeff());

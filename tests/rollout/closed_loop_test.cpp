@@ -39,7 +39,7 @@ void expect_agreement(const Metrics& fast, const Metrics& scalar, const std::str
   }
 }
 
-// A random document: frame (4 or 6 cables), trajectory, controller type and convention, actuation,
+// A random document: frame (4 cables, a random 6, or the 6- and 8-cable presets), trajectory, controller type and convention, actuation,
 // substeps, disturbance and mass error; then kLanes random gain sets for it, every tunable parameter
 // varied. Each lane is held to the reference path, and the one-lane rollout() with a series (the
 // observed kernel) to the batch.
@@ -53,7 +53,9 @@ TEST(ClosedLoop, AgreesWithTheReferencePathOnRandomDocuments) {
   for (int doc = 0; doc < kDocuments; ++doc) {
     nlohmann::json d;
     const bool six = rng.uniform() < 0.3;
-    if (six) {
+    if (six && doc % 3 != 2) {  // the presets: a tension floor, and a fully constrained cube (the dual Newton method's cold starts fail there)
+      d["plant"]["preset"] = doc % 3 == 0 ? "rectangle-6" : "cube-8";
+    } else if (six) {
       const Frame f = test::random_frame(6, frames);
       for (const Vec3& a : f.anchors) d["plant"]["anchors"].push_back({a.x(), a.y(), a.z()});
       d["initial_state"]["position"] = {2.0, 2.0, 1.2};
@@ -216,10 +218,14 @@ TEST(ClosedLoop, AgreesWithTheReferencePathWithRealRobotEffects) {
   for (int doc = 0; doc < kDocuments; ++doc) {
     nlohmann::json d;
     if (rng.uniform() < 0.3) {
-      const Frame f = test::random_frame(6, frames);
-      for (const Vec3& a : f.anchors) d["plant"]["anchors"].push_back({a.x(), a.y(), a.z()});
-      d["initial_state"]["position"] = {2.0, 2.0, 1.2};
-      d["trajectory"] = {{"type", "line"}, {"start", {2.0, 2.0, 1.2}}, {"end", {2.4, 1.7, 1.5}}, {"duration", 1.0}};
+      if (doc % 3 == 2) {
+        const Frame f = test::random_frame(6, frames);
+        for (const Vec3& a : f.anchors) d["plant"]["anchors"].push_back({a.x(), a.y(), a.z()});
+        d["initial_state"]["position"] = {2.0, 2.0, 1.2};
+        d["trajectory"] = {{"type", "line"}, {"start", {2.0, 2.0, 1.2}}, {"end", {2.4, 1.7, 1.5}}, {"duration", 1.0}};
+      } else {
+        d["plant"]["preset"] = doc % 3 == 0 ? "rectangle-6" : "cube-8";
+      }
     }
     d["plant"]["actuation"] = rng.uniform() < 0.25 ? "ideal" : "cables";
     if (rng.uniform() < 0.5) d["plant"]["motor"]["time_constant"] = rng.uniform(0.002, 0.05);
