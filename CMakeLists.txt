@@ -85,10 +85,20 @@ add_library(cdpr_job job/json_reader.cpp job/job_document.cpp job/presets.cpp jo
   job/compare.cpp job/svg_plot.cpp job/checkpoint.cpp job/work.cpp)
 target_link_libraries(cdpr_job PUBLIC cdpr_model cdpr_optimizer nlohmann_json::nlohmann_json)
 
+# The web dashboard (web/, built by `npm ci && npm run build` into web/dist), embedded into the
+# binary: one file to copy, nothing to find at run time.
+set(CDPR_WEB_DIST ${PROJECT_SOURCE_DIR}/web/dist)
+set(CDPR_WEB_ASSETS ${CMAKE_CURRENT_BINARY_DIR}/web_assets.cpp)
+# The embed step runs on every build and rewrites the source only when an asset changed (the assets
+# may appear after configuration, when npm run build comes later).
+add_custom_target(cdpr_web_assets ALL COMMAND ${CMAKE_COMMAND} -DDIST=${CDPR_WEB_DIST} -DOUT=${CDPR_WEB_ASSETS}
+  -P ${PROJECT_SOURCE_DIR}/scripts/embed_web.cmake BYPRODUCTS ${CDPR_WEB_ASSETS})
+
 # The HTTP job service: cpp-httplib + the SQLite job store.
 add_library(cdpr_server server/job_store.cpp server/job_request.cpp server/job_runner.cpp server/events.cpp
   server/metrics.cpp server/http_support.cpp server/service.cpp
-  server/openapi.cpp)
+  server/openapi.cpp ${CDPR_WEB_ASSETS})
+add_dependencies(cdpr_server cdpr_web_assets)
 target_link_libraries(cdpr_server PUBLIC cdpr_job SQLite::SQLite3 PkgConfig::HTTPLIB)
 
 add_executable(cdpr-tune cli/main.cpp)

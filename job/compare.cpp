@@ -59,6 +59,35 @@ long long evaluations_to(const opt::Summary& s, double target) {
 
 }  // namespace
 
+namespace {
+
+// Median and quartiles over seeds of each run's best cost so far, on a grid of kCurvePoints evaluation
+// counts up to the budget (null where no run has a finite best yet): what the dashboard and
+// `compare --out`'s convergence.svg draw.
+constexpr int kCurvePoints = 100;
+
+json median_curve(const std::vector<CompareRun>& runs, const std::string& algorithm, long long budget) {
+  json evaluations = json::array(), median = json::array(), q1 = json::array(), q3 = json::array();
+  for (int g = 1; g <= kCurvePoints; ++g) {
+    const double e = static_cast<double>(budget) * g / kCurvePoints;
+    std::vector<double> at;
+    for (const auto& r : runs) {
+      if (r.algorithm != algorithm || !r.ok) continue;
+      double best = NAN;
+      for (const auto& p : r.summary.convergence)
+        if (p.evaluations <= e) best = p.best_cost;
+      if (std::isfinite(best)) at.push_back(best);
+    }
+    evaluations.push_back(e);
+    median.push_back(at.empty() ? json(nullptr) : json(opt::quantile(at, 0.5)));
+    q1.push_back(at.empty() ? json(nullptr) : json(opt::quantile(at, 0.25)));
+    q3.push_back(at.empty() ? json(nullptr) : json(opt::quantile(at, 0.75)));
+  }
+  return {{"evaluations", evaluations}, {"median", median}, {"q1", q1}, {"q3", q3}};
+}
+
+}  // namespace
+
 json run_compare(const JobDocument& job, const CompareOptions& options, std::vector<CompareRun>* runs_out,
                  const std::function<void(const CompareRun&)>& progress, opt::EvaluationBroker* broker) {
   const json checks = run_checks(job);  // before the budget is spent: under "error" this throws
@@ -219,6 +248,7 @@ json compare_on(const opt::Problem& problem, const opt::AlgorithmOptions& base_o
                                ? json(nullptr)
                                : number_or_null(opt::mann_whitney_u(ok_costs, da_costs, kTieRelative).p_value);
     row["failures"] = failures;
+    row["curve"] = median_curve(runs, algorithm, budget);
     rows.push_back(row);
   }
   if (runs_out) *runs_out = std::move(runs);
@@ -275,35 +305,20 @@ void write_compare_outputs(const std::string& dir, const json& result, const std
       for (const auto& p : r.summary.convergence)
         csv << r.algorithm << ',' << r.seed << ',' << p.evaluations << ',' << std::setprecision(17) << p.best_cost << '\n';
   }
-  // Median and IQR over seeds of each run's best-so-far, on a common grid of evaluation counts.
-  const double budget = result["budget"].get<double>();
-  const int points = 200;
+  // The result's median curves (median_curve): median and IQR band over seeds per algorithm.
   bool positive = true;
   for (const auto& r : runs)
     for (const auto& p : r.summary.convergence) positive = positive && p.best_cost > 0;
   std::vector<PlotSeries> series;
+  const auto values = [](const json& a) {
+    std::vector<double> v;
+    for (const auto& x : a) v.push_back(x.is_number() ? x.get<double>() : NAN);
+    return v;
+  };
   for (const auto& row : result["algorithms"]) {
-    const std::string algorithm = row["algorithm"];
-    PlotSeries s;
-    s.label = algorithm;
-    for (int g = 1; g <= points; ++g) {
-      const double e = budget * g / points;
-      std::vector<double> at;
-      for (const auto& r : runs) {
-        if (r.algorithm != algorithm || !r.ok) continue;
-        double best = NAN;
-        for (const auto& p : r.summary.convergence)
-          if (p.evaluations <= e) best = p.best_cost;
-        if (std::isfinite(best)) at.push_back(best);
-      }
-      s.x.push_back(e);
-      if (at.empty()) {
-        s.y.push_back(NAN), s.lo.push_back(NAN), s.hi.push_back(NAN);
-      } else {
-        s.y.push_back(opt::quantile(at, 0.5)), s.lo.push_back(opt::quantile(at, 0.25)), s.hi.push_back(opt::quantile(at, 0.75));
-      }
-    }
-    series.push_back(std::move(s));
+    const json& c = row["curve"];
+    series.push_back(PlotSeries{row["algorithm"], values(c["evaluations"]), values(c["median"]), values(c["q1"]),
+                                values(c["q3"])});
   }
   std::ofstream svg = open("convergence.svg");
   svg << svg_line_plot(series, "median best cost over " + std::to_string(result["seeds"].size()) + " seeds (band: IQR)",

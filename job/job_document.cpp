@@ -222,7 +222,7 @@ Scenario parse_scenario(ObjectReader r) {
 void check_start_pose(const JobDocument& job, const std::string& path) {
   const Frame& f = job.model.frame;
   const Vec3& p = job.model.initial_state.position;
-  const json found = json::array({p.x(), p.y(), p.z()});
+  const json found = vec3_json(p);
   CableGeometry g;
   cable_geometry(f, p, g);
   Eigen::FullPivLU<Eigen::MatrixXd> lu(Eigen::MatrixXd(g.structure));

@@ -90,6 +90,8 @@ class ObjectReader {
 
 double read_number(const nlohmann::json& value, const std::string& path);
 Vec3 read_vec3(const nlohmann::json& value, const std::string& path);
+/// [x, y, z]: how every output writes a 3-vector.
+inline nlohmann::json vec3_json(const Vec3& v) { return nlohmann::json::array({v.x(), v.y(), v.z()}); }
 std::vector<double> read_numbers(const nlohmann::json& value, const std::string& path, std::size_t min_size,
                                  std::size_t max_size);
 

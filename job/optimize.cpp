@@ -1,5 +1,6 @@
 #include "job/optimize.hpp"
 
+#include <algorithm>
 #include <iomanip>
 #include <ostream>
 
@@ -91,6 +92,19 @@ json optimize_json(const JobDocument& job, const opt::Summary& s, const Executio
       if (!t.group->per_axis) gains[t.name] = s.best_x[i];
     }
     out["gains"] = gains;
+    // The document's `controller` with the best values written in: put it in the job document to run
+    // (simulate) the tuned loop. Every tuned group is written whole (all three axes).
+    json controller = job.source.is_object() && job.source.contains("controller") && job.source["controller"].is_object()
+                          ? job.source["controller"]
+                          : json::object();
+    for (const GainGroup& g : controller_info(best.type).groups) {
+      const bool tuned = std::any_of(job.optimizer.parameters.begin(), job.optimizer.parameters.end(),
+                                     [&](const TunedParameter& t) { return t.group == &g; });
+      if (!tuned) continue;
+      json& section = *g.section ? controller[g.section] : controller;
+      section[g.name] = g.per_axis ? json::array({*g.slot(at, 0), *g.slot(at, 1), *g.slot(at, 2)}) : json(*g.slot(at, 0));
+    }
+    out["best_controller"] = controller;
     json metrics = json::array();
     for (std::size_t i = 0; i < job.scenarios.size(); ++i) {
       const Metrics m = problem.metrics(s.best_x, static_cast<int>(i));

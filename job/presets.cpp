@@ -1,5 +1,7 @@
 #include "job/presets.hpp"
 
+#include "job/json_reader.hpp"
+
 namespace cdpr {
 
 using nlohmann::json;
@@ -18,7 +20,6 @@ FramePreset make(std::string name, std::string description, std::vector<Vec3> an
   return p;
 }
 
-json vec_json(const Vec3& v) { return json::array({v.x(), v.y(), v.z()}); }
 
 }  // namespace
 
@@ -56,12 +57,12 @@ std::string preset_names() {
 
 json preset_json(const FramePreset& p) {
   json anchors = json::array();
-  for (const Vec3& a : p.frame.anchors) anchors.push_back(vec_json(a));
+  for (const Vec3& a : p.frame.anchors) anchors.push_back(vec3_json(a));
   const CircleTrajectory& c = p.trajectory;
   return {{"name", p.name},
           {"description", p.description},
           {"plant", {{"anchors", anchors}, {"mass", p.frame.mass}, {"tension_limits", {p.frame.tension_min, p.frame.tension_max}}}},
-          {"trajectory", {{"type", "circle"}, {"center", vec_json(c.center)}, {"radius", c.radius},
+          {"trajectory", {{"type", "circle"}, {"center", vec3_json(c.center)}, {"radius", c.radius},
                           {"angular_rate", c.angular_rate}, {"phase", c.phase}}}};
 }
 

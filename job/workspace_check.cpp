@@ -5,13 +5,14 @@
 #include <bit>
 #include <cstdio>
 
+#include "job/json_reader.hpp"
+
 namespace cdpr {
 
 using nlohmann::json;
 
 namespace {
 
-json vec_json(const Vec3& v) { return json::array({v.x(), v.y(), v.z()}); }
 
 // Cables (numbered from 1, as the series' T1…TN) set in `mask`, as "3", "1, 2 and 4".
 std::string cable_list(unsigned mask, int n) {
@@ -118,16 +119,16 @@ json run_checks(const JobDocument& job) {
     if (r.first_violation && job.checks.workspace == WorkspaceCheck::error)
       throw JobError("trajectory", describe_violation(job, r) + " (checks.workspace \"warn\" runs it anyway)");
     w = {{"status", r.first_violation ? "failed" : "passed"},
-         {"force_box", {{"center", vec_json(r.box.center)}, {"half_widths", vec_json(r.box.half_widths)}}},
+         {"force_box", {{"center", vec3_json(r.box.center)}, {"half_widths", vec3_json(r.box.half_widths)}}},
          {"min_margin", std::isfinite(r.min_margin) ? json(r.min_margin) : json(nullptr)},
-         {"min_margin_at", {{"t", r.min_margin_t}, {"position", vec_json(r.min_margin_position)}}}};
+         {"min_margin_at", {{"t", r.min_margin_t}, {"position", vec3_json(r.min_margin_position)}}}};
     if (r.first_violation) {
       const auto& v = *r.first_violation;
       const int n = job.model.frame.cables();
       w["message"] = "trajectory: " + describe_violation(job, r);
       w["violation"] = {{"t", v.t},
-                        {"position", vec_json(v.position)},
-                        {"force", vec_json(v.margin.force)},
+                        {"position", vec3_json(v.position)},
+                        {"force", vec3_json(v.margin.force)},
                         {"cables_at_min", cable_array(v.margin.at_min, n)},
                         {"cables_at_max", cable_array(v.margin.at_max, n)}};
     }

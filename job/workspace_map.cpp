@@ -7,6 +7,7 @@
 
 #include "job/json_reader.hpp"
 #include "job/svg_plot.hpp"
+#include "job/work.hpp"
 #include "job/workspace_check.hpp"
 
 namespace cdpr {
@@ -14,7 +15,6 @@ namespace cdpr {
 using nlohmann::json;
 
 namespace {
-json vec_json(const Vec3& v) { return json::array({v.x(), v.y(), v.z()}); }
 json margin_json(double m) { return std::isfinite(m) ? json(m) : json(nullptr); }
 }  // namespace
 
@@ -35,10 +35,14 @@ WorkspaceMap workspace_map(const JobDocument& job, const WorkspaceMapOptions& op
   WorkspaceMap map;
   map.box = required_forces(job);
   workspace_bounds(job.model.frame, map.lower, map.upper);
-  const long long points = workspace_points(map.lower, map.upper, options.step);
+  // The 3-D grid and every slice's nx × ny points count against the cap.
+  const long long slices = options.slices.empty() ? 4 : static_cast<long long>(options.slices.size());
+  const Vec3 flat_upper(map.upper.x(), map.upper.y(), map.lower.z());
+  const long long points = saturating_add(workspace_points(map.lower, map.upper, options.step),
+                                          saturating_mul(slices, workspace_points(map.lower, flat_upper, options.step)));
   if (points > options.max_points)
     throw JobError(step_field, "expected a grid of at most " + std::to_string(options.max_points) +
-                                   " points over the frame's bounding box, found " +
+                                   " points over the frame's bounding box and its slices, found " +
                                    (points > kMaxWorkspacePoints ? "more than " + std::to_string(kMaxWorkspacePoints)
                                                                  : std::to_string(points)) + " (a larger step)");
   map.grid = workspace_grid(job.model.frame, map.box, map.lower, map.upper, options.step);
@@ -47,7 +51,7 @@ WorkspaceMap workspace_map(const JobDocument& job, const WorkspaceMapOptions& op
   map.checks = run_checks(warned);
   const SimulationOptions& sim = job.model.simulation;
   const long long K = sim.steps();
-  const long long every = std::max(1LL, K / 400);
+  const long long every = std::max(1LL, (K + 399) / 400);  // at most 401 points
   double mean_z = 0;
   for (long long k = 0; k <= K; k += every) {
     map.path.push_back(job.model.trajectory.at(static_cast<double>(k) * sim.control_period).position);
@@ -71,7 +75,7 @@ WorkspaceMap workspace_map(const JobDocument& job, const WorkspaceMapOptions& op
 
 json workspace_json(const JobDocument& job, const WorkspaceMap& map) {
   json anchors = json::array();
-  for (const Vec3& a : job.model.frame.anchors) anchors.push_back(vec_json(a));
+  for (const Vec3& a : job.model.frame.anchors) anchors.push_back(vec3_json(a));
   json margins = json::array();
   double lo = INFINITY, hi = -INFINITY;
   for (double m : map.grid.margin) {
@@ -81,10 +85,10 @@ json workspace_json(const JobDocument& job, const WorkspaceMap& map) {
   const WorkspaceGrid& g = map.grid;
   return {{"frame", {{"anchors", anchors}, {"mass", job.model.frame.mass},
                      {"tension_limits", {job.model.frame.tension_min, job.model.frame.tension_max}}}},
-          {"force_box", {{"center", vec_json(map.box.center)}, {"half_widths", vec_json(map.box.half_widths)}}},
+          {"force_box", {{"center", vec3_json(map.box.center)}, {"half_widths", vec3_json(map.box.half_widths)}}},
           {"margin", "capacity margin [N]: the smallest distance from a required force to the boundary of the available "
                      "force set (negative: outside); plant/workspace.hpp"},
-          {"grid", {{"lower", vec_json(g.lower)}, {"upper", vec_json(map.upper)}, {"step", g.step}, {"nx", g.nx},
+          {"grid", {{"lower", vec3_json(g.lower)}, {"upper", vec3_json(map.upper)}, {"step", g.step}, {"nx", g.nx},
                     {"ny", g.ny}, {"nz", g.nz}, {"order", "x fastest, then y, then z"}}},
           {"feasible_fraction", g.feasible_fraction()},
           {"margin_min", margin_json(lo)},

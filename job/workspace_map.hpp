@@ -17,7 +17,7 @@ namespace cdpr {
 struct WorkspaceMapOptions {
   double step = 0.1;            // grid spacing [m] (--grid); > 0
   std::vector<double> slices;   // heights of the SVG's slices [m] (--slices); empty: the trajectory's mean height and 3 more
-  long long max_points = kMaxWorkspacePoints;  // the 3-D grid's cap (the service sets its own)
+  long long max_points = kMaxWorkspacePoints;  // the 3-D grid's and the slices' points together (the service sets its own)
 
   /// Throws JobError naming `step_field` / `slices_field` (the flag or the JSON field).
   void validate(const std::string& step_field, const std::string& slices_field) const;
@@ -29,7 +29,7 @@ struct WorkspaceMap {
   WorkspaceGrid grid;      // margins on it
   std::vector<WorkspaceGrid> slices;  // one 2-D grid (nz = 1) per slice height
   nlohmann::json checks;   // the trajectory's check, as run_checks reports it under "warn"
-  std::vector<Vec3> path;  // the reference sampled for drawing (≤ 400 points)
+  std::vector<Vec3> path;  // the reference sampled for drawing (≤ 401 points)
 };
 
 /// The region a map covers: x, y over the anchors; z from min(0, lowest anchor) to the highest

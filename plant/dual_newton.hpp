@@ -11,7 +11,7 @@
 // solution; between control steps W and τ change little, so a lane starts from its previous step's
 // y (a warm start) and typically needs one step and one check. A cold lane starts from the
 // unconstrained solution y0 = (W Wᵀ)⁻¹ τ, which is already the answer whenever Wᵀy0 is in the box.
-// A lane that does not converge in kDualNewtonIterations (τ outside the wrench-feasible set: the
+// A lane that does not converge in kDualNewtonIterations steps (τ outside the wrench-feasible set: the
 // dual is unbounded; a free set that spans less than R³; a rare cycle without line search) is
 // reported as failed, for the caller's robust method (tension_distribution.cpp).
 #include <cmath>
@@ -89,8 +89,8 @@ template <int L>
   CDPR_DUAL_LANES tol[l] = 1e-12 * (1.0 + std::sqrt(d.tau[0][l] * d.tau[0][l] + d.tau[1][l] * d.tau[1][l] +
                                                    d.tau[2][l] * d.tau[2][l]));
   double g[3][L] = {}, scale[L] = {};  // W T(y), then τ − W T(y); Σ T_i
-  for (int iteration = 0; iteration < kDualNewtonIterations; ++iteration) {
-    // s = Wᵀy, T(y) = clamp(s), W T(y): is y the solution?
+  for (int iteration = 0;; ++iteration) {
+    // s = Wᵀy, T(y) = clamp(s), W T(y): is y the solution? (Checked once more after the last step.)
     CDPR_DUAL_LANES {
       g[0][l] = 0.0;
       g[1][l] = 0.0;
@@ -122,6 +122,7 @@ template <int L>
     }
     for (int l = 0; l < L; ++l) unsolved += d.run[l];  // a plain reduction after the lane loop, which has none
     if (unsolved == 0.0) return;
+    if (iteration == kDualNewtonIterations) break;  // not converged: failed (ok stays 0)
     // The Newton step on the free set at y: J Δ = τ − W T(y), J = Σ_{lo < s_i < hi} w_i w_iᵀ.
     CDPR_DUAL_LANES {
       for (int e = 0; e < 6; ++e) m[e][l] = 0.0;

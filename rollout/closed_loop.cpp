@@ -141,10 +141,12 @@ template <int L>
 // model.md §3, N ≥ 5: every live lane's command tensions for τ on the geometry at Pc, by the
 // lockstep dual Newton method (plant/dual_newton.hpp), warm-started from the lane's previous step
 // exactly as tension_distribution() is by its DualStart. s.dual.T, s.dual.F hold the answer where
-// s.ok = 1; s.ok = 0 on a live lane: the general method must run (dead lanes: s.ok = 1).
+// s.ok = 1; s.ok = 0 on a live lane: the general method must run (dead lanes: s.ok = 1). Padding
+// lanes l ≥ n are not solved: they take lane n − 1's answer and warm start, here and after its
+// fallback (the caller's copy_to_padding), so that they repeat it step for step.
 template <int L>
 [[gnu::always_inline]] inline void general_command(const Frame& frame, const double (*Pc)[L], LaneState<L>& s,
-                                                   double lo, double hi) {
+                                                   double lo, double hi, int n) {
   DualNewtonLanes<L>& d = s.dual;
   const int N = frame.cables();
   for (int i = 0; i < N; ++i) {
@@ -159,9 +161,10 @@ template <int L>
   CDPR_LANES {
     for (int c = 0; c < 3; ++c) d.tau[c][l] = s.tau[c][l], d.y[c][l] = s.y[c][l];
     d.warm[l] = s.yvalid[l];
-    d.run[l] = s.on[l];
+    d.run[l] = l < n ? s.on[l] : 0.0;
   }
   dual_newton_lanes<L>(d, N, lo, hi);
+  copy_to_padding(d.T, n), copy_to_padding(d.F, n), copy_to_padding(d.y, n), copy_to_padding(d.ok, n);
   CDPR_LANES {
     for (int c = 0; c < 3; ++c) s.y[c][l] = d.y[c][l];
     s.yvalid[l] = d.ok[l];
@@ -270,6 +273,8 @@ CDPR_TARGET_CLONES("arch=x86-64-v4", "arch=x86-64-v3", "default") void kernel(
     for (int i = 0; i < NT; ++i) s.Tprev[i][l] = tab.hover[static_cast<std::size_t>(i)];  // T^a_{−1} = T_h
     s.y[0][l] = s.y[1][l] = s.y[2][l] = 0.0;
     s.yvalid[l] = 0.0;  // the first step starts cold, as a new DualStart does
+    for (int i = 0; i < kMaxCables; ++i) s.dual.T[i][l] = 0.0;  // (read for lanes that never converge)
+    for (int c = 0; c < 3; ++c) s.dual.F[c][l] = 0.0;
   }
   CableGeometry geometry;
   TensionDistribution dist;
@@ -312,7 +317,7 @@ CDPR_TARGET_CLONES("arch=x86-64-v4", "arch=x86-64-v3", "default") void kernel(
           s.ok[l] = (s.ok[l] != 0.0) | (s.on[l] == 0.0) ? 1.0 : 0.0;
         }
       } else if constexpr (general) {
-        general_command(frame, Pc, s, lo, hi);  // W(P̃_k)
+        general_command(frame, Pc, s, lo, hi, n);  // W(P̃_k)
         for (int i = 0; i < NT; ++i) CDPR_LANES s.Tap[i][l] = s.dual.T[i][l];
         CDPR_LANES s.stepinf[l] = 0.0;
       }
@@ -323,6 +328,7 @@ CDPR_TARGET_CLONES("arch=x86-64-v4", "arch=x86-64-v3", "default") void kernel(
         s.stepinf[l] = dist.feasible ? 0.0 : 1.0;
       }
       copy_to_padding(s.Tap, n), copy_to_padding(s.stepinf, n);
+      if constexpr (general) copy_to_padding(s.y, n), copy_to_padding(s.yvalid, n);
       CDPR_LANES s.infeasible[l] += s.on[l] != 0.0 && s.stepinf[l] != 0.0 ? 1 : 0;
     }
     // §8.4: the command that reaches the motors is T^c_{k−d}; before the first, the hover command.
@@ -493,7 +499,7 @@ CDPR_TARGET_CLONES("arch=x86-64-v4", "arch=x86-64-v3", "default") void kernel(
         if (s.ok[l] == 0.0) scalar_tensions(l);
       if (fallback != 0.0) copy_to_padding(s.F, n), copy_to_padding(s.Tap, n);
     } else if (general && !effects) {
-      if constexpr (general) general_command(frame, s.P, s, lo, hi);
+      if constexpr (general) general_command(frame, s.P, s, lo, hi, n);
       for (int i = 0; i < NT; ++i)
         CDPR_LANES {
           const double T = s.dual.T[i][l];
@@ -510,7 +516,8 @@ CDPR_TARGET_CLONES("arch=x86-64-v4", "arch=x86-64-v3", "default") void kernel(
       for (int l = 0; l < L; ++l) fallback_lanes += 1.0 - s.ok[l];
       for (int l = 0; fallback_lanes != 0.0 && l < n; ++l)
         if (s.ok[l] == 0.0) scalar_tensions(l);
-      if (fallback_lanes != 0.0) copy_to_padding(s.F, n), copy_to_padding(s.Tap, n);
+      if (fallback_lanes != 0.0)
+        copy_to_padding(s.F, n), copy_to_padding(s.Tap, n), copy_to_padding(s.y, n), copy_to_padding(s.yvalid, n);
     } else if (!effects) {
       for (int l = 0; l < n; ++l)
         if (s.on[l] != 0.0) scalar_tensions(l);

@@ -16,7 +16,11 @@ packages=(
   libglpk-dev            # tests: the linear program the workspace margin is checked against
   libbenchmark-dev       # benchmarks/
   clang libclang-rt-14-dev  # libFuzzer and its sanitizer runtimes (scripts/fuzz.sh)
+  chromium               # the dashboard's browser tests (web/tests/, driven by playwright-core)
 )
+# Node.js and npm build the dashboard (web/) from the npm registry's packages; this kind of machine
+# has them. Elsewhere, Debian's own.
+command -v node >/dev/null && command -v npm >/dev/null || packages+=(nodejs npm)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
@@ -26,3 +30,7 @@ if [ ${#missing[@]} -gt 0 ]; then
   $SUDO apt-get update -qq
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
 fi
+
+# The dashboard's packages, exactly as web/package-lock.json pins them (no scripts run: esbuild's
+# binary comes as its platform package).
+(cd "$(dirname "$0")/../web" && npm ci --ignore-scripts --no-audit --no-fund --loglevel=error)

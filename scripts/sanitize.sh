@@ -22,7 +22,7 @@ cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=None -DCMAKE_CXX_FLAGS=-O1 -DCDPR_SA
 cmake --build build-asan -j "$jobs" >/dev/null
 ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:detect_stack_use_after_return=1" \
 UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1" CDPR_CRASH_ROUNDS=8 \
-  ctest --test-dir build-asan --output-on-failure -j "$jobs" -E '^Soak\.'
+  ctest --test-dir build-asan --output-on-failure -j "$jobs" -E '^(Soak|Dashboard)\.'
 
 CC=clang CXX=clang++ cmake -S . -B build-tsan -DCMAKE_BUILD_TYPE=None -DCMAKE_CXX_FLAGS=-O1 -DCDPR_SANITIZE=thread \
   -DCDPR_BUILD_TESTS=ON -DCDPR_BUILD_BENCHMARKS=OFF >/dev/null

@@ -23,6 +23,7 @@ void send_error(httplib::Response& res, int status, const std::string& field, co
 std::string route_of(const std::string& path) {
   static const std::string prefix = "/v1/jobs/";
   if (path.size() > kMaxPath) return "(long path)";
+  if (path.rfind("/assets/", 0) == 0) return "/assets/{file}";
   if (path.compare(0, prefix.size(), prefix) != 0 || path.size() == prefix.size()) return path;
   const std::size_t end = path.find_first_of("/:", prefix.size());
   return "/v1/jobs/{id}" + (end == std::string::npos ? std::string() : path.substr(end));
@@ -31,7 +32,7 @@ std::string route_of(const std::string& path) {
 std::string allowed_methods(const std::string& path) {
   const std::string route = route_of(path);
   if (route == "/healthz" || route == "/metrics" || route == "/openapi.json" || route == "/v1/jobs/{id}/convergence" ||
-      route == "/v1/jobs/{id}/events" || route == "/v1/presets")
+      route == "/v1/jobs/{id}/events" || route == "/v1/presets" || route == "/" || route == "/assets/{file}")
     return "GET";
   if (route == "/v1/jobs") return "GET, POST";
   if (route == "/v1/jobs/{id}") return "GET, DELETE";

@@ -20,6 +20,7 @@
 #include "server/metrics.hpp"
 // Last: httplib.h pulls in <resolv.h>, whose `_res` macro would break Eigen headers included after it.
 #include "server/http_support.hpp"
+#include "server/web_assets.hpp"
 
 namespace cdpr::server {
 
@@ -116,7 +117,9 @@ void Service::routes() {
       send_error(res, 414, "", "request path longer than " + std::to_string(kMaxPath) + " bytes");
       return httplib::Server::HandlerResponse::Handled;
     }
-    if (options_.token.empty() || req.path == "/healthz") return httplib::Server::HandlerResponse::Unhandled;
+    // The dashboard's page and assets load without the token: the page asks for it (web/src/api.js).
+    const bool open = req.path == "/healthz" || req.path == "/" || req.path.rfind("/assets/", 0) == 0;
+    if (options_.token.empty() || open) return httplib::Server::HandlerResponse::Unhandled;
     if (req.get_header_value("Authorization") == "Bearer " + options_.token) return httplib::Server::HandlerResponse::Unhandled;
     res.set_header("WWW-Authenticate", "Bearer");
     send_error(res, 401, "", "missing or wrong bearer token (Authorization: Bearer <token>)");
@@ -148,6 +151,30 @@ void Service::routes() {
   });
 
   s.Get("/healthz", [](const httplib::Request&, httplib::Response& res) { send_json(res, 200, {{"status", "ok"}}); });
+  // The dashboard (web/, embedded by scripts/embed_web.cmake): / is its page, /assets/ its files.
+  // ETag and no-cache: a browser revalidates, and a rebuilt binary's new assets are seen at once.
+  auto serve_asset = [](const httplib::Request& req, httplib::Response& res, std::string_view path) {
+    for (const WebAsset& a : web_assets()) {
+      if (a.path != path) continue;
+      res.set_header("ETag", std::string(a.etag));
+      res.set_header("Cache-Control", "no-cache");
+      res.set_header("X-Content-Type-Options", "nosniff");
+      if (req.get_header_value("If-None-Match") == a.etag) {
+        res.status = 304;
+        return;
+      }
+      res.status = 200;
+      res.set_content(a.body.data(), a.body.size(), (std::string(a.content_type) + "; charset=utf-8").c_str());
+      return;
+    }
+    send_error(res, 404, "", "no dashboard file " + printable_utf8(path));
+  };
+  s.Get("/", [serve_asset](const httplib::Request& req, httplib::Response& res) { serve_asset(req, res, "/index.html"); });
+  s.Get(R"(/assets/([A-Za-z0-9_.-]{1,64}))", [serve_asset](const httplib::Request& req, httplib::Response& res) {
+    std::string file = "/";  // (not "/" + …: GCC 12's -Wrestrict false positive, bug 105651)
+    file += req.matches[1].str();
+    serve_asset(req, res, file);
+  });
   s.Get("/v1/presets", [](const httplib::Request&, httplib::Response& res) {  // the same as `cdpr-tune presets`
     json list = json::array();
     for (const FramePreset& p : frame_presets()) list.push_back(preset_json(p));
@@ -391,6 +418,11 @@ void Service::routes() {
       }
       map_options.validate("grid", "slices");
       const JobDocument job = parse_job_document(body);
+      // The map samples the reference (the workspace check, the drawn path) at every control period.
+      if (job.model.simulation.steps() > options_.max_simulate_steps)
+        fail("simulation", "at most " + std::to_string(options_.max_simulate_steps) +
+                               " control steps for a workspace map (duration / control_period; the CLI has no cap)",
+             json(job.model.simulation.steps()));
       const WorkspaceMap map = workspace_map(job, map_options, "grid");
       if (csv) {
         std::ostringstream out;

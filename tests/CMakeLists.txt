@@ -14,6 +14,8 @@ endfunction()
 
 cdpr_test(plant_tests plant/frame_test.cpp plant/tension_distribution_test.cpp plant/dynamics_test.cpp plant/sensing_test.cpp
   plant/workspace_test.cpp)
+# The dual Newton method's 8-lane instance as the kernel compiles it (`omp simd` lane loops).
+set_source_files_properties(plant/tension_distribution_test.cpp PROPERTIES COMPILE_OPTIONS "-fopenmp-simd")
 # GLPK: the linear program the capacity margin is tested against (tests only).
 find_library(GLPK_LIBRARY glpk REQUIRED)
 find_path(GLPK_INCLUDE_DIR glpk.h REQUIRED)
@@ -35,6 +37,14 @@ cdpr_test(server_tests server/service_test.cpp server/hardening_test.cpp server/
 target_link_libraries(server_tests PRIVATE cdpr_server)
 target_compile_definitions(server_tests PRIVATE CDPR_TUNE_BINARY="$<TARGET_FILE:cdpr-tune>")
 add_dependencies(server_tests cdpr-tune)
+
+# The dashboard in a real browser (web/tests/): Debian's chromium, driven by playwright-core, against
+# a real `cdpr-tune serve`. Needs `npm ci` in web/ (scripts/install-deps.sh) and the built assets.
+find_program(CDPR_NODE node REQUIRED)
+add_test(NAME Dashboard.Browser COMMAND ${CDPR_NODE} --test --test-concurrency=1 tests/dashboard.test.mjs
+  WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}/web)
+set_tests_properties(Dashboard.Browser PROPERTIES ENVIRONMENT "CDPR_TUNE_BINARY=$<TARGET_FILE:cdpr-tune>"
+  TIMEOUT 400 RUN_SERIAL TRUE)
 
 # Load and soak against a real `cdpr-tune serve` (tests/server/soak.cpp); a short run in ctest, the
 # 10-minute run of results/reliability.md by hand.

@@ -1,4 +1,5 @@
 #include "job/compare.hpp"
+#include "optimizer/statistics.hpp"
 
 #include <gtest/gtest.h>
 
@@ -79,6 +80,21 @@ TEST(Compare, StatisticsOnAKnownProblem) {
     for (const auto& e : row["evaluations"]) EXPECT_LE(e.get<long long>(), 1000);
   }
   EXPECT_TRUE(j["algorithms"][0]["p_value_vs_da"].is_null());
+  // The median curve: 100 points up to the budget, never rising, ending at the final costs' median
+  // and quartiles (each run's best at the budget is its final cost).
+  for (const auto& row : j["algorithms"]) {
+    const auto& c = row["curve"];
+    ASSERT_EQ(c["evaluations"].size(), 100u);
+    EXPECT_EQ(c["evaluations"].back(), 1000.0);
+    EXPECT_EQ(c["median"].back(), row["median"]);
+    std::vector<double> finals;
+    for (const auto& f : row["final_costs"]) finals.push_back(f.get<double>());
+    EXPECT_EQ(c["q1"].back().get<double>(), opt::quantile(finals, 0.25));
+    EXPECT_EQ(c["q3"].back().get<double>(), opt::quantile(finals, 0.75));
+    for (std::size_t g = 1; g < 100; ++g) {
+      if (c["median"][g - 1].is_number()) EXPECT_LE(c["median"][g].get<double>(), c["median"][g - 1].get<double>());
+    }
+  }
   // Random sampling of 1000 points in [−100, 100]^5 never gets below 100 (its expected best is ≈ 4e3):
   // it loses to DA clearly, and the rank test says so.
   EXPECT_EQ(j["algorithms"][1]["success_rate"], 0.0);

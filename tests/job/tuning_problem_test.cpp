@@ -8,6 +8,7 @@
 #include <cstdio>
 
 #include "job/optimize.hpp"
+#include "job/report.hpp"
 
 namespace cdpr {
 namespace {
@@ -124,6 +125,21 @@ TEST(TuningProblem, SmallDaBudgetBeatsThePapersGainsOnScenarioOne) {
 // four at the bottom), as a new user types it, is accepted and tunes like a suspended one: DA beats
 // the paper's gains on it, the best gains track without a slack or infeasible step, and every cable
 // stays taut, some of them pulling downward.
+// best_controller is what a document needs to run the best gains: simulated, it gives the result's
+// metrics to the bit (AFSC gains and Γ tuned; AFSMC's sliding section).
+TEST(TuningProblem, BestControllerRunsTheBestGains) {
+  for (const char* text : {R"({"simulation": {"duration": 1}, "controller": {"fuzzy": {"width": 0.12}},
+        "optimizer": {"population": 6, "iterations": 3, "parameters": ["v1", "w2", "adaptation_rate"], "threads": 1}})",
+                           R"({"simulation": {"duration": 1}, "controller": {"type": "afsmc"},
+        "optimizer": {"population": 6, "iterations": 3, "threads": 1}})"}) {
+    nlohmann::json doc = nlohmann::json::parse(text);
+    const nlohmann::json out = run_optimize(parse_job_document(doc));
+    doc["controller"] = out["best_controller"];
+    const nlohmann::json sim = simulate_json(parse_job_document(doc));
+    EXPECT_EQ(sim["scenarios"][0]["metrics"], out["metrics"][0]["metrics"]) << out["best_controller"].dump();
+  }
+}
+
 TEST(FullyConstrained, TheEightCableCubeTunesLikeASuspendedFrame) {
   const std::string cube = R"({"plant": {"anchors": [[0,0,3],[3,0,3],[3,3,3],[0,3,3],[0,0,0],[3,0,0],[3,3,0],[0,3,0]],
                                           "mass": 2.0, "tension_limits": [1.0, 500.0]},

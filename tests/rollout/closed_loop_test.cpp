@@ -124,19 +124,31 @@ TEST(ClosedLoop, AgreesWithTheReferencePathOnRandomDocuments) {
               compared, worst);
 }
 
+// The paper frame, and the N ≥ 5 path (the dual Newton lanes with their warm starts and padding
+// lanes): the cube preset, whose first step falls back, and the 6-cable preset on a circle so fast
+// that half its steps are infeasible (a fallback and a cold restart on every one of them).
 TEST(ClosedLoop, LanesAreIndependentOfTheirNeighboursAndOfTheBatchSize) {
-  const JobDocument job = parse_job_text(R"({"simulation": {"duration": 2},
-      "scenarios": [{"name": "two", "mass_scale": 1.1, "disturbance": {"type": "sinusoid"}}]})");
-  const ScenarioTables tables = make_tables(job.model, job.scenarios[0]);
-  std::vector<ControllerModel> lanes(kLanes, job.controller);
-  for (int l = 0; l < kLanes; ++l) lanes[l].w(1) = 10.0 + 20.0 * l;
-  std::vector<Metrics> all(kLanes);
-  rollout_batch(job.model, tables, lanes, all);
-  for (int n = 1; n <= kLanes; ++n) {
-    std::vector<ControllerModel> some(lanes.end() - n, lanes.end());
-    std::vector<Metrics> part(n);
-    rollout_batch(job.model, tables, some, part);
-    for (int i = 0; i < n; ++i) EXPECT_EQ(part[i].itae, all[kLanes - n + i].itae) << "n=" << n << " i=" << i;
+  for (const char* text : {R"({"simulation": {"duration": 2},
+      "scenarios": [{"name": "two", "mass_scale": 1.1, "disturbance": {"type": "sinusoid"}}]})",
+                           R"({"plant": {"preset": "cube-8"}, "simulation": {"duration": 2}})",
+                           R"({"plant": {"preset": "rectangle-6"}, "trajectory": {"angular_rate": 4.0},
+      "simulation": {"duration": 2}, "checks": {"workspace": "off"}})"}) {
+    const JobDocument job = parse_job_text(text);
+    const ScenarioTables tables = make_tables(job.model, job.scenarios[0]);
+    std::vector<ControllerModel> lanes(kLanes, job.controller);
+    for (int l = 0; l < kLanes; ++l) lanes[l].w(1) = 10.0 + 20.0 * l;
+    std::vector<Metrics> all(kLanes);
+    rollout_batch(job.model, tables, lanes, all);
+    for (int n = 1; n <= kLanes; ++n) {
+      std::vector<ControllerModel> some(lanes.end() - n, lanes.end());
+      std::vector<Metrics> part(n);
+      rollout_batch(job.model, tables, some, part);
+      for (int i = 0; i < n; ++i) {
+        EXPECT_EQ(part[i].itae, all[kLanes - n + i].itae) << text << " n=" << n << " i=" << i;
+        EXPECT_EQ(part[i].infeasible_fraction, all[kLanes - n + i].infeasible_fraction) << text << " n=" << n;
+        EXPECT_EQ(part[i].max_tension, all[kLanes - n + i].max_tension) << text << " n=" << n;
+      }
+    }
   }
 }
 

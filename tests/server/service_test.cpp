@@ -256,6 +256,34 @@ TEST(Service, BearerTokenGuardsEverythingButHealthz) {
   EXPECT_EQ(c.Post("/v1/jobs", kSmall.dump(), "application/json")->status, 401);
   EXPECT_EQ(c.Get("/v1/jobs", {{"Authorization", "Bearer s3cret"}})->status, 200);
   EXPECT_EQ(c.Get("/metrics", {{"Authorization", "Bearer s3cret"}})->status, 200);
+  // The dashboard's page and files load without it (the page asks for the token); nothing else does.
+  EXPECT_EQ(c.Get("/")->status, 200);
+  EXPECT_EQ(c.Get("/assets/app.js")->status, 200);
+  EXPECT_EQ(c.Get("/openapi.json")->status, 401);
+  EXPECT_EQ(c.Get("/v1/presets")->status, 401);
+}
+
+// The dashboard is embedded in the binary: / is its page, /assets/ its files with an ETag that a
+// browser revalidates; unknown files are 404s and other methods 405s.
+TEST(Service, ServesTheEmbeddedDashboard) {
+  Server s = Server::start(fresh_dir("dashboard"));
+  auto c = s.client();
+  auto page = c.Get("/");
+  ASSERT_TRUE(page);
+  EXPECT_EQ(page->status, 200);
+  EXPECT_EQ(page->get_header_value("Content-Type"), "text/html; charset=utf-8");
+  EXPECT_NE(page->body.find("cdpr-tune"), std::string::npos);
+  for (const char* file : {"/assets/app.js", "/assets/app.css"}) {
+    auto r = c.Get(file);
+    ASSERT_TRUE(r);
+    EXPECT_EQ(r->status, 200) << file;
+    const std::string etag = r->get_header_value("ETag");
+    ASSERT_FALSE(etag.empty());
+    auto again = c.Get(file, {{"If-None-Match", etag}});
+    EXPECT_EQ(again->status, 304) << file;
+  }
+  EXPECT_EQ(c.Get("/assets/nothing.js")->status, 404);
+  EXPECT_EQ(c.Post("/", "{}", "application/json")->status, 405);
 }
 
 TEST(Service, LimitsAnswerWithTheirCodes) {

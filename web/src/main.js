@@ -1,0 +1,356 @@
+// The cdpr-tune dashboard: jobs, submit, a job (live convergence, gains, metrics, the tuned loop's
+// time series), a comparison (box plots, table, CSV). Plain DOM, hash routes, the JSON API under /v1.
+import { api, ApiError, streamEvents } from "./api.js";
+import { bandPlot, boxPlot, linePlot } from "./plots.js";
+import { frameView } from "./view3d.js";
+
+const view = document.getElementById("view");
+let leave = () => {};  // the current view's clean-up (timers, streams)
+
+const esc = (s) => String(s).replace(/[&<>"']/g, (c) => ({ "&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;", "'": "&#39;" })[c]);
+const num = (v, digits = 4) => (v === null || v === undefined || !Number.isFinite(v) ? "—" : v === 0 ? "0" : Math.abs(v) >= 1e4 || (Math.abs(v) < 1e-3 && v !== 0) ? v.toExponential(digits - 1) : v.toPrecision(digits));
+const seconds = (s) => (!Number.isFinite(s) || s <= 0 ? "—" : s < 90 ? `${s.toFixed(0)} s` : s < 5400 ? `${(s / 60).toFixed(1)} min` : `${(s / 3600).toFixed(1)} h`);
+const el = (html) => { const t = document.createElement("template"); t.innerHTML = html.trim(); return t.content.firstElementChild; };
+
+function fraction(p) {
+  if (!p) return 0;
+  if (p.budget > 0) return Math.min(1, p.evaluations / p.budget);
+  if (p.iterations > 0) return Math.min(1, p.iteration / p.iterations);
+  return 0;
+}
+
+function statusBadge(s) { return `<span class="status ${esc(s)}" data-status="${esc(s)}">${esc(s)}</span>`; }
+
+// ---------- Jobs ----------
+async function jobsView() {
+  const filter = new URLSearchParams(location.hash.split("?")[1] || "").get("status") || "";
+  view.innerHTML = `<h1>Jobs</h1>
+    <div class="card"><label>Status<select id="status-filter">
+      ${["", "queued", "running", "succeeded", "failed", "cancelled"].map((s) => `<option value="${s}" ${s === filter ? "selected" : ""}>${s || "all"}</option>`).join("")}
+    </select></label> <a href="#/submit"><button class="primary">Submit a job</button></a></div>
+    <table id="jobs"><thead><tr><th>Job</th><th>Kind</th><th>Status</th><th>Progress</th><th class="num">Best cost</th><th class="num">ETA</th><th>Created</th><th></th></tr></thead><tbody></tbody></table>
+    <p class="muted" id="jobs-empty" hidden>No jobs yet. <a href="#/submit">Submit the paper's job</a>.</p>`;
+  view.querySelector("#status-filter").addEventListener("change", (e) => { location.hash = e.target.value ? `#/?status=${e.target.value}` : "#/"; });
+  const body = view.querySelector("#jobs tbody");
+  let timer = null, stopped = false;
+  async function refresh() {
+    try {
+      const list = await api(`/v1/jobs?page_size=100${filter ? "&status=" + filter : ""}`);
+      body.innerHTML = list.jobs.map((j) => {
+        const p = j.progress;
+        const active = j.status === "queued" || j.status === "running";
+        return `<tr data-id="${esc(j.id)}"><td><a href="#/jobs/${esc(j.id)}">${esc(j.id)}</a></td><td>${esc(j.kind)}</td><td>${statusBadge(j.status)}</td>
+          <td><span class="bar"><span style="width:${(100 * (j.status === "succeeded" ? 1 : fraction(p))).toFixed(1)}%"></span></span></td>
+          <td class="num">${num(p ? p.best_cost : null)}</td><td class="num">${active && p ? seconds(p.eta_s) : "—"}</td>
+          <td class="muted">${esc((j.created_at || "").replace("T", " ").replace("Z", ""))}</td>
+          <td>${active ? `<button data-cancel="${esc(j.id)}">Cancel</button>` : `<button data-delete="${esc(j.id)}">Delete</button>`}</td></tr>`;
+      }).join("");
+      view.querySelector("#jobs-empty").hidden = list.jobs.length > 0;
+    } catch (e) {
+      body.innerHTML = `<tr><td colspan="8" class="error">${esc(e.message)}</td></tr>`;
+    }
+    if (!stopped) timer = setTimeout(refresh, 2000);
+  }
+  body.addEventListener("click", async (e) => {
+    const c = e.target.dataset.cancel, d = e.target.dataset.delete;
+    if (c) await api(`/v1/jobs/${encodeURIComponent(c)}:cancel`, { method: "POST", body: {} }).catch((x) => alert(x.message));
+    if (d) await api(`/v1/jobs/${encodeURIComponent(d)}`, { method: "DELETE" }).catch((x) => alert(x.message));
+    if (c || d) { clearTimeout(timer); refresh(); }
+  });
+  leave = () => { stopped = true; clearTimeout(timer); };
+  refresh();
+}
+
+// ---------- Submit ----------
+const TWO = { name: "two", mass_scale: 1.1, disturbance: { type: "sinusoid" } };
+const PRESETS = [
+  { id: "scenario-one", label: "Paper: scenario one (no disturbance, exact mass)", doc: {} },
+  { id: "scenario-two", label: "Paper: scenario two (sinusoidal disturbance, +10 % mass)", doc: { scenarios: [TWO] } },
+  { id: "robust", label: "Robust ensemble (scenario one + two, mean ITAE)", doc: { scenarios: [{ name: "nominal" }, TWO] } },
+];
+
+let algorithmNames = null;
+async function algorithms() {
+  if (!algorithmNames) {
+    const doc = await api("/openapi.json");
+    algorithmNames = doc.components.schemas.JobRequest.allOf[1].properties.algorithms.items.enum;
+  }
+  return algorithmNames;
+}
+
+function idempotencyKey(text, nonce) {
+  let h = 0x811c9dc5;  // FNV-1a of the body: the same form, submitted twice, is the same job
+  for (let i = 0; i < text.length; ++i) { h ^= text.charCodeAt(i); h = Math.imul(h, 0x01000193) >>> 0; }
+  return `dashboard-${nonce}-${h.toString(16)}`;
+}
+
+async function submitView() {
+  const [names, frames] = await Promise.all([algorithms(), api("/v1/presets").catch(() => ({ presets: [] }))]);
+  const presets = [...PRESETS, ...frames.presets.filter((p) => p.name !== "paper-4").map((p) => ({
+    id: "frame-" + p.name, label: `Frame ${p.name}: ${p.description}`, doc: { plant: { preset: p.name } } }))];
+  const nonce = Math.random().toString(36).slice(2);
+  view.innerHTML = `<h1>Submit a tuning job</h1>
+    <div class="card">
+      <label>Start from<select id="preset">${presets.map((p) => `<option value="${p.id}">${esc(p.label)}</option>`).join("")}</select></label><br>
+      <label>Kind<select id="kind"><option value="optimize">optimize (one algorithm)</option><option value="compare">compare (algorithms × seeds)</option></select></label>
+      <label data-for="optimize">Algorithm<select id="algorithm" data-path="optimizer.algorithm">${names.map((n) => `<option>${n}</option>`).join("")}</select></label>
+      <label>Population<input id="population" data-path="optimizer.population" type="number" value="100" min="2"></label>
+      <label>Iterations<input id="iterations" data-path="optimizer.iterations" type="number" value="250" min="1"></label>
+      <label>Seed<input id="seed" data-path="optimizer.seed" type="number" value="1" min="0"></label>
+      <label data-for="compare" hidden>Seeds<input id="seeds" data-path="seeds" type="number" value="10" min="1"></label>
+      <div class="algos" data-for="compare" hidden data-path="algorithms">${names.filter((n) => n !== "nsga2").map((n) => `<label><input type="checkbox" value="${n}" ${["da", "pso", "cmaes", "crs2"].includes(n) ? "checked" : ""}>${n}</label>`).join("")}</div>
+    </div>
+    <div class="card"><p class="muted">The job document (<code>shared/spec/job-document.md</code>): the fields above write into it; edit anything else here.</p>
+      <textarea id="document" class="json" spellcheck="false"></textarea>
+      <div id="submit-error"></div>
+      <button class="primary" id="submit">Submit</button> <span class="muted" id="submit-note"></span></div>`;
+  const $ = (id) => view.querySelector("#" + id);
+  const editor = $("document");
+  function compose() {
+    const preset = presets.find((p) => p.id === $("preset").value);
+    const doc = structuredClone(preset.doc);
+    const kind = $("kind").value;
+    doc.optimizer = { population: +$("population").value, iterations: +$("iterations").value, seed: +$("seed").value };
+    if (kind === "optimize") doc.optimizer.algorithm = $("algorithm").value;
+    else {
+      doc.kind = "compare";
+      doc.algorithms = [...view.querySelectorAll(".algos input:checked")].map((c) => c.value);
+      doc.seeds = +$("seeds").value;
+    }
+    editor.value = JSON.stringify(doc, null, 2);
+  }
+  view.querySelectorAll("select, input").forEach((i) => i.addEventListener("change", () => {
+    view.querySelectorAll("[data-for]").forEach((x) => { x.hidden = x.dataset.for !== $("kind").value; });
+    compose();
+  }));
+  compose();
+  $("submit").addEventListener("click", async () => {
+    const button = $("submit"), error = $("submit-error");
+    view.querySelectorAll(".invalid").forEach((x) => x.classList.remove("invalid"));
+    error.innerHTML = "";
+    const text = editor.value;
+    try { JSON.parse(text); } catch (e) {
+      error.innerHTML = `<div class="error" data-error-field="">${esc("the document is not JSON: " + e.message)}</div>`;
+      editor.classList.add("invalid");
+      return;
+    }
+    button.disabled = true;
+    try {
+      const r = await api("/v1/jobs", { method: "POST", body: text, headers: { "Idempotency-Key": idempotencyKey(text, nonce) } });
+      location.hash = `#/jobs/${r.id}`;
+    } catch (e) {
+      const field = e instanceof ApiError ? e.field || "" : "";
+      error.innerHTML = `<div class="error" data-error-field="${esc(field)}">${esc(e.message)}</div>`;  // the message names the field
+      highlight(field);
+    } finally {
+      button.disabled = false;
+    }
+  });
+  // The field the server's 400 names: its form input, else its key in the editor.
+  function highlight(field) {
+    if (!field) return;
+    const input = view.querySelector(`[data-path="${CSS.escape(field.replace(/\[\d+\]$/, ""))}"]`);
+    if (input) input.classList.add("invalid");
+    const key = field.split(".").pop().replace(/\[\d+\]$/, "");
+    const at = editor.value.indexOf(`"${key}"`);
+    editor.classList.add("invalid");
+    editor.dataset.invalidField = field;
+    if (at >= 0) { editor.focus(); editor.setSelectionRange(at, at + key.length + 2); }
+  }
+}
+
+// ---------- A job ----------
+function matrixTable(name, m) {
+  if (!Array.isArray(m)) return `<tr><th>${esc(name)}</th><td>${num(m, 6)}</td></tr>`;
+  return `<tr><th>${esc(name)}</th><td><table class="matrix">${m.map((row) => `<tr>${row.map((v) => `<td>${num(v, 6)}</td>`).join("")}</tr>`).join("")}</table></td></tr>`;
+}
+
+function metricsTable(rows) {
+  const keys = ["itae", "iae", "rmse", "mae", "min_tension", "max_tension", "infeasible_fraction", "max_tension_rate"];
+  return `<table class="metrics"><thead><tr><th>Scenario</th>${keys.map((k) => `<th class="num">${k}</th>`).join("")}<th>diverged</th></tr></thead><tbody>
+    ${rows.map((r) => `<tr><td>${esc(r.name)}</td>${keys.map((k) => `<td class="num">${num(r.metrics[k])}</td>`).join("")}<td>${r.metrics.diverged ? "yes" : "no"}</td></tr>`).join("")}</tbody></table>`;
+}
+
+async function jobView(id) {
+  view.innerHTML = `<p class="muted">Loading job ${esc(id)}…</p>`;
+  const controller = new AbortController();
+  let timer = null;
+  leave = () => { controller.abort(); clearTimeout(timer); };
+  let job = await api(`/v1/jobs/${encodeURIComponent(id)}`);
+  if (job.kind === "compare") return compareView(job, controller);
+  view.innerHTML = `<h1>Job <code>${esc(id)}</code> <span id="job-status">${statusBadge(job.status)}</span></h1>
+    <div class="card"><span class="bar"><span id="job-bar"></span></span> <span id="job-progress" class="muted"></span>
+      <button id="job-cancel" hidden>Cancel</button></div>
+    <div class="card"><div id="convergence" class="plot"></div></div>
+    <div id="job-result"></div>`;
+  const curve = view.querySelector("#convergence");
+  const points = [];
+  let plot = null;
+  function draw() {
+    curve.dataset.points = String(points.length);
+    const data = [points.map((p) => p.evaluations), points.map((p) => p.best_cost)];
+    if (!plot) plot = linePlot(curve, { title: "best cost so far", x: data[0], series: [{ label: "best cost", values: data[1] }], xlabel: "evaluations", ylabel: "cost", log: true });
+    else plot.setData(data);
+  }
+  function showProgress() {
+    const p = job.progress;
+    view.querySelector("#job-status").innerHTML = statusBadge(job.status);
+    view.querySelector("#job-bar").style.width = `${(100 * (job.status === "succeeded" ? 1 : fraction(p))).toFixed(1)}%`;
+    view.querySelector("#job-progress").textContent = p ? `iteration ${p.iteration}/${p.iterations} · ${p.evaluations} evaluations · best ${num(p.best_cost)} · ${p.elapsed_s.toFixed(1)} s elapsed · ETA ${seconds(p.eta_s)}` : "";
+    const cancel = view.querySelector("#job-cancel");
+    cancel.hidden = !(job.status === "queued" || job.status === "running");
+  }
+  view.querySelector("#job-cancel").addEventListener("click", () => api(`/v1/jobs/${encodeURIComponent(id)}:cancel`, { method: "POST", body: {} }));
+  showProgress();
+  const so_far = await api(`/v1/jobs/${encodeURIComponent(id)}/convergence`);
+  points.push(...so_far.points);
+  draw();
+  // Live: the stream resumes after the last point we have (Last-Event-ID), so a reload loses nothing.
+  const live = async () => {
+    while (!controller.signal.aborted && (job.status === "queued" || job.status === "running")) {
+      try {
+        await streamEvents(id, points.length ? points[points.length - 1].iteration : 0, (name, data) => {
+          if (name === "progress") {
+            points.push(data);
+            job.progress = { ...(job.progress || {}), ...data };
+            draw();
+            showProgress();
+          }
+        }, controller.signal);
+      } catch (e) {
+        if (controller.signal.aborted) return;
+        await new Promise((r) => setTimeout(r, 1000));
+      }
+      job = await api(`/v1/jobs/${encodeURIComponent(id)}`);
+      showProgress();
+    }
+    if (!controller.signal.aborted) showResult(job);
+  };
+  live();
+
+  async function showResult(j) {
+    const box = view.querySelector("#job-result");
+    if (j.status === "failed") { box.innerHTML = `<div class="error">${esc(j.error || "failed")}</div>`; return; }
+    if (!j.result) { box.innerHTML = `<div class="card muted">${esc(j.status)}${j.note ? ": " + esc(j.note) : ""}</div>`; return; }
+    const r = j.result;
+    const check = r.checks && r.checks.workspace;
+    box.innerHTML = `<div class="grid2">
+      <div class="card"><h2>Best gains</h2><table id="gains">${r.gains ? Object.entries(r.gains).map(([k, v]) => matrixTable(k, v)).join("") : "<tr><td>none</td></tr>"}</table></div>
+      <div class="card"><h2>Run</h2><dl class="kv">
+        <dt>algorithm</dt><dd>${esc(r.algorithm)}</dd><dt>best cost</dt><dd id="best-cost">${num(r.best_cost, 8)}</dd>
+        <dt>evaluations</dt><dd>${r.evaluations}</dd><dt>iterations</dt><dd>${r.iterations}</dd>
+        <dt>termination</dt><dd>${esc(r.termination)}</dd><dt>wall time</dt><dd>${seconds(r.wall_s)}</dd>
+        <dt>workspace check</dt><dd>${check ? esc(check.status) + (check.min_margin !== undefined && check.min_margin !== null ? `, smallest margin ${num(check.min_margin)} N` : "") : "—"}</dd>
+      </dl></div></div>
+      <div class="card"><h2>Metrics at the best gains</h2>${metricsTable(r.metrics || [])}</div>
+      <div class="card"><h2>The tuned loop over time</h2><p class="muted">Each scenario simulated at the best gains (<code>POST /v1/simulate</code> with the series).</p>
+        <select id="series-scenario">${(r.metrics || []).map((m, i) => `<option value="${i}">${esc(m.name)}</option>`).join("")}</select>
+        <div id="series"></div></div>`;
+    if (r.best_controller) {
+      const pick = box.querySelector("#series-scenario");
+      pick.addEventListener("change", () => series(j, r, +pick.value));
+      series(j, r, 0);
+    }
+  }
+}
+
+let stop3d = null;  // the 3-D view's renderer, disposed when the view is replaced
+
+// The job's document at its best gains, one scenario, with the time series.
+async function series(job, result, index) {
+  const out = view.querySelector("#series");
+  out.innerHTML = `<p class="muted">simulating…</p>`;
+  const doc = structuredClone(job.document);
+  for (const k of ["kind", "algorithms", "seeds", "concurrency"]) delete doc[k];
+  doc.controller = result.best_controller;
+  const scenarios = doc.scenarios || [{ name: "nominal" }];
+  doc.scenarios = [scenarios[index]];
+  doc.series = true;
+  let sim;
+  try { sim = await api("/v1/simulate", { method: "POST", body: doc }); } catch (e) { out.innerHTML = `<div class="error">${esc(e.message)}</div>`; return; }
+  const s = sim.series;
+  out.innerHTML = `<div class="grid3"><div id="plot-x"></div><div id="plot-y"></div><div id="plot-z"></div></div>
+    <div class="grid2"><div id="plot-error"></div><div id="plot-tensions"></div></div>
+    <h2>The frame in 3-D</h2><div id="frame-3d"></div>`;
+  const every = Math.max(1, Math.floor(s.t.length / 4000));  // at most 4 000 points a curve
+  const pick = (a) => a.filter((_, k) => k % every === 0);
+  const t = pick(s.t);
+  ["x", "y", "z"].forEach((axis, a) => linePlot(out.querySelector("#plot-" + axis), {
+    title: `${axis} and its reference`, x: t, xlabel: "t [s]", ylabel: `${axis} [m]`,
+    series: [{ label: axis, values: pick(s.position).map((p) => p[a]) }, { label: `${axis}_d`, values: pick(s.reference).map((p) => p[a]), dash: [6, 4], color: "#444" }] }));
+  linePlot(out.querySelector("#plot-error"), { title: "tracking error ‖P_d − P‖", x: t, xlabel: "t [s]", ylabel: "m", log: true,
+    series: [{ label: "error", values: pick(s.error).map((v) => (v > 0 ? v : null)) }] });  // (0 at t = 0: no point on a log axis)
+  const presets = await api("/v1/presets").catch(() => ({ presets: [] }));
+  const plant = job.document.plant || {};
+  const preset = plant.preset ? presets.presets.find((p) => p.name === plant.preset) : null;
+  const anchors = plant.anchors || (preset ? preset.plant.anchors : [[0, 0, 3], [0, 4, 3], [4, 0, 3], [4, 4, 3]]);
+  if (stop3d) stop3d();
+  stop3d = frameView(out.querySelector("#frame-3d"), { anchors, series: s });
+  const tensions = pick(s.tensions).slice(0, -1), tt = t.slice(0, tensions.length);
+  const cables = tensions.length ? tensions[0].length : 0;
+  const box = out.querySelector("#plot-tensions");
+  box.dataset.cables = String(cables);
+  if (!cables) { box.innerHTML = `<p class="muted">ideal actuation: no cables</p>`; return; }
+  const limits = plant.tension_limits || (preset ? preset.plant.tension_limits : [0, 10000]);
+  const lines = Array.from({ length: cables }, (_, i) => ({ label: `T${i + 1}`, values: tensions.map((v) => v[i]) }));
+  lines.push({ label: `T_min = ${limits[0]} N`, values: tt.map(() => limits[0]), dash: [4, 4], color: "#b42318" });
+  linePlot(box, { title: "cable tensions", x: tt, xlabel: "t [s]", ylabel: "N", series: lines });
+}
+
+// ---------- A comparison ----------
+async function compareView(job, controller) {
+  const id = job.id;
+  view.innerHTML = `<h1>Comparison <code>${esc(id)}</code> <span id="job-status">${statusBadge(job.status)}</span></h1>
+    <div class="card"><span class="bar"><span id="job-bar"></span></span> <span id="job-progress" class="muted"></span></div><div id="compare-result"></div>`;
+  while (!controller.signal.aborted && (job.status === "queued" || job.status === "running")) {
+    view.querySelector("#job-bar").style.width = `${(100 * fraction(job.progress)).toFixed(1)}%`;
+    view.querySelector("#job-progress").textContent = job.progress ? `${job.progress.evaluations} of ${job.progress.budget} evaluations · ETA ${seconds(job.progress.eta_s)}` : "queued";
+    await new Promise((r) => setTimeout(r, 1500));
+    if (controller.signal.aborted) return;
+    job = await api(`/v1/jobs/${encodeURIComponent(id)}`);
+  }
+  view.querySelector("#job-status").innerHTML = statusBadge(job.status);
+  view.querySelector("#job-bar").style.width = job.status === "succeeded" ? "100%" : view.querySelector("#job-bar").style.width;
+  const box = view.querySelector("#compare-result");
+  if (!job.result) { box.innerHTML = `<div class="error">${esc(job.error || job.status)}</div>`; return; }
+  const r = job.result;
+  const rows = r.algorithms;
+  view.querySelector("#job-progress").textContent = `${rows.length} algorithms × ${r.seeds.length} seeds × ${r.budget} evaluations in ${seconds(r.wall_s)}`;
+  box.innerHTML = `<div class="card"><div id="curves" data-groups="${rows.length}"></div><p class="muted">Median best cost over the seeds against evaluations; the band is the interquartile range.</p></div>
+    <div class="card"><div id="boxes"></div></div>
+    <div class="card"><h2>Final best costs, ${r.seeds.length} seeds, ${r.budget} evaluations each</h2>
+    <table id="compare-table"><thead><tr><th>Algorithm</th><th class="num">median</th><th class="num">IQR</th><th class="num">min</th><th class="num">max</th><th class="num">p vs DA</th><th>failures</th></tr></thead><tbody>
+    ${rows.map((a) => `<tr><td>${esc(a.algorithm)}</td><td class="num">${num(a.median, 6)}</td><td class="num">${num(a.iqr)}</td><td class="num">${num(a.min, 6)}</td><td class="num">${num(a.max, 6)}</td><td class="num">${a.p_value_vs_da === null ? "—" : num(a.p_value_vs_da, 3)}</td><td>${a.failures.length}</td></tr>`).join("")}
+    </tbody></table><p><button id="csv">Download CSV</button> <span class="muted">p: two-sided Mann–Whitney U against DA's final costs.</span></p></div>`;
+  bandPlot(box.querySelector("#curves"), { title: "median best cost (band: IQR)", xlabel: "evaluations", ylabel: "best cost",
+    groups: rows.filter((a) => a.curve).map((a) => ({ label: a.algorithm, x: a.curve.evaluations, median: a.curve.median, q1: a.curve.q1, q3: a.curve.q3 })) });
+  boxPlot(box.querySelector("#boxes"), { title: "final best cost per algorithm", ylabel: "best cost", groups: rows.map((a) => ({ label: a.algorithm, values: a.final_costs.filter((v) => v !== null) })) });
+  box.querySelector("#csv").addEventListener("click", () => {
+    const lines = ["algorithm,seed,final_cost,evaluations,wall_s"];
+    for (const a of rows) a.final_costs.forEach((c, k) => lines.push(`${a.algorithm},${r.seeds[k]},${c ?? ""},${a.evaluations[k] ?? ""},${a.wall_s[k] ?? ""}`));
+    const link = document.createElement("a");
+    link.href = URL.createObjectURL(new Blob([lines.join("\n") + "\n"], { type: "text/csv" }));
+    link.download = `compare-${id}.csv`;
+    link.click();
+  });
+}
+
+// ---------- Routing ----------
+async function route() {
+  leave();
+  leave = () => {};
+  if (stop3d) { stop3d(); stop3d = null; }
+  const hash = location.hash || "#/";
+  document.querySelectorAll("nav a").forEach((a) => a.classList.toggle("active", hash.startsWith("#/submit") ? a.dataset.nav === "submit" : a.dataset.nav === "jobs"));
+  try {
+    const m = hash.match(/^#\/jobs\/([^/?]+)/);
+    if (m) await jobView(decodeURIComponent(m[1]));
+    else if (hash.startsWith("#/submit")) await submitView();
+    else await jobsView();
+  } catch (e) {
+    view.innerHTML = `<div class="error">${esc(e.message)}</div>`;
+  }
+}
+window.addEventListener("hashchange", route);
+route();
+api("/healthz").then(() => { document.getElementById("service-status").textContent = "service up"; }).catch(() => {});

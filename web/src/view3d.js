@@ -1,0 +1,89 @@
+// The frame in 3-D (three.js): anchors, the cables to the end-effector, the reference path and the
+// path flown, the end-effector at a time picked with a slider (the paper's Figures 6-7, but
+// interactive: drag to orbit, scroll to zoom). z is up, as in model.md.
+import * as THREE from "three";
+import { OrbitControls } from "three/examples/jsm/controls/OrbitControls.js";
+
+/**
+ * In `el`: anchors [[x,y,z],…], the series of POST /v1/simulate (t, position, reference). Returns a
+ * dispose function, or null where the browser has no WebGL (a message is shown instead).
+ */
+export function frameView(el, { anchors, series }) {
+  el.innerHTML = "";
+  let renderer;
+  try {
+    renderer = new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: true });
+  } catch {
+    el.innerHTML = `<p class="muted">This browser has no WebGL: no 3-D view.</p>`;
+    return null;
+  }
+  const width = Math.max(320, el.clientWidth || 640), height = 420;
+  renderer.setSize(width, height);
+  renderer.setPixelRatio(Math.min(2, window.devicePixelRatio || 1));
+  renderer.setClearColor(0xffffff);
+  el.appendChild(renderer.domElement);
+  const scene = new THREE.Scene();
+  THREE.Object3D.DEFAULT_UP.set(0, 0, 1);
+  const lo = new THREE.Vector3(Infinity, Infinity, Infinity), hi = new THREE.Vector3(-Infinity, -Infinity, -Infinity);
+  for (const a of anchors) { lo.min(new THREE.Vector3(...a)); hi.max(new THREE.Vector3(...a)); }
+  lo.z = Math.min(lo.z, 0);
+  const centre = lo.clone().add(hi).multiplyScalar(0.5), size = hi.clone().sub(lo).length();
+  const camera = new THREE.PerspectiveCamera(45, width / height, size / 100, size * 20);
+  camera.up.set(0, 0, 1);
+  camera.position.copy(centre.clone().add(new THREE.Vector3(size * 0.9, -size * 1.1, size * 0.7)));
+  const controls = new OrbitControls(camera, renderer.domElement);
+  controls.target.copy(centre);
+  controls.update();
+  scene.add(new THREE.AmbientLight(0xffffff, 0.8));
+  const light = new THREE.DirectionalLight(0xffffff, 0.8);
+  light.position.set(1, -1, 2);
+  scene.add(light);
+  // The floor's outline and the frame's bounding box.
+  const box = new THREE.Box3Helper(new THREE.Box3(lo, hi), 0xcccccc);
+  scene.add(box);
+  const grid = new THREE.GridHelper(Math.max(hi.x - lo.x, hi.y - lo.y) * 1.2, 12, 0xdddddd, 0xeeeeee);
+  grid.rotation.x = Math.PI / 2;
+  grid.position.set(centre.x, centre.y, lo.z);
+  scene.add(grid);
+  const r = size / 80;
+  const anchorMaterial = new THREE.MeshLambertMaterial({ color: 0x222222 });
+  for (const a of anchors) {
+    const s = new THREE.Mesh(new THREE.SphereGeometry(r, 16, 12), anchorMaterial);
+    s.position.set(...a);
+    scene.add(s);
+  }
+  const line = (points, color, dashed = false) => {
+    const g = new THREE.BufferGeometry().setFromPoints(points.map((p) => new THREE.Vector3(...p)));
+    const m = dashed ? new THREE.LineDashedMaterial({ color, dashSize: size / 60, gapSize: size / 90 }) : new THREE.LineBasicMaterial({ color });
+    const l = new THREE.Line(g, m);
+    if (dashed) l.computeLineDistances();
+    scene.add(l);
+    return l;
+  };
+  const every = Math.max(1, Math.floor(series.t.length / 2000));
+  const pick = (a) => a.filter((_, k) => k % every === 0);
+  line(pick(series.reference), 0x444444, true);
+  line(pick(series.position), 0x1f4e9c);
+  const ee = new THREE.Mesh(new THREE.SphereGeometry(r * 1.6, 20, 14), new THREE.MeshLambertMaterial({ color: 0xd62728 }));
+  scene.add(ee);
+  const cables = anchors.map(() => line([[0, 0, 0], [0, 0, 0]], 0x2ca02c));
+  const slider = document.createElement("input");
+  Object.assign(slider, { type: "range", min: 0, max: series.t.length - 1, value: 0 });
+  slider.style.width = width + "px";
+  const label = document.createElement("span");
+  label.className = "muted";
+  el.append(document.createElement("br"), slider, label);
+  const place = (k) => {
+    const p = series.position[k];
+    ee.position.set(...p);
+    anchors.forEach((a, i) => cables[i].geometry.setFromPoints([new THREE.Vector3(...a), new THREE.Vector3(...p)]));
+    label.textContent = ` t = ${series.t[k].toFixed(2)} s`;
+  };
+  slider.addEventListener("input", () => place(+slider.value));
+  place(0);
+  let frame = 0;
+  const loop = () => { renderer.render(scene, camera); frame = requestAnimationFrame(loop); };
+  loop();
+  el.dataset.ready = "1";
+  return () => { cancelAnimationFrame(frame); controls.dispose(); renderer.dispose(); };
+}

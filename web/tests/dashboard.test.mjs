@@ -1,0 +1,203 @@
+// The dashboard in a real browser: Debian's chromium driven by playwright-core, against a real
+// `cdpr-tune serve` on loopback. Run by ctest (Dashboard.Browser) or `npm test` in web/.
+// CDPR_TUNE_BINARY: the binary (default ../build/cdpr-tune); CHROMIUM: the browser (/usr/bin/chromium);
+// CDPR_DASHBOARD_SCREENSHOTS: a folder for a screenshot of each view (results/dashboard/).
+import { after, before, test } from "node:test";
+import assert from "node:assert/strict";
+import { spawn } from "node:child_process";
+import { mkdirSync, mkdtempSync, writeFileSync } from "node:fs";
+import { tmpdir } from "node:os";
+import path from "node:path";
+import { chromium } from "playwright-core";
+
+const binary = process.env.CDPR_TUNE_BINARY || path.resolve("../build/cdpr-tune");
+const shots = process.env.CDPR_DASHBOARD_SCREENSHOTS || "";
+let server, base, browser, page, token = "";
+
+async function startServer(extra = []) {
+  const dir = mkdtempSync(path.join(tmpdir(), "cdpr-dashboard-"));
+  const child = spawn(binary, ["serve", "--listen", "127.0.0.1:0", "--data-dir", dir, ...extra], { stdio: ["ignore", "pipe", "inherit"] });
+  const url = await new Promise((resolve, reject) => {
+    let out = "";
+    child.stdout.on("data", (d) => {
+      out += d;
+      const m = out.match(/serving on (http:\/\/\S+)/);
+      if (m) resolve(m[1]);
+    });
+    child.on("exit", (code) => reject(new Error(`cdpr-tune serve exited with ${code}`)));
+  });
+  return { child, url, dir };
+}
+
+async function apiGet(url, p) {
+  const r = await fetch(url + p, { headers: token ? { Authorization: "Bearer " + token } : {} });
+  assert.ok(r.ok, `${p}: ${r.status}`);
+  return r.json();
+}
+
+async function shot(name) {
+  if (!shots) return;
+  mkdirSync(shots, { recursive: true });
+  await page.screenshot({ path: path.join(shots, name + ".png"), fullPage: true });
+}
+
+// A small job through the form: the population and iterations fields, and a 2 s simulation typed
+// into the JSON editor.
+async function fillSmallJob({ population = 8, iterations = 12, seconds = 2 } = {}) {
+  await page.fill("#population", String(population));
+  await page.dispatchEvent("#population", "change");
+  await page.fill("#iterations", String(iterations));
+  await page.dispatchEvent("#iterations", "change");
+  const doc = JSON.parse(await page.inputValue("#document"));
+  doc.simulation = { duration: seconds };
+  await page.fill("#document", JSON.stringify(doc, null, 2));
+}
+
+before(async () => {
+  ({ child: server, url: base } = await startServer(["--threads", "2"]));
+  // SwiftShader: WebGL for the 3-D view without a GPU.
+  browser = await chromium.launch({ executablePath: process.env.CHROMIUM || "/usr/bin/chromium",
+    args: ["--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader"] });
+  page = await browser.newPage({ viewport: { width: 1280, height: 900 } });
+});
+
+after(async () => {
+  await browser?.close();
+  server?.kill("SIGTERM");
+});
+
+test("the landing page lists jobs, offline, in under 1 MB", async () => {
+  let bytes = 0;
+  const external = [];
+  page.on("response", async (r) => {
+    if (!r.url().startsWith(base)) external.push(r.url());
+    try { bytes += (await r.body()).length; } catch { /* redirects have no body */ }
+  });
+  await page.goto(base + "/");
+  await page.waitForSelector("h1:text('Jobs')");
+  await page.waitForSelector("#jobs-empty:not([hidden])");
+  assert.deepEqual(external, [], "nothing is loaded from another origin");
+  assert.ok(bytes < 1_000_000, `first load ${bytes} bytes`);
+  page.removeAllListeners("response");
+  await shot("jobs-empty");
+});
+
+test("a job submitted from the form converges live and shows its gains and tensions", async () => {
+  await page.goto(base + "/#/submit");
+  await page.waitForSelector("#document");
+  await fillSmallJob();
+  await page.click("#submit");
+  await page.waitForURL(/#\/jobs\/[^/]+$/);
+  await page.waitForSelector("[data-status='succeeded']", { timeout: 120_000 });
+  await page.waitForSelector("#convergence[data-points='12'] canvas");
+  await page.waitForSelector("#best-cost");
+  const groups = await page.$$eval("#gains > tbody > tr > th", (ths) => ths.map((t) => t.textContent));
+  assert.deepEqual(groups, ["v", "w"]);
+  assert.equal((await page.$$("#gains table.matrix tr")).length, 6, "two 3 × 3 matrices");
+  await page.waitForSelector("#plot-tensions[data-cables='4'] canvas", { timeout: 60_000 });
+  await page.waitForSelector("#plot-x canvas");
+  await page.waitForSelector("#frame-3d[data-ready='1'] canvas", { timeout: 30_000 });
+  await shot("job");
+  // The jobs list has it, finished, with a full bar.
+  await page.goto(base + "/#/");
+  await page.waitForSelector("#jobs tbody tr [data-status='succeeded']");
+  await shot("jobs");
+});
+
+// The paper's job as a new user submits it (the form's defaults: DA 100 × 250, scenario one): the
+// page stays responsive while its 250 iterations stream in, and ends with the gains.
+test("the paper's job streams 250 iterations into a responsive page", async () => {
+  await page.goto(base + "/#/submit");
+  await page.waitForSelector("#document");
+  await page.click("#submit");
+  await page.waitForURL(/#\/jobs\/[^/]+$/);
+  let worst = 0, samples = 0;
+  for (;;) {
+    const lag = await page.evaluate(() => new Promise((r) => { const t0 = performance.now(); setTimeout(() => r(performance.now() - t0), 0); }));
+    worst = Math.max(worst, lag);
+    ++samples;
+    if (await page.$("[data-status='succeeded']")) break;
+    await new Promise((r) => setTimeout(r, 100));
+  }
+  await page.waitForSelector("#convergence[data-points='250']");
+  await page.waitForSelector("#best-cost");
+  assert.ok(samples > 5, "the job ran long enough to be watched");
+  assert.ok(worst < 200, `the page's event loop waited ${worst.toFixed(0)} ms at worst`);
+});
+
+test("two clicks on submit start one job (Idempotency-Key)", async () => {
+  const before = (await apiGet(base, "/v1/jobs")).jobs.length;
+  await page.goto(base + "/#/submit");
+  await page.waitForSelector("#document");
+  await fillSmallJob({ population: 6, iterations: 3, seconds: 1 });
+  await page.evaluate(() => { const b = document.getElementById("submit"); b.click(); b.disabled = false; b.click(); });
+  await page.waitForURL(/#\/jobs\/[^/]+$/);
+  await page.waitForSelector("[data-status='succeeded']", { timeout: 120_000 });
+  assert.equal((await apiGet(base, "/v1/jobs")).jobs.length, before + 1);
+});
+
+test("a 400 is shown at the field it names", async () => {
+  await page.goto(base + "/#/submit");
+  await page.waitForSelector("#document");
+  await page.fill("#population", "1");
+  await page.dispatchEvent("#population", "change");
+  await page.click("#submit");
+  await page.waitForSelector(".error[data-error-field='optimizer.population']");
+  assert.ok(await page.$eval("#population", (e) => e.classList.contains("invalid")));
+  // A field only the editor has: its key is selected in the editor.
+  await page.fill("#population", "8");
+  await page.dispatchEvent("#population", "change");
+  const doc = JSON.parse(await page.inputValue("#document"));
+  doc.plant = { mass: -1 };
+  await page.fill("#document", JSON.stringify(doc, null, 2));
+  await page.click("#submit");
+  await page.waitForSelector(".error[data-error-field='plant.mass']");
+  assert.equal(await page.$eval("#document", (e) => e.dataset.invalidField), "plant.mass");
+  const selected = await page.$eval("#document", (e) => e.value.slice(e.selectionStart, e.selectionEnd));
+  assert.equal(selected, '"mass"');
+  await shot("submit-error");
+});
+
+test("a small compare shows one box per algorithm, the table and the CSV", async () => {
+  await page.goto(base + "/#/submit");
+  await page.waitForSelector("#document");
+  await page.selectOption("#kind", "compare");
+  await page.dispatchEvent("#kind", "change");
+  for (const box of await page.$$(".algos input")) {
+    const name = await box.getAttribute("value");
+    if ((await box.isChecked()) !== ["da", "pso", "random"].includes(name)) await box.click();
+  }
+  await page.fill("#seeds", "2");
+  await page.dispatchEvent("#seeds", "change");
+  await fillSmallJob({ population: 6, iterations: 4, seconds: 1 });
+  await page.click("#submit");
+  await page.waitForURL(/#\/jobs\/[^/]+$/);
+  await page.waitForSelector("[data-status='succeeded']", { timeout: 120_000 });
+  await page.waitForSelector("#boxes svg");
+  assert.equal((await page.$$("#boxes g.box")).length, 3);
+  assert.equal((await page.$$("#compare-table tbody tr")).length, 3);
+  const [download] = await Promise.all([page.waitForEvent("download"), page.click("#csv")]);
+  assert.match(download.suggestedFilename(), /^compare-.*\.csv$/);
+  await shot("compare");
+});
+
+test("with --token-file the page asks for the token once", async () => {
+  const dir = mkdtempSync(path.join(tmpdir(), "cdpr-token-"));
+  writeFileSync(path.join(dir, "token"), "s3cret\n");
+  const guarded = await startServer(["--token-file", path.join(dir, "token")]);
+  try {
+    const context = await browser.newContext();
+    const p = await context.newPage();
+    await p.goto(guarded.url + "/");
+    await p.waitForSelector("#token-dialog[open]");
+    await p.fill("#token-input", "s3cret");
+    await p.click("#token-ok");
+    await p.waitForSelector("#jobs-empty:not([hidden])");
+    await p.goto(guarded.url + "/#/submit");  // the same session: no second question
+    await p.waitForSelector("#document");
+    assert.equal(await p.$("#token-dialog[open]"), null);
+    await context.close();
+  } finally {
+    guarded.child.kill("SIGTERM");
+  }
+});
