@@ -31,6 +31,9 @@ if [ ${#missing[@]} -gt 0 ]; then
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
 fi
 
+# playwright-core 1.66 needs Node.js >= 20 (Debian 12's own nodejs is 18: say so rather than fail later).
+node -e 'process.exit(+process.versions.node.split(".")[0] >= 20 ? 0 : 1)' ||
+  { echo "install-deps: the dashboard's tests need Node.js >= 20, found $(node --version)" >&2; exit 1; }
 # The dashboard's packages, exactly as web/package-lock.json pins them (no scripts run: esbuild's
 # binary comes as its platform package).
 (cd "$(dirname "$0")/../web" && npm ci --ignore-scripts --no-audit --no-fund --loglevel=error)

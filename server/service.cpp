@@ -159,6 +159,10 @@ void Service::routes() {
       res.set_header("ETag", std::string(a.etag));
       res.set_header("Cache-Control", "no-cache");
       res.set_header("X-Content-Type-Options", "nosniff");
+      // Only our own files, never inside another site's frame (uPlot sets inline styles).
+      res.set_header("Content-Security-Policy",
+                     "default-src 'self'; img-src 'self' data:; style-src 'self' 'unsafe-inline'; frame-ancestors 'none'");
+      res.set_header("X-Frame-Options", "DENY");
       if (req.get_header_value("If-None-Match") == a.etag) {
         res.status = 304;
         return;
@@ -170,10 +174,10 @@ void Service::routes() {
     send_error(res, 404, "", "no dashboard file " + printable_utf8(path));
   };
   s.Get("/", [serve_asset](const httplib::Request& req, httplib::Response& res) { serve_asset(req, res, "/index.html"); });
-  s.Get(R"(/assets/([A-Za-z0-9_.-]{1,64}))", [serve_asset](const httplib::Request& req, httplib::Response& res) {
+  s.Get(R"(/assets/(.*))", [serve_asset](const httplib::Request& req, httplib::Response& res) {
     std::string file = "/";  // (not "/" + …: GCC 12's -Wrestrict false positive, bug 105651)
     file += req.matches[1].str();
-    serve_asset(req, res, file);
+    serve_asset(req, res, file);  // an exact name of the table, or 404
   });
   s.Get("/v1/presets", [](const httplib::Request&, httplib::Response& res) {  // the same as `cdpr-tune presets`
     json list = json::array();
@@ -199,6 +203,10 @@ void Service::routes() {
     }
     const std::string key = req.get_header_value("Idempotency-Key");
     const std::string hash = fnv1a(body.dump());
+    // Two requests with one key at once (a double click): the second must find the first's job, not
+    // race it to the store's UNIQUE key (a 500).
+    std::unique_lock<std::mutex> submitting(submit_mutex_, std::defer_lock);
+    if (!key.empty()) submitting.lock();
     if (!key.empty()) {
       std::string old_hash;
       if (const auto old = store_.find_by_idempotency_key(key, &old_hash)) {

@@ -70,6 +70,7 @@ class Service {
 
   ServiceOptions options_;
   JobStore store_;
+  std::mutex submit_mutex_;  // an Idempotency-Key's look-up and its job's insert, as one step
   std::unique_ptr<HttpServer> http_;
   // Every job's evaluations go through this one broker (optimizer/broker.hpp): two jobs at once
   // share its lanes and cores instead of each starting threads for all cores.

@@ -41,7 +41,7 @@ add_dependencies(server_tests cdpr-tune)
 # The dashboard in a real browser (web/tests/): Debian's chromium, driven by playwright-core, against
 # a real `cdpr-tune serve`. Needs `npm ci` in web/ (scripts/install-deps.sh) and the built assets.
 find_program(CDPR_NODE node REQUIRED)
-add_test(NAME Dashboard.Browser COMMAND ${CDPR_NODE} --test --test-concurrency=1 tests/dashboard.test.mjs
+add_test(NAME Dashboard.Browser COMMAND ${CDPR_NODE} --test tests/dashboard.test.mjs
   WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}/web)
 set_tests_properties(Dashboard.Browser PROPERTIES ENVIRONMENT "CDPR_TUNE_BINARY=$<TARGET_FILE:cdpr-tune>"
   TIMEOUT 400 RUN_SERIAL TRUE)

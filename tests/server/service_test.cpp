@@ -207,6 +207,25 @@ TEST(Service, IdempotencyKey) {
   const json conflict = post(c, "/v1/jobs", other, 409, {{"Idempotency-Key", "k1"}});
   EXPECT_NE(conflict["error"]["message"].get<std::string>().find("k1"), std::string::npos);
   EXPECT_NE(post(c, "/v1/jobs", kSmall, 202, {{"Idempotency-Key", "k2"}})["id"], a["id"]);
+  // A double click: the same key at once from several connections is one job, never a 500 (the
+  // look-up and the insert once raced to the store's UNIQUE key).
+  for (int round = 0; round < 5; ++round) {
+    const std::string key = "burst-" + std::to_string(round);
+    std::vector<std::thread> clients;
+    std::vector<int> codes(4);
+    std::vector<std::string> ids(4);
+    for (int i = 0; i < 4; ++i)
+      clients.emplace_back([&, i] {
+        auto own = s.client();
+        auto r = own.Post("/v1/jobs", {{"Idempotency-Key", key}}, kSmall.dump(), "application/json");
+        codes[i] = r ? r->status : -1;
+        if (r && (r->status == 200 || r->status == 202)) ids[i] = json::parse(r->body)["id"];
+      });
+    for (auto& t : clients) t.join();
+    EXPECT_EQ(std::count(codes.begin(), codes.end(), 202), 1) << key;
+    EXPECT_EQ(std::count(codes.begin(), codes.end(), 200), 3) << key;
+    for (const auto& id : ids) EXPECT_EQ(id, ids[0]) << key;
+  }
 }
 
 TEST(Service, EveryClassOfBadDocumentIsA400WithItsPath) {

@@ -68,6 +68,14 @@ export async function streamEvents(id, after, onEvent, signal) {
   const r = await request(`/v1/jobs/${encodeURIComponent(id)}/events`, { headers: { "Last-Event-ID": String(after) }, signal });
   if (!r.ok || !r.body) throw new ApiError(r.status, null, "event stream: " + r.statusText);
   const reader = r.body.pipeThrough(new TextDecoderStream()).getReader();
+  try {
+    await readEvents(reader, onEvent);
+  } finally {
+    reader.cancel().catch(() => {});  // never hold one of the service's --max-streams slots
+  }
+}
+
+async function readEvents(reader, onEvent) {
   let buffer = "";
   for (;;) {
     const { value, done } = await reader.read();

@@ -3,9 +3,12 @@
 import { api, ApiError, streamEvents } from "./api.js";
 import { bandPlot, boxPlot, linePlot } from "./plots.js";
 import { frameView } from "./view3d.js";
+import realistic from "../../examples/realistic-lab-cdpr.json";  // bundled: the same file the CLI examples use
 
 const view = document.getElementById("view");
 let leave = () => {};  // the current view's clean-up (timers, streams)
+let generation = 0;    // bumped by every route(): async work of an older view must not write into this one
+const stale = (gen) => gen !== generation;
 
 const esc = (s) => String(s).replace(/[&<>"']/g, (c) => ({ "&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;", "'": "&#39;" })[c]);
 const num = (v, digits = 4) => (v === null || v === undefined || !Number.isFinite(v) ? "—" : v === 0 ? "0" : Math.abs(v) >= 1e4 || (Math.abs(v) < 1e-3 && v !== 0) ? v.toExponential(digits - 1) : v.toPrecision(digits));
@@ -67,6 +70,7 @@ const PRESETS = [
   { id: "scenario-one", label: "Paper: scenario one (no disturbance, exact mass)", doc: {} },
   { id: "scenario-two", label: "Paper: scenario two (sinusoidal disturbance, +10 % mass)", doc: { scenarios: [TWO] } },
   { id: "robust", label: "Robust ensemble (scenario one + two, mean ITAE)", doc: { scenarios: [{ name: "nominal" }, TWO] } },
+  { id: "realistic", label: "Realistic lab CDPR (noise, quantisation, delay, motor lag, a tension floor; examples/)", doc: realistic },
 ];
 
 let algorithmNames = null;
@@ -84,8 +88,9 @@ function idempotencyKey(text, nonce) {
   return `dashboard-${nonce}-${h.toString(16)}`;
 }
 
-async function submitView() {
+async function submitView(gen) {
   const [names, frames] = await Promise.all([algorithms(), api("/v1/presets").catch(() => ({ presets: [] }))]);
+  if (stale(gen)) return;
   const presets = [...PRESETS, ...frames.presets.filter((p) => p.name !== "paper-4").map((p) => ({
     id: "frame-" + p.name, label: `Frame ${p.name}: ${p.description}`, doc: { plant: { preset: p.name } } }))];
   const nonce = Math.random().toString(36).slice(2);
@@ -106,24 +111,37 @@ async function submitView() {
       <button class="primary" id="submit">Submit</button> <span class="muted" id="submit-note"></span></div>`;
   const $ = (id) => view.querySelector("#" + id);
   const editor = $("document");
-  function compose() {
+  // The preset starts the document; the fields write into the editor's document (keeping what was
+  // typed there) as long as it is JSON.
+  function compose(fresh) {
     const preset = presets.find((p) => p.id === $("preset").value);
-    const doc = structuredClone(preset.doc);
+    let doc = structuredClone(preset.doc);
+    if (!fresh) { try { doc = JSON.parse(editor.value); } catch { return; } }
     const kind = $("kind").value;
-    doc.optimizer = { population: +$("population").value, iterations: +$("iterations").value, seed: +$("seed").value };
-    if (kind === "optimize") doc.optimizer.algorithm = $("algorithm").value;
-    else {
+    doc.optimizer = { ...(doc.optimizer || {}), population: +$("population").value, iterations: +$("iterations").value, seed: +$("seed").value };
+    if (kind === "optimize") {
+      doc.optimizer.algorithm = $("algorithm").value;
+      for (const k of ["kind", "algorithms", "seeds"]) delete doc[k];
+    } else {
+      delete doc.optimizer.algorithm;
       doc.kind = "compare";
       doc.algorithms = [...view.querySelectorAll(".algos input:checked")].map((c) => c.value);
       doc.seeds = +$("seeds").value;
     }
     editor.value = JSON.stringify(doc, null, 2);
   }
+  // A preset with its own budget fills the fields with it.
+  $("preset").addEventListener("change", () => {
+    const o = presets.find((p) => p.id === $("preset").value).doc.optimizer || {};
+    $("population").value = o.population ?? 100;
+    $("iterations").value = o.iterations ?? 250;
+    $("seed").value = o.seed ?? 1;
+  });
   view.querySelectorAll("select, input").forEach((i) => i.addEventListener("change", () => {
     view.querySelectorAll("[data-for]").forEach((x) => { x.hidden = x.dataset.for !== $("kind").value; });
-    compose();
+    compose(i.id === "preset");
   }));
-  compose();
+  compose(true);
   $("submit").addEventListener("click", async () => {
     const button = $("submit"), error = $("submit-error");
     view.querySelectorAll(".invalid").forEach((x) => x.classList.remove("invalid"));
@@ -171,13 +189,14 @@ function metricsTable(rows) {
     ${rows.map((r) => `<tr><td>${esc(r.name)}</td>${keys.map((k) => `<td class="num">${num(r.metrics[k])}</td>`).join("")}<td>${r.metrics.diverged ? "yes" : "no"}</td></tr>`).join("")}</tbody></table>`;
 }
 
-async function jobView(id) {
+async function jobView(id, gen) {
   view.innerHTML = `<p class="muted">Loading job ${esc(id)}…</p>`;
   const controller = new AbortController();
   let timer = null;
   leave = () => { controller.abort(); clearTimeout(timer); };
   let job = await api(`/v1/jobs/${encodeURIComponent(id)}`);
-  if (job.kind === "compare") return compareView(job, controller);
+  if (stale(gen)) return;
+  if (job.kind === "compare") return compareView(job, controller, gen);
   view.innerHTML = `<h1>Job <code>${esc(id)}</code> <span id="job-status">${statusBadge(job.status)}</span></h1>
     <div class="card"><span class="bar"><span id="job-bar"></span></span> <span id="job-progress" class="muted"></span>
       <button id="job-cancel" hidden>Cancel</button></div>
@@ -203,16 +222,31 @@ async function jobView(id) {
   view.querySelector("#job-cancel").addEventListener("click", () => api(`/v1/jobs/${encodeURIComponent(id)}:cancel`, { method: "POST", body: {} }));
   showProgress();
   const so_far = await api(`/v1/jobs/${encodeURIComponent(id)}/convergence`);
+  if (stale(gen)) return;
   points.push(...so_far.points);
   draw();
+  // The stream carries points; the job resource the budget and ETA: refreshed while it runs.
+  const poll = async () => {
+    try {
+      const now = await api(`/v1/jobs/${encodeURIComponent(id)}`);
+      if (stale(gen)) return;
+      if (now.progress) job.progress = now.progress;
+      showProgress();
+    } catch { /* the next poll */ }
+    if (!stale(gen) && (job.status === "queued" || job.status === "running")) timer = setTimeout(poll, 2000);
+  };
+  timer = setTimeout(poll, 2000);
   // Live: the stream resumes after the last point we have (Last-Event-ID), so a reload loses nothing.
   const live = async () => {
     while (!controller.signal.aborted && (job.status === "queued" || job.status === "running")) {
       try {
         await streamEvents(id, points.length ? points[points.length - 1].iteration : 0, (name, data) => {
-          if (name === "progress") {
+          if (name === "progress" && !stale(gen)) {
             points.push(data);
-            job.progress = { ...(job.progress || {}), ...data };
+            const p = job.progress || {};
+            // ETA from the elapsed time and the share of the budget done (the poll refines it).
+            const eta = p.budget > data.evaluations && data.evaluations > 0 ? (data.elapsed_s * (p.budget - data.evaluations)) / data.evaluations : 0;
+            job.progress = { ...p, ...data, eta_s: eta };
             draw();
             showProgress();
           }
@@ -221,10 +255,16 @@ async function jobView(id) {
         if (controller.signal.aborted) return;
         await new Promise((r) => setTimeout(r, 1000));
       }
-      job = await api(`/v1/jobs/${encodeURIComponent(id)}`);
+      try {
+        job = await api(`/v1/jobs/${encodeURIComponent(id)}`);
+      } catch {
+        await new Promise((r) => setTimeout(r, 1000));
+        continue;
+      }
+      if (stale(gen)) return;
       showProgress();
     }
-    if (!controller.signal.aborted) showResult(job);
+    if (!stale(gen)) showResult(job);
   };
   live();
 
@@ -248,16 +288,19 @@ async function jobView(id) {
         <div id="series"></div></div>`;
     if (r.best_controller) {
       const pick = box.querySelector("#series-scenario");
-      pick.addEventListener("change", () => series(j, r, +pick.value));
-      series(j, r, 0);
+      pick.addEventListener("change", () => series(j, r, +pick.value, gen));
+      series(j, r, 0, gen);
     }
   }
 }
 
 let stop3d = null;  // the 3-D view's renderer, disposed when the view is replaced
+let seriesCall = 0;  // the latest scenario asked for: an earlier answer arriving later is dropped
 
 // The job's document at its best gains, one scenario, with the time series.
-async function series(job, result, index) {
+async function series(job, result, index, gen) {
+  const call = ++seriesCall;
+  const late = () => stale(gen) || call !== seriesCall;
   const out = view.querySelector("#series");
   out.innerHTML = `<p class="muted">simulating…</p>`;
   const doc = structuredClone(job.document);
@@ -267,7 +310,8 @@ async function series(job, result, index) {
   doc.scenarios = [scenarios[index]];
   doc.series = true;
   let sim;
-  try { sim = await api("/v1/simulate", { method: "POST", body: doc }); } catch (e) { out.innerHTML = `<div class="error">${esc(e.message)}</div>`; return; }
+  try { sim = await api("/v1/simulate", { method: "POST", body: doc }); } catch (e) { if (!late()) out.innerHTML = `<div class="error">${esc(e.message)}</div>`; return; }
+  if (late()) return;
   const s = sim.series;
   out.innerHTML = `<div class="grid3"><div id="plot-x"></div><div id="plot-y"></div><div id="plot-z"></div></div>
     <div class="grid2"><div id="plot-error"></div><div id="plot-tensions"></div></div>
@@ -281,6 +325,7 @@ async function series(job, result, index) {
   linePlot(out.querySelector("#plot-error"), { title: "tracking error ‖P_d − P‖", x: t, xlabel: "t [s]", ylabel: "m", log: true,
     series: [{ label: "error", values: pick(s.error).map((v) => (v > 0 ? v : null)) }] });  // (0 at t = 0: no point on a log axis)
   const presets = await api("/v1/presets").catch(() => ({ presets: [] }));
+  if (late()) return;
   const plant = job.document.plant || {};
   const preset = plant.preset ? presets.presets.find((p) => p.name === plant.preset) : null;
   const anchors = plant.anchors || (preset ? preset.plant.anchors : [[0, 0, 3], [0, 4, 3], [4, 0, 3], [4, 4, 3]]);
@@ -294,11 +339,14 @@ async function series(job, result, index) {
   const limits = plant.tension_limits || (preset ? preset.plant.tension_limits : [0, 10000]);
   const lines = Array.from({ length: cables }, (_, i) => ({ label: `T${i + 1}`, values: tensions.map((v) => v[i]) }));
   lines.push({ label: `T_min = ${limits[0]} N`, values: tt.map(() => limits[0]), dash: [4, 4], color: "#b42318" });
+  const peak = Math.max(...tensions.flat());
+  if (limits[1] <= 3 * peak)  // T_max drawn where it does not flatten the curves to the floor
+    lines.push({ label: `T_max = ${limits[1]} N`, values: tt.map(() => limits[1]), dash: [4, 4], color: "#7a271a" });
   linePlot(box, { title: "cable tensions", x: tt, xlabel: "t [s]", ylabel: "N", series: lines });
 }
 
 // ---------- A comparison ----------
-async function compareView(job, controller) {
+async function compareView(job, controller, gen) {
   const id = job.id;
   view.innerHTML = `<h1>Comparison <code>${esc(id)}</code> <span id="job-status">${statusBadge(job.status)}</span></h1>
     <div class="card"><span class="bar"><span id="job-bar"></span></span> <span id="job-progress" class="muted"></span></div><div id="compare-result"></div>`;
@@ -306,9 +354,11 @@ async function compareView(job, controller) {
     view.querySelector("#job-bar").style.width = `${(100 * fraction(job.progress)).toFixed(1)}%`;
     view.querySelector("#job-progress").textContent = job.progress ? `${job.progress.evaluations} of ${job.progress.budget} evaluations · ETA ${seconds(job.progress.eta_s)}` : "queued";
     await new Promise((r) => setTimeout(r, 1500));
-    if (controller.signal.aborted) return;
-    job = await api(`/v1/jobs/${encodeURIComponent(id)}`);
+    if (stale(gen)) return;
+    try { job = await api(`/v1/jobs/${encodeURIComponent(id)}`); } catch { continue; }
+    if (stale(gen)) return;
   }
+  if (stale(gen)) return;
   view.querySelector("#job-status").innerHTML = statusBadge(job.status);
   view.querySelector("#job-bar").style.width = job.status === "succeeded" ? "100%" : view.querySelector("#job-bar").style.width;
   const box = view.querySelector("#compare-result");
@@ -340,15 +390,16 @@ async function route() {
   leave();
   leave = () => {};
   if (stop3d) { stop3d(); stop3d = null; }
+  const gen = ++generation;
   const hash = location.hash || "#/";
   document.querySelectorAll("nav a").forEach((a) => a.classList.toggle("active", hash.startsWith("#/submit") ? a.dataset.nav === "submit" : a.dataset.nav === "jobs"));
   try {
     const m = hash.match(/^#\/jobs\/([^/?]+)/);
-    if (m) await jobView(decodeURIComponent(m[1]));
-    else if (hash.startsWith("#/submit")) await submitView();
+    if (m) await jobView(decodeURIComponent(m[1]), gen);
+    else if (hash.startsWith("#/submit")) await submitView(gen);
     else await jobsView();
   } catch (e) {
-    view.innerHTML = `<div class="error">${esc(e.message)}</div>`;
+    if (!stale(gen)) view.innerHTML = `<div class="error">${esc(e.message)}</div>`;
   }
 }
 window.addEventListener("hashchange", route);

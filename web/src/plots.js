@@ -5,6 +5,7 @@ import uPlot from "uplot";
 const COLORS = ["#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f",
   "#bcbd22", "#17becf", "#393b79", "#637939", "#8c6d31", "#843c39", "#7b4173", "#000000"];
 export const color = (i) => COLORS[i % COLORS.length];
+const esc = (s) => String(s).replace(/[&<>"']/g, (c) => ({ "&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;", "'": "&#39;" })[c]);
 
 // Tick labels: 1e-5 style on log axes (uPlot's default rounds small values to 0), compact otherwise.
 const logTicks = (u, splits) => splits.map((v) => (v == null ? "" : Number(v).toExponential(0)));
@@ -57,7 +58,7 @@ export function bandPlot(el, { title, groups, xlabel, ylabel, height = 340 }) {
   const plot = new uPlot(opts, data, el);
   const legend = document.createElement("div");
   legend.className = "legend";
-  legend.innerHTML = groups.map((g, i) => `<span><i style="background:${color(i)}"></i>${g.label}</span>`).join("");
+  legend.innerHTML = groups.map((g, i) => `<span><i style="background:${color(i)}"></i>${esc(g.label)}</span>`).join("");
   el.appendChild(legend);
   return plot;
 }
@@ -78,7 +79,7 @@ export function boxPlot(el, { title, groups, ylabel, log = true }) {
   const q = (s, p) => { const i = (s.length - 1) * p, a = Math.floor(i), b = Math.ceil(i); return s[a] + (s[b] - s[a]) * (i - a); };
   const step = pw / groups.length;
   let svg = `<svg xmlns="http://www.w3.org/2000/svg" width="${W}" height="${H}" font-size="11" font-family="sans-serif">`;
-  svg += `<text x="${left + pw / 2}" y="16" text-anchor="middle" font-size="13">${title}</text>`;
+  svg += `<text x="${left + pw / 2}" y="16" text-anchor="middle" font-size="13">${esc(title)}</text>`;
   svg += `<rect x="${left}" y="${top}" width="${pw}" height="${ph}" fill="none" stroke="#ccc"/>`;
   // Decades where the range spans one; else five ticks spread over it (costs that differ by percents).
   const decades = log && Math.floor(thi) - Math.ceil(tlo) >= 1;
@@ -88,11 +89,11 @@ export function boxPlot(el, { title, groups, ylabel, log = true }) {
     const y = Y(v);
     svg += `<line x1="${left}" x2="${left + pw}" y1="${y}" y2="${y}" stroke="#eee"/><text x="${left - 6}" y="${y + 4}" text-anchor="end">${v.toExponential(decades ? 0 : 2)}</text>`;
   }
-  svg += `<text x="14" y="${top + ph / 2}" transform="rotate(-90 14 ${top + ph / 2})" text-anchor="middle">${ylabel}</text>`;
+  svg += `<text x="14" y="${top + ph / 2}" transform="rotate(-90 14 ${top + ph / 2})" text-anchor="middle">${esc(ylabel)}</text>`;
   groups.forEach((g, i) => {
     const s = g.values.filter((v) => Number.isFinite(v) && (!log || v > 0)).sort((a, b) => a - b);
     const cx = left + step * (i + 0.5), bw = Math.min(40, step * 0.6);
-    svg += `<g class="box" data-algorithm="${g.label}">`;
+    svg += `<g class="box" data-algorithm="${esc(g.label)}">`;
     if (s.length) {
       const [mn, q1, md, q3, mx] = [s[0], q(s, 0.25), q(s, 0.5), q(s, 0.75), s[s.length - 1]];
       svg += `<line x1="${cx}" x2="${cx}" y1="${Y(mn)}" y2="${Y(mx)}" stroke="#555"/>`;
@@ -100,7 +101,7 @@ export function boxPlot(el, { title, groups, ylabel, log = true }) {
       svg += `<line x1="${cx - bw / 2}" x2="${cx + bw / 2}" y1="${Y(md)}" y2="${Y(md)}" stroke="#000" stroke-width="2"/>`;
       for (const v of s) svg += `<circle cx="${cx}" cy="${Y(v)}" r="2" fill="#000" fill-opacity="0.5"/>`;
     }
-    svg += `<text x="${cx}" y="${top + ph + 14}" text-anchor="end" transform="rotate(-40 ${cx} ${top + ph + 14})">${g.label}</text></g>`;
+    svg += `<text x="${cx}" y="${top + ph + 14}" text-anchor="end" transform="rotate(-40 ${cx} ${top + ph + 14})">${esc(g.label)}</text></g>`;
   });
   el.innerHTML = svg + "</svg>";
 }

@@ -67,6 +67,7 @@ export function frameView(el, { anchors, series }) {
   const ee = new THREE.Mesh(new THREE.SphereGeometry(r * 1.6, 20, 14), new THREE.MeshLambertMaterial({ color: 0xd62728 }));
   scene.add(ee);
   const cables = anchors.map(() => line([[0, 0, 0], [0, 0, 0]], 0x2ca02c));
+  for (const c of cables) c.frustumCulled = false;  // their geometry moves: no stale bounding sphere
   const slider = document.createElement("input");
   Object.assign(slider, { type: "range", min: 0, max: series.t.length - 1, value: 0 });
   slider.style.width = width + "px";
@@ -85,5 +86,11 @@ export function frameView(el, { anchors, series }) {
   const loop = () => { renderer.render(scene, camera); frame = requestAnimationFrame(loop); };
   loop();
   el.dataset.ready = "1";
-  return () => { cancelAnimationFrame(frame); controls.dispose(); renderer.dispose(); };
+  return () => {
+    cancelAnimationFrame(frame);
+    controls.dispose();
+    scene.traverse((o) => { o.geometry?.dispose(); o.material?.dispose(); });
+    renderer.dispose();
+    renderer.forceContextLoss();
+  };
 }

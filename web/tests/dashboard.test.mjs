@@ -41,6 +41,13 @@ async function shot(name) {
   await page.screenshot({ path: path.join(shots, name + ".png"), fullPage: true });
 }
 
+// A fresh submit form (a reload: the form keeps what was typed into its editor while the page lives).
+async function openSubmit() {
+  await page.goto(base + "/#/submit");
+  await page.reload();
+  await page.waitForSelector("#document");
+}
+
 // A small job through the form: the population and iterations fields, and a 2 s simulation typed
 // into the JSON editor.
 async function fillSmallJob({ population = 8, iterations = 12, seconds = 2 } = {}) {
@@ -67,24 +74,22 @@ after(async () => {
 });
 
 test("the landing page lists jobs, offline, in under 1 MB", async () => {
-  let bytes = 0;
   const external = [];
-  page.on("response", async (r) => {
-    if (!r.url().startsWith(base)) external.push(r.url());
-    try { bytes += (await r.body()).length; } catch { /* redirects have no body */ }
-  });
+  page.on("request", (r) => { if (!r.url().startsWith(base) && !r.url().startsWith("data:")) external.push(r.url()); });
   await page.goto(base + "/");
   await page.waitForSelector("h1:text('Jobs')");
   await page.waitForSelector("#jobs-empty:not([hidden])");
+  // Every byte the page loaded (the page, its script and stylesheet), as the browser counted them.
+  const bytes = await page.evaluate(() => [...performance.getEntriesByType("navigation"), ...performance.getEntriesByType("resource")]
+    .reduce((sum, e) => sum + e.decodedBodySize, 0));
   assert.deepEqual(external, [], "nothing is loaded from another origin");
-  assert.ok(bytes < 1_000_000, `first load ${bytes} bytes`);
-  page.removeAllListeners("response");
+  assert.ok(bytes > 100_000 && bytes < 1_000_000, `first load ${bytes} bytes`);
+  page.removeAllListeners("request");
   await shot("jobs-empty");
 });
 
 test("a job submitted from the form converges live and shows its gains and tensions", async () => {
-  await page.goto(base + "/#/submit");
-  await page.waitForSelector("#document");
+  await openSubmit();
   await fillSmallJob();
   await page.click("#submit");
   await page.waitForURL(/#\/jobs\/[^/]+$/);
@@ -105,40 +110,54 @@ test("a job submitted from the form converges live and shows its gains and tensi
 });
 
 // The paper's job as a new user submits it (the form's defaults: DA 100 × 250, scenario one): the
-// page stays responsive while its 250 iterations stream in, and ends with the gains.
-test("the paper's job streams 250 iterations into a responsive page", async () => {
-  await page.goto(base + "/#/submit");
-  await page.waitForSelector("#document");
+// page stays responsive while its 250 iterations stream in, a reload halfway resumes the curve
+// (Last-Event-ID) without losing or repeating a point, and it ends with the gains.
+test("the paper's job streams 250 iterations into a responsive page, across a reload", async () => {
+  await openSubmit();
   await page.click("#submit");
   await page.waitForURL(/#\/jobs\/[^/]+$/);
-  let worst = 0, samples = 0;
+  let worst = 0, samples = 0, reloaded = false;
+  const deadline = Date.now() + 180_000;
   for (;;) {
     const lag = await page.evaluate(() => new Promise((r) => { const t0 = performance.now(); setTimeout(() => r(performance.now() - t0), 0); }));
     worst = Math.max(worst, lag);
     ++samples;
-    if (await page.$("[data-status='succeeded']")) break;
+    if (await page.$("[data-status='succeeded'], [data-status='failed'], [data-status='cancelled']")) break;
+    const shown = +(await page.getAttribute("#convergence", "data-points").catch(() => "0"));
+    if (!reloaded && shown >= 60) {
+      await page.reload();
+      await page.waitForSelector("#convergence[data-points]");
+      reloaded = true;
+    }
+    assert.ok(Date.now() < deadline, "the job did not finish in 3 minutes");
     await new Promise((r) => setTimeout(r, 100));
   }
+  await page.waitForSelector("[data-status='succeeded']");
   await page.waitForSelector("#convergence[data-points='250']");
   await page.waitForSelector("#best-cost");
+  assert.ok(reloaded, "the page was reloaded while the job ran");
   assert.ok(samples > 5, "the job ran long enough to be watched");
-  assert.ok(worst < 200, `the page's event loop waited ${worst.toFixed(0)} ms at worst`);
+  // Two cores run the job and the browser: a generous bound, still far from a frozen page.
+  assert.ok(worst < 500, `the page's event loop waited ${worst.toFixed(0)} ms at worst`);
 });
 
 test("two clicks on submit start one job (Idempotency-Key)", async () => {
   const before = (await apiGet(base, "/v1/jobs")).jobs.length;
-  await page.goto(base + "/#/submit");
-  await page.waitForSelector("#document");
+  await openSubmit();
   await fillSmallJob({ population: 6, iterations: 3, seconds: 1 });
+  const answers = [];
+  page.on("response", (r) => { if (r.url().endsWith("/v1/jobs") && r.request().method() === "POST") answers.push(r.status()); });
   await page.evaluate(() => { const b = document.getElementById("submit"); b.click(); b.disabled = false; b.click(); });
   await page.waitForURL(/#\/jobs\/[^/]+$/);
   await page.waitForSelector("[data-status='succeeded']", { timeout: 120_000 });
+  page.removeAllListeners("response");
   assert.equal((await apiGet(base, "/v1/jobs")).jobs.length, before + 1);
+  assert.equal(answers.length, 2, "both clicks reached the service");
+  assert.deepEqual(answers.sort(), [200, 202], "the second got the first one's job");
 });
 
 test("a 400 is shown at the field it names", async () => {
-  await page.goto(base + "/#/submit");
-  await page.waitForSelector("#document");
+  await openSubmit();
   await page.fill("#population", "1");
   await page.dispatchEvent("#population", "change");
   await page.click("#submit");
@@ -159,8 +178,7 @@ test("a 400 is shown at the field it names", async () => {
 });
 
 test("a small compare shows one box per algorithm, the table and the CSV", async () => {
-  await page.goto(base + "/#/submit");
-  await page.waitForSelector("#document");
+  await openSubmit();
   await page.selectOption("#kind", "compare");
   await page.dispatchEvent("#kind", "change");
   for (const box of await page.$$(".algos input")) {
@@ -193,8 +211,8 @@ test("with --token-file the page asks for the token once", async () => {
     await p.fill("#token-input", "s3cret");
     await p.click("#token-ok");
     await p.waitForSelector("#jobs-empty:not([hidden])");
-    await p.goto(guarded.url + "/#/submit");  // the same session: no second question
-    await p.waitForSelector("#document");
+    await p.reload();  // the same session: no second question
+    await p.waitForSelector("#jobs-empty:not([hidden])");
     assert.equal(await p.$("#token-dialog[open]"), null);
     await context.close();
   } finally {
