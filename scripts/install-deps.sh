@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Installs everything cdpr-tune needs to build, test and run, from Debian 12 packages only.
+# Installs everything cdpr-tune needs to build, test and run: Debian 12 packages, and the dashboard's
+# npm packages (web/package-lock.json).
 # Idempotent: apt-get skips what is already installed. Used by the README commands and by .ci/run.
 set -euo pipefail
 packages=(
