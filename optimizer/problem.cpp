@@ -4,9 +4,16 @@
 
 #include <algorithm>
 #include <exception>
+#include <mutex>
 #include <stdexcept>
 
 namespace cdpr::opt {
+namespace {
+// Guards a segment's cancelled flag and failures, written by any thread of any evaluator. A
+// std::mutex rather than an OpenMP named critical: under TSan (LLVM's libomp) two broker threads
+// entering that critical for the first time at once crashed in __kmpc_end_critical.
+std::mutex batch_failure_mutex;
+}  // namespace
 
 BatchEvaluator::BatchEvaluator(int threads)
     : threads_(threads > 0 ? threads : omp_get_num_procs()), thread_work_(static_cast<std::size_t>(threads_)) {}
@@ -76,7 +83,7 @@ void BatchEvaluator::evaluate_segments(std::span<Segment> segments) {
       const Item item = items_[static_cast<std::size_t>(n)];
       Segment& seg = segments[static_cast<std::size_t>(item.segment)];
       if (seg.cancel && seg.cancel->load(std::memory_order_relaxed)) {
-#pragma omp critical(cdpr_batch_failure)
+        const std::lock_guard<std::mutex> lock(batch_failure_mutex);
         seg.cancelled = true;
         continue;
       }
@@ -100,7 +107,7 @@ void BatchEvaluator::evaluate_segments(std::span<Segment> segments) {
         for (int i = item.first; i < item.last; ++i) try {
             evaluate(i, i + 1);
           } catch (...) {
-#pragma omp critical(cdpr_batch_failure)
+            const std::lock_guard<std::mutex> lock(batch_failure_mutex);
             {
               seg.failures.resize(seg.out.size() / static_cast<std::size_t>(M));
               seg.failed_terms.resize(seg.failures.size());

@@ -92,7 +92,9 @@ TEST(Compare, StatisticsOnAKnownProblem) {
     EXPECT_EQ(c["q1"].back().get<double>(), opt::quantile(finals, 0.25));
     EXPECT_EQ(c["q3"].back().get<double>(), opt::quantile(finals, 0.75));
     for (std::size_t g = 1; g < 100; ++g) {
-      if (c["median"][g - 1].is_number()) EXPECT_LE(c["median"][g].get<double>(), c["median"][g - 1].get<double>());
+      if (c["median"][g - 1].is_number()) {
+        EXPECT_LE(c["median"][g].get<double>(), c["median"][g - 1].get<double>());
+      }
     }
   }
   // Random sampling of 1000 points in [−100, 100]^5 never gets below 100 (its expected best is ≈ 4e3):
