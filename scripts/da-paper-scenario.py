@@ -5,7 +5,6 @@ scenario two, cables), beside the paper's own gains simulated under the same doc
 
 usage: scripts/da-paper-scenario.py [path/to/cdpr-tune] [--population N --iterations T]
 """
-import argparse
 import csv
 import json
 import os
@@ -14,14 +13,10 @@ import subprocess
 import sys
 
 sys.path.insert(0, os.path.dirname(__file__))
+import result_args  # noqa: E402
 from svgplot import line_plot  # noqa: E402
 
-ap = argparse.ArgumentParser()
-ap.add_argument("binary", nargs="?", default="build/cdpr-tune")
-ap.add_argument("--population", type=int, default=100)
-ap.add_argument("--iterations", type=int, default=250)
-ap.add_argument("--out", default="results")
-args = ap.parse_args()
+args = result_args.parse(__doc__)
 
 TWO = {"name": "two", "mass_scale": 1.1, "disturbance": {"type": "sinusoid"}}
 OPT = {"population": args.population, "iterations": args.iterations, "seed": 1}

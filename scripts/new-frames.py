@@ -8,7 +8,6 @@ over time.
 
 usage: scripts/new-frames.py [path/to/cdpr-tune] [--population N --iterations T] [--out results]
 """
-import argparse
 import csv
 import json
 import os
@@ -17,14 +16,10 @@ import subprocess
 import sys
 
 sys.path.insert(0, os.path.dirname(__file__))
+import result_args  # noqa: E402
 from svgplot import line_plot  # noqa: E402
 
-ap = argparse.ArgumentParser()
-ap.add_argument("binary", nargs="?", default="build/cdpr-tune")
-ap.add_argument("--population", type=int, default=100)
-ap.add_argument("--iterations", type=int, default=250)
-ap.add_argument("--out", default="results")
-args = ap.parse_args()
+args = result_args.parse(__doc__)
 
 folder = os.path.join(args.out, "new-frames")
 os.makedirs(folder, exist_ok=True)

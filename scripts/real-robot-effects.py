@@ -7,19 +7,17 @@ noise showing where the optimal gains move.
 usage: scripts/real-robot-effects.py [path/to/cdpr-tune] [--population N --iterations T]
        (defaults: DA 100 × 250 on the example, the paper's budget; the sweep uses 30 × 40)
 """
-import argparse
 import copy
 import json
 import os
 import platform
 import subprocess
+import sys
 
-ap = argparse.ArgumentParser()
-ap.add_argument("binary", nargs="?", default="build/cdpr-tune")
-ap.add_argument("--population", type=int, default=100)
-ap.add_argument("--iterations", type=int, default=250)
-ap.add_argument("--out", default="results")
-args = ap.parse_args()
+sys.path.insert(0, os.path.dirname(__file__))
+import result_args  # noqa: E402
+
+args = result_args.parse(__doc__)
 
 EXAMPLE = json.load(open(os.path.join(os.path.dirname(__file__), "..", "examples", "realistic-lab-cdpr.json")))
 folder = os.path.join(args.out, "real-robot-effects")
