@@ -104,6 +104,24 @@ target_link_libraries(cdpr_server PUBLIC cdpr_job SQLite::SQLite3 PkgConfig::HTT
 add_executable(cdpr-tune cli/main.cpp)
 target_link_libraries(cdpr-tune PRIVATE cdpr_job cdpr_server)
 
+# Batches across MPI ranks (distributed/, issue 16): Open MPI from Debian (openmpi-bin,
+# libopenmpi-dev), on when found. Without it the binary is the same but for `mpirun`.
+option(CDPR_WITH_MPI "Evaluate batches across MPI ranks when an MPI library is found" ON)
+if(CDPR_WITH_MPI)
+  find_package(MPI COMPONENTS CXX)
+  if(NOT MPI_CXX_FOUND)
+    message(STATUS "cdpr-tune: no MPI found; building without the MPI backend")
+    set(CDPR_WITH_MPI OFF)
+  endif()
+endif()
+if(CDPR_WITH_MPI)
+  add_library(cdpr_distributed distributed/mpi_ranks.cpp)
+  target_include_directories(cdpr_distributed PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(cdpr_distributed PUBLIC cdpr_optimizer PRIVATE MPI::MPI_CXX)
+  target_link_libraries(cdpr-tune PRIVATE cdpr_distributed)
+  target_compile_definitions(cdpr-tune PRIVATE CDPR_WITH_MPI)
+endif()
+
 if(CDPR_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)

@@ -18,6 +18,8 @@
 #include <csignal>
 #include <pthread.h>
 #include <memory>
+#include <optional>
+#include <chrono>
 #include <thread>
 
 #include "job/compare.hpp"
@@ -25,9 +27,17 @@
 #include "job/optimize.hpp"
 #include "job/presets.hpp"
 #include "job/report.hpp"
+#include "job/tuning_problem.hpp"
 #include "job/workspace_map.hpp"
+#ifdef CDPR_WITH_MPI
+#include "distributed/mpi_ranks.hpp"
+#endif
 
 namespace {
+
+// Under mpirun: the other ranks, which evaluate the batches of optimize, compare and serve with
+// this process (rank 0). Null in a plain process.
+cdpr::opt::RemoteEvaluator* other_ranks = nullptr;
 
 constexpr const char* kUsage =
     "usage: cdpr-tune <command> [options]\n"
@@ -108,6 +118,7 @@ int optimize(const std::vector<std::string>& args) {
   const std::string file = parse_args("optimize", args, {{"--curve", &curve_path}});
   const cdpr::JobDocument job = cdpr::parse_job_text(read_input(file));
   cdpr::OptimizeHooks hooks;
+  hooks.remote = other_ranks;
   if (::isatty(STDERR_FILENO)) {
     const int iterations = job.optimizer.dragonfly.iterations;
     hooks.control.on_iteration = [iterations](const cdpr::opt::ConvergencePoint& p) {
@@ -155,30 +166,39 @@ int compare(const std::vector<std::string>& args) {
   const cdpr::JobDocument job = cdpr::parse_job_text(read_input(file));
   std::vector<cdpr::CompareRun> runs;
   const bool tty = ::isatty(STDERR_FILENO);
-  const auto result = cdpr::run_compare(job, options, &runs, [tty](const cdpr::CompareRun& r) {
-    if (tty)
-      std::fprintf(stderr, "%-9s seed %llu: %s\n", r.algorithm.c_str(), static_cast<unsigned long long>(r.seed),
-                   r.ok ? std::to_string(r.summary.best_cost).c_str() : ("failed: " + r.reason).c_str());
-  });
+  const auto result = cdpr::run_compare(
+      job, options, &runs,
+      [tty](const cdpr::CompareRun& r) {
+        if (tty)
+          std::fprintf(stderr, "%-9s seed %llu: %s\n", r.algorithm.c_str(), static_cast<unsigned long long>(r.seed),
+                       r.ok ? std::to_string(r.summary.best_cost).c_str() : ("failed: " + r.reason).c_str());
+      },
+      nullptr, other_ranks);
   if (!out_dir.empty()) cdpr::write_compare_outputs(out_dir, result, runs);
   std::cout << result.dump(2) << '\n';
   return 0;
 }
 
-int serve(const std::vector<std::string>& args) {
-  // SIGINT and SIGTERM are taken by one sigwait thread, not a handler: it calls stop() (which no
-  // signal handler may), and it is joined before the service is destroyed, so a signal during a
-  // job ends the process with exit 0. Blocked here, before any thread exists, so every thread
-  // inherits the mask.
+sigset_t stop_signals() {
   sigset_t signals;
   sigemptyset(&signals);
   sigaddset(&signals, SIGINT);
   sigaddset(&signals, SIGTERM);
+  return signals;
+}
+
+int serve(const std::vector<std::string>& args) {
+  // SIGINT and SIGTERM are taken by one sigwait thread, not a handler: it calls stop() (which no
+  // signal handler may), and it is joined before the service is destroyed, so a signal during a
+  // job ends the process with exit 0. Blocked before any thread exists (main() does it before MPI
+  // starts its threads), so every thread inherits the mask.
+  sigset_t signals = stop_signals();
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
   // A client that hangs up mid-answer is an error on that connection's write, not a signal that
   // ends the service.
   std::signal(SIGPIPE, SIG_IGN);
   cdpr::server::ServiceOptions o;
+  o.remote = other_ranks;
   auto number = [](const std::string& flag, const std::string& v) {
     std::size_t used = 0;
     long long x = -1;
@@ -237,6 +257,9 @@ int serve(const std::vector<std::string>& args) {
     return 1;
   }
   std::cout << "cdpr-tune serving on http://" << o.host << ":" << port << " (data in " << o.data_dir << ")" << std::endl;
+  if (other_ranks)
+    std::cerr << "cdpr-tune: jobs evaluate on " << other_ranks->rank_work().size() + 1 << " MPI ranks (" << other_ranks->threads()
+              << " threads besides this rank's; GET /v1/ranks)" << std::endl;
   std::atomic<bool> served{false};
   std::thread waiter([&] {
     int signal = 0;
@@ -291,10 +314,8 @@ int workspace(const std::vector<std::string>& args) {
   return 0;
 }
 
-}  // namespace
 
-int main(int argc, char** argv) {
-  std::vector<std::string> args(argv + 1, argv + argc);
+int run(std::vector<std::string> args) {
   if (args.empty() || args[0] == "--help" || args[0] == "-h") {
     std::cerr << kUsage;
     return args.empty() ? 2 : 0;
@@ -337,4 +358,49 @@ int main(int argc, char** argv) {
     std::cerr << "cdpr-tune: internal error: " << e.what() << '\n';
     return 1;
   }
+}
+
+#ifdef CDPR_WITH_MPI
+// CDPR_RANK_TIMEOUT: seconds a rank may be silent while it holds work before it is lost.
+cdpr::mpi::RanksOptions ranks_options() {
+  cdpr::mpi::RanksOptions o;
+  if (const char* t = std::getenv("CDPR_RANK_TIMEOUT")) {
+    const double s = number_flag("CDPR_RANK_TIMEOUT", t, "seconds > 0");
+    if (!(s > 0)) throw cdpr::JobError("CDPR_RANK_TIMEOUT", std::string("expected seconds > 0, found \"") + t + "\"");
+    o.timeout = std::chrono::milliseconds(static_cast<long long>(s * 1000));
+    o.heartbeat = std::min(o.heartbeat, o.timeout / 4);
+  }
+  return o;
+}
+#endif
+
+}  // namespace
+
+int main(int argc, char** argv) {
+#ifdef CDPR_WITH_MPI
+  if (cdpr::mpi::launched()) {
+    // Under mpirun: rank 0 runs the command; every other rank evaluates for it until it ends.
+    if (argc > 1 && std::string(argv[1]) == "serve") {  // before MPI's threads start (serve() says why)
+      sigset_t signals = stop_signals();
+      pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+    }
+    std::optional<cdpr::mpi::Session> session;
+    try {
+      session.emplace(argc, argv, ranks_options());
+    } catch (const cdpr::JobError& e) {
+      std::cerr << "cdpr-tune: " << e.what() << '\n';
+      return 2;
+    } catch (const std::exception& e) {
+      std::cerr << "cdpr-tune: " << e.what() << '\n';
+      return 1;
+    }
+    if (session->rank() != 0)
+      return session->serve([](const std::string& document) { return cdpr::make_problem(cdpr::parse_job_text(document)); });
+    other_ranks = session->ranks();
+    const int code = run(std::vector<std::string>(argv + 1, argv + argc));
+    other_ranks = nullptr;
+    return session->end(code);  // the other ranks stop
+  }
+#endif
+  return run(std::vector<std::string>(argv + 1, argv + argc));
 }

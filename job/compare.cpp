@@ -13,6 +13,7 @@
 #include <iomanip>
 #include <sstream>
 
+#include "job/optimize.hpp"
 #include "job/svg_plot.hpp"
 #include "job/tuning_problem.hpp"
 #include "job/workspace_check.hpp"
@@ -89,11 +90,13 @@ json median_curve(const std::vector<CompareRun>& runs, const std::string& algori
 }  // namespace
 
 json run_compare(const JobDocument& job, const CompareOptions& options, std::vector<CompareRun>* runs_out,
-                 const std::function<void(const CompareRun&)>& progress, opt::EvaluationBroker* broker) {
+                 const std::function<void(const CompareRun&)>& progress, opt::EvaluationBroker* broker,
+                 opt::RemoteEvaluator* remote) {
   const json checks = run_checks(job);  // before the budget is spent: under "error" this throws
   const auto problem = make_problem(job);
   std::optional<opt::EvaluationBroker> own;
-  if (!broker) broker = &own.emplace(job.optimizer.threads);
+  if (!broker) broker = &own.emplace(job.optimizer.threads, std::function<void()>{}, remote);
+  const opt::Publication published(broker->remote(), *problem, problem_description(job));
   json out = compare_on(*problem, opt::AlgorithmOptions{"da", job.optimizer.dragonfly}, *broker, describe_problem(job),
                         options, runs_out, progress);
   out["checks"] = checks;
@@ -128,12 +131,15 @@ json compare_on(const opt::Problem& problem, const opt::AlgorithmOptions& base_o
   const int total = static_cast<int>(runs.size());
   const int concurrency = std::min(total, options.concurrency > 0
                                              ? options.concurrency
-                                             : std::min(256, 4 * std::max(1, problem.batch_width()) * broker.threads()));
+                                             : std::min(256, 4 * std::max(1, problem.batch_width()) *
+                                                                      (broker.threads() + broker.remote_threads())));
 
   // `concurrency` threads take the runs in order; each run evaluates through its own broker client,
   // so a serial optimizer's one point waits in the broker for others to share its chunk. The
   // caller's thread reports each finished run and watches the cancel flag.
   opt::EvaluationBroker::Account lanes;
+  const std::vector<opt::RankWork> ranks_before = broker.remote() ? broker.remote()->rank_work() : std::vector<opt::RankWork>{};
+  const std::vector<opt::BatchEvaluator::ThreadWork> threads_before = broker.thread_work();
   std::atomic<bool> stop{false};
   std::atomic<int> next{0};
   std::mutex mutex;
@@ -253,10 +259,14 @@ json compare_on(const opt::Problem& problem, const opt::AlgorithmOptions& base_o
   }
   if (runs_out) *runs_out = std::move(runs);
   const opt::LaneCounts counts = lanes.counts();
+  std::vector<opt::BatchEvaluator::ThreadWork> per_thread = broker.thread_work();
+  for (std::size_t t = 0; t < per_thread.size() && t < threads_before.size(); ++t)
+    per_thread[t].term_evaluations -= threads_before[t].term_evaluations, per_thread[t].seconds -= threads_before[t].seconds;
   json seeds = json::array();
   for (int k = 0; k < options.seeds; ++k) seeds.push_back(base.dragonfly.seed + static_cast<std::uint64_t>(k));
   return {{"problem", description}, {"budget", budget}, {"seeds", seeds}, {"target_cost", target ? json(*target) : json(nullptr)},
           {"threads", broker.threads()}, {"concurrency", concurrency},
+          {"per_rank", per_rank_json(per_rank_since(broker.remote(), ranks_before, broker.threads(), per_thread))},
           {"lanes", {{"evaluations", counts.evaluations}, {"chunks", counts.chunks}, {"occupancy", counts.occupancy()}}},
           {"wall_s", std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count()},
           {"tie_relative", kTieRelative}, {"algorithms", rows}};

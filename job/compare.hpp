@@ -46,7 +46,7 @@ struct CompareRun {
 /// unknown algorithm, seeds < 1 or concurrency < 0.
 nlohmann::json run_compare(const JobDocument& job, const CompareOptions& options, std::vector<CompareRun>* runs = nullptr,
                            const std::function<void(const CompareRun&)>& progress = {},
-                           opt::EvaluationBroker* broker = nullptr);
+                           opt::EvaluationBroker* broker = nullptr, opt::RemoteEvaluator* remote = nullptr);
 
 /// The same on any problem: `base` carries DA's population and iterations (the budget), the first
 /// seed and the target; "problem" in the result is `description`.

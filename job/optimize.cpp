@@ -29,6 +29,44 @@ json per_thread_json(const std::vector<opt::BatchEvaluator::ThreadWork>& work) {
 
 }  // namespace
 
+std::vector<opt::RankWork> per_rank_since(const opt::RemoteEvaluator* remote, const std::vector<opt::RankWork>& before,
+                                          int threads, const std::vector<opt::BatchEvaluator::ThreadWork>& per_thread) {
+  opt::RankWork self;
+  self.threads = threads;
+  for (const auto& t : per_thread) self.term_evaluations += t.term_evaluations, self.seconds += t.seconds;
+  std::vector<opt::RankWork> out = {self};
+  if (!remote) return out;
+  for (opt::RankWork w : remote->rank_work()) {
+    for (const opt::RankWork& b : before)
+      if (b.rank == w.rank) {
+        w.term_evaluations -= b.term_evaluations, w.seconds -= b.seconds, w.requests -= b.requests;
+        w.bytes_sent -= b.bytes_sent, w.bytes_received -= b.bytes_received;
+      }
+    out.push_back(w);
+  }
+  return out;
+}
+
+json per_rank_json(const std::vector<opt::RankWork>& ranks) {
+  json out = json::array();
+  for (const auto& r : ranks) {
+    json entry = {{"rank", r.rank}, {"threads", r.threads}, {"term_evaluations", r.term_evaluations}, {"evaluation_s", r.seconds}};
+    if (r.rank > 0) {
+      entry["requests"] = r.requests;
+      entry["bytes_sent"] = r.bytes_sent;
+      entry["bytes_received"] = r.bytes_received;
+      entry["alive"] = r.alive;
+      entry["host"] = r.host;
+      entry["pid"] = r.pid;
+      if (!r.alive) entry["lost"] = r.lost;
+    }
+    out.push_back(entry);
+  }
+  return out;
+}
+
+std::string problem_description(const JobDocument& job) { return job.source.is_null() ? std::string() : job.source.dump(); }
+
 json convergence_json(const std::vector<opt::ConvergencePoint>& curve) {
   json points = json::array();
   for (const auto& p : curve)
@@ -50,6 +88,7 @@ json optimize_json(const JobDocument& job, const opt::Summary& s, const Executio
               {"wall_s", s.wall_s},
               {"threads", execution.threads},
               {"per_thread", per_thread_json(execution.per_thread)},
+              {"per_rank", per_rank_json(execution.per_rank)},
               {"termination", opt::to_string(s.termination)},
               {"message", s.message}};
   if (const auto& l = execution.lanes)
@@ -148,6 +187,9 @@ json run_optimize(const JobDocument& job, const OptimizeHooks& hooks, opt::Summa
   }
   opt::Summary summary;
   Execution execution;
+  opt::RemoteEvaluator* const remote = hooks.broker ? hooks.broker->remote() : hooks.remote;
+  const opt::Publication published(remote, *problem, problem_description(job));
+  const auto ranks_before = remote ? remote->rank_work() : std::vector<opt::RankWork>{};
   if (hooks.broker) {
     // On a shared broker: per_thread is what its threads did while this run was live (other jobs'
     // chunks included), lanes are this run's own.
@@ -165,11 +207,12 @@ json run_optimize(const JobDocument& job, const OptimizeHooks& hooks, opt::Summa
     }
     execution.lanes = lanes.counts();
   } else {
-    opt::BatchEvaluator evaluator(job.optimizer.threads);
+    opt::BatchEvaluator evaluator(job.optimizer.threads, remote);
     summary = algorithm->run(evaluator, control);
     execution.threads = evaluator.threads();
     execution.per_thread = evaluator.thread_work();
   }
+  execution.per_rank = per_rank_since(remote, ranks_before, execution.threads, execution.per_thread);
   if (summary_out) *summary_out = summary;
   json out = optimize_json(job, summary, execution);
   out["checks"] = checks;

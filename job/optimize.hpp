@@ -8,6 +8,7 @@
 #include "job/job_document.hpp"
 #include "optimizer/algorithms.hpp"
 #include "optimizer/broker.hpp"
+#include "optimizer/remote.hpp"
 
 namespace cdpr {
 
@@ -22,6 +23,9 @@ struct OptimizeHooks {
   /// Set: the run evaluates through a client of this broker (the service's, shared by its jobs)
   /// instead of an evaluator of optimizer.threads threads of its own. The same bits either way.
   opt::EvaluationBroker* broker = nullptr;
+  /// Set (and no broker): the run's batches are shared with these other processes (MPI ranks,
+  /// distributed/mpi_ranks.hpp) too. A broker brings its own (EvaluationBroker::remote()).
+  opt::RemoteEvaluator* remote = nullptr;
 };
 
 /// Runs the optimization; returns `cdpr-tune optimize`'s JSON (best_cost, gains or best_x, metrics,
@@ -34,7 +38,17 @@ struct Execution {
   int threads = 0;
   std::vector<opt::BatchEvaluator::ThreadWork> per_thread;
   std::optional<opt::LaneCounts> lanes;
+  /// Each process's part: rank 0 (this one: its threads' sums), then the other ranks, if any.
+  std::vector<opt::RankWork> per_rank;
 };
+
+/// The other ranks' work since `before` (rank_work() then), after this process's own as rank 0.
+std::vector<opt::RankWork> per_rank_since(const opt::RemoteEvaluator* remote, const std::vector<opt::RankWork>& before,
+                                          int threads, const std::vector<opt::BatchEvaluator::ThreadWork>& per_thread);
+nlohmann::json per_rank_json(const std::vector<opt::RankWork>& ranks);
+/// What a problem's other processes rebuild it from: the document as submitted ("" when there is
+/// none, as for a document built in code: then it is evaluated in this process only).
+std::string problem_description(const JobDocument& job);
 
 /// The JSON of a finished run; threads, per_thread and lanes from `execution`.
 nlohmann::json optimize_json(const JobDocument& job, const opt::Summary& summary, const Execution& execution);

@@ -5,18 +5,20 @@
 #include <algorithm>
 #include <chrono>
 
+#include "optimizer/remote.hpp"
 #include "optimizer/tracker.hpp"
 
 namespace cdpr::opt {
 
 LaneCounts EvaluationBroker::Account::counts() const { return {evaluations_.load(), chunks_.load(), lanes_.load()}; }
 
-EvaluationBroker::EvaluationBroker(int threads, std::function<void()> on_thread_start)
-    : threads_(threads > 0 ? threads : omp_get_num_procs()), thread_work_(static_cast<std::size_t>(threads_)),
+EvaluationBroker::EvaluationBroker(int threads, std::function<void()> on_thread_start, RemoteEvaluator* remote)
+    : threads_(threads > 0 ? threads : omp_get_num_procs()), remote_(remote), thread_work_(static_cast<std::size_t>(threads_)),
       on_start_(std::move(on_thread_start)) {
-  workers_.reserve(static_cast<std::size_t>(threads_));
+  const int takers = threads_ + (remote_ ? remote_->slots() : 0);
+  workers_.reserve(static_cast<std::size_t>(takers));
   try {
-    for (int t = 0; t < threads_; ++t) workers_.emplace_back([this, t] { work(t); });
+    for (int t = 0; t < takers; ++t) workers_.emplace_back([this, t] { work(t); });
   } catch (...) {  // no thread to be had: stop the ones started, or their destructors terminate
     {
       std::lock_guard lock(mutex_);
@@ -46,6 +48,8 @@ std::vector<BatchEvaluator::ThreadWork> EvaluationBroker::thread_work() const {
   std::lock_guard lock(mutex_);
   return thread_work_;
 }
+
+int EvaluationBroker::remote_threads() const { return remote_ ? remote_->threads() : 0; }
 
 int EvaluationBroker::live() const {
   std::lock_guard lock(mutex_);
@@ -126,11 +130,12 @@ bool EvaluationBroker::group_waits(const Client::Group& group) const {
 
 // The next chunk: oldest request first, the first group that has a full chunk pending or whose
 // part-full chunk nobody could add to.
-bool EvaluationBroker::take(Chunk& chunk) {
+bool EvaluationBroker::take(Chunk& chunk, bool remote) {
   answer_cancelled();
   const Client* from = nullptr;
   for (std::size_t i = 0; i < pending_.size() && !from; ++i) {
     const Client& c = *pending_[i];
+    if (remote && !remote_->serves(*c.problem_)) continue;
     bool first = true;  // the first of its group: the group is looked at here once
     for (std::size_t j = 0; j < i && first; ++j) first = pending_[j]->group() != c.group();
     if (!first) continue;
@@ -171,13 +176,52 @@ bool EvaluationBroker::take(Chunk& chunk) {
   return true;
 }
 
+// All of a chunk's terms in one request to the slot's process, combined here as BatchEvaluator
+// combines them: the same bits. A candidate that threw there fails as it would here; a process that
+// stopped answering fails the whole chunk (RankFailure, thrown).
+void EvaluationBroker::evaluate_remotely(int slot, Chunk& chunk) {
+  BatchEvaluator::Segment& seg = chunk.segment;
+  if (seg.cancel && seg.cancel->load()) {
+    seg.cancelled = true;
+    return;
+  }
+  const Problem& problem = *seg.problem;
+  const int M = seg.objectives, terms = problem.terms();
+  const std::size_t count = chunk.xs.size() / static_cast<std::size_t>(problem.dimension());
+  chunk.term_values.resize(count * static_cast<std::size_t>(terms * M));
+  RemoteEvaluator::Request request;
+  request.problem = &problem;
+  request.xs = chunk.xs;
+  request.first_term = 0, request.last_term = terms, request.objectives = M;
+  request.values = chunk.term_values;
+  remote_->evaluate(slot, request);
+  for (std::size_t i = 0; i < count; ++i) {
+    if (i < request.failures.size() && !request.failures[i].empty()) {
+      seg.failures.resize(count);
+      seg.failed_terms.resize(count);
+      seg.failures[i] = std::make_exception_ptr(std::runtime_error(request.failures[i]));
+      seg.failed_terms[i] = request.failed_terms[i];
+      continue;
+    }
+    combine_terms(problem, M, std::span<const double>(chunk.term_values).subspan(i * terms * M, static_cast<std::size_t>(terms * M)),
+                  std::span<double>(chunk.out).subspan(i * M, static_cast<std::size_t>(M)));
+  }
+}
+
 void EvaluationBroker::work(int thread) {
   if (on_start_) on_start_();
-  BatchEvaluator evaluator(1);  // this thread's: one chunk at a time
+  const bool local = thread < threads_;
+  if (!local) remote_->taker_started();
+  BatchEvaluator evaluator(1);  // a local thread's: one chunk at a time
   Chunk chunk;
   std::unique_lock lock(mutex_);
   while (true) {
-    if (!take(chunk)) {
+    if (!local && !remote_->alive(thread - threads_)) {  // a lost slot takes no more chunks
+      if (stopping_) return;
+      work_.wait(lock);
+      continue;
+    }
+    if (!take(chunk, !local)) {
       if (stopping_) return;  // no client is left (the destructor's precondition)
       // Woken by a request, a client leaving or, within 20 ms, a cancel flag set meanwhile (it
       // notifies nobody): a cancelled request stuck in a part-full chunk is answered by then.
@@ -189,7 +233,8 @@ void EvaluationBroker::work(int thread) {
     std::exception_ptr failure;
     const auto started = std::chrono::steady_clock::now();
     try {
-      evaluator.evaluate_segments(std::span(&chunk.segment, 1));
+      if (local) evaluator.evaluate_segments(std::span(&chunk.segment, 1));
+      else evaluate_remotely(thread - threads_, chunk);
     } catch (...) {
       failure = std::current_exception();
     }
@@ -222,8 +267,10 @@ void EvaluationBroker::work(int thread) {
       a->chunks_ += chunks;
       a->lanes_ += chunks * width;
     }
-    thread_work_[static_cast<std::size_t>(thread)].term_evaluations += n * terms;
-    thread_work_[static_cast<std::size_t>(thread)].seconds += seconds;
+    if (local) {  // a remote slot's work is its process's (RemoteEvaluator::rank_work)
+      thread_work_[static_cast<std::size_t>(thread)].term_evaluations += n * terms;
+      thread_work_[static_cast<std::size_t>(thread)].seconds += seconds;
+    }
   }
 }
 

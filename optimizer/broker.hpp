@@ -45,14 +45,20 @@ struct LaneCounts {
 class EvaluationBroker {
  public:
   /// threads = 0: all cores. `on_thread_start` runs first in each evaluation thread (the service
-  /// lowers their priority there, as it does its job threads').
-  explicit EvaluationBroker(int threads = 0, std::function<void()> on_thread_start = {});
+  /// lowers their priority there, as it does its job threads'). With `remote` (other processes,
+  /// optimizer/remote.hpp), one more thread a remote slot takes chunks of published problems as it
+  /// comes free and sends each, all its terms at once, to its slot; a slower process takes fewer.
+  explicit EvaluationBroker(int threads = 0, std::function<void()> on_thread_start = {},
+                            RemoteEvaluator* remote = nullptr);
   /// Joins the evaluation threads; every Client must be gone.
   ~EvaluationBroker();
   EvaluationBroker(const EvaluationBroker&) = delete;
   EvaluationBroker& operator=(const EvaluationBroker&) = delete;
 
   int threads() const { return threads_; }
+  /// Threads of the other processes behind the remote slots (0 without).
+  int remote_threads() const;
+  RemoteEvaluator* remote() const { return remote_; }
 
   /// A group's lane counts, for clients that name it; updated after each chunk.
   class Account {
@@ -124,15 +130,19 @@ class EvaluationBroker {
   struct Chunk {  // what a thread evaluates at once: one group's candidates, at most batch_width()
     Client::Group key{};
     std::vector<double> xs, out;
+    std::vector<double> term_values;  // a remote slot's: the candidates' values before combine
     std::vector<Piece> pieces;
     BatchEvaluator::Segment segment;
   };
-  void work(int thread);
-  bool take(Chunk& chunk);  // under mutex_: the next chunk to evaluate, if any
+  void work(int thread);  // threads_ local threads, then one a remote slot
+  // under mutex_: the next chunk to evaluate, if any (remote: of a published problem only)
+  bool take(Chunk& chunk, bool remote);
+  void evaluate_remotely(int slot, Chunk& chunk);  // the chunk's terms on the slot's process
   void answer_cancelled();  // under mutex_: cancelled runs' requests answered without evaluation
   bool group_waits(const Client::Group& group) const;  // under mutex_: no live run could add to it
 
   const int threads_;
+  RemoteEvaluator* const remote_;
   mutable std::mutex mutex_;
   std::condition_variable work_;
   std::deque<Client*> pending_;  // clients with candidates not yet taken, in arrival order

@@ -1,8 +1,12 @@
 #include "optimizer/problem.hpp"
 
+#include "optimizer/remote.hpp"
+
 #include <omp.h>
 
 #include <algorithm>
+#include <condition_variable>
+#include <thread>
 #include <exception>
 #include <mutex>
 #include <stdexcept>
@@ -13,10 +17,160 @@ namespace {
 // std::mutex rather than an OpenMP named critical: under TSan (LLVM's libomp) two broker threads
 // entering that critical for the first time at once crashed in __kmpc_end_critical.
 std::mutex batch_failure_mutex;
+
+// Which candidate of an item threw (the lowest term's exception for each).
+void record_failure(BatchEvaluator::Segment& seg, int i, int term, std::exception_ptr failure) {
+  const std::lock_guard<std::mutex> lock(batch_failure_mutex);
+  seg.failures.resize(seg.out.size() / static_cast<std::size_t>(seg.objectives));
+  seg.failed_terms.resize(seg.failures.size());
+  const auto k = static_cast<std::size_t>(i);
+  if (!seg.failures[k] || term < seg.failed_terms[k]) seg.failures[k] = std::move(failure), seg.failed_terms[k] = term;
+}
+
 }  // namespace
 
-BatchEvaluator::BatchEvaluator(int threads)
-    : threads_(threads > 0 ? threads : omp_get_num_procs()), thread_work_(static_cast<std::size_t>(threads_)) {}
+// Taker `taker` (< threads_: a local thread; else remote slot taker − threads_) takes items until
+// none is left.
+void BatchEvaluator::take_items(int taker, const Batch& batch) {
+  const std::span<double> scratch(scratch_.data() + static_cast<std::size_t>(taker) * batch.slot, batch.slot);
+  const bool local = taker < threads_;
+  const int remote_slot = taker - threads_;
+  ThreadWork work;
+  RemoteEvaluator::Request request;
+  const bool prefetch = !local && remote_->prefetch(remote_slot);
+  const long long evaluating = threads_ + (remote_ ? remote_->threads() : 0);
+  while (local || remote_->alive(remote_slot)) {  // a lost slot takes no more items
+    // A prefetch slot leaves the last chunks to the threads that come free.
+    if (prefetch && batch.items - batch.next.load() <= evaluating) break;
+    const long long n = batch.next++;
+    if (n >= batch.items) break;
+    const Item item = items_[static_cast<std::size_t>(n)];
+    Segment& seg = batch.segments[static_cast<std::size_t>(item.segment)];
+    if (seg.cancel && seg.cancel->load(std::memory_order_relaxed)) {
+      const std::lock_guard<std::mutex> lock(batch_failure_mutex);
+      seg.cancelled = true;
+      continue;
+    }
+    const double started = omp_get_wtime();
+    const Problem& problem = *seg.problem;
+    const int M = seg.objectives, d = problem.dimension(), terms = problem.terms();
+    const auto values_of = [&](int i) {  // candidate i's M values under this item's term
+      return term_values_.data() + offsets_[static_cast<std::size_t>(item.segment)] +
+             (static_cast<std::size_t>(i) * terms + item.term) * M;
+    };
+    const auto chunk_of = [&](int first, int last) {
+      return seg.xs.subspan(static_cast<std::size_t>(first) * d, static_cast<std::size_t>(last - first) * d);
+    };
+    const auto evaluate = [&](int first, int last) {
+      evaluate_chunk(problem, chunk_of(first, last), last - first, item.term, M, scratch);
+      for (int i = first; i < last; ++i) std::copy_n(scratch.data() + static_cast<std::size_t>(i - first) * M, M, values_of(i));
+    };
+    if (!local) {
+      // The item on the slot's process: the values, or which candidates threw there.
+      request.problem = &problem;
+      request.xs = chunk_of(item.first, item.last);
+      request.first_term = item.term, request.last_term = item.term + 1, request.objectives = M;
+      request.values = scratch.first(static_cast<std::size_t>(item.last - item.first) * M);
+      try {
+        remote_->evaluate(remote_slot, request);
+        for (int i = item.first; i < item.last; ++i) {
+          const auto k = static_cast<std::size_t>(i - item.first);
+          if (k < request.failures.size() && !request.failures[k].empty())
+            record_failure(seg, i, item.term, std::make_exception_ptr(std::runtime_error(request.failures[k])));
+          else std::copy_n(scratch.data() + k * M, M, values_of(i));
+        }
+      } catch (...) {  // the process stopped answering: every candidate of the item failed with it
+        for (int i = item.first; i < item.last; ++i) record_failure(seg, i, item.term, std::current_exception());
+      }
+      continue;
+    }
+    try {
+      evaluate(item.first, item.last);
+    } catch (...) {
+      // Which candidate threw: each alone (a problem gives a candidate the same result alone).
+      for (int i = item.first; i < item.last; ++i) try {
+          evaluate(i, i + 1);
+        } catch (...) {
+          record_failure(seg, i, item.term, std::current_exception());
+        }
+    }
+    work.term_evaluations += item.last - item.first;
+    work.seconds += omp_get_wtime() - started;
+  }
+  if (local) {
+    thread_work_[static_cast<std::size_t>(taker)].term_evaluations += work.term_evaluations;
+    thread_work_[static_cast<std::size_t>(taker)].seconds += work.seconds;
+  }
+}
+
+// The remote slots' takers: started once, woken for each batch that uses them.
+struct BatchEvaluator::RemoteTakers {
+  std::mutex mutex;
+  std::condition_variable start, done;
+  long long generation = 0;
+  int running = 0;
+  bool stop = false;
+  const Batch* batch = nullptr;
+  std::vector<std::thread> threads;
+};
+
+void BatchEvaluator::start_remote_takers(int slots, const Batch& batch) {
+  if (!takers_) takers_ = std::make_unique<RemoteTakers>();
+  RemoteTakers& t = *takers_;
+  std::lock_guard lock(t.mutex);
+  while (static_cast<int>(t.threads.size()) < slots) {
+    const int taker = threads_ + static_cast<int>(t.threads.size());
+    t.threads.emplace_back([this, taker, &t] {
+      remote_->taker_started();
+      std::unique_lock lock(t.mutex);
+      for (long long seen = 0;;) {
+        t.start.wait(lock, [&] { return t.stop || t.generation != seen; });
+        if (t.stop) return;
+        seen = t.generation;
+        const Batch& batch = *t.batch;
+        lock.unlock();
+        take_items(taker, batch);
+        lock.lock();
+        if (--t.running == 0) t.done.notify_one();
+      }
+    });
+  }
+  t.batch = &batch;
+  t.running = static_cast<int>(t.threads.size());
+  ++t.generation;
+  t.start.notify_all();
+}
+
+void BatchEvaluator::join_remote_takers() {
+  RemoteTakers& t = *takers_;
+  std::unique_lock lock(t.mutex);
+  t.done.wait(lock, [&] { return t.running == 0; });
+}
+
+BatchEvaluator::~BatchEvaluator() {
+  if (!takers_) return;
+  {
+    std::lock_guard lock(takers_->mutex);
+    takers_->stop = true;
+  }
+  takers_->start.notify_all();
+  for (auto& thread : takers_->threads) thread.join();
+}
+
+void evaluate_chunk(const Problem& problem, std::span<const double> xs, int count, int term, int M, std::span<double> out) {
+  if (M > 1) problem.evaluate_term_objectives_batch(xs, count, term, out);
+  else problem.evaluate_term_batch(xs, count, term, out);
+}
+
+void combine_terms(const Problem& problem, int M, std::span<const double> term_values, std::span<double> out) {
+  if (M > 1) problem.combine_objectives(term_values, out);
+  else out[0] = problem.combine(term_values);
+}
+
+BatchEvaluator::BatchEvaluator(int threads, RemoteEvaluator* remote)
+    : threads_(threads > 0 ? threads : omp_get_num_procs()),
+      remote_(remote),
+      thread_work_(static_cast<std::size_t>(threads_)) {}
 
 void BatchEvaluator::evaluate(const Problem& problem, std::span<const double> xs, std::span<double> costs) {
   run(problem, xs, costs, 1);
@@ -70,59 +224,23 @@ void BatchEvaluator::evaluate_segments(std::span<Segment> segments) {
       for (int t = 0; t < terms; ++t)
         items_.push_back(Item{static_cast<int>(k), c, static_cast<int>(std::min<long long>(count, c + width)), t});
   }
+  // The remote slots take part when every problem of the batch is published there.
+  int slots = remote_ ? remote_->slots() : 0;
+  for (const Segment& seg : segments)
+    if (slots > 0 && !remote_->serves(*seg.problem)) slots = 0;
   if (term_values_.size() < values) term_values_.resize(values);
-  if (scratch_.size() < threads_ * slot) scratch_.resize(threads_ * slot);
-  const long long items = static_cast<long long>(items_.size());
+  const std::size_t takers = static_cast<std::size_t>(threads_ + slots);
+  if (scratch_.size() < takers * slot) scratch_.resize(takers * slot);
+  // The items in order, each to whichever taker is free first: the local threads (OpenMP's, as
+  // schedule(dynamic, 1) would), and one thread a remote slot. Those are plain threads of this
+  // evaluator's, asleep between batches: in the OpenMP team they would spin at its barriers on the
+  // core the local threads need (mpirun binds a rank to its cores).
+  std::atomic<long long> next{0};
+  const Batch batch{segments, next, slot, static_cast<long long>(items_.size())};
+  if (slots > 0) start_remote_takers(slots, batch);
 #pragma omp parallel num_threads(threads_)
-  {
-    const int thread = omp_get_thread_num();
-    const std::span<double> scratch(scratch_.data() + thread * slot, slot);
-    ThreadWork work;
-#pragma omp for schedule(dynamic, 1)
-    for (long long n = 0; n < items; ++n) {
-      const Item item = items_[static_cast<std::size_t>(n)];
-      Segment& seg = segments[static_cast<std::size_t>(item.segment)];
-      if (seg.cancel && seg.cancel->load(std::memory_order_relaxed)) {
-        const std::lock_guard<std::mutex> lock(batch_failure_mutex);
-        seg.cancelled = true;
-        continue;
-      }
-      const double started = omp_get_wtime();
-      const Problem& problem = *seg.problem;
-      const int M = seg.objectives, d = problem.dimension(), terms = problem.terms();
-      const auto values_of = [&](int i) {  // candidate i's M values under this item's term
-        return term_values_.data() + offsets_[static_cast<std::size_t>(item.segment)] +
-               (static_cast<std::size_t>(i) * terms + item.term) * M;
-      };
-      const auto evaluate = [&](int first, int last) {
-        const auto chunk = seg.xs.subspan(static_cast<std::size_t>(first) * d, static_cast<std::size_t>(last - first) * d);
-        if (M > 1) problem.evaluate_term_objectives_batch(chunk, last - first, item.term, scratch);
-        else problem.evaluate_term_batch(chunk, last - first, item.term, scratch);
-        for (int i = first; i < last; ++i) std::copy_n(scratch.data() + static_cast<std::size_t>(i - first) * M, M, values_of(i));
-      };
-      try {
-        evaluate(item.first, item.last);
-      } catch (...) {
-        // Which candidate threw: each alone (a problem gives a candidate the same result alone).
-        for (int i = item.first; i < item.last; ++i) try {
-            evaluate(i, i + 1);
-          } catch (...) {
-            const std::lock_guard<std::mutex> lock(batch_failure_mutex);
-            {
-              seg.failures.resize(seg.out.size() / static_cast<std::size_t>(M));
-              seg.failed_terms.resize(seg.failures.size());
-              const auto k = static_cast<std::size_t>(i);
-              if (!seg.failures[k] || item.term < seg.failed_terms[k])
-                seg.failures[k] = std::current_exception(), seg.failed_terms[k] = item.term;
-            }
-          }
-      }
-      work.term_evaluations += item.last - item.first;
-      work.seconds += omp_get_wtime() - started;
-    }
-    thread_work_[static_cast<std::size_t>(thread)].term_evaluations += work.term_evaluations;
-    thread_work_[static_cast<std::size_t>(thread)].seconds += work.seconds;
-  }
+  take_items(omp_get_thread_num(), batch);
+  if (slots > 0) join_remote_takers();
   for (std::size_t k = 0; k < segments.size(); ++k) {
     Segment& seg = segments[k];
     if (seg.cancelled) continue;
@@ -132,8 +250,7 @@ void BatchEvaluator::evaluate_segments(std::span<Segment> segments) {
       if (!seg.failures.empty() && seg.failures[static_cast<std::size_t>(i)]) continue;
       const auto values = std::span<const double>(term_values_).subspan(offsets_[k] + static_cast<std::size_t>(i * terms * M),
                                                                         static_cast<std::size_t>(terms * M));
-      if (M > 1) seg.problem->combine_objectives(values, seg.out.subspan(static_cast<std::size_t>(i * M), static_cast<std::size_t>(M)));
-      else seg.out[static_cast<std::size_t>(i)] = seg.problem->combine(values);
+      combine_terms(*seg.problem, M, values, seg.out.subspan(static_cast<std::size_t>(i * M), static_cast<std::size_t>(M)));
     }
     evaluations_ += count;
   }

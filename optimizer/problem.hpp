@@ -4,6 +4,7 @@
 #include <atomic>
 #include <cstddef>
 #include <exception>
+#include <memory>
 #include <span>
 #include <vector>
 
@@ -45,6 +46,14 @@ class Problem {
   }
 };
 
+/// One chunk of `count` candidates under one term: M values each (evaluate_term_objectives_batch
+/// when M > 1, else evaluate_term_batch). out is count × M.
+void evaluate_chunk(const Problem& problem, std::span<const double> xs, int count, int term, int M, std::span<double> out);
+/// A candidate's M values from its terms × M term values (combine_objectives when M > 1, else combine).
+void combine_terms(const Problem& problem, int M, std::span<const double> term_values, std::span<double> out);
+
+class RemoteEvaluator;  // optimizer/remote.hpp
+
 /// What an optimizer evaluates through (Tracker): the candidates' costs or objectives. Two
 /// implementations: BatchEvaluator (a run alone, on its own threads) and EvaluationBroker::Client
 /// (optimizer/broker.hpp: many runs gathered into shared chunks). Either gives every candidate the
@@ -64,12 +73,19 @@ class Evaluator {
 /// The candidates are cut into chunks of batch_width() (the last may be part-full), which the threads
 /// take as they come free; every item writes its own slots and the terms are combined in order
 /// afterwards, so the costs are bit-identical for any thread count.
+/// With a RemoteEvaluator (other processes, optimizer/remote.hpp), one more thread a remote slot
+/// takes items as they come free too and sends each to its slot: a slower process takes fewer. A
+/// batch goes there only when every problem in it is published; the bits do not change.
 class BatchEvaluator final : public Evaluator {
  public:
   /// threads = 0: all cores.
-  explicit BatchEvaluator(int threads = 0);
+  explicit BatchEvaluator(int threads = 0, RemoteEvaluator* remote = nullptr);
+  ~BatchEvaluator() override;
+  BatchEvaluator(const BatchEvaluator&) = delete;
+  BatchEvaluator& operator=(const BatchEvaluator&) = delete;
 
   int threads() const { return threads_; }
+  RemoteEvaluator* remote() const { return remote_; }
 
   void evaluate(const Problem& problem, std::span<const double> xs, std::span<double> costs) override;
   void evaluate_objectives(const Problem& problem, std::span<const double> xs, std::span<double> fs) override;
@@ -114,13 +130,25 @@ class BatchEvaluator final : public Evaluator {
   struct Item {  // a chunk of one segment under one term
     int segment, first, last, term;
   };
+  struct Batch {  // what the takers of one evaluate_segments share
+    std::span<Segment> segments;
+    std::atomic<long long>& next;  // the next item to take
+    std::size_t slot;              // scratch doubles a taker
+    long long items;
+  };
+  void take_items(int taker, const Batch& batch);
+  struct RemoteTakers;  // one thread a remote slot (problem.cpp)
+  void start_remote_takers(int slots, const Batch& batch);
+  void join_remote_takers();
+  std::unique_ptr<RemoteTakers> takers_;
   int threads_;
+  RemoteEvaluator* remote_;
   long long evaluations_ = 0;
   std::vector<ThreadWork> thread_work_;  // threads_ entries, each written by its own thread only
   std::vector<double> term_values_;      // every segment's candidates × terms × M, segment after segment
   std::vector<std::size_t> offsets_;     // where each segment's term values start
   std::vector<Item> items_;
-  std::vector<double> scratch_;          // per-thread results of one chunk (threads × width × M)
+  std::vector<double> scratch_;          // per-thread results of one chunk ((threads + slots) × width × M)
   std::vector<Segment> one_;             // evaluate()'s single segment
   // All keep their capacity: after the first batch, evaluate() allocates nothing.
 };

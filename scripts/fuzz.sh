@@ -8,7 +8,7 @@ cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
 seconds="${FUZZ_SECONDS:-20}"
 CC=clang CXX=clang++ cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=Release -DCDPR_BUILD_TESTS=OFF \
-  -DCDPR_BUILD_BENCHMARKS=OFF -DCDPR_BUILD_FUZZERS=ON -DCDPR_SANITIZE=address,undefined >/dev/null
+  -DCDPR_BUILD_BENCHMARKS=OFF -DCDPR_BUILD_FUZZERS=ON -DCDPR_SANITIZE=address,undefined -DCDPR_WITH_MPI=OFF >/dev/null
 cmake --build build-fuzz -j "$(nproc)" --target fuzz_job_document fuzz_simulate fuzz_checkpoint fuzz_http >/dev/null
 mkdir -p build-fuzz/findings
 export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1" UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"

@@ -36,6 +36,14 @@ std::string prometheus_text(const ServiceCounters& c) {
     << "# TYPE cdpr_lane_occupancy gauge\ncdpr_lane_occupancy " << c.lanes.occupancy() << "\n"
     << "# HELP cdpr_broker_live_runs Optimizer runs evaluating through the broker now.\n"
     << "# TYPE cdpr_broker_live_runs gauge\ncdpr_broker_live_runs " << c.live_runs << "\n";
+  if (!c.ranks.empty()) {
+    m << "# HELP cdpr_rank_alive Whether each other MPI rank still answers (0: lost, see GET /v1/ranks).\n"
+      << "# TYPE cdpr_rank_alive gauge\n";
+    for (const auto& r : c.ranks) m << "cdpr_rank_alive{rank=\"" << r.rank << "\"} " << (r.alive ? 1 : 0) << "\n";
+    m << "# HELP cdpr_rank_term_evaluations_total Rollouts each other MPI rank ran.\n"
+      << "# TYPE cdpr_rank_term_evaluations_total counter\n";
+    for (const auto& r : c.ranks) m << "cdpr_rank_term_evaluations_total{rank=\"" << r.rank << "\"} " << r.term_evaluations << "\n";
+  }
   m << "# HELP cdpr_http_requests_total HTTP requests by method, route and status code.\n"
     << "# TYPE cdpr_http_requests_total counter\n";
   for (const auto& [key, n] : c.requests) {

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "optimizer/broker.hpp"
+#include "optimizer/remote.hpp"
 #include "server/job_store.hpp"
 
 namespace cdpr::server {
@@ -32,6 +33,7 @@ struct ServiceCounters {
   std::map<std::tuple<std::string, std::string, int>, long long> requests;
   opt::LaneCounts lanes;  // the evaluation broker's
   int live_runs = 0;      // optimizer runs evaluating through it now
+  std::vector<opt::RankWork> ranks;  // the other MPI ranks (none in a plain process)
 };
 
 std::string prometheus_text(const ServiceCounters& counters);

@@ -73,6 +73,11 @@ std::string openapi_document() {
         "responses": {"200": {"description": "Presets", "content": {"application/json": {"schema": {"type": "object", "required": ["presets"],
                         "properties": {"presets": {"type": "array", "items": {"type": "object", "required": ["name", "description", "plant", "trajectory"]}}}}}}},
                       "401": {"$ref": "#/components/responses/Error"}}}},
+    "/v1/ranks": {
+      "get": {"summary": "The processes that evaluate: rank 0 (this one) and, under mpirun, every other rank, with the term evaluations and seconds each has done, the requests and bytes to and from it, and whether it still answers (a lost rank says why)",
+        "responses": {"200": {"description": "Ranks", "content": {"application/json": {"schema": {"type": "object", "required": ["ranks"],
+                        "properties": {"ranks": {"type": "array", "items": {"type": "object", "required": ["rank", "threads", "term_evaluations", "evaluation_s"]}}}}}}},
+                      "401": {"$ref": "#/components/responses/Error"}}}},
     "/v1/workspace": {
       "post": {"summary": "The wrench-feasible workspace of the document's frame for its required forces (cdpr-tune workspace): capacity margins on a grid over the frame's bounding box; Accept: text/csv for the grid as CSV, image/svg+xml for horizontal slices with the anchors and the trajectory",
         "requestBody": {"required": true, "content": {"application/json": {"schema": {"allOf": [{"$ref": "#/components/schemas/JobDocument"},

@@ -49,7 +49,8 @@ std::string fnv1a(const std::string& s) {
 Service::Service(ServiceOptions options)
     : options_(std::move(options)), store_(options_.data_dir), http_(new HttpServer),
       // Evaluation computes at nice 10, as the job threads do: request handlers preempt it at once.
-      broker_(options_.threads, [] { setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), 10); }),
+      broker_(options_.threads, [] { setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), 10); },
+              options_.remote),
       runner_(store_, broker_, options_.workers, options_.max_queue, [this](const std::string& id) { invalidate(id); }) {
   runner_.recover();
   routes();
@@ -446,9 +447,19 @@ void Service::routes() {
     res.set_content(answer, csv ? "text/csv" : svg ? "image/svg+xml" : "application/json");
   });
 
+  // The processes that evaluate: this one (rank 0) and, under mpirun, the other ranks, with what
+  // each has done since the service started and, for a lost one, why.
+  s.Get("/v1/ranks", [this](const httplib::Request&, httplib::Response& res) {
+    std::vector<opt::RankWork> ranks = per_rank_since(broker_.remote(), {}, broker_.threads(), broker_.thread_work());
+    json list = per_rank_json(ranks);
+    list[0]["pid"] = static_cast<long long>(getpid());
+    send_json(res, 200, {{"ranks", list}});
+  });
+
   s.Get("/metrics", [this](const httplib::Request&, httplib::Response& res) {
     const ServiceCounters counters{store_.count_by_status(), runner_.evaluations_total(), runner_.rollouts_total(),
-                                   runner_.running_rates(), requests_.snapshot(), broker_.counts(), broker_.live()};
+                                   runner_.running_rates(), requests_.snapshot(), broker_.counts(), broker_.live(),
+                                   broker_.remote() ? broker_.remote()->rank_work() : std::vector<opt::RankWork>{}};
     res.set_content(prometheus_text(counters), "text/plain; version=0.0.4");
   });
 }

@@ -33,6 +33,9 @@ struct ServiceOptions {
   int port = 8080;                  // 0: any free port
   std::string data_dir = "./var";
   int workers = 1;                  // jobs at a time, all evaluated by one broker on `threads` threads
+  /// Other processes that evaluate too (MPI ranks under mpirun; distributed/mpi_ranks.hpp), not
+  /// owned; null: this process alone.
+  opt::RemoteEvaluator* remote = nullptr;
   int threads = 0;                  // the evaluation broker's threads (0 = all cores); a job's
                                     // optimizer.threads applies to the CLI only (the bits are the same)
   std::string token;                // non-empty: every request but /healthz needs "Authorization: Bearer <token>"

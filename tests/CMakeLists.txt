@@ -38,6 +38,23 @@ target_link_libraries(server_tests PRIVATE cdpr_server)
 target_compile_definitions(server_tests PRIVATE CDPR_TUNE_BINARY="$<TARGET_FILE:cdpr-tune>")
 add_dependencies(server_tests cdpr-tune)
 
+# The MPI backend (distributed/) under a real mpirun, 3 ranks on the 2 cores: the backend's own
+# tests (one rank stopped in MPI.LostRank, which then ends with MPI_Abort by design: judged by
+# gtest's verdict), and the CLI and the service end to end (tests/distributed/mpi_cli_test.py).
+if(CDPR_WITH_MPI)
+  add_executable(mpi_ranks_tests distributed/mpi_ranks_test.cpp)
+  target_link_libraries(mpi_ranks_tests PRIVATE cdpr_distributed GTest::gtest)
+  set(CDPR_MPIRUN ${MPIEXEC_EXECUTABLE} --oversubscribe --allow-run-as-root ${MPIEXEC_NUMPROC_FLAG})
+  add_test(NAME MPI.Ranks COMMAND ${CDPR_MPIRUN} 3 $<TARGET_FILE:mpi_ranks_tests> --gtest_filter=MpiRanks.* --gtest_color=no)
+  add_test(NAME MPI.LostRank COMMAND ${CDPR_MPIRUN} 3 $<TARGET_FILE:mpi_ranks_tests> --gtest_filter=LostRank.* --gtest_color=no)
+  set_tests_properties(MPI.LostRank PROPERTIES PASS_REGULAR_EXPRESSION "\\[  PASSED  \\] 1 test"
+    FAIL_REGULAR_EXPRESSION "\\[  FAILED  \\]")
+  find_package(Python3 REQUIRED COMPONENTS Interpreter)
+  add_test(NAME MPI.CommandLineAndService COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/distributed/mpi_cli_test.py
+    $<TARGET_FILE:cdpr-tune> ${MPIEXEC_EXECUTABLE} ${PROJECT_SOURCE_DIR}/examples)
+  set_tests_properties(MPI.Ranks MPI.LostRank MPI.CommandLineAndService PROPERTIES RUN_SERIAL TRUE TIMEOUT 600)
+endif()
+
 # The dashboard in a real browser (web/tests/): Debian's chromium, driven by playwright-core, against
 # a real `cdpr-tune serve`. Needs `npm ci` in web/ (scripts/install-deps.sh) and the built assets.
 find_program(CDPR_NODE node REQUIRED)

@@ -127,7 +127,7 @@ TEST(Cli, OptimizePrintsGainsMetricsAndTheCurve) {
   EXPECT_TRUE(r.err.empty()) << "no progress lines when stderr is not a terminal: " << r.err;
   const auto j = nlohmann::json::parse(r.out);
   for (const char* key : {"best_cost", "gains", "metrics", "evaluations", "wall_s", "threads", "per_thread",
-                          "termination", "convergence"})
+                          "per_rank", "termination", "convergence"})
     EXPECT_TRUE(j.contains(key)) << key;
   EXPECT_EQ(j["evaluations"], 18);
   // One entry per thread, each within the run's wall time; together they ran every evaluation.
@@ -139,6 +139,11 @@ TEST(Cli, OptimizePrintsGainsMetricsAndTheCurve) {
     evaluated += t["term_evaluations"].get<long long>();
   }
   EXPECT_EQ(evaluated, 18);
+  // A plain process is rank 0 alone: its threads' sums.
+  ASSERT_EQ(j["per_rank"].size(), 1u);
+  EXPECT_EQ(j["per_rank"][0]["rank"], 0);
+  EXPECT_EQ(j["per_rank"][0]["threads"], j["threads"]);
+  EXPECT_EQ(j["per_rank"][0]["term_evaluations"], 18);
   EXPECT_EQ(j["termination"], "iterations");
   ASSERT_EQ(j["gains"]["v"].size(), 3u);
   EXPECT_EQ(j["gains"]["v"][0].size(), 3u);

@@ -99,6 +99,7 @@ TEST(TuningProblem, OptimizeIsBitIdenticalOnOneAndTwoThreads) {
   for (auto* j : {&a, &b}) {
     j->erase("wall_s");
     j->erase("per_thread");
+    j->erase("per_rank");
     j->erase("threads");
     for (auto& p : (*j)["convergence"]) p.erase("elapsed_s");
   }

@@ -134,6 +134,7 @@ inline int wait_iteration(httplib::Client& c, const std::string& id, int n) {
 inline json timeless(json r) {
   r.erase("wall_s");
   r.erase("per_thread");
+  r.erase("per_rank");
   r.erase("threads");
   r.erase("lanes");  // how the broker happened to share chunks: timing, like wall_s
   r.erase("message");

@@ -440,6 +440,26 @@ TEST(Service, WorkspaceMapsAsJsonCsvAndSvg) {
   EXPECT_EQ(post(c, "/v1/workspace", {{"plant", {{"preset", "cube"}}}}, 400)["error"]["field"], "plant.preset");
 }
 
+// A plain process is rank 0 alone (under mpirun, tests/distributed/mpi_cli_test.py): its pid, its
+// threads, and the rollouts its jobs ran.
+TEST(Service, RanksListThisProcessAlone) {
+  Server s = Server::start(fresh_dir("ranks"), {"--threads", "2"});
+  auto c = s.client();
+  json ranks = get(c, "/v1/ranks")["ranks"];
+  ASSERT_EQ(ranks.size(), 1u);
+  EXPECT_EQ(ranks[0]["rank"], 0);
+  EXPECT_EQ(ranks[0]["pid"], s.pid);
+  EXPECT_EQ(ranks[0]["threads"], 2);
+  EXPECT_EQ(ranks[0]["term_evaluations"], 0);
+  const std::string id = post(c, "/v1/jobs", kSmall, 202)["id"];
+  const json done = wait_finished(c, id);
+  ASSERT_EQ(done["status"], "succeeded") << done.dump();
+  ranks = get(c, "/v1/ranks")["ranks"];
+  EXPECT_EQ(ranks[0]["term_evaluations"], 48);  // 8 candidates x 6 iterations, one scenario
+  EXPECT_EQ(done["result"]["per_rank"][0]["term_evaluations"], 48);
+  EXPECT_EQ(done["result"]["per_rank"].size(), 1u);
+}
+
 TEST(Service, OpenApiDescribesEveryRouteAndEveryDescribedRouteAnswers) {
   Server s = Server::start(fresh_dir("openapi"));
   auto c = s.client();
@@ -450,7 +470,7 @@ TEST(Service, OpenApiDescribesEveryRouteAndEveryDescribedRouteAnswers) {
       {"get", "/healthz"}, {"get", "/metrics"}, {"get", "/openapi.json"}, {"post", "/v1/jobs"}, {"get", "/v1/jobs"},
       {"get", "/v1/jobs/{id}"}, {"delete", "/v1/jobs/{id}"}, {"post", "/v1/jobs/{id}:cancel"},
       {"get", "/v1/jobs/{id}/convergence"}, {"get", "/v1/jobs/{id}/events"}, {"post", "/v1/simulate"},
-      {"get", "/v1/presets"}, {"post", "/v1/workspace"}};
+      {"get", "/v1/presets"}, {"post", "/v1/workspace"}, {"get", "/v1/ranks"}};
   for (const auto& [method, path] : served) EXPECT_TRUE(doc["paths"][path].contains(method)) << method << " " << path;
   std::size_t described = 0;
   for (const auto& [path, item] : doc["paths"].items())
