@@ -331,6 +331,7 @@ class MpiRanks final : public opt::RemoteEvaluator {
       throw std::invalid_argument("remote evaluate: values is not count × terms × objectives");
     request.failures.clear();
     request.failed_terms.clear();
+    request.abandoned = false;
     std::unique_lock lock(mutex_);
     Worker& w = worker(slot_rank_[static_cast<std::size_t>(slot)]);
     if (!w.alive) throw opt::RankFailure(w.lost);
@@ -352,10 +353,21 @@ class MpiRanks final : public opt::RemoteEvaluator {
     // A rank with nothing to do gets it now; one still busy, when the communication thread next
     // wakes (its answer is due by then): one wake-up a request less, on the core rank 0 evaluates on.
     if (idle) wake_.notify_one();
-    slot_ready_[static_cast<std::size_t>(slot)].wait(lock, [&] { return p.done; });
+    const auto claimed = [&] { return request.claim && request.claim->load() != 0; };
+    slot_ready_[static_cast<std::size_t>(slot)].wait(lock, [&] { return p.done || claimed(); });
+    if (!p.done) {  // finished elsewhere: the answer, when it comes, is dropped (handle erases it)
+      p.abandoned = p.done = true;
+      request.abandoned = true;
+      return;
+    }
     const std::exception_ptr failure = p.failure;
     pending_.erase(id);
     if (failure) std::rethrow_exception(failure);
+  }
+
+  void wake(int slot) override {
+    std::lock_guard lock(mutex_);
+    slot_ready_[static_cast<std::size_t>(slot)].notify_all();
   }
 
   std::vector<opt::RankWork> rank_work() const override {
@@ -386,6 +398,7 @@ class MpiRanks final : public opt::RemoteEvaluator {
     Request* request = nullptr;
     int rank = 0, slot = 0;
     bool done = false;
+    bool abandoned = false;  // its taker went on without it: no one reads `request` any more
     std::exception_ptr failure;
     Clock::time_point sent;
     long long evaluations = 0;  // term evaluations asked
@@ -419,11 +432,18 @@ class MpiRanks final : public opt::RemoteEvaluator {
     w.alive = false;
     w.lost = "rank " + std::to_string(w.work.rank) + " (host " + w.host + ", pid " + std::to_string(w.pid) + ") " + why +
              "; it gets no more work";
-    for (auto& [id, p] : pending_)
+    for (auto it = pending_.begin(); it != pending_.end();) {
+      Pending& p = it->second;
+      if (p.rank == w.work.rank && p.abandoned) {
+        it = pending_.erase(it);
+        continue;
+      }
       if (p.rank == w.work.rank && !p.done) {
         p.failure = std::make_exception_ptr(opt::RankFailure(w.lost));
         answer(p);
       }
+      ++it;
+    }
     published_.notify_all();
   }
 
@@ -439,17 +459,26 @@ class MpiRanks final : public opt::RemoteEvaluator {
       const auto it = pending_.find(id);
       if (it == pending_.end()) return;
       Pending& p = it->second;
-      Request& r = *p.request;
       const double seconds = in.get<double>();
       const long long evaluations = in.get<long long>();
       w.work.seconds += seconds;
-      w.work.term_evaluations += evaluations;
       ++w.work.requests;
       --w.outstanding;
       if (evaluations > 0) {  // the rank's own time, not the round trip: a late poll must not make the next later
         const double per = seconds / static_cast<double>(evaluations);
         w.seconds_per_evaluation = w.seconds_per_evaluation > 0 ? 0.8 * w.seconds_per_evaluation + 0.2 * per : per;
       }
+      if (p.abandoned) {  // its taker went on with a backup's values
+        pending_.erase(it);
+        return;
+      }
+      Request& r = *p.request;
+      if (r.claim && r.claim->exchange(1) != 0) {  // a backup finished first: its values are used
+        r.abandoned = true;
+        answer(p);
+        return;
+      }
+      w.work.term_evaluations += evaluations;
       try {
         in.doubles(r.values);
         const auto failures = in.get<int>();

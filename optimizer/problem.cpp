@@ -30,72 +30,145 @@ void record_failure(BatchEvaluator::Segment& seg, int i, int term, std::exceptio
 }  // namespace
 
 // Taker `taker` (< threads_: a local thread; else remote slot taker − threads_) takes items until
-// none is left.
+// none is left. Whoever finishes an item first claims it (Batch::claimed) and writes its values:
+// every item is computed the same way wherever it is, so which copy wins changes no bit.
 void BatchEvaluator::take_items(int taker, const Batch& batch) {
   const std::span<double> scratch(scratch_.data() + static_cast<std::size_t>(taker) * batch.slot, batch.slot);
   const bool local = taker < threads_;
   const int remote_slot = taker - threads_;
   ThreadWork work;
   RemoteEvaluator::Request request;
-  const bool prefetch = !local && remote_->prefetch(remote_slot);
-  const long long evaluating = threads_ + (remote_ ? remote_->threads() : 0);
-  while (local || remote_->alive(remote_slot)) {  // a lost slot takes no more items
-    // A prefetch slot leaves the last chunks to the threads that come free.
-    if (prefetch && batch.items - batch.next.load() <= evaluating) break;
-    const long long n = batch.next++;
-    if (n >= batch.items) break;
+  const auto claim = [&](long long n) { return batch.claimed[n].exchange(1) == 0; };
+
+  // Item n here. A backup (of an item a slow rank holds) only writes if it finishes first, and
+  // leaves a chunk that throws to the rank's answer, which says which candidate threw.
+  const auto here = [&](long long n, int backup_of) {  // backup_of: the slot holding it, or -1
+    const bool backup = backup_of >= 0;
     const Item item = items_[static_cast<std::size_t>(n)];
     Segment& seg = batch.segments[static_cast<std::size_t>(item.segment)];
-    if (seg.cancel && seg.cancel->load(std::memory_order_relaxed)) {
-      const std::lock_guard<std::mutex> lock(batch_failure_mutex);
-      seg.cancelled = true;
-      continue;
-    }
-    const double started = omp_get_wtime();
     const Problem& problem = *seg.problem;
     const int M = seg.objectives, d = problem.dimension(), terms = problem.terms();
     const auto values_of = [&](int i) {  // candidate i's M values under this item's term
       return term_values_.data() + offsets_[static_cast<std::size_t>(item.segment)] +
              (static_cast<std::size_t>(i) * terms + item.term) * M;
     };
-    const auto chunk_of = [&](int first, int last) {
-      return seg.xs.subspan(static_cast<std::size_t>(first) * d, static_cast<std::size_t>(last - first) * d);
+    const auto evaluate = [&](int first, int last, bool keep) {
+      const auto chunk = seg.xs.subspan(static_cast<std::size_t>(first) * d, static_cast<std::size_t>(last - first) * d);
+      evaluate_chunk(problem, chunk, last - first, item.term, M, scratch);
+      if (keep) for (int i = first; i < last; ++i) std::copy_n(scratch.data() + static_cast<std::size_t>(i - first) * M, M, values_of(i));
     };
-    const auto evaluate = [&](int first, int last) {
-      evaluate_chunk(problem, chunk_of(first, last), last - first, item.term, M, scratch);
-      for (int i = first; i < last; ++i) std::copy_n(scratch.data() + static_cast<std::size_t>(i - first) * M, M, values_of(i));
-    };
-    if (!local) {
-      // The item on the slot's process: the values, or which candidates threw there.
-      request.problem = &problem;
-      request.xs = chunk_of(item.first, item.last);
-      request.first_term = item.term, request.last_term = item.term + 1, request.objectives = M;
-      request.values = scratch.first(static_cast<std::size_t>(item.last - item.first) * M);
+    const double started = omp_get_wtime();
+    if (backup) {
       try {
-        remote_->evaluate(remote_slot, request);
-        for (int i = item.first; i < item.last; ++i) {
-          const auto k = static_cast<std::size_t>(i - item.first);
-          if (k < request.failures.size() && !request.failures[k].empty())
-            record_failure(seg, i, item.term, std::make_exception_ptr(std::runtime_error(request.failures[k])));
-          else std::copy_n(scratch.data() + k * M, M, values_of(i));
-        }
-      } catch (...) {  // the process stopped answering: every candidate of the item failed with it
-        for (int i = item.first; i < item.last; ++i) record_failure(seg, i, item.term, std::current_exception());
+        evaluate(item.first, item.last, false);
+      } catch (...) {
+        return;
       }
+      if (!claim(n)) {  // the rank answered first: the time was spent, the evaluations are its
+        work.seconds += omp_get_wtime() - started;
+        return;
+      }
+      for (int i = item.first; i < item.last; ++i) std::copy_n(scratch.data() + static_cast<std::size_t>(i - item.first) * M, M, values_of(i));
+      remote_->wake(backup_of);  // the slot's taker stops waiting for it
+    } else {
+      claim(n);  // nobody else computes a local item
+      try {
+        evaluate(item.first, item.last, true);
+      } catch (...) {
+        // Which candidate threw: each alone (a problem gives a candidate the same result alone).
+        for (int i = item.first; i < item.last; ++i) try {
+            evaluate(i, i + 1, true);
+          } catch (...) {
+            record_failure(seg, i, item.term, std::current_exception());
+          }
+      }
+    }
+    ++batch.done;
+    const double seconds = omp_get_wtime() - started;
+    work.term_evaluations += item.last - item.first;
+    work.seconds += seconds;
+    double& mean = item_seconds_[static_cast<std::size_t>(taker)];
+    mean = mean > 0 ? 0.8 * mean + 0.2 * seconds : seconds;
+  };
+
+  // Item n on the slot's process: the values, or which candidates threw there; a process that
+  // stops answering fails the item's candidates, unless a backup finished it meanwhile.
+  const auto there = [&](long long n) {
+    const Item item = items_[static_cast<std::size_t>(n)];
+    Segment& seg = batch.segments[static_cast<std::size_t>(item.segment)];
+    const Problem& problem = *seg.problem;
+    const int M = seg.objectives, d = problem.dimension(), terms = problem.terms();
+    request.problem = &problem;
+    request.xs = seg.xs.subspan(static_cast<std::size_t>(item.first) * d, static_cast<std::size_t>(item.last - item.first) * d);
+    request.first_term = item.term, request.last_term = item.term + 1, request.objectives = M;
+    request.values = scratch.first(static_cast<std::size_t>(item.last - item.first) * M);
+    request.claim = &batch.claimed[n];
+    batch.inflight[remote_slot].since = omp_get_wtime();
+    batch.inflight[remote_slot].item = n;
+    std::exception_ptr lost;
+    try {
+      remote_->evaluate(remote_slot, request);
+    } catch (...) {
+      lost = std::current_exception();
+    }
+    batch.inflight[remote_slot].item = -1;
+    if (request.abandoned) return;  // a backup finished it first
+    if (lost && !claim(n)) return;  // the rank is lost, but a backup finished the item
+    for (int i = item.first; i < item.last; ++i) {
+      const auto k = static_cast<std::size_t>(i - item.first);
+      if (lost) record_failure(seg, i, item.term, lost);
+      else if (k < request.failures.size() && !request.failures[k].empty())
+        record_failure(seg, i, item.term, std::make_exception_ptr(std::runtime_error(request.failures[k])));
+      else std::copy_n(scratch.data() + k * M, M,
+                       term_values_.data() + offsets_[static_cast<std::size_t>(item.segment)] +
+                           (static_cast<std::size_t>(i) * terms + item.term) * M);
+    }
+    ++batch.done;
+  };
+
+  const bool prefetch = !local && remote_->prefetch(remote_slot);
+  const long long evaluating = threads_ + (batch.slots > 0 ? remote_->threads() : 0);
+  while (local || remote_->alive(remote_slot)) {  // a lost slot takes no more items
+    // A prefetch slot leaves the last chunks to the threads that come free.
+    if (prefetch && batch.items - batch.next.load() <= evaluating) break;
+    const long long n = batch.next++;
+    if (n >= batch.items) break;
+    Segment& seg = batch.segments[static_cast<std::size_t>(items_[static_cast<std::size_t>(n)].segment)];
+    if (seg.cancel && seg.cancel->load(std::memory_order_relaxed)) {
+      {
+        const std::lock_guard<std::mutex> lock(batch_failure_mutex);
+        seg.cancelled = true;
+      }
+      claim(n);
+      ++batch.done;
       continue;
     }
-    try {
-      evaluate(item.first, item.last);
-    } catch (...) {
-      // Which candidate threw: each alone (a problem gives a candidate the same result alone).
-      for (int i = item.first; i < item.last; ++i) try {
-          evaluate(i, i + 1);
-        } catch (...) {
-          record_failure(seg, i, item.term, std::current_exception());
-        }
+    if (local) here(n, -1);
+    else there(n);
+  }
+
+  // Nothing left to take: a local thread backs up an item a remote slot has held for more than
+  // twice this thread's recent time an item (10 ms before it has one): a rank slowed down,
+  // swapped out or silent does not hold the batch. The first copy to finish is kept (the same
+  // bits either way); the other's work is wasted.
+  if (local && batch.slots > 0) {
+    const double mean = item_seconds_[static_cast<std::size_t>(taker)];
+    const double late = mean > 0 ? std::max(2 * mean, 1e-3) : 1e-2;
+    while (batch.done.load() < batch.items) {
+      long long pick = -1;
+      int holder = -1;
+      double oldest = omp_get_wtime() - late;
+      for (int s = 0; s < batch.slots; ++s) {
+        const long long n = batch.inflight[s].item.load();
+        const double since = batch.inflight[s].since.load();
+        if (n >= 0 && since < oldest && !batch.backed[n].load() && !batch.claimed[n].load()) pick = n, holder = s, oldest = since;
+      }
+      if (pick < 0 || batch.backed[pick].exchange(1)) {
+        std::this_thread::sleep_for(std::chrono::microseconds(200));
+        continue;
+      }
+      here(pick, holder);
     }
-    work.term_evaluations += item.last - item.first;
-    work.seconds += omp_get_wtime() - started;
   }
   if (local) {
     thread_work_[static_cast<std::size_t>(taker)].term_evaluations += work.term_evaluations;
@@ -235,8 +308,22 @@ void BatchEvaluator::evaluate_segments(std::span<Segment> segments) {
   // schedule(dynamic, 1) would), and one thread a remote slot. Those are plain threads of this
   // evaluator's, asleep between batches: in the OpenMP team they would spin at its barriers on the
   // core the local threads need (mpirun binds a rank to its cores).
-  std::atomic<long long> next{0};
-  const Batch batch{segments, next, slot, static_cast<long long>(items_.size())};
+  std::atomic<long long> next{0}, done{0};
+  const std::size_t n_items = items_.size();
+  if (flags_capacity_ < n_items) {
+    flags_capacity_ = std::max(n_items, 2 * flags_capacity_);
+    claimed_ = std::make_unique<std::atomic<char>[]>(flags_capacity_);
+    backed_ = std::make_unique<std::atomic<char>[]>(flags_capacity_);
+  }
+  for (std::size_t n = 0; n < n_items; ++n) claimed_[n] = 0, backed_[n] = 0;
+  if (inflight_capacity_ < slots) {
+    inflight_capacity_ = slots;
+    inflight_ = std::make_unique<InFlight[]>(static_cast<std::size_t>(slots));
+  }
+  for (int s = 0; s < slots; ++s) inflight_[s].item = -1;
+  if (item_seconds_.size() < static_cast<std::size_t>(threads_)) item_seconds_.resize(static_cast<std::size_t>(threads_));
+  const Batch batch{segments, next, done, slot, static_cast<long long>(n_items), slots, claimed_.get(), backed_.get(),
+                    inflight_.get()};
   if (slots > 0) start_remote_takers(slots, batch);
 #pragma omp parallel num_threads(threads_)
   take_items(omp_get_thread_num(), batch);

@@ -114,8 +114,8 @@ class BatchEvaluator final : public Evaluator {
   /// Candidates evaluated by this evaluator so far.
   long long evaluations() const { return evaluations_; }
 
-  /// What each thread has done: term evaluations (a candidate of a problem with S terms counts S)
-  /// and the wall seconds spent on them. Evaluations per second that differ between threads show a
+  /// What each thread has done: term evaluations (a candidate of a problem with S terms counts S;
+  /// a backup of a remote slot's chunk counts if it finished first) and the wall seconds spent. Evaluations per second that differ between threads show a
   /// core slower than another; unequal seconds show load imbalance. Depends on timing (the schedule
   /// is dynamic), so it is not part of any result.
   struct ThreadWork {
@@ -130,17 +130,31 @@ class BatchEvaluator final : public Evaluator {
   struct Item {  // a chunk of one segment under one term
     int segment, first, last, term;
   };
+  struct InFlight {  // a remote slot's item in flight (-1: none), and since when (omp_get_wtime)
+    std::atomic<long long> item{-1};
+    std::atomic<double> since{0};
+  };
   struct Batch {  // what the takers of one evaluate_segments share
     std::span<Segment> segments;
     std::atomic<long long>& next;  // the next item to take
+    std::atomic<long long>& done;  // items finished (or skipped)
     std::size_t slot;              // scratch doubles a taker
     long long items;
+    int slots;                     // remote slots taking part
+    std::atomic<char>* claimed;    // per item: its values are written (by the first to finish it)
+    std::atomic<char>* backed;     // per item: a local thread backs it up
+    InFlight* inflight;            // per remote slot
   };
   void take_items(int taker, const Batch& batch);
   struct RemoteTakers;  // one thread a remote slot (problem.cpp)
   void start_remote_takers(int slots, const Batch& batch);
   void join_remote_takers();
   std::unique_ptr<RemoteTakers> takers_;
+  std::unique_ptr<std::atomic<char>[]> claimed_, backed_;
+  std::size_t flags_capacity_ = 0;
+  std::unique_ptr<InFlight[]> inflight_;
+  int inflight_capacity_ = 0;
+  std::vector<double> item_seconds_;  // each local thread's recent seconds an item
   int threads_;
   RemoteEvaluator* remote_;
   long long evaluations_ = 0;

@@ -20,8 +20,9 @@ struct RankFailure : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-/// What one process (rank) has done: term evaluations, the seconds its threads spent on them, and
-/// the traffic to and from it. Timing-dependent, so never part of a result's bits.
+/// What one process (rank) has done: term evaluations (those whose values were used: a chunk that a
+/// backup finished first counts for the backup's thread), the seconds its threads spent, and the
+/// traffic to and from it. Timing-dependent, so never part of a result's bits.
 struct RankWork {
   int rank = 0;
   int threads = 0;
@@ -75,9 +76,18 @@ class RemoteEvaluator {
     std::span<double> values;
     std::vector<std::string> failures;
     std::vector<int> failed_terms;
+    /// Optional: the candidates' claim, shared with a thread that may compute them too (a backup of
+    /// a slow rank's chunk). Whoever sets it first writes the values: evaluate sets it when the
+    /// answer comes. If the other thread set it first (and called wake(slot)), evaluate returns
+    /// with `abandoned` set and nothing written, and the answer, when it comes, is dropped.
+    std::atomic<char>* claim = nullptr;
+    bool abandoned = false;
   };
-  /// Blocks until the process behind `slot` answers. Throws RankFailure when it stops answering.
+  /// Blocks until the process behind `slot` answers (or the request's give_up is set). Throws
+  /// RankFailure when it stops answering.
   virtual void evaluate(int slot, Request& request) = 0;
+  /// The request of `slot` may have been given up: look again.
+  virtual void wake(int slot) = 0;
 
   /// Every process's work so far (rank 0, the caller's own, is not included).
   virtual std::vector<RankWork> rank_work() const = 0;

@@ -244,38 +244,60 @@ TEST(MpiRanks, APublicationThatBuildsAnotherProblemThereFails) {
   EXPECT_FALSE(ranks->serves(*problem));
 }
 
-// A rank that stops answering (SIGSTOP: alive to MPI, silent to us) is lost within the timeout:
-// the batch it held fails naming it, it gets no more work, and the other ranks go on with the same
-// bits. Runs alone (ctest MPI.LostRank): the session then ends with MPI_Abort.
-TEST(LostRank, ASilentRankFailsTheBatchItHeldAndIsLeftOut) {
+// A rank that stops answering (SIGSTOP: alive to MPI, silent to us) holds no batch: a local thread
+// backs up what it held, with the same bits; it is lost within the timeout and gets no more work.
+// Through the broker (no backups), the chunks it held fail after the timeout, naming it. Runs
+// alone (ctest MPI.LostRank, 3 ranks): the session then exits without MPI_Finalize.
+TEST(LostRank, ASilentRankHoldsNoBatchAndIsLeftOut) {
   const auto work = ranks->rank_work();
-  const auto& victim = work.back();
+  ASSERT_EQ(work.size(), 2u) << "run with 3 ranks";
   const auto problem = build("sphere");
   const cdpr::opt::Publication published(ranks, *problem, "sphere");
   const auto xs = candidates(40, 3, 5);
   std::vector<double> alone(40), spread(40);
   BatchEvaluator(1).evaluate(*problem, xs, alone);
-  ASSERT_EQ(kill(static_cast<pid_t>(victim.pid), SIGSTOP), 0);
-  BatchEvaluator evaluator(1, ranks);
-  const auto started = std::chrono::steady_clock::now();
-  std::string failure;
-  try {
-    evaluator.evaluate(*problem, xs, spread);
-  } catch (const cdpr::opt::RankFailure& e) {
-    failure = e.what();
+  const auto seconds_since = [](auto t) { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count(); };
+
+  // Rank 2 silent under the broker: the run fails with RankFailure naming it, after the 2 s.
+  const auto& second = work[1];
+  ASSERT_EQ(kill(static_cast<pid_t>(second.pid), SIGSTOP), 0);
+  {
+    EvaluationBroker broker(1, {}, ranks);
+    EvaluationBroker::Client client(broker, nullptr, nullptr, problem.get());
+    const auto started = std::chrono::steady_clock::now();
+    std::string failure;
+    try {
+      client.evaluate(*problem, xs, spread);
+    } catch (const cdpr::opt::RankFailure& e) {
+      failure = e.what();
+    }
+    EXPECT_NE(failure.find("rank 2 (host"), std::string::npos) << failure;
+    EXPECT_NE(failure.find("did not answer for 2 s"), std::string::npos) << failure;
+    EXPECT_LT(seconds_since(started), 10.0);  // the 2 s timeout, not a hang
+    EXPECT_FALSE(ranks->rank_work()[1].alive);
+    EXPECT_TRUE(ranks->rank_work()[0].alive);
   }
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
-  EXPECT_NE(failure.find("rank " + std::to_string(victim.rank) + " (host"), std::string::npos) << failure;
-  EXPECT_NE(failure.find("did not answer for 2 s"), std::string::npos) << failure;
-  EXPECT_LT(seconds, 10.0);  // the 2 s timeout, not a hang
-  EXPECT_FALSE(ranks->rank_work().back().alive);
-  // The next batches go to the ranks left (and this one), with the bits of one process.
-  for (int round = 0; round < 2; ++round) {
+
+  // Rank 1 silent under BatchEvaluator: its chunks are backed up here, the batches finish with
+  // the bits of one process long before the timeout, and it is lost by the timeout.
+  const auto& first = work[0];
+  ASSERT_EQ(kill(static_cast<pid_t>(first.pid), SIGSTOP), 0);
+  const auto stopped = std::chrono::steady_clock::now();
+  BatchEvaluator evaluator(1, ranks);
+  for (int round = 0; round < 3; ++round) {
     std::fill(spread.begin(), spread.end(), 0.0);
     evaluator.evaluate(*problem, xs, spread);
-    EXPECT_TRUE(same_bits(alone, spread));
+    EXPECT_TRUE(same_bits(alone, spread)) << "round " << round;
   }
-  kill(static_cast<pid_t>(victim.pid), SIGCONT);
+  EXPECT_LT(seconds_since(stopped), 2.0);
+  while (ranks->rank_work()[0].alive && seconds_since(stopped) < 10) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  EXPECT_FALSE(ranks->rank_work()[0].alive);
+  EXPECT_NE(ranks->rank_work()[0].lost.find("did not answer"), std::string::npos);
+  std::fill(spread.begin(), spread.end(), 0.0);
+  evaluator.evaluate(*problem, xs, spread);  // no rank left: this process alone
+  EXPECT_TRUE(same_bits(alone, spread));
+  kill(static_cast<pid_t>(first.pid), SIGCONT);
+  kill(static_cast<pid_t>(second.pid), SIGCONT);
 }
 
 }  // namespace
