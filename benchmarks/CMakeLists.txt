@@ -20,3 +20,10 @@ add_custom_target(run-compare-benchmark
 
 add_executable(cdpr_status_latency status_latency.cpp)
 target_link_libraries(cdpr_status_latency PRIVATE cdpr_server)
+
+# Issue 16: a request's round trip and a batch's overhead on other MPI ranks (run under mpirun;
+# scripts/distributed.py runs it for results/distributed.md).
+if(CDPR_WITH_MPI)
+  add_executable(cdpr_mpi_benchmark mpi_benchmark.cpp)
+  target_link_libraries(cdpr_mpi_benchmark PRIVATE cdpr_job cdpr_distributed benchmark::benchmark)
+endif()

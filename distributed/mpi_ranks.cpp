@@ -564,7 +564,7 @@ class MpiRanks final : public opt::RemoteEvaluator {
     if (due == Clock::time_point::max()) return us(100000);
     const auto early = std::chrono::duration_cast<us>(due - now) - us(100);  // a queued request leaves by then
     if (early > us(0)) return std::max(us(40), early);
-    return std::clamp(std::chrono::duration_cast<us>(now - due) / 8, us(100), us(1000));
+    return std::clamp(std::chrono::duration_cast<us>(now - due) / 8, us(20), us(1000));
   }
 
   // Every MPI call after the constructor: sends what is queued, receives what has come, pings.

@@ -9,8 +9,9 @@
 # Both at -O1 without NDEBUG: half of -O3's build time, the reports keep their frames, and Eigen's
 # and our assertions are checked too. The soak is a load test of the Release build (scripts/test.sh):
 # under ASan its 1 000 connection threads' fake stacks and quarantine are what it would measure.
-# Benchmarks are built only in the normal build (scripts/test.sh), and so is the MPI backend: Open
-# MPI's libraries are not instrumented, and its own allocations and threads are not ours to judge. The kill -9 test runs 8 rounds
+# Benchmarks are built only in the normal build (scripts/test.sh). The MPI backend's own tests
+# (MPI.Ranks, MPI.LostRank: its communication and taker threads) run under TSan, not ASan (Open
+# MPI's uninstrumented libraries keep allocations LeakSanitizer would report as ours). The kill -9 test runs 8 rounds
 # here (CDPR_CRASH_ROUNDS) against the Release suite's 24 and reliability.sh's 100: the sanitizers
 # look at the code path each round takes, which 8 rounds already walk, at a third of the time.
 set -euo pipefail
@@ -26,7 +27,7 @@ UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1" CDPR_CRASH_ROUNDS=8 \
   ctest --test-dir build-asan --output-on-failure -j "$jobs" -E '^(Soak|Dashboard)\.'
 
 CC=clang CXX=clang++ cmake -S . -B build-tsan -DCMAKE_BUILD_TYPE=None -DCMAKE_CXX_FLAGS=-O1 -DCDPR_SANITIZE=thread \
-  -DCDPR_BUILD_TESTS=ON -DCDPR_BUILD_BENCHMARKS=OFF -DCDPR_WITH_MPI=OFF >/dev/null
-cmake --build build-tsan -j "$jobs" --target cdpr-tune server_tests optimizer_tests tuning_tests >/dev/null
+  -DCDPR_BUILD_TESTS=ON -DCDPR_BUILD_BENCHMARKS=OFF -DCDPR_WITH_MPI=ON >/dev/null
+cmake --build build-tsan -j "$jobs" --target cdpr-tune server_tests optimizer_tests tuning_tests mpi_ranks_tests >/dev/null
 OMP_TOOL_LIBRARIES=/usr/lib/llvm-14/lib/libarcher.so TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:ignore_noninstrumented_modules=1" CDPR_CRASH_ROUNDS=8 \
-  ctest --test-dir build-tsan --output-on-failure -j "$jobs" -R '^(Service|Hardening|Crash|BatchEvaluator|EvaluationBroker|Compare)\.'
+  ctest --test-dir build-tsan --output-on-failure -j "$jobs" -R '^(Service|Hardening|Crash|BatchEvaluator|EvaluationBroker|Compare)\.|^MPI\.(Ranks|LostRank)$'

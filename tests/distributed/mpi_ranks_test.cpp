@@ -127,13 +127,13 @@ TEST(MpiRanks, BatchEvaluatorGivesTheBitsOfOneProcess) {
       evaluator.evaluate(*problem, xs, spread);
       EXPECT_TRUE(same_bits(alone, spread)) << "round " << round;
     }
-    // Every rank took chunks (each slot takes one as the batch starts), and every chunk was counted
-    // once: 37 candidates × 3 terms, here or there.
+    // Every rank was sent chunks (each slot takes one as the batch starts; whose copy is used
+    // depends on timing: a slow rank's are backed up here), and every chunk was counted once:
+    // 37 candidates × 3 terms, 3 rounds, here or there.
     const auto after = ranks->rank_work();
     long long there = 0;
     for (std::size_t r = 0; r < after.size(); ++r) {
-      EXPECT_GT(after[r].term_evaluations, before[r].term_evaluations) << "rank " << after[r].rank;
-      EXPECT_GT(after[r].bytes_sent, before[r].bytes_sent);
+      EXPECT_GT(after[r].bytes_sent, before[r].bytes_sent) << "rank " << after[r].rank;
       there += after[r].term_evaluations - before[r].term_evaluations;
     }
     long long here = 0;

@@ -280,6 +280,7 @@ async function jobView(id, gen) {
         <dt>algorithm</dt><dd>${esc(r.algorithm)}</dd><dt>best cost</dt><dd id="best-cost">${num(r.best_cost, 8)}</dd>
         <dt>evaluations</dt><dd>${r.evaluations}</dd><dt>iterations</dt><dd>${r.iterations}</dd>
         <dt>termination</dt><dd>${esc(r.termination)}</dd><dt>wall time</dt><dd>${seconds(r.wall_s)}</dd>
+        ${(r.per_rank || []).length > 1 ? `<dt>MPI ranks</dt><dd id="ranks">${r.per_rank.map((w) => `rank ${w.rank}: ${w.term_evaluations} rollouts${w.alive === false ? " (lost)" : ""}`).map(esc).join("; ")}</dd>` : ""}
         <dt>workspace check</dt><dd>${check ? esc(check.status) + (check.min_margin !== undefined && check.min_margin !== null ? `, smallest margin ${num(check.min_margin)} N` : "") : "—"}</dd>
       </dl></div></div>
       <div class="card"><h2>Metrics at the best gains</h2>${metricsTable(r.metrics || [])}</div>
