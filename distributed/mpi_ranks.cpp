@@ -37,6 +37,7 @@ enum Tag : int {
   tag_ping,       // 0 → worker
   tag_pong,       // worker → 0
   tag_stop,       // 0 → worker
+  tag_stopped,    // worker → 0: its last message
 };
 
 class Writer {
@@ -251,10 +252,16 @@ class MpiRanks final : public opt::RemoteEvaluator {
     thread_ = std::thread([this] { communicate(); });
   }
 
-  ~MpiRanks() override {
+  ~MpiRanks() override { stop(); }
+
+  /// Tells every rank to stop and waits (at most the timeout) for each to say it has: one that
+  /// does not is lost (MPI_Finalize would wait for it). Then the communication thread ends.
+  void stop() {
     {
       std::lock_guard lock(mutex_);
+      if (stopping_) return;
       stopping_ = true;
+      stop_deadline_ = Clock::now() + options_.timeout;
       for (Worker& w : workers_)
         if (w.alive) queue(w, tag_stop, {});
     }
@@ -393,6 +400,7 @@ class MpiRanks final : public opt::RemoteEvaluator {
     int outstanding = 0;  // requests and publications it holds
     Clock::time_point heard, pinged;
     double seconds_per_evaluation = 0;  // its evaluating threads', a moving average: when an answer is due
+    bool stopped = false;               // it said so, after stop()
   };
   struct Pending {
     Request* request = nullptr;
@@ -424,7 +432,7 @@ class MpiRanks final : public opt::RemoteEvaluator {
 
   void answer(Pending& p) {  // under mutex_
     p.done = true;
-    slot_ready_[static_cast<std::size_t>(p.slot)].notify_one();
+    slot_ready_[static_cast<std::size_t>(p.slot)].notify_all();
   }
 
   // Under mutex_: a rank stopped answering. What it held fails; it gets nothing more.
@@ -485,7 +493,7 @@ class MpiRanks final : public opt::RemoteEvaluator {
         for (int k = 0; k < failures; ++k) {
           const auto i = static_cast<std::size_t>(in.get<int>());
           const int term = in.get<int>();
-          if (r.failures.size() <= i) r.failures.resize(i + 1), r.failed_terms.resize(i + 1);
+          if (r.failures.size() <= i) r.failures.resize(i + 1), r.failed_terms.resize(i + 1, -1);
           r.failures[i] = in.string();
           r.failed_terms[i] = term;
         }
@@ -505,6 +513,8 @@ class MpiRanks final : public opt::RemoteEvaluator {
           pub.answers[rank] = error;
           published_.notify_all();
         }
+    } else if (tag == tag_stopped) {
+      w.stopped = true;
     }  // tag_pong: being heard is all it says
   }
 
@@ -538,21 +548,23 @@ class MpiRanks final : public opt::RemoteEvaluator {
     auto due = Clock::time_point::max();
     std::vector<Clock::time_point>& free = due_scratch_;
     int rank = 0;
+    // (An abandoned request, its answer not yet come, still occupies its rank's thread.)
+    const auto open = [](const Pending& p) { return !p.done || p.abandoned; };
     for (const auto& [id, p] : pending_) {  // by id: in the order sent
-      if (p.done) continue;
+      if (!open(p)) continue;
       const Worker& w = worker(p.rank);
       if (rank != p.rank) {  // the ranks' requests are interleaved; each rank is looked at once
         bool seen = false;
         for (const auto& [id2, q] : pending_) {
           if (id2 >= id) break;
-          seen = seen || (!q.done && q.rank == p.rank);
+          seen = seen || (open(q) && q.rank == p.rank);
         }
         if (seen) continue;
         rank = p.rank;
         free.assign(static_cast<std::size_t>(w.work.threads), Clock::time_point::min());
         for (auto it = pending_.find(id); it != pending_.end(); ++it) {
           const Pending& q = it->second;
-          if (q.done || q.rank != p.rank) continue;
+          if (!open(q) || q.rank != p.rank) continue;
           auto& thread = *std::min_element(free.begin(), free.end());
           const double expected = w.seconds_per_evaluation * static_cast<double>(q.evaluations);
           thread = std::max(thread, q.sent) +
@@ -586,7 +598,16 @@ class MpiRanks final : public opt::RemoteEvaluator {
       lock.lock();
       const bool sending = sends.progress([&](int rank) { return worker(rank).alive; });
       heartbeats();
-      if (stopping_ && outbox_.empty() && !sending) return;
+      if (stopping_ && outbox_.empty()) {
+        bool all = true;
+        for (Worker& w : workers_) all = all && (!w.alive || w.stopped);
+        if (all && !sending) return;
+        if (Clock::now() > stop_deadline_) {
+          for (Worker& w : workers_)
+            if (w.alive && !w.stopped) lose(w, "did not stop when told to");
+          return;
+        }
+      }
       if (!outbox_.empty()) continue;
       if (any || !out.empty()) backoff.reset();
       if (!pending_.empty()) {
@@ -594,7 +615,7 @@ class MpiRanks final : public opt::RemoteEvaluator {
       } else {
         const bool busy = sending || std::any_of(workers_.begin(), workers_.end(),
                                                  [](const Worker& w) { return w.alive && w.outstanding > 0; });
-        wake_.wait_for(lock, busy ? backoff.next() : std::chrono::microseconds(100000));
+        wake_.wait_for(lock, busy || stopping_ ? backoff.next() : std::chrono::microseconds(100000));
       }
     }
   }
@@ -616,6 +637,7 @@ class MpiRanks final : public opt::RemoteEvaluator {
   std::map<const opt::Problem*, Publication> published_problems_;
   long long next_id_ = 1;
   bool stopping_ = false;
+  Clock::time_point stop_deadline_;
   std::thread thread_;  // last: starts once everything above exists
 };
 
@@ -653,7 +675,8 @@ std::vector<char> evaluate_task(const Task& t, int rank) {
           opt::evaluate_chunk(p, xs.subspan(static_cast<std::size_t>(i * d), static_cast<std::size_t>(d)), 1, term, M, scratch);
           keep(i, 1);
         } catch (const std::exception& e) {
-          if (failed[static_cast<std::size_t>(i)].first < 0) failed[static_cast<std::size_t>(i)] = {term, e.what()};
+          if (failed[static_cast<std::size_t>(i)].first < 0)
+            failed[static_cast<std::size_t>(i)] = {term, *e.what() ? e.what() : "an exception without a message"};
         } catch (...) {
           if (failed[static_cast<std::size_t>(i)].first < 0)
             failed[static_cast<std::size_t>(i)] = {term, "an exception that is not a std::exception on rank " + std::to_string(rank)};
@@ -672,7 +695,9 @@ std::vector<char> evaluate_task(const Task& t, int rank) {
 int serve_rank(int rank, const ProblemFactory& factory) {
   // A worker ends when rank 0 says so: a SIGINT or SIGTERM that mpirun relays to every rank is rank
   // 0's to act on (a service stops its jobs so that they resume), and this rank answers until then;
-  // but if rank 0 has not said stop 5 s after the signal (mpirun ending the job, MPI_Abort), it exits.
+  // but if rank 0 has not said stop 5 s after the signal (mpirun ending the job), it exits. (Under
+  // `serve`, main() blocked them before MPI_Init, so MPI's own threads do too; under the other
+  // commands one of those may take the signal and end the rank, as the signal ends rank 0.)
   sigset_t relayed;
   sigemptyset(&relayed);
   sigaddset(&relayed, SIGINT);
@@ -747,7 +772,9 @@ int serve_rank(int rank, const ProblemFactory& factory) {
         f = fingerprint(*p);
         problems[id] = std::move(p);
       } catch (const std::exception& e) {
-        error = e.what();
+        error = *e.what() ? e.what() : "an exception without a message";
+      } catch (...) {
+        error = "an exception that is not a std::exception";
       }
       sends.start(0, tag_ready, Writer().put(id).put(error).put(std::span<const double>(f)).bytes);
     } else if (tag == tag_retire) {
@@ -789,6 +816,7 @@ int serve_rank(int rank, const ProblemFactory& factory) {
     }
     main_cv.wait_for(lock, waiting ? backoff.next() : std::chrono::microseconds(1000));
   }
+  MPI_Send(nullptr, 0, MPI_BYTE, 0, tag_stopped, MPI_COMM_WORLD);  // every answer is out: rank 0 may finalize
   stopping = true;
   tasks_cv.notify_all();
   lock.unlock();
@@ -819,8 +847,10 @@ Session::Session(int& argc, char**& argv, const RanksOptions& options) {
 int Session::end(int code) {
   if (ended_) return code;
   ended_ = true;
-  const bool lost = ranks_ && static_cast<MpiRanks&>(*ranks_).lost_any();
-  ranks_.reset();  // stops the workers
+  auto* ranks = static_cast<MpiRanks*>(ranks_.get());
+  if (ranks) ranks->stop();  // the workers stop (or are lost), then the communication thread
+  const bool lost = ranks && ranks->lost_any();
+  ranks_.reset();
   // MPI_Finalize waits for every rank, and a lost one may never come: exit without it, and mpirun
   // ends the others (they exit 5 s after its SIGTERM). (MPI_Abort would do the same, but Open MPI
   // 4.1's mpirun was seen to hang in its abort report.)

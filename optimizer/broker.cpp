@@ -196,7 +196,7 @@ void EvaluationBroker::evaluate_remotely(int slot, Chunk& chunk) {
   request.values = chunk.term_values;
   remote_->evaluate(slot, request);
   for (std::size_t i = 0; i < count; ++i) {
-    if (i < request.failures.size() && !request.failures[i].empty()) {
+    if (i < request.failed_terms.size() && request.failed_terms[i] >= 0) {
       seg.failures.resize(count);
       seg.failed_terms.resize(count);
       seg.failures[i] = std::make_exception_ptr(std::runtime_error(request.failures[i]));

@@ -40,8 +40,8 @@ void BatchEvaluator::take_items(int taker, const Batch& batch) {
   RemoteEvaluator::Request request;
   const auto claim = [&](long long n) { return batch.claimed[n].exchange(1) == 0; };
 
-  // Item n here. A backup (of an item a slow rank holds) only writes if it finishes first, and
-  // leaves a chunk that throws to the rank's answer, which says which candidate threw.
+  // Item n here. A backup (of an item a slow rank holds, or a lost rank held) only writes if it
+  // finishes first; a chunk that throws is evaluated candidate by candidate to find which threw.
   const auto here = [&](long long n, int backup_of) {  // backup_of: the slot holding it, or -1
     const bool backup = backup_of >= 0;
     const Item item = items_[static_cast<std::size_t>(n)];
@@ -58,20 +58,24 @@ void BatchEvaluator::take_items(int taker, const Batch& batch) {
       if (keep) for (int i = first; i < last; ++i) std::copy_n(scratch.data() + static_cast<std::size_t>(i - first) * M, M, values_of(i));
     };
     const double started = omp_get_wtime();
+    bool threw = false;
     if (backup) {
       try {
         evaluate(item.first, item.last, false);
       } catch (...) {
-        return;
+        threw = true;
       }
       if (!claim(n)) {  // the rank answered first: the time was spent, the evaluations are its
         work.seconds += omp_get_wtime() - started;
         return;
       }
-      for (int i = item.first; i < item.last; ++i) std::copy_n(scratch.data() + static_cast<std::size_t>(i - item.first) * M, M, values_of(i));
+      if (!threw)
+        for (int i = item.first; i < item.last; ++i) std::copy_n(scratch.data() + static_cast<std::size_t>(i - item.first) * M, M, values_of(i));
       remote_->wake(backup_of);  // the slot's taker stops waiting for it
     } else {
       claim(n);  // nobody else computes a local item
+    }
+    if (!backup || threw) {
       try {
         evaluate(item.first, item.last, true);
       } catch (...) {
@@ -91,8 +95,8 @@ void BatchEvaluator::take_items(int taker, const Batch& batch) {
     mean = mean > 0 ? 0.8 * mean + 0.2 * seconds : seconds;
   };
 
-  // Item n on the slot's process: the values, or which candidates threw there; a process that
-  // stops answering fails the item's candidates, unless a backup finished it meanwhile.
+  // Item n on the slot's process: the values, or which candidates threw there. A process that
+  // stops answering leaves the item to the local threads (their backup loop takes it at once).
   const auto there = [&](long long n) {
     const Item item = items_[static_cast<std::size_t>(n)];
     Segment& seg = batch.segments[static_cast<std::size_t>(item.segment)];
@@ -111,13 +115,15 @@ void BatchEvaluator::take_items(int taker, const Batch& batch) {
     } catch (...) {
       lost = std::current_exception();
     }
+    if (lost) {  // the rank stopped answering: the item is a local thread's to do, at once
+      batch.inflight[remote_slot].since = -1e300;
+      return;
+    }
     batch.inflight[remote_slot].item = -1;
     if (request.abandoned) return;  // a backup finished it first
-    if (lost && !claim(n)) return;  // the rank is lost, but a backup finished the item
     for (int i = item.first; i < item.last; ++i) {
       const auto k = static_cast<std::size_t>(i - item.first);
-      if (lost) record_failure(seg, i, item.term, lost);
-      else if (k < request.failures.size() && !request.failures[k].empty())
+      if (k < request.failed_terms.size() && request.failed_terms[k] >= 0)
         record_failure(seg, i, item.term, std::make_exception_ptr(std::runtime_error(request.failures[k])));
       else std::copy_n(scratch.data() + k * M, M,
                        term_values_.data() + offsets_[static_cast<std::size_t>(item.segment)] +
@@ -148,9 +154,10 @@ void BatchEvaluator::take_items(int taker, const Batch& batch) {
   }
 
   // Nothing left to take: a local thread backs up an item a remote slot has held for more than
-  // twice this thread's recent time an item (10 ms before it has one): a rank slowed down,
-  // swapped out or silent does not hold the batch. The first copy to finish is kept (the same
-  // bits either way); the other's work is wasted.
+  // twice this thread's recent time an item (10 ms before it has one), or at once one a lost
+  // rank held: a rank slowed down, swapped out, silent or lost does not hold the batch, and its
+  // loss fails nothing. The first copy to finish is kept (the same bits either way); the other's
+  // work is wasted.
   if (local && batch.slots > 0) {
     const double mean = item_seconds_[static_cast<std::size_t>(taker)];
     const double late = mean > 0 ? std::max(2 * mean, 1e-3) : 1e-2;

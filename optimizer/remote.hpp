@@ -67,8 +67,8 @@ class RemoteEvaluator {
   /// each with objectives M: values[(i · terms + t) · M + j] for candidate i, the t-th term of the
   /// range, objective j (the values before combine, exactly what evaluate_term_batch or
   /// evaluate_term_objectives_batch give here). An evaluation that throws on the other process
-  /// comes back as failures[i] (its message; empty for a candidate that did not throw) and
-  /// failed_terms[i] (the lowest term that threw), found there candidate by candidate.
+  /// comes back as failed_terms[i] (the lowest term that threw; −1, or i past the end, for a
+  /// candidate that did not) and failures[i] (its message), found there candidate by candidate.
   struct Request {
     const Problem* problem = nullptr;
     std::span<const double> xs;

@@ -24,7 +24,7 @@ import time
 ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
 ap.add_argument("binary", nargs="?", default="build/cdpr-tune")
 ap.add_argument("--benchmark", default="build/benchmarks/cdpr_mpi_benchmark")
-ap.add_argument("--rounds", type=int, default=5)
+ap.add_argument("--rounds", type=int, default=7)
 ap.add_argument("--compare-iterations", type=int, default=50)
 ap.add_argument("--out", default="results")
 args = ap.parse_args()
@@ -48,7 +48,7 @@ def optimize(doc, ranks=None):
 # 1. The benchmark.
 bench = run([*MPI, "2", args.benchmark, "--benchmark_format=json", "--benchmark_repetitions=3",
              "--benchmark_report_aggregates_only=true"])
-rows = {b["run_name"]: b for b in bench["benchmarks"] if b.get("aggregate_name") == "median"}
+rows = {b["run_name"].split("/min_time")[0]: b for b in bench["benchmarks"] if b.get("aggregate_name") == "median"}
 data["benchmark"] = rows
 
 
@@ -68,19 +68,29 @@ batch_requests = rows["BM_Batch/ranks"]["requests"]
 # 2. The paper's job, interleaved.
 paper = {"1x2": [], "2x1": []}
 best = set()
+runs12, runs21 = [], []
 for _ in range(args.rounds):
     a = optimize({})
     b = optimize({}, 2)
     paper["1x2"].append(a["wall_s"])
     paper["2x1"].append(b["wall_s"])
     best |= {a["best_cost"], b["best_cost"]}
-    last2 = b
+    runs12.append(a)
+    runs21.append(b)
+data["paper_runs"] = {"1x2": [{"wall_s": r["wall_s"], "per_rank": r["per_rank"]} for r in runs12],
+                      "2x1": [{"wall_s": r["wall_s"], "per_rank": r["per_rank"]} for r in runs21]}
 one = optimize({"optimizer": {"threads": 1}})
 paper["1x1"] = [one["wall_s"]]
 best.add(one["best_cost"])
 data["paper"] = paper
 med = {k: statistics.median(v) for k, v in paper.items()}
+low = {k: min(v) for k, v in paper.items()}
 gap = med["2x1"] / med["1x2"] - 1
+gap_best = low["2x1"] / low["1x2"] - 1
+# Where the time goes: each layout's fastest run (the one least disturbed by the machine).
+fast12 = min(runs12, key=lambda r: r["wall_s"])
+fast21 = min(runs21, key=lambda r: r["wall_s"])
+per12 = fast12["per_rank"][0]["evaluation_s"] / fast12["per_rank"][0]["term_evaluations"] * 1000
 
 # 3. A slow rank: nice 19 beside a busy loop on rank 1's core (mpirun binds rank 1 to core 1).
 hog = subprocess.Popen(["taskset", "-c", "1", "sh", "-c", "while :; do :; done"])
@@ -140,20 +150,26 @@ md = ["# Batches across MPI ranks (issue 16)", "",
       "trips hide behind the computation: each rank holds one request more than its threads (prefetch), so it",
       "starts the next chunk as it sends an answer.", "",
       "## The paper's job: 2 ranks x 1 thread against 1 rank x 2 threads", "",
-      "| layout | wall time (median) | runs |", "|---|---|---|",
-      f"| 1 rank x 2 threads (plain process) | {f(med['1x2'], 2)} s | {', '.join(f(x, 2) for x in paper['1x2'])} |",
-      f"| 2 ranks x 1 thread (`mpirun -np 2`) | {f(med['2x1'], 2)} s | {', '.join(f(x, 2) for x in paper['2x1'])} |",
-      f"| 1 rank x 1 thread | {f(med['1x1'], 2)} s | |", "",
-      f"2 ranks x 1 thread are **{f(100 * gap)} % {'slower' if gap > 0 else 'faster'}** than 1 rank x 2 threads "
-      f"({'within' if abs(gap) <= 0.10 else 'beyond'} the issue's 10 %). Where it goes, from the last 2 x 1 run's `per_rank`: "
-      + "; ".join(f"rank {r['rank']} evaluated {r['term_evaluations']} rollouts in {f(r['evaluation_s'], 2)} s "
-                  f"({f(1000 * r['evaluation_s'] / max(1, r['term_evaluations']), 3)} ms each)" for r in last2["per_rank"]) +
-      f", in {f(last2['wall_s'], 2)} s of wall time.",
-      "- Rank 0's rollouts cost more than rank 1's: rank 0 shares its core (mpirun binds each rank to one) with",
-      "  its communication thread and one taker thread a slot, and on this virtual machine each wake-up of those",
-      "  (a poll, an answer handed over) costs its evaluating thread ~20 µs of that core.",
-      "- Between batches, DA's own step runs on rank 0 while rank 1 waits, as the second thread of a plain",
-      "  process does; and the first chunk of a batch reaches rank 1 a round trip later than a thread would start it.", "",
+      "| layout | wall time (median) | fastest | runs |", "|---|---|---|---|",
+      f"| 1 rank x 2 threads (plain process) | {f(med['1x2'], 2)} s | {f(low['1x2'], 2)} s | {', '.join(f(x, 2) for x in paper['1x2'])} |",
+      f"| 2 ranks x 1 thread (`mpirun -np 2`) | {f(med['2x1'], 2)} s | {f(low['2x1'], 2)} s | {', '.join(f(x, 2) for x in paper['2x1'])} |",
+      f"| 1 rank x 1 thread | {f(med['1x1'], 2)} s | | |", "",
+      f"By the medians, 2 ranks x 1 thread are **{f(100 * gap)} % {'slower' if gap > 0 else 'faster'}** than 1 rank x 2 threads; "
+      f"by the fastest runs, **{f(100 * gap_best)} %** (the issue asks for 10 %: "
+      f"{'met both ways' if max(gap, gap_best) <= 0.10 else 'met by the fastest runs only' if gap_best <= 0.10 else 'met by the medians only' if gap <= 0.10 else 'not met'}). This machine's timings spread by "
+      f"{f(100 * (max(paper['1x2']) / min(paper['1x2']) - 1), 0)} % between runs of the same plain process, so a few percent either way is noise.", "",
+      "Where the time goes, in each layout's fastest run:", "",
+      "| run | rank | rollouts | ms a rollout | seconds evaluating | idle (wall − evaluating) |", "|---|---|---|---|---|---|",
+      f"| 1 x 2 | 0 (2 threads) | {fast12['per_rank'][0]['term_evaluations']} | {f(per12, 3)} | {f(fast12['per_rank'][0]['evaluation_s'] / 2, 2)} a thread | "
+      f"{f(fast12['wall_s'] - fast12['per_rank'][0]['evaluation_s'] / 2, 2)} s a thread |"] + [
+      f"| 2 x 1 | {r['rank']} | {r['term_evaluations']} | {f(1000 * r['evaluation_s'] / max(1, r['term_evaluations']), 3)} | "
+      f"{f(r['evaluation_s'], 2)} | {f(fast21['wall_s'] - r['evaluation_s'], 2)} s |" for r in fast21["per_rank"]] + ["",
+      "- A rollout can cost more on a rank than in the plain process: mpirun binds each rank to one core, and rank 0",
+      "  shares its core with its communication thread and one taker thread a slot; each of their wake-ups (a poll,",
+      "  an answer handed over) costs the evaluating thread some of that core (~20 µs each on this virtual machine).",
+      "- The idle time is DA's own step between batches (rank 1 waits for rank 0's, as the plain process's second",
+      "  thread does), and the round trips at a batch's ends: the first chunk reaches rank 1 a round trip after a",
+      "  thread would start it, and the last answer reaches rank 0 one poll after it is sent.", "",
       "## Load balance: a slow rank holds no batch", "",
       "Rank 1 at nice 19 beside a busy loop on its core (it gets ~1.5 % of the core): chunks go to whoever is free",
       "first, and once nothing is left to take, rank 0 backs up a chunk a rank has held for more than twice its own",
@@ -169,7 +185,7 @@ md = ["# Batches across MPI ranks (issue 16)", "",
       "## A comparison on the broker", "",
       f"`compare` of da, pso, cmaes and sbplx x 4 seeds at {args.compare_iterations} x 100 evaluations a run: "
       f"1 rank x 2 threads {f(data['compare']['1x2'], 1)} s, 2 ranks x 1 thread {f(data['compare']['2x1'], 1)} s; "
-      f"the same final costs: {data['compare']['same_costs']}. The serial optimizers (cmaes, sbplx: one point at a time) wait a round",
+      f"{'the same final costs' if data['compare']['same_costs'] else 'DIFFERENT final costs'}. The serial optimizers (cmaes, sbplx: one point at a time) wait a round",
       "trip for each evaluation that goes to rank 1, on top of the chunk's computation.", "",
       "## A cluster run: a model from these numbers", "",
       "What a batch sends is small and fixed: per chunk one request of "

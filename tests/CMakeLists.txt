@@ -39,8 +39,8 @@ target_compile_definitions(server_tests PRIVATE CDPR_TUNE_BINARY="$<TARGET_FILE:
 add_dependencies(server_tests cdpr-tune)
 
 # The MPI backend (distributed/) under a real mpirun, 3 ranks on the 2 cores: the backend's own
-# tests (one rank stopped in MPI.LostRank, which then ends with MPI_Abort by design: judged by
-# gtest's verdict), and the CLI and the service end to end (tests/distributed/mpi_cli_test.py).
+# tests (ranks stopped in MPI.LostRank, whose session then exits 3 without MPI_Finalize by design:
+# judged by gtest's verdict), and the CLI and the service end to end (tests/distributed/mpi_cli_test.py).
 if(CDPR_WITH_MPI)
   add_executable(mpi_ranks_tests distributed/mpi_ranks_test.cpp)
   target_link_libraries(mpi_ranks_tests PRIVATE cdpr_distributed GTest::gtest)

@@ -1,7 +1,7 @@
 // The MPI backend (distributed/mpi_ranks.hpp) under a real mpirun: rank 0 runs these tests, every
 // other rank serves. The truth for every cost is the same problem evaluated in this process alone.
-// ctest runs it with 3 ranks (--oversubscribe on 2 cores); LostRank.* runs on its own (it stops a
-// rank, and the session then ends with MPI_Abort: a lost rank may never reach MPI_Finalize).
+// ctest runs it with 3 ranks (--oversubscribe on 2 cores); LostRank.* runs on its own (it stops
+// ranks, and the session then exits without MPI_Finalize: a lost rank may never reach it).
 #include <gtest/gtest.h>
 #include <signal.h>
 
@@ -27,7 +27,8 @@ using cdpr::opt::Problem;
 cdpr::opt::RemoteEvaluator* ranks = nullptr;
 int my_rank = 0;
 
-// A problem of 3 terms, 4 lanes, each candidate ~0.1 ms of work (so that every taker gets chunks):
+// A problem of 3 terms, 4 lanes, each candidate ~0.1 ms of work, 0.1 ms more on rank 0 (so that
+// every taker gets chunks):
 // term t of x is Σ (x_i − t)² · (1 + i) with a sine, in a fixed order: any process gives it the
 // same bits. "faulty": a candidate with x0 > 0.5 throws at term 1 ("candidate x0=…"). objectives 2:
 // the second objective is the first's square root. `dimension` may depend on the rank ("mismatch").
@@ -41,6 +42,8 @@ class TestProblem final : public Problem {
   int batch_width() const override { return 4; }
   int objectives() const override { return m_; }
   double evaluate_term(std::span<const double> x, int term) const override {
+    // Rank 0 is slower (the value is the same): the other ranks' slots surely take chunks.
+    if (my_rank == 0) std::this_thread::sleep_for(std::chrono::microseconds(100));
     if (faulty_ && term == 1 && x[0] > 0.5) throw std::runtime_error("candidate x0=" + std::to_string(x[0]) + " fails");
     double s = 0;
     for (int k = 0; k < 400; ++k)
@@ -89,6 +92,12 @@ std::vector<double> candidates(int count, int dimension, unsigned seed) {
 
 bool same_bits(const std::vector<double>& a, const std::vector<double>& b) {
   return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(double)) == 0;
+}
+
+long long bytes_to_ranks() {
+  long long n = 0;
+  for (const auto& w : ranks->rank_work()) n += w.bytes_sent;
+  return n;
 }
 
 long long remote_evaluations() {
@@ -149,8 +158,10 @@ TEST(MpiRanks, ObjectivesTravelToo) {
   std::vector<double> alone(42), spread(42);
   BatchEvaluator(1).evaluate_objectives(*problem, xs, alone);
   const cdpr::opt::Publication published(ranks, *problem, "objectives");
+  const long long sent = bytes_to_ranks();
   BatchEvaluator(1, ranks).evaluate_objectives(*problem, xs, spread);
   EXPECT_TRUE(same_bits(alone, spread));
+  EXPECT_GT(bytes_to_ranks(), sent);  // chunks went out (whose copy was used is timing)
 }
 
 TEST(MpiRanks, BrokerGivesTheBitsOfOneProcess) {
@@ -194,6 +205,7 @@ TEST(MpiRanks, ACandidateThatThrowsThereFailsAsHere) {
   }
   ASSERT_EQ(here, "candidate x0=0.750000 fails");
   const cdpr::opt::Publication published(ranks, *problem, "faulty");
+  const long long sent = bytes_to_ranks();
   for (int round = 0; round < 3; ++round) {
     try {
       BatchEvaluator(1, ranks).evaluate(*problem, xs, costs);
@@ -202,6 +214,7 @@ TEST(MpiRanks, ACandidateThatThrowsThereFailsAsHere) {
     }
     EXPECT_EQ(there, here);
   }
+  EXPECT_GT(bytes_to_ranks(), sent);
   // Through the broker: the run's evaluate throws it.
   EvaluationBroker broker(1, {}, ranks);
   EvaluationBroker::Client client(broker, nullptr, nullptr, problem.get());
