@@ -243,6 +243,7 @@ class MpiRanks final : public opt::RemoteEvaluator {
       w.heard = Clock::now();
       for (int k = 0; k < w.work.threads + options_.prefetch; ++k) {
         slot_prefetch_.push_back(k >= w.work.threads);
+        slot_behind_.push_back(0);
         slot_rank_.push_back(r);
         slot_ready_.emplace_back();
       }
@@ -281,6 +282,10 @@ class MpiRanks final : public opt::RemoteEvaluator {
   bool alive(int slot) const override {
     std::lock_guard lock(mutex_);
     return worker(slot_rank_[static_cast<std::size_t>(slot)]).alive;
+  }
+  bool ready(int slot) const override {
+    std::lock_guard lock(mutex_);
+    return worker(slot_rank_[static_cast<std::size_t>(slot)]).alive && slot_behind_[static_cast<std::size_t>(slot)] == 0;
   }
 
   void publish(const opt::Problem& problem, const std::string& description) override {
@@ -364,6 +369,7 @@ class MpiRanks final : public opt::RemoteEvaluator {
     slot_ready_[static_cast<std::size_t>(slot)].wait(lock, [&] { return p.done || claimed(); });
     if (!p.done) {  // finished elsewhere: the answer, when it comes, is dropped (handle erases it)
       p.abandoned = p.done = true;
+      ++slot_behind_[static_cast<std::size_t>(slot)];
       request.abandoned = true;
       return;
     }
@@ -477,6 +483,7 @@ class MpiRanks final : public opt::RemoteEvaluator {
         w.seconds_per_evaluation = w.seconds_per_evaluation > 0 ? 0.8 * w.seconds_per_evaluation + 0.2 * per : per;
       }
       if (p.abandoned) {  // its taker went on with a backup's values
+        --slot_behind_[static_cast<std::size_t>(p.slot)];
         pending_.erase(it);
         return;
       }
@@ -629,6 +636,7 @@ class MpiRanks final : public opt::RemoteEvaluator {
   std::vector<Worker> workers_;        // rank r at r − 1
   std::vector<int> slot_rank_;         // each slot's rank: threads + prefetch slots a rank
   std::vector<bool> slot_prefetch_;
+  std::vector<int> slot_behind_;  // requests given up on that the slot's rank has not answered yet
   std::deque<std::condition_variable> slot_ready_;
   int threads_ = 0;
   std::map<long long, Pending> pending_;  // requests in flight, by id
@@ -782,7 +790,11 @@ int serve_rank(int rank, const ProblemFactory& factory) {
     } else if (tag == tag_ping) {
       sends.start(0, tag_pong, {});
     } else if (tag == tag_stop) {
+      // Rank 0 waits for nothing any more: what is queued was given up there (backed up). Only the
+      // chunks being computed are finished.
       stop = true;
+      std::lock_guard lock(mutex);
+      tasks.clear();
     }
   };
   std::unique_lock lock(mutex);

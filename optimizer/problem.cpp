@@ -134,7 +134,7 @@ void BatchEvaluator::take_items(int taker, const Batch& batch) {
 
   const bool prefetch = !local && remote_->prefetch(remote_slot);
   const long long evaluating = threads_ + (batch.slots > 0 ? remote_->threads() : 0);
-  while (local || remote_->alive(remote_slot)) {  // a lost slot takes no more items
+  while (local || remote_->ready(remote_slot)) {  // a lost (or behind) slot takes no more items
     // A prefetch slot leaves the last chunks to the threads that come free.
     if (prefetch && batch.items - batch.next.load() <= evaluating) break;
     const long long n = batch.next++;

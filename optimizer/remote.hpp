@@ -47,6 +47,9 @@ class RemoteEvaluator {
   virtual int threads() const = 0;
   /// Whether the process behind `slot` still answers (a lost one gets no more requests).
   virtual bool alive(int slot) const = 0;
+  /// Whether `slot` should take a request now: alive, and not still computing one given up on
+  /// (a slow process is sent one chunk at a time, and only once it has caught up).
+  virtual bool ready(int slot) const { return alive(slot); }
   /// Whether `slot` is one beyond its process's threads (a prefetch slot: its request waits there
   /// for a thread, so that the thread need not wait for a round trip). Near a batch's end such a
   /// slot takes nothing: the last chunks go to whoever is free, not behind another.
