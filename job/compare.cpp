@@ -259,9 +259,7 @@ json compare_on(const opt::Problem& problem, const opt::AlgorithmOptions& base_o
   }
   if (runs_out) *runs_out = std::move(runs);
   const opt::LaneCounts counts = lanes.counts();
-  std::vector<opt::BatchEvaluator::ThreadWork> per_thread = broker.thread_work();
-  for (std::size_t t = 0; t < per_thread.size() && t < threads_before.size(); ++t)
-    per_thread[t].term_evaluations -= threads_before[t].term_evaluations, per_thread[t].seconds -= threads_before[t].seconds;
+  const std::vector<opt::BatchEvaluator::ThreadWork> per_thread = thread_work_since(broker, threads_before);
   json seeds = json::array();
   for (int k = 0; k < options.seeds; ++k) seeds.push_back(base.dragonfly.seed + static_cast<std::uint64_t>(k));
   return {{"problem", description}, {"budget", budget}, {"seeds", seeds}, {"target_cost", target ? json(*target) : json(nullptr)},

@@ -29,6 +29,14 @@ json per_thread_json(const std::vector<opt::BatchEvaluator::ThreadWork>& work) {
 
 }  // namespace
 
+std::vector<opt::BatchEvaluator::ThreadWork> thread_work_since(const opt::EvaluationBroker& broker,
+                                                               const std::vector<opt::BatchEvaluator::ThreadWork>& before) {
+  std::vector<opt::BatchEvaluator::ThreadWork> work = broker.thread_work();
+  for (std::size_t t = 0; t < work.size() && t < before.size(); ++t)
+    work[t].term_evaluations -= before[t].term_evaluations, work[t].seconds -= before[t].seconds;
+  return work;
+}
+
 std::vector<opt::RankWork> per_rank_since(const opt::RemoteEvaluator* remote, const std::vector<opt::RankWork>& before,
                                           int threads, const std::vector<opt::BatchEvaluator::ThreadWork>& per_thread) {
   opt::RankWork self;
@@ -200,11 +208,7 @@ json run_optimize(const JobDocument& job, const OptimizeHooks& hooks, opt::Summa
       summary = algorithm->run(client, control);
     }
     execution.threads = hooks.broker->threads();
-    execution.per_thread = hooks.broker->thread_work();
-    for (std::size_t t = 0; t < before.size(); ++t) {
-      execution.per_thread[t].term_evaluations -= before[t].term_evaluations;
-      execution.per_thread[t].seconds -= before[t].seconds;
-    }
+    execution.per_thread = thread_work_since(*hooks.broker, before);
     execution.lanes = lanes.counts();
   } else {
     opt::BatchEvaluator evaluator(job.optimizer.threads, remote);

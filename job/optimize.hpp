@@ -42,6 +42,9 @@ struct Execution {
   std::vector<opt::RankWork> per_rank;
 };
 
+/// Each thread's work since `before` (thread_work() then): what a run on a shared broker did.
+std::vector<opt::BatchEvaluator::ThreadWork> thread_work_since(const opt::EvaluationBroker& broker,
+                                                               const std::vector<opt::BatchEvaluator::ThreadWork>& before);
 /// The other ranks' work since `before` (rank_work() then), after this process's own as rank 0.
 std::vector<opt::RankWork> per_rank_since(const opt::RemoteEvaluator* remote, const std::vector<opt::RankWork>& before,
                                           int threads, const std::vector<opt::BatchEvaluator::ThreadWork>& per_thread);

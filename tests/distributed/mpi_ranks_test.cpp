@@ -229,14 +229,21 @@ TEST(MpiRanks, ACandidateThatThrowsThereFailsAsHere) {
   }
 }
 
+// What publishing `problem` throws ("" if it does not).
+std::string publication_error(const Problem& problem, const std::string& description) {
+  try {
+    ranks->publish(problem, description);
+  } catch (const std::runtime_error& e) {
+    return e.what();
+  }
+  ranks->retire(problem);
+  return "";
+}
+
 TEST(MpiRanks, APublicationARankCannotBuildFailsNamingIt) {
   const auto problem = build("unbuildable");
-  try {
-    ranks->publish(*problem, "unbuildable");
-    FAIL() << "published";
-  } catch (const std::runtime_error& e) {
-    EXPECT_NE(std::string(e.what()).find("rank 1 cannot evaluate the problem: no such problem here"), std::string::npos) << e.what();
-  }
+  const std::string error = publication_error(*problem, "unbuildable");
+  EXPECT_NE(error.find("rank 1 cannot evaluate the problem: no such problem here"), std::string::npos) << error;
   EXPECT_FALSE(ranks->serves(*problem));
   // Not published: a batch of it is evaluated here alone, with the same bits.
   const auto xs = candidates(9, 3, 4);
@@ -248,12 +255,8 @@ TEST(MpiRanks, APublicationARankCannotBuildFailsNamingIt) {
 
 TEST(MpiRanks, APublicationThatBuildsAnotherProblemThereFails) {
   const auto problem = build("mismatch");
-  try {
-    ranks->publish(*problem, "mismatch");
-    FAIL() << "published";
-  } catch (const std::runtime_error& e) {
-    EXPECT_NE(std::string(e.what()).find("another dimension"), std::string::npos) << e.what();
-  }
+  const std::string error = publication_error(*problem, "mismatch");
+  EXPECT_NE(error.find("another dimension"), std::string::npos) << error;
   EXPECT_FALSE(ranks->serves(*problem));
 }
 
