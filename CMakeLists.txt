@@ -96,7 +96,7 @@ add_custom_target(cdpr_web_assets ALL COMMAND ${CMAKE_COMMAND} -DDIST=${CDPR_WEB
 
 # The HTTP job service: cpp-httplib + the SQLite job store.
 add_library(cdpr_server server/job_store.cpp server/job_request.cpp server/job_runner.cpp server/events.cpp
-  server/metrics.cpp server/http_support.cpp server/service.cpp
+  server/metrics.cpp server/http_support.cpp server/routes.cpp server/service.cpp
   server/openapi.cpp ${CDPR_WEB_ASSETS})
 add_dependencies(cdpr_server cdpr_web_assets)
 target_link_libraries(cdpr_server PUBLIC cdpr_job SQLite::SQLite3 PkgConfig::HTTPLIB)

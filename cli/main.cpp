@@ -53,6 +53,7 @@ constexpr const char* kUsage =
     "        [--max-body BYTES] [--max-queue N] [--max-evaluations N] [--max-steps N]\n"
     "        [--max-rollout-steps N] [--max-neighbour-pairs N] [--max-state-values N] [--max-table-bytes N]\n"
     "        [--max-series-samples N] [--max-workspace-points N] [--max-streams N] [--http-threads N]\n"
+    "        [--max-connections N] [--request-timeout S]\n"
     "                                         the HTTP job service (defaults: 127.0.0.1:8080, ./var, 1)\n";
 
 struct UsageError : std::runtime_error {
@@ -240,8 +241,17 @@ int serve(const std::vector<std::string>& args) {
     else if (a == "--max-workspace-points") o.max_workspace_points = number(a, v);
     else if (a == "--max-streams") o.max_streams = static_cast<int>(std::min<long long>(number(a, v), INT_MAX));
     else if (a == "--http-threads") o.http_threads = static_cast<int>(std::min<long long>(number(a, v), 65536));
+    else if (a == "--max-connections") o.max_connections = static_cast<int>(std::min<long long>(number(a, v), 65536));
+    else if (a == "--request-timeout") {
+      o.request_timeout_s = static_cast<double>(number(a, v));
+      if (o.request_timeout_s < 1) throw UsageError("serve: --request-timeout expects whole seconds >= 1, found " + v);
+    }
     else throw UsageError("serve: unexpected argument " + a);
   }
+  // Connections beyond the cap are closed on a thread of their own: the pool needs a few spare.
+  if (o.max_connections > std::max(1, o.http_threads - 16))
+    throw UsageError("serve: --max-connections " + std::to_string(o.max_connections) + " needs --http-threads of at least " +
+                     std::to_string(o.max_connections + 16) + " (found " + std::to_string(o.http_threads) + ")");
   std::unique_ptr<cdpr::server::Service> service;
   try {
     service = std::make_unique<cdpr::server::Service>(o);

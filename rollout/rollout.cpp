@@ -1,6 +1,7 @@
 #include "rollout/rollout.hpp"
 
 #include <cmath>
+#include <cstdio>
 
 namespace cdpr {
 
@@ -15,8 +16,12 @@ std::optional<FieldError> SimulationOptions::validate() const {
   if (delay_steps < 0 || delay_steps > kMaxDelaySteps)
     return FieldError{"delay_steps", "an integer from 0 to " + std::to_string(kMaxDelaySteps), {static_cast<double>(delay_steps)}, ""};
   const double K = std::round(duration / control_period);  // as a double: the ratio may exceed int
-  if (K > static_cast<double>(kMaxSteps))
-    return FieldError{"", "at most " + std::to_string(kMaxSteps) + " control steps (duration / control_period)", {K}, ""};
+  if (K > static_cast<double>(kMaxSteps)) {
+    // (duration 1e308 makes K infinite, which JSON would print as null: say the ratio instead)
+    char text[96] = "";
+    if (!std::isfinite(K)) std::snprintf(text, sizeof text, "%.17g / %.17g, more than 1.8e308", duration, control_period);
+    return FieldError{"", "at most " + std::to_string(kMaxSteps) + " control steps (duration / control_period)", {K}, text};
+  }
   if (K < 1)
     return FieldError{"", "at least one control step (duration >= control_period / 2)", {duration / control_period}, ""};
   return std::nullopt;

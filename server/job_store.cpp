@@ -5,6 +5,8 @@
 #include <ctime>
 #include <filesystem>
 
+#include "job/json_reader.hpp"
+
 namespace cdpr::server {
 
 std::string now_utc() {
@@ -94,22 +96,58 @@ class Statement {
   sqlite3_stmt* s_ = nullptr;
 };
 
-json parse_or_null(const std::string& s) { return s.empty() ? json(nullptr) : json::parse(s); }
-
 constexpr const char* kColumns =
     "seq, id, kind, status, created_at, started_at, finished_at, note, error, request, progress, result";
 
-JobRecord read(Statement& st) {
+// Every field of a stored row goes through a checked decoder: a row that a disk error, a hand edit
+// or another build left unreadable becomes a failed job whose error names the field, never an
+// exception that stops the service's start, a listing or a worker (issue 29, D4). Text is made
+// printable UTF-8 (a byte 0xFF in an error would make every answer that carries it throw).
+class RowDecoder {
+ public:
+  explicit RowDecoder(const Statement& st) : st_(st) {}
+  std::string text(int column) const { return printable_utf8(st_.text(column)); }
+  /// The JSON in `column` (null if SQL NULL or empty); an unreadable one is null and noted.
+  json document(int column, const char* field, json::value_t expected) {
+    const std::string raw = st_.text(column);
+    if (raw.empty()) return nullptr;
+    try {
+      json j = parse_json_strict(raw);
+      if (j.type() == expected || j.is_null()) return j;
+      note(field, std::string("is JSON but not ") + (expected == json::value_t::object ? "an object" : "the expected type"));
+    } catch (const std::exception& e) {
+      note(field, "is not JSON (" + std::string(e.what()) + ")");
+    }
+    return nullptr;
+  }
+  void note(const std::string& field, const std::string& what) {
+    problems_ += (problems_.empty() ? "" : "; ") + field + " " + what;
+  }
+  const std::string& problems() const { return problems_; }
+
+ private:
+  const Statement& st_;
+  std::string problems_;
+};
+
+JobRecord read(const Statement& st) {
+  RowDecoder row(st);
   JobRecord r;
   r.seq = st.integer(0);
-  r.id = st.text(1), r.kind = st.text(2), r.created_at = st.text(4);
-  const auto status = parse_status(st.text(3));
-  if (!status) throw StoreError("job " + r.id + " has an unknown status \"" + st.text(3) + "\" (not a store of this version?)");
-  r.status = *status;
-  r.started_at = st.text(5), r.finished_at = st.text(6), r.note = st.text(7), r.error = st.text(8);
-  r.request = parse_or_null(st.text(9));
-  r.progress = parse_or_null(st.text(10));
-  r.result = parse_or_null(st.text(11));
+  r.id = row.text(1), r.kind = row.text(2), r.created_at = row.text(4);
+  r.started_at = row.text(5), r.finished_at = row.text(6), r.note = row.text(7), r.error = row.text(8);
+  if (const auto status = parse_status(st.text(3))) r.status = *status;
+  else row.note("status", "is \"" + printable_utf8(st.text(3).substr(0, 40)) + "\", not one of " + status_list());
+  if (r.kind != "optimize" && r.kind != "compare") row.note("kind", "is \"" + r.kind.substr(0, 40) + "\", not optimize or compare");
+  r.request = row.document(9, "request", json::value_t::object);
+  if (r.request.is_null()) row.note("request", "is missing");
+  r.progress = row.document(10, "progress", json::value_t::object);
+  r.result = row.document(11, "result", json::value_t::object);
+  if (!row.problems().empty()) {
+    r.corrupt = "the stored job is unreadable: " + row.problems();
+    r.status = JobStatus::failed;
+    if (r.error.find(r.corrupt) == std::string::npos) r.error = r.error.empty() ? r.corrupt : r.error + "; " + r.corrupt;
+  }
   return r;
 }
 
@@ -159,11 +197,30 @@ JobStore::JobStore(const std::string& data_dir) {
          "evaluations INTEGER NOT NULL, best_cost REAL NOT NULL, elapsed_s REAL NOT NULL, PRIMARY KEY(job_id, iteration))");
     exec("CREATE INDEX IF NOT EXISTS jobs_status ON jobs(status, seq)");
     exec(("INSERT OR IGNORE INTO meta(key, value) VALUES('schema', '" + std::to_string(kSchemaVersion) + "')").c_str());
+    fail_unreadable_rows();
   } catch (const StoreError& e) {
     const std::string message = e.what();
     sqlite3_close(db_);
     db_ = nullptr;
     throw StoreError("the job store " + path_ + " is unusable: " + message);
+  }
+}
+
+// Rows that do not decode are stored as failed with read()'s error, once, at the start: listings,
+// the status filter and the metrics' counts then agree with what GET /v1/jobs/{id} shows. (One pass
+// over the table: the JSON of every job is parsed once, ≈ 1 s for 100 MB of results.)
+void JobStore::fail_unreadable_rows() {
+  std::vector<std::pair<long long, std::string>> bad;
+  {
+    Statement st(db_, (std::string("SELECT ") + kColumns + " FROM jobs").c_str());
+    while (st.step())
+      if (JobRecord r = read(st); !r.corrupt.empty()) bad.emplace_back(r.seq, r.error);
+  }
+  for (const auto& [seq, error] : bad) {
+    Statement u(db_, "UPDATE jobs SET status = 'failed', error = ?, checkpoint = NULL, "
+                     "finished_at = coalesce(finished_at, ?) WHERE seq = ?");
+    u.bind(1, error).bind(2, now_utc()).bind(3, seq);
+    u.step();
   }
 }
 
@@ -215,9 +272,12 @@ std::vector<JobRecord> JobStore::list(std::optional<JobStatus> filter, long long
   const std::string status = filter ? to_string(*filter) : "";
   std::lock_guard lock(mutex_);
   Statement st(db_, (std::string("SELECT ") + kColumns +
-                     " FROM jobs WHERE (? = '' OR status = ?) AND (? = 0 OR seq < ?) ORDER BY seq DESC LIMIT ?")
+                     " FROM jobs WHERE (? = '' OR status = ? OR (? = 'failed' AND status NOT IN "
+                     "('queued', 'running', 'succeeded', 'failed', 'cancelled'))) AND (? = 0 OR seq < ?) "
+                     "ORDER BY seq DESC LIMIT ?")
                         .c_str());
-  st.bind(1, status).bind(2, status).bind(3, before).bind(4, before).bind(5, static_cast<long long>(limit));
+  // (a row whose status is unreadable is listed as failed, as read() shows it)
+  st.bind(1, status).bind(2, status).bind(3, status).bind(4, before).bind(5, before).bind(6, static_cast<long long>(limit));
   std::vector<JobRecord> out;
   while (st.step()) out.push_back(read(st));
   return out;
@@ -268,7 +328,7 @@ void JobStore::finish(const std::string& id, JobStatus status, const json& resul
   Statement st(db_, "UPDATE jobs SET status = ?, result = ?, error = ?, finished_at = ?, checkpoint = NULL WHERE id = ?");
   st.bind(1, std::string(to_string(status)));
   if (result.is_null()) st.null(2); else st.bind(2, result.dump());
-  if (error.empty()) st.null(3); else st.bind(3, error);
+  if (error.empty()) st.null(3); else st.bind(3, printable_utf8(error));  // (an exception's text may hold any byte)
   st.bind(4, now).bind(5, id);
   st.step();
 }
@@ -326,7 +386,11 @@ std::optional<json> JobStore::checkpoint(const std::string& id) {
   Statement st(db_, "SELECT checkpoint FROM jobs WHERE id = ?");
   st.bind(1, id);
   if (!st.step() || st.is_null(0)) return std::nullopt;
-  return json::parse(st.text(0));
+  try {
+    return parse_json_strict(st.text(0));
+  } catch (const std::exception& e) {  // the job fails with this; the service goes on
+    throw StoreError("the stored checkpoint of job " + printable_utf8(id) + " is unreadable (not JSON: " + e.what() + ")");
+  }
 }
 
 std::vector<JobRecord> JobStore::unfinished() {
@@ -342,8 +406,7 @@ std::map<JobStatus, long long> JobStore::count_by_status() {
   std::map<JobStatus, long long> out;
   for (JobStatus s : kJobStatuses) out[s] = 0;
   Statement st(db_, "SELECT status, count(*) FROM jobs GROUP BY status");
-  while (st.step())
-    if (const auto s = parse_status(st.text(0))) out[*s] = st.integer(1);
+  while (st.step()) out[parse_status(st.text(0)).value_or(JobStatus::failed)] += st.integer(1);  // unreadable: failed (read())
   return out;
 }
 

@@ -45,6 +45,9 @@ struct JobRecord {
   JobStatus status = JobStatus::queued;
   std::string id, kind, created_at, started_at, finished_at, note, error;
   nlohmann::json request, progress, result;
+  /// Non-empty: a stored field did not decode (named here, and in `error`); the record then reads
+  /// as failed, with the unreadable fields null.
+  std::string corrupt;
 };
 
 class JobStore {
@@ -80,6 +83,7 @@ class JobStore {
 
  private:
   void exec(const char* sql);
+  void fail_unreadable_rows();
   sqlite3* db_ = nullptr;
   std::string path_;
   std::mutex mutex_;

@@ -4,6 +4,17 @@
 
 namespace cdpr::server {
 
+std::string label_value(std::string_view text) {
+  std::string out;
+  for (char c : text) {
+    if (c == '\\' || c == '"') out += '\\', out += c;
+    else if (c == '\n') out += "\\n";
+    else out += c;
+  }
+  return out;
+}
+
+
 void RequestCounter::count(const std::string& method, const std::string& route, int code) {
   std::lock_guard lock(mutex_);
   ++counts_[{method, route, code}];
@@ -44,11 +55,18 @@ std::string prometheus_text(const ServiceCounters& c) {
       << "# TYPE cdpr_rank_term_evaluations_total counter\n";
     for (const auto& r : c.ranks) m << "cdpr_rank_term_evaluations_total{rank=\"" << r.rank << "\"} " << r.term_evaluations << "\n";
   }
+  m << "# HELP cdpr_http_connections Open HTTP connections.\n# TYPE cdpr_http_connections gauge\n"
+    << "cdpr_http_connections " << c.connections_open << "\n"
+    << "# HELP cdpr_http_connections_evicted_total Connections closed while waiting for a request, to admit a newer one"
+       " (--max-connections).\n# TYPE cdpr_http_connections_evicted_total counter\n"
+    << "cdpr_http_connections_evicted_total " << c.connections_evicted << "\n"
+    << "# HELP cdpr_http_request_timeouts_total Requests whose headers and body did not arrive within --request-timeout.\n"
+    << "# TYPE cdpr_http_request_timeouts_total counter\ncdpr_http_request_timeouts_total " << c.requests_timed_out << "\n";
   m << "# HELP cdpr_http_requests_total HTTP requests by method, route and status code.\n"
     << "# TYPE cdpr_http_requests_total counter\n";
   for (const auto& [key, n] : c.requests) {
     const auto& [method, route, code] = key;
-    m << "cdpr_http_requests_total{method=\"" << method << "\",route=\"" << route << "\",code=\"" << code << "\"} " << n
+    m << "cdpr_http_requests_total{method=\"" << label_value(method) << "\",route=\"" << label_value(route) << "\",code=\"" << code << "\"} " << n
       << "\n";
   }
   return m.str();

@@ -5,6 +5,7 @@
 #include <map>
 #include <mutex>
 #include <string>
+#include <string_view>
 #include <tuple>
 #include <utility>
 #include <vector>
@@ -14,6 +15,10 @@
 #include "server/job_store.hpp"
 
 namespace cdpr::server {
+
+/// A Prometheus label value: backslash, double quote and newline escaped (the text format's rule).
+/// Values come from the route table and the store, never from a request; this is the second line.
+std::string label_value(std::string_view text);
 
 /// Requests answered, by method, route template and status code; thread-safe.
 class RequestCounter {
@@ -34,6 +39,7 @@ struct ServiceCounters {
   opt::LaneCounts lanes;  // the evaluation broker's
   int live_runs = 0;      // optimizer runs evaluating through it now
   std::vector<opt::RankWork> ranks;  // the other MPI ranks (none in a plain process)
+  long long connections_open = 0, connections_evicted = 0, requests_timed_out = 0;  // (HttpServer's)
 };
 
 std::string prometheus_text(const ServiceCounters& counters);

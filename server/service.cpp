@@ -18,6 +18,7 @@
 #include "server/events.hpp"
 #include "server/job_request.hpp"
 #include "server/metrics.hpp"
+#include "server/routes.hpp"
 // Last: httplib.h pulls in <resolv.h>, whose `_res` macro would break Eigen headers included after it.
 #include "server/http_support.hpp"
 #include "server/web_assets.hpp"
@@ -53,6 +54,7 @@ Service::Service(ServiceOptions options)
               options_.remote),
       runner_(store_, broker_, options_.workers, options_.max_queue, [this](const std::string& id) { invalidate(id); }) {
   runner_.recover();
+  configure();
   routes();
 }
 
@@ -102,29 +104,82 @@ void Service::invalidate(const std::string& id) {
     return;
   }
   Cached& c = resources_[id];
-  if (c.generation == generation) c.body = resource(*job).dump();
+  if (c.generation == generation) c.body = resource(*job).dump(-1, ' ', false, json::error_handler_t::replace);
 }
 
-void Service::routes() {
+namespace {
+
+// RFC 7235: the scheme is case-insensitive; the token is compared in time independent of where it
+// differs (no byte-by-byte timing oracle for the secret).
+bool bearer_matches(const std::string& header, const std::string& token) {
+  constexpr std::string_view scheme = "bearer ";
+  if (header.size() < scheme.size()) return false;
+  for (std::size_t i = 0; i < scheme.size(); ++i)
+    if (std::tolower(static_cast<unsigned char>(header[i])) != scheme[i]) return false;
+  const std::string_view given = std::string_view(header).substr(scheme.size());
+  unsigned char diff = given.size() == token.size() ? 0 : 1;
+  for (std::size_t i = 0; i < token.size(); ++i) diff |= static_cast<unsigned char>(token[i] ^ (i < given.size() ? given[i] : 0));
+  return diff == 0;
+}
+
+// The body a request announces: a Content-Length (nullopt if it is not a number) or chunked (-1).
+std::optional<long long> announced_body(const httplib::Request& req) {
+  if (req.has_header("Transfer-Encoding")) return -1;
+  if (!req.has_header("Content-Length")) return 0;
+  return parse_whole(req.get_header_value("Content-Length"), 10);
+}
+
+}  // namespace
+
+// Before any body is read, authentication or a handler runs: the path's length, the body's size,
+// the route and method, the token, and a body where the route reads none. Every refusal here leaves
+// the body unread, so it closes the connection.
+bool Service::admit(const httplib::Request& req, httplib::Response& res) {
+  const auto refuse = [&](int status, const std::string& message) {
+    res.set_header("Connection", "close");
+    send_error(res, status, "", message);
+    return true;
+  };
+  if (req.path.size() > kMaxPath) return refuse(414, "request path longer than " + std::to_string(kMaxPath) + " bytes");
+  const std::optional<long long> body = announced_body(req);
+  if (!body) return refuse(400, "expected a Content-Length of digits, found \"" + printable_utf8(req.get_header_value("Content-Length").substr(0, 40)) + "\"");
+  if (*body > static_cast<long long>(options_.max_body))
+    return refuse(413, "request body too large (--max-body " + std::to_string(options_.max_body) + " bytes)");
+  const Route* route = find_route(req.method == "HEAD" ? "GET" : req.method, req.path);
+  // Without the token only the open routes answer: anything else, a path no route has included, is
+  // a 401 (what exists is not told to whoever has no token).
+  if (!options_.token.empty() && !(route && route->open) && !bearer_matches(req.get_header_value("Authorization"), options_.token)) {
+    res.set_header("WWW-Authenticate", "Bearer");
+    if (*body != 0) res.set_header("Connection", "close");
+    send_error(res, 401, "", "missing or wrong bearer token (Authorization: Bearer <token>)");
+    return true;
+  }
+  if (!route) {
+    const std::string allow = allowed_methods(req.path);
+    if (allow.empty()) return refuse(404, "no route " + req.method + " " + printable_utf8(req.path));
+    res.set_header("Allow", allow);
+    return refuse(405, route_of(req.path) + " answers " + allow + ", not " + req.method);
+  }
+  // A route that reads no body gets it read by cpp-httplib: a Content-Length is held to --max-body
+  // above, but a chunked body it would read whole, whatever its size.
+  if (*body < 0 && !route->body)
+    return refuse(413, std::string(route->method) + " " + route->path + " takes no request body (a chunked one is not read)");
+  return false;
+}
+
+void Service::configure() {
   httplib::Server& s = *http_;
   const int pool = std::max(4, options_.http_threads);
   s.new_task_queue = [pool] { return new ConnectionPool(static_cast<std::size_t>(pool)); };
+  ConnectionLimits limits;
+  limits.request_timeout_s = options_.request_timeout_s;
+  limits.max_connections = static_cast<std::size_t>(options_.connection_cap());
+  http_->set_connection_limits(limits);
   s.set_tcp_nodelay(true);  // no Nagle: a response's headers and body must not wait for a delayed ACK
   s.set_payload_max_length(options_.max_body);
   s.set_keep_alive_max_count(1000);
   s.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
-    if (req.path.size() > kMaxPath) {
-      res.set_header("Connection", "close");  // its body (if any) is not read
-      send_error(res, 414, "", "request path longer than " + std::to_string(kMaxPath) + " bytes");
-      return httplib::Server::HandlerResponse::Handled;
-    }
-    // The dashboard's page and assets load without the token: the page asks for it (web/src/api.js).
-    const bool open = req.path == "/healthz" || req.path == "/" || req.path.rfind("/assets/", 0) == 0;
-    if (options_.token.empty() || open) return httplib::Server::HandlerResponse::Unhandled;
-    if (req.get_header_value("Authorization") == "Bearer " + options_.token) return httplib::Server::HandlerResponse::Unhandled;
-    res.set_header("WWW-Authenticate", "Bearer");
-    send_error(res, 401, "", "missing or wrong bearer token (Authorization: Bearer <token>)");
-    return httplib::Server::HandlerResponse::Handled;
+    return admit(req, res) ? httplib::Server::HandlerResponse::Handled : httplib::Server::HandlerResponse::Unhandled;
   });
   // No request, however malformed, escapes as a crash: every handler's exception becomes a 500.
   s.set_exception_handler([](const httplib::Request&, httplib::Response& res, std::exception_ptr ep) {
@@ -135,23 +190,51 @@ void Service::routes() {
       what += std::string(": ") + e.what();
     } catch (...) {
     }
-    send_error(res, 500, "", what);
+    send_error(res, 500, "", printable_utf8(what));
   });
-  s.set_error_handler([](const httplib::Request& req, httplib::Response& res) {
+  s.set_error_handler([](const httplib::Request&, httplib::Response& res) {
     if (!res.body.empty()) return;
-    const std::string allow = res.status == 404 ? allowed_methods(req.path) : "";
     if (res.status == 413) send_error(res, 413, "", "request body too large");
-    else if (!allow.empty()) {
-      res.set_header("Allow", allow);
-      send_error(res, 405, "", route_of(req.path) + " answers " + allow + ", not " + req.method);
-    } else if (res.status == 404) send_error(res, 404, "", "no route " + req.method + " " + printable_utf8(req.path));
     else send_error(res, res.status, "", "HTTP " + std::to_string(res.status));
   });
   s.set_logger([this](const httplib::Request& req, const httplib::Response& res) {
-    requests_.count(req.method, route_of(req.path), res.status);
+    requests_.count(req.method, route_of(req.path), res.status);  // labels from the route table only
+    if (res.get_header_value("Connection") == "close") close_after_response();
   });
+}
 
-  s.Get("/healthz", [](const httplib::Request&, httplib::Response& res) { send_json(res, 200, {{"status", "ok"}}); });
+void Service::on(const char* method, const char* path, Handler handler) {
+  const Route& route = registered(method, path, false);
+  const std::string pattern = route_pattern(route.path);
+  httplib::Server& s = *http_;
+  if (route.method == std::string_view("GET")) s.Get(pattern, std::move(handler));
+  else if (route.method == std::string_view("POST")) s.Post(pattern, std::move(handler));
+  else s.Delete(pattern, std::move(handler));
+}
+
+void Service::on_body(const char* method, const char* path, BodyHandler handler) {
+  const Route& route = registered(method, path, true);
+  http_->Post(route_pattern(route.path), [this, handler = std::move(handler)](const httplib::Request& req, httplib::Response& res,
+                                                                               const httplib::ContentReader& reader) {
+    std::string body;
+    if (read_body(reader, options_.max_body, body, res)) handler(req, res, body);
+  });
+}
+
+// The table's row for a handler about to be registered; each row gets exactly one (checked at the end
+// of routes(), so a row without a handler cannot start).
+const Route& Service::registered(const char* method, const char* path, bool body) {
+  for (const Route& r : route_table())
+    if (r.method == std::string_view(method) && r.path == std::string_view(path)) {
+      if (r.body != body || !registered_.insert(&r).second)
+        throw std::logic_error(std::string("route ") + method + " " + path + " registered twice or with the wrong body rule");
+      return r;
+    }
+  throw std::logic_error(std::string("route ") + method + " " + path + " is not in the route table (server/routes.cpp)");
+}
+
+void Service::routes() {
+  on("GET", "/healthz", [](const httplib::Request&, httplib::Response& res) { send_json(res, 200, {{"status", "ok"}}); });
   // The dashboard (web/, embedded by scripts/embed_web.cmake): / is its page, /assets/ its files.
   // ETag and no-cache: a browser revalidates, and a rebuilt binary's new assets are seen at once.
   auto serve_asset = [](const httplib::Request& req, httplib::Response& res, std::string_view path) {
@@ -174,24 +257,22 @@ void Service::routes() {
     }
     send_error(res, 404, "", "no dashboard file " + printable_utf8(path));
   };
-  s.Get("/", [serve_asset](const httplib::Request& req, httplib::Response& res) { serve_asset(req, res, "/index.html"); });
-  s.Get(R"(/assets/(.*))", [serve_asset](const httplib::Request& req, httplib::Response& res) {
+  on("GET", "/", [serve_asset](const httplib::Request& req, httplib::Response& res) { serve_asset(req, res, "/index.html"); });
+  on("GET", "/assets/{file}", [serve_asset](const httplib::Request& req, httplib::Response& res) {
     std::string file = "/";  // (not "/" + …: GCC 12's -Wrestrict false positive, bug 105651)
     file += req.matches[1].str();
     serve_asset(req, res, file);  // an exact name of the table, or 404
   });
-  s.Get("/v1/presets", [](const httplib::Request&, httplib::Response& res) {  // the same as `cdpr-tune presets`
+  on("GET", "/v1/presets", [](const httplib::Request&, httplib::Response& res) {  // the same as `cdpr-tune presets`
     json list = json::array();
     for (const FramePreset& p : frame_presets()) list.push_back(preset_json(p));
     send_json(res, 200, {{"presets", list}});
   });
-  s.Get("/openapi.json", [](const httplib::Request&, httplib::Response& res) {
+  on("GET", "/openapi.json", [](const httplib::Request&, httplib::Response& res) {
     res.set_content(openapi_document(), "application/json");
   });
 
-  s.Post("/v1/jobs", [this](const httplib::Request& req, httplib::Response& res, const httplib::ContentReader& reader) {
-    std::string text;
-    if (!read_body(reader, options_.max_body, text, res)) return;
+  on_body("POST", "/v1/jobs", [this](const httplib::Request& req, httplib::Response& res, const std::string& text) {
     Request request;
     json body;
     try {
@@ -232,29 +313,29 @@ void Service::routes() {
     send_json(res, 202, resource(rec));
   });
 
-  s.Get("/v1/jobs", [this](const httplib::Request& req, httplib::Response& res) {
-    const std::string status = req.get_param_value("status");
-    const std::optional<JobStatus> filter = parse_status(status);
-    if (!status.empty() && !filter) {
-      send_error(res, 400, "status", "expected one of " + status_list() + ", found \"" + printable_utf8(status.substr(0, 40)) + "\"");
-      return;
-    }
+  on("GET", "/v1/jobs", [this](const httplib::Request& req, httplib::Response& res) {
+    bool repeated = false;
+    const std::optional<std::string> status = single_param(req, "status", res, repeated);
+    if (repeated) return;
+    const std::optional<JobStatus> filter = status ? parse_status(*status) : std::nullopt;
+    if (status && !filter)
+      return send_error(res, 400, "status", "expected one of " + status_list() + ", found \"" + printable_utf8(status->substr(0, 40)) + "\"");
     int page_size = 20;
     long long before = 0;
-    if (req.has_param("page_size")) {
-      const std::string v = req.get_param_value("page_size");
-      const auto n = parse_whole(v, 10);
+    if (const auto v = single_param(req, "page_size", res, repeated)) {
+      const auto n = parse_whole(*v, 10);
       if (!n || *n < 1 || *n > 1000)
-        return send_error(res, 400, "page_size", "expected an integer from 1 to 1000, found \"" + printable_utf8(v.substr(0, 40)) + "\"");
+        return send_error(res, 400, "page_size", "expected an integer from 1 to 1000, found \"" + printable_utf8(v->substr(0, 40)) + "\"");
       page_size = static_cast<int>(*n);
     }
-    if (req.has_param("page_token")) {
-      const std::string v = req.get_param_value("page_token");
-      const auto n = parse_whole(v, 16);
+    if (repeated) return;
+    if (const auto v = single_param(req, "page_token", res, repeated)) {
+      const auto n = parse_whole(*v, 16);
       if (!n || *n < 1)
-        return send_error(res, 400, "page_token", "expected the page_token of a next link, found \"" + printable_utf8(v.substr(0, 40)) + "\"");
+        return send_error(res, 400, "page_token", "expected the page_token of a next link, found \"" + printable_utf8(v->substr(0, 40)) + "\"");
       before = *n;
     }
+    if (repeated) return;
     auto rows = store_.list(filter, before, page_size + 1);
     json jobs = json::array();
     for (std::size_t i = 0; i < rows.size() && static_cast<int>(i) < page_size; ++i) {
@@ -268,12 +349,12 @@ void Service::routes() {
       char token[20];
       std::snprintf(token, sizeof token, "%llx", static_cast<unsigned long long>(rows[page_size - 1].seq));
       body["next"] = "/v1/jobs?page_size=" + std::to_string(page_size) + "&page_token=" + token +
-                     (status.empty() ? "" : "&status=" + status);
+                     (status ? "&status=" + *status : "");
     }
     send_json(res, 200, body);
   });
 
-  s.Get(R"(/v1/jobs/([^/:]+))", [this](const httplib::Request& req, httplib::Response& res) {
+  on("GET", "/v1/jobs/{id}", [this](const httplib::Request& req, httplib::Response& res) {
     const std::string id = req.matches[1];
     std::string body;
     unsigned long long generation = 0;
@@ -283,8 +364,8 @@ void Service::routes() {
     }
     if (body.empty()) {
       const auto job = store_.get(id);
-      if (!job) return send_error(res, 404, "", "no job " + id);
-      body = resource(*job).dump();
+      if (!job) return send_error(res, 404, "", "no job " + printable_utf8(id));
+      body = resource(*job).dump(-1, ' ', false, json::error_handler_t::replace);
       // Cache only if the job did not change while we read it (else a stale copy could stick).
       std::lock_guard lock(cache_mutex_);
       Cached& c = resources_[id];
@@ -296,11 +377,11 @@ void Service::routes() {
     res.set_content(body, "application/json");
   });
 
-  s.Get(R"(/v1/jobs/([^/:]+)/convergence)", [this](const httplib::Request& req, httplib::Response& res) {
+  on("GET", "/v1/jobs/{id}/convergence", [this](const httplib::Request& req, httplib::Response& res) {
     const auto job = store_.get(req.matches[1]);
-    if (!job) return send_error(res, 404, "", "no job " + std::string(req.matches[1]));
+    if (!job) return send_error(res, 404, "", "no job " + printable_utf8(req.matches[1].str()));
     const auto points = store_.convergence(job->id, 0);
-    if (req.get_header_value("Accept").find("text/csv") != std::string::npos) {
+    if (negotiate(req, {"application/json", "text/csv"}) == "text/csv") {
       std::ostringstream csv;
       write_curve_csv(csv, points);
       res.set_content(csv.str(), "text/csv");
@@ -309,9 +390,9 @@ void Service::routes() {
     send_json(res, 200, {{"id", job->id}, {"status", to_string(job->status)}, {"points", convergence_json(points)}});
   });
 
-  s.Get(R"(/v1/jobs/([^/:]+)/events)", [this](const httplib::Request& req, httplib::Response& res) {
+  on("GET", "/v1/jobs/{id}/events", [this](const httplib::Request& req, httplib::Response& res) {
     const std::string id = req.matches[1];
-    if (!store_.get(id)) return send_error(res, 404, "", "no job " + id);
+    if (!store_.get(id)) return send_error(res, 404, "", "no job " + printable_utf8(id));
     int after = 0;
     if (req.has_header("Last-Event-ID")) {
       const auto n = parse_whole(req.get_header_value("Last-Event-ID"), 10);
@@ -346,21 +427,21 @@ void Service::routes() {
     }, [this](bool) { --streams_; });
   });
 
-  s.Post(R"(/v1/jobs/([^/:]+):cancel)", [this](const httplib::Request& req, httplib::Response& res) {
+  on("POST", "/v1/jobs/{id}:cancel", [this](const httplib::Request& req, httplib::Response& res) {
     const std::string id = req.matches[1];
     auto job = store_.get(id);
-    if (!job) return send_error(res, 404, "", "no job " + id);
+    if (!job) return send_error(res, 404, "", "no job " + printable_utf8(id));
     if (finished(job->status)) return send_error(res, 409, "", "job " + id + " has already " + to_string(job->status));
     runner_.cancel(id);
     const auto now = store_.get(id);  // (a concurrent DELETE may have removed it meanwhile)
-    if (!now) return send_error(res, 404, "", "no job " + id);
+    if (!now) return send_error(res, 404, "", "no job " + printable_utf8(id));
     send_json(res, 200, resource(*now));
   });
 
-  s.Delete(R"(/v1/jobs/([^/:]+))", [this](const httplib::Request& req, httplib::Response& res) {
+  on("DELETE", "/v1/jobs/{id}", [this](const httplib::Request& req, httplib::Response& res) {
     const std::string id = req.matches[1];
     const auto job = store_.get(id);
-    if (!job) return send_error(res, 404, "", "no job " + id);
+    if (!job) return send_error(res, 404, "", "no job " + printable_utf8(id));
     if (!finished(job->status))
       return send_error(res, 409, "", "job " + id + " is " + to_string(job->status) + "; cancel it first");
     store_.remove(id);
@@ -368,9 +449,7 @@ void Service::routes() {
     res.status = 204;
   });
 
-  s.Post("/v1/simulate", [this](const httplib::Request&, httplib::Response& res, const httplib::ContentReader& reader) {
-    std::string text;
-    if (!read_body(reader, options_.max_body, text, res)) return;
+  on_body("POST", "/v1/simulate", [this](const httplib::Request&, httplib::Response& res, const std::string& text) {
     json body;
     bool series = false;
     JobDocument job;
@@ -407,14 +486,12 @@ void Service::routes() {
     malloc_trim(0);  // give the series' pages back to the system: repeated calls must not ratchet RSS up
   });
 
-  s.Post("/v1/workspace", [this](const httplib::Request& req, httplib::Response& res, const httplib::ContentReader& reader) {
-    std::string text;
-    if (!read_body(reader, options_.max_body, text, res)) return;
+  on_body("POST", "/v1/workspace", [this](const httplib::Request& req, httplib::Response& res, const std::string& text) {
     WorkspaceMapOptions map_options;
     map_options.max_points = options_.max_workspace_points;
     std::string answer;
-    const std::string accept = req.get_header_value("Accept");
-    const bool csv = accept.find("text/csv") != std::string::npos, svg = accept.find("image/svg+xml") != std::string::npos;
+    const std::string_view type = negotiate(req, {"application/json", "text/csv", "image/svg+xml"});
+    const bool csv = type == "text/csv", svg = type == "image/svg+xml";
     try {
       json body = parse_json_strict(text);
       if (body.is_object() && body.contains("grid")) {  // the map's own fields, then the job document
@@ -449,19 +526,23 @@ void Service::routes() {
 
   // The processes that evaluate: this one (rank 0) and, under mpirun, the other ranks, with what
   // each has done since the service started and, for a lost one, why.
-  s.Get("/v1/ranks", [this](const httplib::Request&, httplib::Response& res) {
+  on("GET", "/v1/ranks", [this](const httplib::Request&, httplib::Response& res) {
     std::vector<opt::RankWork> ranks = per_rank_since(broker_.remote(), {}, broker_.threads(), broker_.thread_work());
     json list = per_rank_json(ranks);
     list[0]["pid"] = static_cast<long long>(getpid());
     send_json(res, 200, {{"ranks", list}});
   });
 
-  s.Get("/metrics", [this](const httplib::Request&, httplib::Response& res) {
+  on("GET", "/metrics", [this](const httplib::Request&, httplib::Response& res) {
+    const ConnectionCounts connections = http_->connection_counts();
     const ServiceCounters counters{store_.count_by_status(), runner_.evaluations_total(), runner_.rollouts_total(),
                                    runner_.running_rates(), requests_.snapshot(), broker_.counts(), broker_.live(),
-                                   broker_.remote() ? broker_.remote()->rank_work() : std::vector<opt::RankWork>{}};
+                                   broker_.remote() ? broker_.remote()->rank_work() : std::vector<opt::RankWork>{},
+                                   connections.open, connections.evicted, connections.timed_out};
     res.set_content(prometheus_text(counters), "text/plain; version=0.0.4");
   });
+  if (registered_.size() != route_table().size()) throw std::logic_error("a route of the table has no handler");
+
 }
 
 }  // namespace cdpr::server

@@ -4,6 +4,7 @@
 // (job_runner.hpp: queue, workers, checkpoints, resume), request decoding and the job resource
 // (job_request.hpp), the store (job_store.hpp), events (events.hpp), metrics (metrics.hpp); the
 // HTTP plumbing that knows no jobs is http_support.hpp.
+#include <algorithm>
 #include <atomic>
 #include <condition_variable>
 #include <cstddef>
@@ -22,8 +23,17 @@
 
 #include <string_view>
 
+#include <functional>
+#include <set>
+
+namespace httplib {
+struct Request;
+struct Response;
+}  // namespace httplib
+
 namespace cdpr::server {
-class HttpServer;  // cpp-httplib's Server, with its request processing callable (service.cpp)
+class HttpServer;  // cpp-httplib's Server with the service's connection loop (http_support.hpp)
+struct Route;      // a row of the route table (routes.hpp)
 }
 
 namespace cdpr::server {
@@ -48,6 +58,11 @@ struct ServiceOptions {
   int http_threads = 1024;          // most connection threads; the pool grows to this as connections arrive
                                     // (an idle keep-alive client holds one for up to 5 s)
   int max_streams = 128;            // open /events streams; more get 503 + Retry-After
+  double request_timeout_s = 30;    // a request's headers and body in total; then 408 and closed
+  int max_connections = 0;          // open connections (0: http_threads - 16); one more closes the
+                                    // connection that has waited longest for a request
+  /// The connection cap in force: max_connections, or http_threads - 16 (at least 1).
+  int connection_cap() const { return max_connections > 0 ? max_connections : std::max(1, http_threads - 16); }
 };
 
 class Service {
@@ -68,7 +83,16 @@ class Service {
   std::string handle_raw(std::string_view request);
 
  private:
-  void routes();
+  using Handler = std::function<void(const httplib::Request&, httplib::Response&)>;
+  using BodyHandler = std::function<void(const httplib::Request&, httplib::Response&, const std::string& body)>;
+  void configure();  // the server's limits, middleware, errors and logger
+  void routes();     // every row of the route table (routes.hpp) with its handler
+  /// A route's handler; on_body's gets the body, read to --max-body. Each checks its table row.
+  void on(const char* method, const char* path, Handler handler);
+  void on_body(const char* method, const char* path, BodyHandler handler);
+  const Route& registered(const char* method, const char* path, bool body);
+  /// The checks before a body is read or a handler runs; true: answered (a refusal).
+  bool admit(const httplib::Request& req, httplib::Response& res);
   void invalidate(const std::string& id);  // the writer re-reads and re-caches: readers never stampede
 
   ServiceOptions options_;
@@ -89,6 +113,7 @@ class Service {
   };
   std::map<std::string, Cached> resources_;
   int listen_socket_ = -1;
+  std::set<const Route*> registered_;  // the table's rows given a handler (routes())
   RequestCounter requests_;
 };
 

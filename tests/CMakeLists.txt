@@ -33,7 +33,7 @@ cdpr_test(optimizer_tests optimizer/dragonfly_test.cpp optimizer/test_functions_
   optimizer/statistics_test.cpp optimizer/batch_evaluator_test.cpp optimizer/broker_test.cpp)
 cdpr_test(tuning_tests job/tuning_problem_test.cpp job/compare_test.cpp)
 cdpr_test(allocation_tests rollout/allocation_test.cpp)
-cdpr_test(server_tests server/service_test.cpp server/hardening_test.cpp server/crash_test.cpp)
+cdpr_test(server_tests server/service_test.cpp server/hardening_test.cpp server/hardening_round2_test.cpp server/crash_test.cpp)
 target_link_libraries(server_tests PRIVATE cdpr_server)
 target_compile_definitions(server_tests PRIVATE CDPR_TUNE_BINARY="$<TARGET_FILE:cdpr-tune>")
 add_dependencies(server_tests cdpr-tune)

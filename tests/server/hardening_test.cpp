@@ -37,44 +37,6 @@ void expect_alive(httplib::Client& c) {
   EXPECT_EQ(r->status, 200);
 }
 
-// A raw TCP connection to the server: idle (sends nothing) or with one request written.
-struct Socket {
-  int fd = -1;
-  explicit Socket(int port, const std::string& request = "") {
-    fd = ::socket(AF_INET, SOCK_STREAM, 0);
-    sockaddr_in a{};
-    a.sin_family = AF_INET;
-    a.sin_port = htons(static_cast<std::uint16_t>(port));
-    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-    if (::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) {
-      ::close(fd);
-      fd = -1;
-    }
-    if (fd >= 0 && !request.empty()) (void)!::write(fd, request.data(), request.size());
-  }
-  // The first bytes the server sent (waits up to `seconds`).
-  std::string read_some(double seconds) const {
-    timeval tv{static_cast<time_t>(seconds), static_cast<suseconds_t>((seconds - static_cast<long>(seconds)) * 1e6)};
-    setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
-    char b[512];
-    const ssize_t n = ::recv(fd, b, sizeof b, 0);
-    return n > 0 ? std::string(b, static_cast<std::size_t>(n)) : std::string();
-  }
-  Socket(Socket&& o) noexcept : fd(o.fd) { o.fd = -1; }
-  ~Socket() {
-    if (fd >= 0) ::close(fd);
-  }
-};
-
-double healthz_seconds(int port) {
-  httplib::Client c("127.0.0.1", port);
-  c.set_read_timeout(20, 0);
-  const auto t0 = Clock::now();
-  auto r = c.Get("/healthz");
-  const double s = std::chrono::duration<double>(Clock::now() - t0).count();
-  EXPECT_TRUE(r && r->status == 200);
-  return s;
-}
 
 // Defect 1: a 120 KB body of nested brackets overflowed the stack in the error path (SIGSEGV).
 TEST(Hardening, DeeplyNestedBodiesAreA400NotACrash) {

@@ -1,7 +1,10 @@
 #pragma once
 // A real `cdpr-tune serve` process on an ephemeral loopback port and a real HTTP client, shared by
 // the service tests.
+#include <arpa/inet.h>
 #include <gtest/gtest.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -61,6 +64,13 @@ struct Server {
     s.port = std::stoi(l.substr(l.rfind(':') + 1));
     return s;
   }
+  /// A server whose every non-open route needs "Authorization: Bearer s3cret" (--token-file).
+  static Server with_token(const fs::path& dir, std::vector<std::string> extra = {}) {
+    fs::create_directories(dir);
+    std::ofstream(dir / "token") << "s3cret\n";
+    extra.insert(extra.begin(), {"--token-file", (dir / "token").string()});
+    return start(dir / "data", extra);
+  }
   httplib::Client client() const {
     httplib::Client c("127.0.0.1", port);
     c.set_read_timeout(30, 0);
@@ -84,6 +94,71 @@ struct Server {
   }
   ~Server() { terminate(); }
 };
+
+// A raw TCP connection to the server: idle (sends nothing) or with one request written.
+struct Socket {
+  int fd = -1;
+  explicit Socket(int port, const std::string& request = "") {
+    fd = ::socket(AF_INET, SOCK_STREAM, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_port = htons(static_cast<std::uint16_t>(port));
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    if (::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) {
+      ::close(fd);
+      fd = -1;
+    }
+    if (fd >= 0 && !request.empty()) (void)!::write(fd, request.data(), request.size());
+  }
+  // The first bytes the server sent (waits up to `seconds`).
+  std::string read_some(double seconds) const {
+    timeval tv{static_cast<time_t>(seconds), static_cast<suseconds_t>((seconds - static_cast<long>(seconds)) * 1e6)};
+    setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+    char b[512];
+    const ssize_t n = ::recv(fd, b, sizeof b, 0);
+    return n > 0 ? std::string(b, static_cast<std::size_t>(n)) : std::string();
+  }
+  bool send_all(const std::string& bytes) const {
+    for (std::size_t at = 0; at < bytes.size();) {
+      const ssize_t n = ::send(fd, bytes.data() + at, bytes.size() - at, MSG_NOSIGNAL);
+      if (n <= 0) return false;
+      at += static_cast<std::size_t>(n);
+    }
+    return true;
+  }
+  // Everything the server sends until it closes or `seconds` pass.
+  std::string read_all(double seconds) const {
+    std::string out;
+    const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+    while (std::chrono::steady_clock::now() < until) {
+      const std::string part = read_some(0.2);
+      if (part.empty() && !alive()) break;  // closed by the server
+      out += part;
+    }
+    return out;
+  }
+  // Whether the server has not closed its side (a non-blocking peek).
+  bool alive() const {
+    char c;
+    const ssize_t n = ::recv(fd, &c, 1, MSG_PEEK | MSG_DONTWAIT);
+    return n > 0 || (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK));
+  }
+  Socket(Socket&& o) noexcept : fd(o.fd) { o.fd = -1; }
+  ~Socket() {
+    if (fd >= 0) ::close(fd);
+  }
+};
+
+// Seconds a fresh connection takes to get /healthz answered.
+inline double healthz_seconds(int port) {
+  httplib::Client c("127.0.0.1", port);
+  c.set_read_timeout(20, 0);
+  const auto t0 = std::chrono::steady_clock::now();
+  auto r = c.Get("/healthz");
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_TRUE(r && r->status == 200);
+  return s;
+}
 
 inline fs::path fresh_dir(const std::string& name) {
   const fs::path d = fs::temp_directory_path() / ("cdpr-serve-" + name + "-" + std::to_string(::getpid()));

@@ -264,10 +264,7 @@ TEST(Service, EveryClassOfBadDocumentIsA400WithItsPath) {
 }
 
 TEST(Service, BearerTokenGuardsEverythingButHealthz) {
-  const fs::path dir = fresh_dir("auth");
-  fs::create_directories(dir);
-  std::ofstream(dir / "token") << "s3cret\n";
-  Server s = Server::start(dir / "data", {"--token-file", (dir / "token").string()});
+  Server s = Server::with_token(fresh_dir("auth"));
   auto c = s.client();
   EXPECT_EQ(c.Get("/healthz")->status, 200);
   EXPECT_EQ(c.Get("/v1/jobs")->status, 401);
