@@ -53,7 +53,7 @@ constexpr const char* kUsage =
     "        [--max-body BYTES] [--max-queue N] [--max-evaluations N] [--max-steps N]\n"
     "        [--max-rollout-steps N] [--max-neighbour-pairs N] [--max-state-values N] [--max-table-bytes N]\n"
     "        [--max-series-samples N] [--max-workspace-points N] [--max-streams N] [--http-threads N]\n"
-    "        [--max-connections N] [--request-timeout S]\n"
+    "        [--max-algorithm-seconds S] [--max-generation-seconds S] [--max-connections N] [--request-timeout S]\n"
     "                                         the HTTP job service (defaults: 127.0.0.1:8080, ./var, 1)\n";
 
 struct UsageError : std::runtime_error {
@@ -236,6 +236,8 @@ int serve(const std::vector<std::string>& args) {
     else if (a == "--max-rollout-steps") o.caps.max_rollout_steps = number(a, v);
     else if (a == "--max-neighbour-pairs") o.caps.max_neighbour_pairs = number(a, v);
     else if (a == "--max-state-values") o.caps.max_state_values = number(a, v);
+    else if (a == "--max-algorithm-seconds") o.caps.max_algorithm_ns = cdpr::saturating_mul(number(a, v), 1'000'000'000);
+    else if (a == "--max-generation-seconds") o.caps.max_generation_ns = cdpr::saturating_mul(number(a, v), 1'000'000'000);
     else if (a == "--max-table-bytes") o.caps.max_table_bytes = number(a, v);
     else if (a == "--max-series-samples") o.max_series_samples = number(a, v);
     else if (a == "--max-workspace-points") o.max_workspace_points = number(a, v);

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 
+#include "optimizer/algorithms.hpp"
+
 namespace cdpr {
 
 long long saturating_mul(long long a, long long b) {
@@ -14,20 +16,30 @@ long long saturating_add(long long a, long long b) {
   return __builtin_add_overflow(a, b, &r) ? LLONG_MAX : r;
 }
 
-Work estimate_work(const JobDocument& job, long long runs, long long da_runs) {
+Work estimate_work(const JobDocument& job, const std::vector<std::string>& algorithms, long long seeds) {
   Work w;
+  const long long runs = saturating_mul(static_cast<long long>(algorithms.size()), seeds);
+  const long long da_runs = saturating_mul(std::count(algorithms.begin(), algorithms.end(), "da"), seeds);
   w.runs = runs;
   w.budget_field = runs > 1 ? "seeds" : job.optimizer.dragonfly.stop.max_evaluations ? "optimizer.max_evaluations"
                                                                                       : "optimizer.iterations";
   const auto& d = job.optimizer.dragonfly;
   const long long population = d.population;
-  const long long budget = d.stop.max_evaluations ? *d.stop.max_evaluations : saturating_mul(population, d.iterations);
+  const long long budget = opt::budget_of({job.optimizer.algorithm, d});
   w.evaluations = saturating_mul(budget, runs);
   const long long dimension = job.problem.function ? job.problem.dim : static_cast<long long>(job.optimizer.parameters.size());
-  w.state_values = saturating_mul(population, dimension);
   // DA evaluates P candidates an iteration, so a budget below P × iterations ends it early.
   const long long iterations = std::min<long long>(d.iterations, (budget + population - 1) / population);
   w.neighbour_pairs = saturating_mul(saturating_mul(saturating_mul(population, population), iterations), da_runs);
+  const opt::RunShape shape{population, dimension, budget, std::max<long long>(1, static_cast<long long>(job.optimizer.objectives.size()))};
+  for (const std::string& name : algorithms) {
+    const opt::AlgorithmInfo* a = opt::find_algorithm(name);
+    if (!a) continue;  // (the document's reader names an unknown algorithm)
+    const opt::OwnCost cost = a->own_cost(shape);
+    w.algorithm_ns = saturating_add(w.algorithm_ns, saturating_mul(cost.run_ns, seeds));
+    if (cost.state_values > w.state_values) w.state_values = cost.state_values, w.state_algorithm = name;
+    if (cost.generation_ns > w.generation_ns) w.generation_ns = cost.generation_ns, w.generation_algorithm = name;
+  }
   if (!job.problem.function) {
     const long long K = job.model.simulation.steps(), S = job.model.simulation.substeps;
     w.steps_per_rollout = saturating_mul(K, S);
@@ -64,11 +76,17 @@ void check_work(const Work& w, const WorkCaps& caps) {
   if (w.evaluations > caps.max_evaluations)
     refuse(budget_field, "evaluations", w.evaluations, "--max-evaluations", caps.max_evaluations);
   if (w.state_values > caps.max_state_values)
-    refuse("optimizer.population", "population × dimension values", w.state_values, "--max-state-values",
-           caps.max_state_values);
+    refuse("optimizer.population", "values held by one run (" + w.state_algorithm + ": its population and the dimension)",
+           w.state_values, "--max-state-values", caps.max_state_values);
   if (w.neighbour_pairs > caps.max_neighbour_pairs)
     refuse("optimizer.population", "DA neighbour pairs (population² × iterations × DA runs)", w.neighbour_pairs,
            "--max-neighbour-pairs", caps.max_neighbour_pairs);
+  if (w.generation_ns > caps.max_generation_ns)
+    refuse("optimizer.population", "ns of " + w.generation_algorithm + "'s own work in one generation (a cancel waits for it)",
+           w.generation_ns, "--max-generation-seconds", caps.max_generation_ns);
+  if (w.algorithm_ns > caps.max_algorithm_ns)
+    refuse(budget_field, "ns of the algorithms' own work besides the evaluations", w.algorithm_ns, "--max-algorithm-seconds",
+           caps.max_algorithm_ns);
   if (w.steps_per_rollout > caps.max_steps)
     refuse("simulation", "control steps × substeps per rollout", w.steps_per_rollout, "--max-steps", caps.max_steps);
   if (w.table_bytes > caps.max_table_bytes)

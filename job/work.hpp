@@ -23,12 +23,17 @@ struct Work {
   long long steps_per_rollout = 0;  // K × S (0 for a test function)
   long long rollout_steps = 0;      // evaluations × scenarios × K × S: the simulation work itself
   long long neighbour_pairs = 0;    // DA: P² pairs a neighbour search, × iterations × DA runs
-  long long state_values = 0;       // P × dimension: the population one run holds
+  long long state_values = 0;       // the most one run holds (the registry's OwnCost; P × dimension for most)
+  long long algorithm_ns = 0;       // the algorithms' own arithmetic over every run (OwnCost::run_ns)
+  long long generation_ns = 0;      // the longest generation of any run: how long a cancel may wait
+  std::string state_algorithm;      // the algorithm with the most state, and with the longest generation
+  std::string generation_algorithm;
   long long table_bytes = 0;        // the per-scenario reference/disturbance tables of a rollout
 };
 
-/// `da_runs` of the `runs` use DA (its neighbour search is the O(P²) part); runs > 1 is a compare job.
-Work estimate_work(const JobDocument& job, long long runs, long long da_runs);
+/// The job run with each of `algorithms` `seeds` times (optimize: its one algorithm, once; a compare
+/// job: its algorithms × seeds). Each algorithm's own cost comes from the registry (OwnCost).
+Work estimate_work(const JobDocument& job, const std::vector<std::string>& algorithms, long long seeds);
 
 /// The service's limits on one job (`cdpr-tune serve` flags of the same names, ServiceOptions).
 struct WorkCaps {
@@ -37,6 +42,8 @@ struct WorkCaps {
   long long max_rollout_steps = 1'000'000'000'000;  // per job: ≈ 3 h of two cores at the paper's rate
   long long max_neighbour_pairs = 10'000'000'000;   // per job: P² × iterations over DA runs
   long long max_state_values = 10'000'000;       // P × dimension: ≈ 0.5 GB of DA state
+  long long max_algorithm_ns = 3'600'000'000'000;  // the algorithms' own work per job: 1 h of one core
+  long long max_generation_ns = 2'000'000'000;     // one generation's own work: a cancel waits ≤ 2 s for it
   long long max_table_bytes = 256LL << 20;       // precomputed trajectory and disturbance tables
 };
 

@@ -1,5 +1,7 @@
 #include "optimizer/algorithms.hpp"
 
+#include <climits>
+#include <cmath>
 #include <stdexcept>
 
 #include "optimizer/baselines.hpp"
@@ -79,45 +81,105 @@ std::unique_ptr<Algorithm> make(const Problem& problem, const AlgorithmOptions& 
   return std::make_unique<A>(problem, o);
 }
 
+// Own costs (OwnCost). Each formula is the algorithm's dominant term with a constant fitted, on the
+// high side, to scripts/algorithm-costs.sh (sphere, one thread, dimension 10 to 400, population 8 to
+// 4 000); computed in double, so nothing wraps, and saturated on the way out.
+long long saturate(double x) { return x >= 9.2e18 ? LLONG_MAX : static_cast<long long>(x); }
+
+OwnCost cost_of(double state, double generations, double per_generation_ns, double per_evaluation_ns, double evaluations) {
+  return {saturate(state), saturate(generations * per_generation_ns + evaluations * per_evaluation_ns),
+          saturate(per_generation_ns)};
+}
+
+// Population methods whose work is O(d) an evaluation: A + B·d ns each; they hold P × d values.
+template <int A, int B>
+OwnCost per_evaluation(const RunShape& s) {
+  const double d = static_cast<double>(s.dimension), P = static_cast<double>(s.population);
+  return cost_of(P * d, 0, P * (A + B * d), A + B * d, static_cast<double>(s.evaluations));
+}
+
+// DA: the neighbour search compares every pair of the P dragonflies each iteration (≈ 19 ns a pair at
+// d = 10, 35 at d = 100).
+OwnCost da_cost(const RunShape& s) {
+  const double P = static_cast<double>(s.population), d = static_cast<double>(s.dimension);
+  return cost_of(P * d, std::ceil(static_cast<double>(s.evaluations) / P), P * P * (16 + 0.2 * d), 0, 0);
+}
+
+// NSGA-II (pagmo): the non-dominated sort of parents and offspring, M·(2P)² comparisons a generation
+// (≈ 15 ns each: 0.47 s at P = 2 000) and up to (2P)² dominance indices (RSS 414 MB at P = 4 000).
+OwnCost nsga2_cost(const RunShape& s) {
+  const double P = static_cast<double>(s.population), d = static_cast<double>(s.dimension);
+  const double pairs = 4 * P * P;
+  return cost_of(pairs + P * d, std::ceil(static_cast<double>(s.evaluations) / P), 15 * static_cast<double>(s.objectives) * pairs,
+                 0, 0);
+}
+
+// CMA-ES (pagmo): sampling and the rank-μ update are λ·d² a generation (≈ 60 ns each), the
+// eigen-decomposition d³ (≈ 3 ns each: 24 ms at d = 200, 150 ms at d = 400); C and B are d² each.
+OwnCost cmaes_cost(const RunShape& s) {
+  const double lambda = static_cast<double>(s.population), d = static_cast<double>(s.dimension);
+  return cost_of(2 * d * d + lambda * d, std::ceil(static_cast<double>(s.evaluations) / lambda),
+                 3 * d * d * d + 60 * lambda * d * d, 0, 0);
+}
+
+// DIRECT (NLopt): every evaluation a new rectangle of ≈ 2d + 10 values kept to the end (RSS 142 MB
+// at 400 000 evaluations, d = 10); ≈ 500·d ns each.
+OwnCost direct_cost(const RunShape& s) {
+  const double e = static_cast<double>(s.evaluations), d = static_cast<double>(s.dimension);
+  return cost_of(e * (2 * d + 10), 0, 0, 500 * d, e);
+}
+
+// MLSL (NLopt): every sample kept (d + 1 values), ≈ 200·d ns an evaluation.
+OwnCost mlsl_cost(const RunShape& s) {
+  const double e = static_cast<double>(s.evaluations), d = static_cast<double>(s.dimension);
+  return cost_of(e * (d + 1), 0, 0, 200 * d, e);
+}
+
+// BOBYQA (NLopt): quadratic models through 2d + 1 points, O(d²) an evaluation and (3d)² values.
+OwnCost bobyqa_cost(const RunShape& s) {
+  const double d = static_cast<double>(s.dimension);
+  return cost_of(9 * d * d, 0, 0, 10 * d * d, static_cast<double>(s.evaluations));
+}
+
 }  // namespace
 
 const std::vector<AlgorithmInfo>& algorithm_registry() {
-  // name, library, description, checkpoints, multi-objective, factory
+  // name, library, description, checkpoints, multi-objective, factory, own cost
   static const std::vector<AlgorithmInfo> registry = {
       {"da", "cdpr-tune", "Dragonfly Algorithm (dragonfly.md), the paper's optimizer",
-       true, false, make<DragonflyAlgorithm>},
+       true, false, make<DragonflyAlgorithm>, da_cost},
       {"random", "cdpr-tune", "uniform random sampling in batches of the population: the floor",
-       false, false, make<OneShot<run_random>>},
+       false, false, make<OneShot<run_random>>, per_evaluation<100, 5>},
       {"crs2", "NLopt", "controlled random search with local mutation (GN_CRS2_LM)",
-       false, false, make<OneShot<run_nlopt>>},
+       false, false, make<OneShot<run_nlopt>>, per_evaluation<1000, 250>},
       {"direct", "NLopt", "DIRECT, Lipschitzian box division (GN_DIRECT)",
-       false, false, make<OneShot<run_nlopt>>},
+       false, false, make<OneShot<run_nlopt>>, direct_cost},
       {"direct_l", "NLopt", "DIRECT-L, locally biased (GN_DIRECT_L)",
-       false, false, make<OneShot<run_nlopt>>},
+       false, false, make<OneShot<run_nlopt>>, direct_cost},
       {"isres", "NLopt", "improved stochastic ranking evolution strategy (GN_ISRES)",
-       false, false, make<OneShot<run_nlopt>>},
+       false, false, make<OneShot<run_nlopt>>, per_evaluation<1000, 300>},
       {"esch", "NLopt", "evolutionary algorithm (GN_ESCH)",
-       false, false, make<OneShot<run_nlopt>>},
+       false, false, make<OneShot<run_nlopt>>, per_evaluation<1000, 25>},
       {"mlsl", "NLopt", "multi-level single-linkage, low-discrepancy starts, SBPLX local (GN_MLSL_LDS)",
-       false, false, make<OneShot<run_nlopt>>},
+       false, false, make<OneShot<run_nlopt>>, mlsl_cost},
       {"sbplx", "NLopt", "Subplex, local, from the box centre (LN_SBPLX)",
-       false, false, make<OneShot<run_nlopt>>},
+       false, false, make<OneShot<run_nlopt>>, per_evaluation<1000, 100>},
       {"bobyqa", "NLopt", "BOBYQA, local quadratic models, from the box centre (LN_BOBYQA)",
-       false, false, make<OneShot<run_nlopt>>},
+       false, false, make<OneShot<run_nlopt>>, bobyqa_cost},
       {"pso", "pagmo2", "particle swarm, generational, batch-evaluated (pso_gen)",
-       false, false, make<OneShot<run_pagmo>>},
+       false, false, make<OneShot<run_pagmo>>, per_evaluation<1000, 70>},
       {"cmaes", "pagmo2", "covariance matrix adaptation evolution strategy",
-       false, false, make<OneShot<run_pagmo>>},
+       false, false, make<OneShot<run_pagmo>>, cmaes_cost},
       {"de", "pagmo2", "differential evolution (rand/1/exp)",
-       false, false, make<OneShot<run_pagmo>>},
+       false, false, make<OneShot<run_pagmo>>, per_evaluation<1000, 25>},
       {"sade", "pagmo2", "self-adaptive differential evolution (jDE)",
-       false, false, make<OneShot<run_pagmo>>},
+       false, false, make<OneShot<run_pagmo>>, per_evaluation<1000, 25>},
       {"abc", "pagmo2", "artificial bee colony",
-       false, false, make<OneShot<run_pagmo>>},
+       false, false, make<OneShot<run_pagmo>>, per_evaluation<1500, 10>},
       {"gwo", "pagmo2", "grey wolf optimizer",
-       false, false, make<OneShot<run_pagmo>>},
+       false, false, make<OneShot<run_pagmo>>, per_evaluation<1000, 220>},
       {"nsga2", "pagmo2", "NSGA-II, multi-objective: the Pareto front of optimizer.objectives",
-       false, true, make<OneShot<run_nsga2>>},
+       false, true, make<OneShot<run_nsga2>>, nsga2_cost},
   };
 
   return registry;

@@ -45,6 +45,23 @@ class Algorithm {
   virtual void restore(const AlgorithmState& state);
 };
 
+/// The size of one run, for its own cost (OwnCost): the population, the problem's dimension and
+/// objectives, and the evaluations it may use (its budget).
+struct RunShape {
+  long long population = 0, dimension = 0, evaluations = 0, objectives = 1;
+};
+
+/// What a run of an algorithm spends besides its evaluations, estimated before it starts so that a
+/// service can refuse what it cannot afford (issue 29, D1): NSGA-II's sorting is O(M·P²) a
+/// generation in time and O(P²) in memory, CMA-ES's eigen-decomposition O(d³). Times are
+/// nanoseconds of one core of the project's machine, pessimistic fits of what
+/// scripts/algorithm-costs.sh measures; values are 8 bytes each. Saturated at LLONG_MAX.
+struct OwnCost {
+  long long state_values = 0;   // what the run holds at once
+  long long run_ns = 0;         // its own arithmetic over the whole budget
+  long long generation_ns = 0;  // between two batches of evaluations: how long a cancel may wait
+};
+
 struct AlgorithmInfo {
   const char* name;         // optimizer.algorithm, compare --algorithms
   const char* library;      // "cdpr-tune", "NLopt", "pagmo2"
@@ -52,6 +69,7 @@ struct AlgorithmInfo {
   bool checkpoints;         // resumes bit-identically from a checkpoint after a restart
   bool multi_objective;     // takes a problem with objectives() ≥ 2 (and only such)
   std::unique_ptr<Algorithm> (*make)(const Problem& problem, const AlgorithmOptions& options);
+  OwnCost (*own_cost)(const RunShape& shape);  // its cost model (algorithms.cpp)
 };
 
 /// The registry, in the order lists show it.

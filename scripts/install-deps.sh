@@ -19,6 +19,7 @@ packages=(
   clang libclang-rt-14-dev  # libFuzzer and its sanitizer runtimes (scripts/fuzz.sh)
   chromium               # the dashboard's browser tests (web/tests/, driven by playwright-core)
   openmpi-bin libopenmpi-dev  # batches across MPI ranks (distributed/; optional at configure time)
+  nginx openssl          # the deployment front (scripts/front.sh: TLS, limits per client) and its test
 )
 # Node.js and npm build the dashboard (web/) from the npm registry's packages; this kind of machine
 # has them. Elsewhere, Debian's own.

@@ -55,13 +55,10 @@ Request read_request(const json& body) {
 
 JobDocument parse_checked(const Request& request, const WorkCaps& caps) {
   JobDocument job = parse_job_document(request.document);
-  long long runs = 1, da_runs = job.optimizer.algorithm == "da" ? 1 : 0;
-  if (request.kind == "compare") {
-    const auto& a = request.compare.algorithms;
-    runs = saturating_mul(static_cast<long long>(a.size()), request.compare.seeds);
-    da_runs = saturating_mul(std::count(a.begin(), a.end(), "da"), request.compare.seeds);
-  }
-  check_work(estimate_work(job, runs, da_runs), caps);
+  const bool compare = request.kind == "compare";
+  check_work(estimate_work(job, compare ? request.compare.algorithms : std::vector<std::string>{job.optimizer.algorithm},
+                           compare ? request.compare.seeds : 1),
+             caps);
   run_checks(job);  // a trajectory out of the workspace is a 400 now, not a failed job later
   return job;
 }

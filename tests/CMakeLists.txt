@@ -63,6 +63,14 @@ add_test(NAME Dashboard.Browser COMMAND ${CDPR_NODE} --test tests/dashboard.test
 set_tests_properties(Dashboard.Browser PROPERTIES ENVIRONMENT "CDPR_TUNE_BINARY=$<TARGET_FILE:cdpr-tune>"
   TIMEOUT 400 RUN_SERIAL TRUE)
 
+# The deployment front (scripts/front.sh: Debian's nginx with TLS) in front of a real service, and the
+# slow-client attack of issue 29 with and without it (tests/server/front_test.py).
+find_program(CDPR_NGINX nginx PATHS /usr/sbin REQUIRED)
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+add_test(NAME Front.SlowClients COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/server/front_test.py
+  $<TARGET_FILE:cdpr-tune> ${PROJECT_SOURCE_DIR}/scripts/front.sh)
+set_tests_properties(Front.SlowClients PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
+
 # Load and soak against a real `cdpr-tune serve` (tests/server/soak.cpp); a short run in ctest, the
 # 10-minute run of results/reliability.md by hand.
 add_executable(cdpr_soak server/soak.cpp)

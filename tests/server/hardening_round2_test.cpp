@@ -261,13 +261,14 @@ TEST(Hardening, SlowAndIdleClientsCannotKeepOthersOut) {
     Socket slow(s.port, "GET /healthz HTTP/1.1\r\n");
     const auto t0 = Clock::now();
     bool closed = false;
-    for (int i = 0; i < 8 && !closed; ++i) {  // a header line a second, for ever
+    for (int i = 0; i < 8 && !closed; ++i) {  // a header line every half second, for ever
       std::this_thread::sleep_for(std::chrono::milliseconds(500));
-      closed = !slow.send_all("X-Slow-" + std::to_string(i) + ": 1\r\n") || !slow.alive();
+      const bool sent = slow.send_all("X-Slow-" + std::to_string(i) + ": 1\r\n");
+      closed = !sent || !slow.read_some(0.05).empty() || !slow.alive();  // answered (a 400) or closed
     }
     const double seconds = std::chrono::duration<double>(Clock::now() - t0).count();
-    EXPECT_TRUE(closed || !slow.read_all(1).empty()) << "a slow request was not cut at its deadline";
-    EXPECT_LT(seconds, 3.6);
+    EXPECT_TRUE(closed) << "a slow request was not cut at its deadline";
+    EXPECT_LT(seconds, 3.2) << "the deadline is 2 s";
   }
   std::vector<Socket> idle;
   for (int i = 0; i < 100; ++i) idle.emplace_back(s.port, i % 2 ? "GET /healthz HTTP/1.1\r\n" : "");  // idle or half a request
@@ -280,6 +281,31 @@ TEST(Hardening, SlowAndIdleClientsCannotKeepOthersOut) {
   ASSERT_TRUE(m);
   EXPECT_NE(m->body.find("cdpr_http_connections_evicted_total"), std::string::npos);
   EXPECT_EQ(m->body.find("cdpr_http_connections_evicted_total 0\n"), std::string::npos) << "none evicted";
+}
+
+// D1: the work caps count every algorithm's own cost. The probe's NSGA-II document (P = 10⁶) was
+// accepted, passed 1.6 GB in 40 s and did not hear a cancel; within the caps a generation is short,
+// so a cancel is heard within seconds.
+TEST(Hardening, AnAlgorithmsOwnWorkIsCappedAndACancelIsHeard) {
+  Server s = Server::start(fresh_dir("ownwork"));
+  auto c = s.client();
+  const json nsga2 = {{"simulation", {{"duration", 0.01}}},
+                      {"optimizer", {{"algorithm", "nsga2"}, {"objectives", {"itae", "iae"}}, {"population", 1000000}, {"max_evaluations", 2000000}}}};
+  EXPECT_EQ(post(c, "/v1/jobs", nsga2, 400)["error"]["field"], "optimizer.population");
+  const json cmaes = {{"problem", {{"type", "function"}, {"name", "rastrigin"}, {"dim", 1000}}},
+                      {"optimizer", {{"algorithm", "cmaes"}, {"population", 8}, {"max_evaluations", 400}}}};
+  EXPECT_EQ(post(c, "/v1/jobs", cmaes, 400)["error"]["field"], "optimizer.population");
+  json within = nsga2;
+  within["optimizer"]["population"] = 1000;  // ≈ 0.1 s a generation
+  within["optimizer"]["max_evaluations"] = 5000000;
+  const std::string id = post(c, "/v1/jobs", within, 202)["id"];
+  for (int i = 0; i < 500 && get(c, "/v1/jobs/" + id)["status"] != "running"; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  const auto t0 = Clock::now();
+  post(c, "/v1/jobs/" + id + ":cancel", json::object(), 200);
+  EXPECT_EQ(wait_finished(c, id, 10)["status"], "cancelled");
+  EXPECT_LT(std::chrono::duration<double>(Clock::now() - t0).count(), 2.0);
 }
 
 }  // namespace
