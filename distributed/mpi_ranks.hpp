@@ -13,8 +13,10 @@
 // rank, rank 0 with it, and a service's running job resumes from its checkpoint when the service is
 // started again (server/job_runner.cpp). A rank that stops answering without dying (stopped, swapped
 // out, cut off) is found by heartbeats: rank 0 pings a rank that holds requests and has been silent
-// for `heartbeat`; silent for `timeout`, the rank is lost: the requests it held fail (RankFailure,
-// so the running job fails, naming the rank), and it gets no more work; the other ranks go on.
+// for `heartbeat`; silent for `timeout`, the rank is lost and gets no more work; the other ranks go
+// on. What becomes of the requests it held depends on who sent them: `optimize`'s BatchEvaluator
+// computes them again on rank 0's threads (the same bits, nothing fails); through the service's
+// EvaluationBroker they fail (RankFailure), so the job that sent them fails naming the rank.
 #include <chrono>
 #include <condition_variable>
 #include <deque>

@@ -43,9 +43,8 @@ json describe_problem(const JobDocument& job) {
   json params = json::array(), scen = json::array();
   for (const auto& p : job.optimizer.parameters) params.push_back({{"name", p.name}, {"bounds", {p.lower, p.upper}}});
   for (const auto& s : job.scenarios) scen.push_back(s.name);
-  const char* metrics[] = {"itae", "iae", "ise", "rmse", "mae"};
   return {{"type", "tuning"}, {"parameters", params}, {"scenarios", scen},
-          {"metric", metrics[static_cast<int>(job.cost.metric)]},
+          {"metric", to_string(job.cost.metric)},
           {"aggregate", job.cost.aggregate == Aggregate::mean ? "mean" : "max"}};
 }
 

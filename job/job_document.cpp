@@ -159,10 +159,7 @@ void parse_controller(ObjectReader r, ControllerModel& c) {
   if (const json* t = r.get("type")) {
     const ControllerInfo* info = t->is_string() ? find_controller(t->get<std::string>()) : nullptr;
     if (!info) {
-      std::string expected;
-      for (const ControllerInfo& k : controller_registry())
-        expected += (expected.empty() ? "one of \"" : ", \"") + std::string(k.name) + "\"";
-      fail(r.path("type"), expected, *t);
+      fail(r.path("type"), one_of(controller_registry(), [](const ControllerInfo& k) { return k.name; }), *t);
     }
     c.type = info->type;
   }
@@ -261,10 +258,8 @@ void parse_optimizer(ObjectReader r, JobDocument& job) {
   OptimizerSpec& o = job.optimizer;
   if (const json* a = r.get("algorithm")) {
     const auto& names = opt::algorithm_names();
-    std::string expected;
-    for (const auto& n : names) expected += (expected.empty() ? "one of \"" : ", \"") + n + "\"";
     if (!a->is_string() || std::find(names.begin(), names.end(), a->get<std::string>()) == names.end())
-      fail(r.path("algorithm"), expected, *a);
+      fail(r.path("algorithm"), one_of(names, [](const std::string& n) { return n; }), *a);
     o.algorithm = a->get<std::string>();
   }
   opt::DragonflyOptions& d = o.dragonfly;
@@ -295,8 +290,7 @@ void parse_optimizer(ObjectReader r, JobDocument& job) {
     const std::string path = r.path("objectives");
     if (!algorithm->multi_objective)
       throw JobError(path, "expected no objectives for \"" + o.algorithm + "\" (one cost: cost.metric); several objectives need a multi-objective algorithm (nsga2)");
-    std::string names;
-    for (const auto& [n, v] : kObjectiveNames) names += (names.empty() ? "one of \"" : ", \"") + std::string(n) + "\"";
+    const std::string names = one_of(kObjectiveNames);
     if (!objs->is_array() || objs->size() < 2 || objs->size() > 8) fail(path, "an array of 2 to 8 objective names", *objs);
     for (std::size_t i = 0; i < objs->size(); ++i) {
       const json& v = (*objs)[i];
@@ -366,8 +360,7 @@ void parse_problem(ObjectReader r, ProblemSpec& p) {
     return;
   }
   const json* name = r.get("name");
-  std::string expected;
-  for (const auto& [n, f] : opt::test_function_names()) expected += (expected.empty() ? "one of \"" : ", \"") + n + "\"";
+  const std::string expected = one_of(opt::test_function_names());
   bool found = false;
   for (const auto& [n, f] : opt::test_function_names())
     if (name && name->is_string() && name->get<std::string>() == n) p.name = f, found = true;
@@ -428,9 +421,7 @@ JobDocument parse_job_document(const json& document) {
   }
   if (const json* c = root.get("cost")) {
     ObjectReader cr(*c, "cost");
-    job.cost.metric = cr.choice("metric", job.cost.metric,
-                                {{"itae", Metric::itae}, {"iae", Metric::iae}, {"ise", Metric::ise},
-                                 {"rmse", Metric::rmse}, {"mae", Metric::mae}});
+    job.cost.metric = cr.choice_of("metric", job.cost.metric, kMetricNames);
     job.cost.aggregate = cr.choice("aggregate", job.cost.aggregate, {{"mean", Aggregate::mean}, {"max", Aggregate::max}});
     if (const json* k = cr.get("constraints")) {  // null members: no such constraint
       ObjectReader kr(*k, cr.path("constraints"));

@@ -54,6 +54,19 @@ std::string index_path(const std::string& parent, std::size_t index);
 
 [[noreturn]] void fail(const std::string& path, const std::string& expected, const nlohmann::json& found);
 
+/// `one of "a", "b", "c"` for a message's expectation: the names `name(x)` of every x of `items`.
+template <class Range, class Name>
+std::string one_of(const Range& items, Name name) {
+  std::string out;
+  for (const auto& x : items) out += (out.empty() ? "one of \"" : ", \"") + std::string(name(x)) + "\"";
+  return out;
+}
+/// The same for a list of (name, value) pairs.
+template <class Range>
+std::string one_of(const Range& pairs) {
+  return one_of(pairs, [](const auto& p) { return p.first; });
+}
+
 /// Reads the fields of one JSON object; finish() rejects any field that was not asked for.
 class ObjectReader {
  public:
@@ -80,7 +93,12 @@ class ObjectReader {
 
   /// One of `names` (index into `names`), else an error listing them.
   template <class Enum>
-  Enum choice(std::string_view key, Enum fallback, std::initializer_list<std::pair<const char*, Enum>> names);
+  Enum choice(std::string_view key, Enum fallback, std::initializer_list<std::pair<const char*, Enum>> names) {
+    return choice_of(key, fallback, names);
+  }
+  /// The same with any range of (name, value) pairs (a table such as kMetricNames).
+  template <class Enum, class Range>
+  Enum choice_of(std::string_view key, Enum fallback, const Range& names);
 
  private:
   const nlohmann::json& value_;
@@ -95,17 +113,13 @@ inline nlohmann::json vec3_json(const Vec3& v) { return nlohmann::json::array({v
 std::vector<double> read_numbers(const nlohmann::json& value, const std::string& path, std::size_t min_size,
                                  std::size_t max_size);
 
-template <class Enum>
-Enum ObjectReader::choice(std::string_view key, Enum fallback,
-                          std::initializer_list<std::pair<const char*, Enum>> names) {
+template <class Enum, class Range>
+Enum ObjectReader::choice_of(std::string_view key, Enum fallback, const Range& names) {
   const nlohmann::json* v = get(key);
   if (!v) return fallback;
-  std::string expected;
-  for (const auto& [name, e] : names) {
+  for (const auto& [name, e] : names)
     if (v->is_string() && v->get_ref<const std::string&>() == name) return e;
-    expected += (expected.empty() ? "one of \"" : ", \"") + std::string(name) + "\"";
-  }
-  fail(path(key), expected, *v);
+  fail(path(key), one_of(names), *v);
 }
 
 }  // namespace cdpr

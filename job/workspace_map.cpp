@@ -38,14 +38,19 @@ WorkspaceMap workspace_map(const JobDocument& job, const WorkspaceMapOptions& op
   // The 3-D grid and every slice's nx × ny points count against the cap.
   const long long slices = options.slices.empty() ? 4 : static_cast<long long>(options.slices.size());
   const Vec3 flat_upper(map.upper.x(), map.upper.y(), map.lower.z());
-  const long long points = saturating_add(workspace_points(map.lower, map.upper, options.step),
-                                          saturating_mul(slices, workspace_points(map.lower, flat_upper, options.step)));
+  // (and the cell centres of the volume fractions: about as many again)
+  const long long per_slice = saturating_add(workspace_points(map.lower, flat_upper, options.step),
+                                             cells_of(map.lower, flat_upper, options.step));
+  const long long points = saturating_add(saturating_add(workspace_points(map.lower, map.upper, options.step),
+                                                         cells_of(map.lower, map.upper, options.step)),
+                                          saturating_mul(slices, per_slice));
   if (points > options.max_points)
     throw JobError(step_field, "expected a grid of at most " + std::to_string(options.max_points) +
                                    " points over the frame's bounding box and its slices, found " +
                                    (points > kMaxWorkspacePoints ? "more than " + std::to_string(kMaxWorkspacePoints)
                                                                  : std::to_string(points)) + " (a larger step)");
   map.grid = workspace_grid(job.model.frame, map.box, map.lower, map.upper, options.step);
+  map.feasible_fraction = feasible_volume_fraction(job.model.frame, map.box, map.lower, map.upper, options.step);
   JobDocument warned = job;  // the map reports the check, it does not refuse the job
   if (warned.checks.workspace == WorkspaceCheck::error) warned.checks.workspace = WorkspaceCheck::warn;
   map.checks = run_checks(warned);
@@ -67,9 +72,11 @@ WorkspaceMap workspace_map(const JobDocument& job, const WorkspaceMapOptions& op
     heights.erase(std::unique(heights.begin(), heights.end(), [&](double a, double b) { return b - a < options.step / 2; }),
                   heights.end());
   }
-  for (double z : heights)
-    map.slices.push_back(workspace_grid(job.model.frame, map.box, Vec3(map.lower.x(), map.lower.y(), z),
-                                        Vec3(map.upper.x(), map.upper.y(), z), options.step));
+  for (double z : heights) {
+    const Vec3 from(map.lower.x(), map.lower.y(), z), to(map.upper.x(), map.upper.y(), z);
+    map.slices.push_back(workspace_grid(job.model.frame, map.box, from, to, options.step));
+    map.slice_fractions.push_back(feasible_volume_fraction(job.model.frame, map.box, from, to, options.step));
+  }
   return map;
 }
 
@@ -90,7 +97,11 @@ json workspace_json(const JobDocument& job, const WorkspaceMap& map) {
                      "force set (negative: outside); plant/workspace.hpp"},
           {"grid", {{"lower", vec3_json(g.lower)}, {"upper", vec3_json(map.upper)}, {"step", g.step}, {"nx", g.nx},
                     {"ny", g.ny}, {"nz", g.nz}, {"order", "x fastest, then y, then z"}}},
-          {"feasible_fraction", g.feasible_fraction()},
+          // The share of the box's volume (Halton points, one per cell of the grid's step); the share of
+          // grid nodes is lower and falls as the grid coarsens: the box's faces are infeasible.
+          {"feasible_fraction", map.feasible_fraction},
+          {"feasible_fraction_of", "volume: the share of Halton points over the box, one per cell of the grid's step, with margin >= 0"},
+          {"feasible_node_fraction", g.feasible_fraction()},
           {"margin_min", margin_json(lo)},
           {"margin_max", margin_json(hi)},
           {"checks", map.checks},
@@ -159,7 +170,7 @@ std::string workspace_svg(const JobDocument& job, const WorkspaceMap& map) {
          svg_number(map.box.center.z(), "%.4g") + "] ± [" + svg_number(map.box.half_widths.x(), "%.3g") + ", " +
          svg_number(map.box.half_widths.y(), "%.3g") + ", " + svg_number(map.box.half_widths.z(), "%.3g") + "] N")
     << "</text>\n<text x=\"10\" y=\"38\">" << svg_escape("trajectory check: " + status + "; whole box " +
-         svg_number(100 * map.grid.feasible_fraction(), "%.1f") + " % feasible at a " + svg_number(map.grid.step, "%g") +
+         svg_number(100 * map.feasible_fraction, "%.1f") + " % of its volume feasible at a " + svg_number(map.grid.step, "%g") +
          " m grid") << "</text>\n";
   const bool violated = check.contains("violation");
   Vec3 violation = Vec3::Zero();
@@ -172,8 +183,8 @@ std::string workspace_svg(const JobDocument& job, const WorkspaceMap& map) {
     auto X = [&](double x) { return ox + (x - map.lower.x()) * scale; };
     auto Y = [&](double y) { return oy + ph - (y - map.lower.y()) * scale; };  // y up
     o << "<text x=\"" << svg_number(ox) << "\" y=\"" << svg_number(oy - 12) << "\" font-size=\"12\">"
-      << svg_escape("z = " + svg_number(z, "%.2f") + " m: " + svg_number(100 * g.feasible_fraction(), "%.0f") +
-                    " % feasible") << "</text>\n";
+      << svg_escape("z = " + svg_number(z, "%.2f") + " m: " + svg_number(100 * map.slice_fractions[s], "%.0f") +
+                    " % of the area feasible") << "</text>\n";
     // Cells, one rect per run of equal band along x (the file stays small at fine grids).
     const double cell = g.step * scale;
     o << "<g shape-rendering=\"crispEdges\">\n";  // no antialiased seams between the cells

@@ -27,7 +27,9 @@ struct WorkspaceMap {
   ForceBox box;
   Vec3 lower, upper;       // the box mapped: the anchors' bounding box, down to the floor z = 0 if above it
   WorkspaceGrid grid;      // margins on it
+  double feasible_fraction = 0;       // of the box's volume (feasible_volume_fraction at the grid's step)
   std::vector<WorkspaceGrid> slices;  // one 2-D grid (nz = 1) per slice height
+  std::vector<double> slice_fractions;  // of each slice's area, the same way
   nlohmann::json checks;   // the trajectory's check, as run_checks reports it under "warn"
   std::vector<Vec3> path;  // the reference sampled for drawing (≤ 401 points)
 };

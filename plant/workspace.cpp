@@ -97,18 +97,20 @@ double WorkspaceGrid::feasible_fraction() const {
 }
 
 namespace {
-int grid_count(double lower, double upper, double step) {
-  // Points lower + i·step ≤ upper (a point within 1e-9 steps of upper counts: rounding of the division).
-  return static_cast<int>(std::floor((upper - lower) / step + 1e-9)) + 1;
+// Along one axis: the grid's nodes lower + i·step ≤ upper (a node within 1e-9 steps of upper counts:
+// rounding of the division), or the cells of side `step` that cover [lower, upper] (at least one).
+double along(double lower, double upper, double step, bool cells) {
+  return cells ? std::max(1.0, std::ceil((upper - lower) / step - 1e-9)) : std::floor((upper - lower) / step + 1e-9) + 1;
 }
-}  // namespace
+int grid_count(double lower, double upper, double step) { return static_cast<int>(along(lower, upper, step, false)); }
 
-long long workspace_points(const Vec3& lower, const Vec3& upper, double step) {
+// Nodes or cells of the box; kMaxWorkspacePoints + 1 for any count above the cap, 0 for none.
+long long count_in(const Vec3& lower, const Vec3& upper, double step, bool cells) {
   if (!(step > 0) || !std::isfinite(step) || !lower.allFinite() || !upper.allFinite()) return 0;
   long long total = 1;
   for (int a = 0; a < 3; ++a) {
     if (!(upper(a) >= lower(a))) return 0;
-    const double count = std::floor((upper(a) - lower(a)) / step + 1e-9) + 1;
+    const double count = along(lower(a), upper(a), step, cells);
     if (count > static_cast<double>(kMaxWorkspacePoints)) return kMaxWorkspacePoints + 1;
     total *= static_cast<long long>(count);
     if (total > kMaxWorkspacePoints) return kMaxWorkspacePoints + 1;
@@ -116,12 +118,49 @@ long long workspace_points(const Vec3& lower, const Vec3& upper, double step) {
   return total;
 }
 
+void check_count(long long points, const char* what) {
+  if (points == 0) throw std::invalid_argument(std::string(what) + ": empty box or step not > 0");
+  if (points > kMaxWorkspacePoints)
+    throw std::invalid_argument(std::string(what) + ": more than " + std::to_string(kMaxWorkspacePoints) + " points");
+}
+}  // namespace
+
+long long workspace_points(const Vec3& lower, const Vec3& upper, double step) { return count_in(lower, upper, step, false); }
+long long cells_of(const Vec3& lower, const Vec3& upper, double step) { return count_in(lower, upper, step, true); }
+
+namespace {
+// The radical inverse of i in base b: the Halton sequence's coordinate (van der Corput).
+double radical_inverse(long long i, int b) {
+  double inv = 1.0 / b, f = inv, x = 0;
+  for (; i > 0; i /= b, f *= inv) x += f * static_cast<double>(i % b);
+  return x;
+}
+}  // namespace
+
+double feasible_volume_fraction(const Frame& frame, const ForceBox& box, const Vec3& lower, const Vec3& upper,
+                                double step) {
+  const long long points = cells_of(lower, upper, step);
+  check_count(points, "workspace volume");
+  // Halton points (bases 2, 3, 5) over the box: quasi-random, so thin infeasible bands along the
+  // faces count by their volume whatever the step (a cell-centred grid misses a band thinner than
+  // half a step). A flat axis (a slice) keeps its one coordinate.
+  const int base[3] = {2, 3, 5};
+  CableGeometry g;
+  long long feasible = 0;
+  for (long long i = 1; i <= points; ++i) {
+    Vec3 p;
+    for (int a = 0, used = 0; a < 3; ++a)
+      p(a) = upper(a) > lower(a) ? lower(a) + (upper(a) - lower(a)) * radical_inverse(i, base[used++]) : lower(a);
+    cable_geometry(frame, p, g);
+    feasible += capacity_margin(g.structure, frame.tension_min, frame.tension_max, box).margin >= 0;
+  }
+  return static_cast<double>(feasible) / static_cast<double>(points);
+}
+
 WorkspaceGrid workspace_grid(const Frame& frame, const ForceBox& box, const Vec3& lower, const Vec3& upper,
                              double step) {
   const long long points = workspace_points(lower, upper, step);
-  if (points == 0) throw std::invalid_argument("workspace grid: empty box or step not > 0");
-  if (points > kMaxWorkspacePoints)
-    throw std::invalid_argument("workspace grid: more than " + std::to_string(kMaxWorkspacePoints) + " points");
+  check_count(points, "workspace grid");
   WorkspaceGrid grid;
   grid.lower = lower;
   grid.step = step;

@@ -59,6 +59,18 @@ struct WorkspaceGrid {
   double feasible_fraction() const;
 };
 
+/// The fraction of the box [lower, upper]'s volume that is feasible for `box` (margin ≥ 0),
+/// estimated at cells_of(lower, upper, step) Halton points (one per cell of side `step`:
+/// quasi-random, error ≈ 1/points). Unlike the share of grid nodes (feasible_fraction), it does not
+/// count the box's faces, which are infeasible for a frame whose anchors span the box, so it does
+/// not fall as the grid coarsens (issue 24: paper-4 71.9 % of nodes at 0.25 m, 87.6 % at 0.1 m,
+/// 98.7 % of the volume). A flat box (lower.z = upper.z) gives the fraction of its area.
+double feasible_volume_fraction(const Frame& frame, const ForceBox& box, const Vec3& lower, const Vec3& upper,
+                                double step);
+/// The points feasible_volume_fraction evaluates: the box's cells of side `step` (0 when the box is
+/// empty or the step not > 0; kMaxWorkspacePoints + 1 for any count above the cap).
+long long cells_of(const Vec3& lower, const Vec3& upper, double step);
+
 /// Largest number of points workspace_grid computes.
 inline constexpr long long kMaxWorkspacePoints = 4'000'000;
 

@@ -28,16 +28,16 @@ struct alignas(64) LaneState {
   double kp[3][L], kd[3][L];
   double itae[L], iae[L], ise[L], sumsq[L], mae[L], prev_eps[L];
   double tmin[L], tmax[L], diverged_at[L];
-  double on[L];  // 1 while the lane has not diverged
+  double live[L];  // 1 while the lane has not diverged
   double samples[L], steps[L];  // counts, as doubles so they vectorise
   int infeasible[L];
-  double rate[L];                 // max |T^a_k − T^a_{k−1}| so far (÷ Ts at the end)
+  double max_dT[L];               // max |T^a_k − T^a_{k−1}| so far: the tension rate × Ts (÷ Ts at the end)
   double Tprev[kMaxCables][L];    // T^a_{k−1} (ideal: the force), for the rate and the motor lag
   // model.md §8 (effects only): measured position, its previous value, the velocity estimate
   double Pm[3][L], Pm_prev[3][L], Vh[3][L];
   // per-step scratch
   double e[3][L], ed[3][L], tau[3][L], F[3][L], sig[3][L], eps[L];
-  double u[4][3][L], T[4][L], ok[L], in_box[L];
+  double u[4][3][L], T[4][L], solved[L], in_box[L];  // solved: the fast tension method found T
   double Tap[kMaxCables][L];      // the tensions applied over [t_k, t_{k+1}) (ideal: the force)
   double stepinf[L];              // 1 if this step's command was infeasible
   // N ≥ 5: the dual Newton method's lanes (plant/dual_newton.hpp) and each lane's warm start.
@@ -106,7 +106,7 @@ template <int L>
   for (int c = 0; c < 3; ++c) s.F[c][l] = F[c];
 }
 
-// model.md §3, N = 4: the command tensions of every lane into s.T, s.ok = 1 where the closed form
+// model.md §3, N = 4: the command tensions of every lane into s.T, s.solved = 1 where the closed form
 // found them. Stage 1 on every lane; stage 2 only when some live lane's T0 leaves the box
 // (closed_form_four.hpp).
 template <int L>
@@ -114,10 +114,10 @@ template <int L>
   CDPR_LANES {
     double u[4][3], T0[4];
     load_u(s, l, u);
-    s.ok[l] = four_cable_least_norm(u, s.tau[0][l], s.tau[1][l], s.tau[2][l], T0);
+    s.solved[l] = four_cable_least_norm(u, s.tau[0][l], s.tau[1][l], s.tau[2][l], T0);
 #pragma GCC unroll 4
     for (int i = 0; i < 4; ++i) s.T[i][l] = T0[i];
-    s.in_box[l] = four_cable_in_box(T0, lo, hi) | (s.on[l] == 0.0) ? 1.0 : 0.0;
+    s.in_box[l] = four_cable_in_box(T0, lo, hi) | (s.live[l] == 0.0) ? 1.0 : 0.0;
   }
   double in_box = 0.0;
   for (int l = 0; l < L; ++l) in_box += s.in_box[l];
@@ -131,7 +131,7 @@ template <int L>
       // Lanes already in the box keep T0, as four_cable_tensions does, so that no lane's bits
       // depend on whether a neighbour needed stage 2.
       const bool keep = s.in_box[l] != 0.0;
-      s.ok[l] = (s.ok[l] != 0.0) & (keep | ok) ? 1.0 : 0.0;
+      s.solved[l] = (s.solved[l] != 0.0) & (keep | ok) ? 1.0 : 0.0;
 #pragma GCC unroll 4
       for (int i = 0; i < 4; ++i) s.T[i][l] = keep ? T0[i] : T[i];
     }
@@ -141,9 +141,9 @@ template <int L>
 // model.md §3, N ≥ 5: every live lane's command tensions for τ on the geometry at Pc, by the
 // lockstep dual Newton method (plant/dual_newton.hpp), warm-started from the lane's previous step
 // exactly as tension_distribution() is by its DualStart. s.dual.T, s.dual.F hold the answer where
-// s.ok = 1; s.ok = 0 on a live lane: the general method must run (dead lanes: s.ok = 1). Padding
-// lanes l ≥ n are not solved: they take lane n − 1's answer and warm start, here and after its
-// fallback (the caller's copy_to_padding), so that they repeat it step for step.
+// s.solved = 1; s.solved = 0 on a live lane: the general method must run (dead lanes: s.solved = 1).
+// Padding lanes l ≥ n are not solved: they take lane n − 1's answer and warm start, here and after
+// its fallback (the caller's copy_to_padding), so that they repeat it step for step.
 template <int L>
 [[gnu::always_inline]] inline void general_command(const Frame& frame, const double (*Pc)[L], LaneState<L>& s,
                                                    double lo, double hi, int n) {
@@ -161,14 +161,14 @@ template <int L>
   CDPR_LANES {
     for (int c = 0; c < 3; ++c) d.tau[c][l] = s.tau[c][l], d.y[c][l] = s.y[c][l];
     d.warm[l] = s.yvalid[l];
-    d.run[l] = l < n ? s.on[l] : 0.0;
+    d.run[l] = l < n ? s.live[l] : 0.0;
   }
   dual_newton_lanes<L>(d, N, lo, hi);
   copy_to_padding(d.T, n), copy_to_padding(d.F, n), copy_to_padding(d.y, n), copy_to_padding(d.ok, n);
   CDPR_LANES {
     for (int c = 0; c < 3; ++c) s.y[c][l] = d.y[c][l];
     s.yvalid[l] = d.ok[l];
-    s.ok[l] = (d.ok[l] != 0.0) | (s.on[l] == 0.0) ? 1.0 : 0.0;
+    s.solved[l] = (d.ok[l] != 0.0) | (s.live[l] == 0.0) ? 1.0 : 0.0;
   }
 }
 
@@ -211,10 +211,9 @@ CDPR_TARGET_CLONES("arch=x86-64-v4", "arch=x86-64-v3", "default") void kernel(
   const double Ts = sim.control_period, h = Ts / S;
   const bool cables = frame.actuation == Actuation::cables;
   const bool four = cables && frame.cables() == 4;
-  constexpr bool general = Dual;  // the lockstep dual Newton method (cables, N ≥ 5)
   // Where the fast method finds no answer: N = 4 and 3, the automatic method (closed form, then
   // nearest force); N ≥ 5, the general method, as tension_distribution() falls back to it.
-  const TensionMethod fallback = general ? TensionMethod::general : TensionMethod::automatic;
+  const TensionMethod fallback = Dual ? TensionMethod::general : TensionMethod::automatic;
   const double mhat = c0.nominal_mass, g = c0.gravity, m = tab.mass, limit = sim.divergence_limit;
   const double lo = frame.tension_min, hi = frame.tension_max;
   const ControllerType type = c0.type;
@@ -266,10 +265,10 @@ CDPR_TARGET_CLONES("arch=x86-64-v4", "arch=x86-64-v3", "default") void kernel(
     s.tmin[l] = std::numeric_limits<double>::infinity();
     s.tmax[l] = -std::numeric_limits<double>::infinity();
     s.diverged_at[l] = 0.0;
-    s.on[l] = 1.0;
+    s.live[l] = 1.0;
     s.samples[l] = s.steps[l] = 0.0;
     s.infeasible[l] = 0;
-    s.rate[l] = 0.0;
+    s.max_dT[l] = 0.0;
     for (int i = 0; i < NT; ++i) s.Tprev[i][l] = tab.hover[static_cast<std::size_t>(i)];  // T^a_{−1} = T_h
     s.y[0][l] = s.y[1][l] = s.y[2][l] = 0.0;
     s.yvalid[l] = 0.0;  // the first step starts cold, as a new DualStart does
@@ -286,8 +285,8 @@ CDPR_TARGET_CLONES("arch=x86-64-v4", "arch=x86-64-v3", "default") void kernel(
     start.valid = false;
     for (int c = 0; c < 3; ++c) start.y[c] = s.y[c][l];
     tension_distribution(geometry.structure, Vec3(s.tau[0][l], s.tau[1][l], s.tau[2][l]), lo, hi, dist, fallback,
-                         general ? &start : nullptr);
-    if (general) {
+                         Dual ? &start : nullptr);
+    if (Dual) {
       for (int c = 0; c < 3; ++c) s.y[c][l] = start.y[c];
       s.yvalid[l] = start.valid ? 1.0 : 0.0;
     }
@@ -314,22 +313,22 @@ CDPR_TARGET_CLONES("arch=x86-64-v4", "arch=x86-64-v3", "default") void kernel(
 #pragma GCC unroll 4
           for (int i = 0; i < 4; ++i) s.Tap[i][l] = s.T[i][l];
           s.stepinf[l] = 0.0;
-          s.ok[l] = (s.ok[l] != 0.0) | (s.on[l] == 0.0) ? 1.0 : 0.0;
+          s.solved[l] = (s.solved[l] != 0.0) | (s.live[l] == 0.0) ? 1.0 : 0.0;
         }
-      } else if constexpr (general) {
+      } else if constexpr (Dual) {
         general_command(frame, Pc, s, lo, hi, n);  // W(P̃_k)
         for (int i = 0; i < NT; ++i) CDPR_LANES s.Tap[i][l] = s.dual.T[i][l];
         CDPR_LANES s.stepinf[l] = 0.0;
       }
       for (int l = 0; l < n; ++l) {
-        if (s.on[l] == 0.0 || ((four || general) && s.ok[l] != 0.0)) continue;
+        if (s.live[l] == 0.0 || ((four || Dual) && s.solved[l] != 0.0)) continue;
         fallback_tensions(Pc, l);  // W(P̃_k)
         for (int i = 0; i < NT; ++i) s.Tap[i][l] = dist.tensions(i);
         s.stepinf[l] = dist.feasible ? 0.0 : 1.0;
       }
       copy_to_padding(s.Tap, n), copy_to_padding(s.stepinf, n);
-      if constexpr (general) copy_to_padding(s.y, n), copy_to_padding(s.yvalid, n);
-      CDPR_LANES s.infeasible[l] += s.on[l] != 0.0 && s.stepinf[l] != 0.0 ? 1 : 0;
+      if constexpr (Dual) copy_to_padding(s.y, n), copy_to_padding(s.yvalid, n);
+      CDPR_LANES s.infeasible[l] += s.live[l] != 0.0 && s.stepinf[l] != 0.0 ? 1 : 0;
     }
     // §8.4: the command that reaches the motors is T^c_{k−d}; before the first, the hover command.
     if (d > 0) {
@@ -353,7 +352,7 @@ CDPR_TARGET_CLONES("arch=x86-64-v4", "arch=x86-64-v3", "default") void kernel(
     }
     for (int i = 0; i < NT; ++i)
       CDPR_LANES {
-        const bool on = s.on[l] != 0.0;
+        const bool on = s.live[l] != 0.0;
         s.tmin[l] = on & (s.Tap[i][l] < s.tmin[l]) ? s.Tap[i][l] : s.tmin[l];
         s.tmax[l] = on & (s.Tap[i][l] > s.tmax[l]) ? s.Tap[i][l] : s.tmax[l];
       }
@@ -365,7 +364,7 @@ CDPR_TARGET_CLONES("arch=x86-64-v4", "arch=x86-64-v3", "default") void kernel(
       }
     } else {
       for (int l = 0; l < n; ++l) {
-        if (s.on[l] == 0.0) continue;
+        if (s.live[l] == 0.0) continue;
         cable_geometry(frame, Vec3(s.P[0][l], s.P[1][l], s.P[2][l]), geometry);
         double T[kMaxCables], F[3];
         for (int i = 0; i < NT; ++i) T[i] = s.Tap[i][l];
@@ -392,17 +391,17 @@ CDPR_TARGET_CLONES("arch=x86-64-v4", "arch=x86-64-v3", "default") void kernel(
                           (s.P[2][l] - s.P[2][l] == 0.0) & (s.V[0][l] - s.V[0][l] == 0.0) &
                           (s.V[1][l] - s.V[1][l] == 0.0) & (s.V[2][l] - s.V[2][l] == 0.0);
       const bool bad = !(finite & (s.eps[l] <= limit));
-      const bool was = s.on[l] != 0.0;
+      const bool was = s.live[l] != 0.0;
       s.diverged_at[l] = was & bad ? t : s.diverged_at[l];
-      s.on[l] = was & !bad ? 1.0 : 0.0;
+      s.live[l] = was & !bad ? 1.0 : 0.0;
     }
     double alive = 0.0;  // a plain reduction after the lane loop, which has none
-    for (int l = 0; l < L; ++l) alive += s.on[l];
+    for (int l = 0; l < L; ++l) alive += s.live[l];
     if (alive == 0.0) break;
     // model.md §6, trapezoid rule; a diverged lane keeps its metrics.
     const double half = 0.5 * Ts, w_prev = k > 0 ? 1.0 : 0.0;
     CDPR_LANES {
-      const bool on = s.on[l] != 0.0;
+      const bool on = s.live[l] != 0.0;
       const double ep = s.eps[l], pe = s.prev_eps[l];
       const double di = 0.5 * Ts * (prev_t * pe + t * ep), da = half * (pe + ep), ds = half * (pe * pe + ep * ep);
       s.itae[l] = on && w_prev != 0.0 ? s.itae[l] + di : s.itae[l];
@@ -412,15 +411,13 @@ CDPR_TARGET_CLONES("arch=x86-64-v4", "arch=x86-64-v3", "default") void kernel(
       s.mae[l] = on && ep > s.mae[l] ? ep : s.mae[l];
       s.prev_eps[l] = on ? ep : pe;
     }
-    CDPR_LANES s.samples[l] += s.on[l];
+    CDPR_LANES s.samples[l] += s.live[l];
     prev_t = t;
     if (k == K) {
       if constexpr (Observer::kActive) observer.sample(t, Vec3(s.P[0][0], s.P[1][0], s.P[2][0]), ref, nullptr, 0, false);
       break;
     }
 
-    // model.md §3, N = 4: the cable directions depend only on P, so they are computed before the
-    // control law (their square roots overlap with it).
     // model.md §8.1–§8.2: what the controller measures; the control error becomes P_d − P̃.
     if (sensing) {
       const double* noise = noisy ? &tab.noise[static_cast<std::size_t>(k) * 6] : nullptr;
@@ -439,6 +436,8 @@ CDPR_TARGET_CLONES("arch=x86-64-v4", "arch=x86-64-v3", "default") void kernel(
     const double (*const Pc)[L] = sensing ? s.Pm : s.P;  // what the controller believes P is
     const double (*const Vc)[L] = sensing ? s.Vh : s.V;
 
+    // model.md §3, N = 4: the cable directions depend only on P, so they are computed before the
+    // control law (their square roots overlap with it).
     if (four) four_unit_vectors(frame, Pc, s);
 
     // model.md §3: the control law at t_k (controller/controller.hpp).
@@ -487,24 +486,24 @@ CDPR_TARGET_CLONES("arch=x86-64-v4", "arch=x86-64-v3", "default") void kernel(
         const double min01 = T[1] < T[0] ? T[1] : T[0], min23 = T[3] < T[2] ? T[3] : T[2];
         const double max01 = T[0] < T[1] ? T[1] : T[0], max23 = T[2] < T[3] ? T[3] : T[2];
         const double tmn = min23 < min01 ? min23 : min01, tmx = max01 < max23 ? max23 : max01;
-        const bool use = (s.on[l] != 0.0) & (s.ok[l] != 0.0);
+        const bool use = (s.live[l] != 0.0) & (s.solved[l] != 0.0);
         s.tmin[l] = use & (tmn < s.tmin[l]) ? tmn : s.tmin[l];
         s.tmax[l] = use & (tmx > s.tmax[l]) ? tmx : s.tmax[l];
-        s.ok[l] = use | (s.on[l] == 0.0) ? 1.0 : 0.0;  // from here on: 0 = needs the general method
+        s.solved[l] = use | (s.live[l] == 0.0) ? 1.0 : 0.0;  // from here on: 0 = needs the general method
       }
       double fallback = 0.0;
-      for (int l = 0; l < L; ++l) fallback += 1.0 - s.ok[l];
+      for (int l = 0; l < L; ++l) fallback += 1.0 - s.solved[l];
       // Outside the wrench-feasible set (or degenerate): the general method of tension_distribution().
       for (int l = 0; fallback != 0.0 && l < n; ++l)
-        if (s.ok[l] == 0.0) scalar_tensions(l);
+        if (s.solved[l] == 0.0) scalar_tensions(l);
       if (fallback != 0.0) copy_to_padding(s.F, n), copy_to_padding(s.Tap, n);
-    } else if (general && !effects) {
-      if constexpr (general) general_command(frame, s.P, s, lo, hi, n);
+    } else if (Dual && !effects) {
+      if constexpr (Dual) general_command(frame, s.P, s, lo, hi, n);
       for (int i = 0; i < NT; ++i)
         CDPR_LANES {
           const double T = s.dual.T[i][l];
           s.Tap[i][l] = T;
-          const bool use = (s.on[l] != 0.0) & (s.yvalid[l] != 0.0);
+          const bool use = (s.live[l] != 0.0) & (s.yvalid[l] != 0.0);
           s.tmin[l] = use & (T < s.tmin[l]) ? T : s.tmin[l];
           s.tmax[l] = use & (T > s.tmax[l]) ? T : s.tmax[l];
         }
@@ -513,14 +512,14 @@ CDPR_TARGET_CLONES("arch=x86-64-v4", "arch=x86-64-v3", "default") void kernel(
         s.stepinf[l] = 0.0;
       }
       double fallback_lanes = 0.0;
-      for (int l = 0; l < L; ++l) fallback_lanes += 1.0 - s.ok[l];
+      for (int l = 0; l < L; ++l) fallback_lanes += 1.0 - s.solved[l];
       for (int l = 0; fallback_lanes != 0.0 && l < n; ++l)
-        if (s.ok[l] == 0.0) scalar_tensions(l);
+        if (s.solved[l] == 0.0) scalar_tensions(l);
       if (fallback_lanes != 0.0)
         copy_to_padding(s.F, n), copy_to_padding(s.Tap, n), copy_to_padding(s.y, n), copy_to_padding(s.yvalid, n);
     } else if (!effects) {
       for (int l = 0; l < n; ++l)
-        if (s.on[l] != 0.0) scalar_tensions(l);
+        if (s.live[l] != 0.0) scalar_tensions(l);
       copy_to_padding(s.F, n), copy_to_padding(s.Tap, n);
     } else {
       actuate_with_effects(k, Pc);
@@ -529,8 +528,8 @@ CDPR_TARGET_CLONES("arch=x86-64-v4", "arch=x86-64-v3", "default") void kernel(
     for (int i = 0; i < NT; ++i)
       CDPR_LANES {
         const double change = std::abs(s.Tap[i][l] - s.Tprev[i][l]);
-        const bool use = (s.on[l] != 0.0) & (k > 0) & (change > s.rate[l]);
-        s.rate[l] = use ? change : s.rate[l];
+        const bool use = (s.live[l] != 0.0) & (k > 0) & (change > s.max_dT[l]);
+        s.max_dT[l] = use ? change : s.max_dT[l];
         s.Tprev[i][l] = s.Tap[i][l];
       }
 
@@ -555,7 +554,7 @@ CDPR_TARGET_CLONES("arch=x86-64-v4", "arch=x86-64-v3", "default") void kernel(
         }
       }
     }
-    CDPR_LANES s.steps[l] += s.on[l];
+    CDPR_LANES s.steps[l] += s.live[l];
   }
 
   for (int l = 0; l < n; ++l) {
@@ -564,9 +563,9 @@ CDPR_TARGET_CLONES("arch=x86-64-v4", "arch=x86-64-v3", "default") void kernel(
     r.itae = s.itae[l], r.iae = s.iae[l], r.ise = s.ise[l], r.mae = s.mae[l];
     r.samples = static_cast<int>(s.samples[l]);
     r.rmse = r.samples > 0 ? std::sqrt(s.sumsq[l] / r.samples) : 0.0;
-    r.diverged = s.on[l] == 0.0;
+    r.diverged = s.live[l] == 0.0;
     r.diverged_at = s.diverged_at[l];
-    r.max_tension_rate = s.rate[l] / Ts;  // max |ΔT|/Ts = (max |ΔT|)/Ts: division by Ts > 0 is monotone
+    r.max_tension_rate = s.max_dT[l] / Ts;  // max |ΔT|/Ts = (max |ΔT|)/Ts: division by Ts > 0 is monotone
     if (cables && s.steps[l] > 0) {
       r.min_tension = s.tmin[l];
       r.max_tension = s.tmax[l];

@@ -23,6 +23,10 @@ struct Metrics {
 };
 
 enum class Metric { itae, iae, ise, rmse, mae };
+/// cost.metric's names, written once (the job document reads them, results print them).
+inline constexpr std::pair<const char*, Metric> kMetricNames[] = {
+    {"itae", Metric::itae}, {"iae", Metric::iae}, {"ise", Metric::ise}, {"rmse", Metric::rmse}, {"mae", Metric::mae}};
+inline const char* to_string(Metric m) { return kMetricNames[static_cast<int>(m)].first; }
 
 /// What a multi-objective run (nsga2) minimises: a tracking metric, or one of the loop's costs to
 /// the hardware. Per scenario; aggregated over scenarios like the cost.

@@ -5,11 +5,17 @@
 # build-fuzz/findings/. results/reliability.md's long run is `FUZZ_SECONDS=1800 bash scripts/fuzz.sh`.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bash scripts/install-deps.sh
+# Ninja for new build trees (an existing one keeps its generator): it compiles one library's sources
+# while another links, where make leaves a core idle at every library (scripts/install-deps.sh has it).
+export CMAKE_GENERATOR="${CMAKE_GENERATOR:-Ninja}"
+source scripts/stages.sh
+stage "install dependencies (again: no-op)" bash scripts/install-deps.sh
 seconds="${FUZZ_SECONDS:-20}"
-CC=clang CXX=clang++ cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=Release -DCDPR_BUILD_TESTS=OFF \
-  -DCDPR_BUILD_BENCHMARKS=OFF -DCDPR_BUILD_FUZZERS=ON -DCDPR_SANITIZE=address,undefined -DCDPR_WITH_MPI=OFF >/dev/null
-cmake --build build-fuzz -j "$(nproc)" --target fuzz_job_document fuzz_simulate fuzz_checkpoint fuzz_http >/dev/null
+stage "fuzz targets: configure and build" bash -c "CC=clang CXX=clang++ cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=Release \
+  -DCDPR_BUILD_TESTS=OFF -DCDPR_BUILD_BENCHMARKS=OFF -DCDPR_BUILD_FUZZERS=ON -DCDPR_SANITIZE=address,undefined \
+  -DCDPR_WITH_MPI=OFF >/dev/null && cmake --build build-fuzz -j $(nproc) --target fuzz_job_document fuzz_simulate \
+  fuzz_checkpoint fuzz_http >/dev/null"
+fuzz_start=$SECONDS
 mkdir -p build-fuzz/findings
 export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1" UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
 for target in fuzz_job_document fuzz_simulate fuzz_checkpoint fuzz_http; do
@@ -29,3 +35,4 @@ for target in fuzz_job_document fuzz_simulate fuzz_checkpoint fuzz_http; do
   cov=$(grep -o 'cov: [0-9]*' "$log" | tail -1 | grep -o '[0-9]*')
   echo "fuzz: $target: $runs executions in ${seconds} s, $cov edges covered, $(ls "$work" | wc -l) inputs in the corpus, 0 findings"
 done
+printf '%s\t%d\n' "fuzz: 4 targets x ${seconds} s" $((SECONDS - fuzz_start)) >>"$CDPR_STAGE_LOG"

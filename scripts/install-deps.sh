@@ -4,7 +4,7 @@
 # Idempotent: apt-get skips what is already installed. Used by the README commands and by .ci/run.
 set -euo pipefail
 packages=(
-  g++ cmake make pkg-config python3   # python3: scripts/ that regenerate results/
+  g++ cmake make ninja-build pkg-config python3   # python3: scripts/ that regenerate results/; ninja: the builds
   libeigen3-dev          # fixed-size linear algebra (cable geometry, tension distribution)
   libomp-dev             # OpenMP runtime headers (g++ ships libgomp; this keeps clang builds working too)
   libnlopt-cxx-dev       # NLopt baselines (crs2, direct, isres, esch, mlsl, sbplx, bobyqa)

@@ -67,8 +67,10 @@ for preset in presets:
     check = ws["checks"]["workspace"]
     md += [f"## `{name}`: {preset['description']}", "",
            f"![workspace of {name}](new-frames/{name}-workspace.svg)", "",
-           f"- Feasible fraction of the anchors' bounding box (down to the floor), 0.1 m grid: "
-           f"**{100 * ws['feasible_fraction']:.1f} %**; the default circle's smallest margin: "
+           f"- Feasible fraction of the volume of the anchors' bounding box (down to the floor; Halton points, "
+           f"one per 0.1 m cell): **{100 * ws['feasible_fraction']:.1f} %** (of the 0.1 m grid's nodes "
+           f"{100 * ws['feasible_node_fraction']:.1f} %: the box's faces, always infeasible, weigh in the nodes' share); "
+           f"the default circle's smallest margin: "
            f"**{check['min_margin']:.3g} N** at t = {check['min_margin_at']['t']:.3g} s "
            f"(required forces [0, 0, {ws['force_box']['center'][2]:.4g}] ± "
            f"[{', '.join(f'{x:.3g}' for x in ws['force_box']['half_widths'])}] N).", ""]

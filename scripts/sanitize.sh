@@ -16,18 +16,22 @@
 # look at the code path each round takes, which 8 rounds already walk, at a third of the time.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bash scripts/install-deps.sh
+# Ninja for new build trees (an existing one keeps its generator): it compiles one library's sources
+# while another links, where make leaves a core idle at every library (scripts/install-deps.sh has it).
+export CMAKE_GENERATOR="${CMAKE_GENERATOR:-Ninja}"
+source scripts/stages.sh
+stage "install dependencies (again: no-op)" bash scripts/install-deps.sh
 jobs="$(nproc)"
 
-cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=None -DCMAKE_CXX_FLAGS=-O1 -DCDPR_SANITIZE=address,undefined \
-  -DCDPR_BUILD_TESTS=ON -DCDPR_BUILD_BENCHMARKS=OFF -DCDPR_WITH_MPI=OFF >/dev/null
-cmake --build build-asan -j "$jobs" >/dev/null
+stage "ASan+UBSan: configure and build" bash -c "cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=None -DCMAKE_CXX_FLAGS=-O1 \
+  -DCDPR_SANITIZE=address,undefined -DCDPR_BUILD_TESTS=ON -DCDPR_BUILD_BENCHMARKS=OFF -DCDPR_WITH_MPI=OFF >/dev/null &&
+  cmake --build build-asan -j $jobs >/dev/null"
 ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:detect_stack_use_after_return=1" \
 UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1" CDPR_CRASH_ROUNDS=8 \
-  ctest --test-dir build-asan --output-on-failure -j "$jobs" -E '^(Soak|Dashboard)\.'
+  stage "ASan+UBSan: ctest" ctest --test-dir build-asan --output-on-failure -j "$jobs" -E '^(Soak|Dashboard|Front)\.'
 
-CC=clang CXX=clang++ cmake -S . -B build-tsan -DCMAKE_BUILD_TYPE=None -DCMAKE_CXX_FLAGS=-O1 -DCDPR_SANITIZE=thread \
-  -DCDPR_BUILD_TESTS=ON -DCDPR_BUILD_BENCHMARKS=OFF -DCDPR_WITH_MPI=ON >/dev/null
-cmake --build build-tsan -j "$jobs" --target cdpr-tune server_tests optimizer_tests tuning_tests mpi_ranks_tests >/dev/null
+stage "TSan: configure and build" bash -c "CC=clang CXX=clang++ cmake -S . -B build-tsan -DCMAKE_BUILD_TYPE=None \
+  -DCMAKE_CXX_FLAGS=-O1 -DCDPR_SANITIZE=thread -DCDPR_BUILD_TESTS=ON -DCDPR_BUILD_BENCHMARKS=OFF -DCDPR_WITH_MPI=ON >/dev/null &&
+  cmake --build build-tsan -j $jobs --target cdpr-tune server_tests optimizer_tests tuning_tests mpi_ranks_tests >/dev/null"
 OMP_TOOL_LIBRARIES=/usr/lib/llvm-14/lib/libarcher.so TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:ignore_noninstrumented_modules=1" CDPR_CRASH_ROUNDS=8 \
-  ctest --test-dir build-tsan --output-on-failure -j "$jobs" -R '^(Service|Hardening|Crash|BatchEvaluator|EvaluationBroker|Compare)\.|^MPI\.(Ranks|LostRank)$'
+  stage "TSan: ctest" ctest --test-dir build-tsan --output-on-failure -j "$jobs" -R '^(Service|Hardening|Crash|BatchEvaluator|EvaluationBroker|Compare)\.|^MPI\.(Ranks|LostRank)$'

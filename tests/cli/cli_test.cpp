@@ -221,7 +221,8 @@ TEST(Cli, WorkspaceWritesItsMapsAndRefusesABadGrid) {
   ASSERT_EQ(full["margins"].size(), 7u * 7u * 7u);
   int feasible = 0;
   for (const auto& m : full["margins"]) feasible += m.is_number() && m.get<double>() >= 0;
-  EXPECT_EQ(summary["feasible_fraction"].get<double>(), feasible / 343.0);
+  EXPECT_EQ(summary["feasible_node_fraction"].get<double>(), feasible / 343.0);
+  EXPECT_GT(summary["feasible_fraction"].get<double>(), 0.97) << "of the volume (Halton points)";
   EXPECT_GT(feasible, 0);
   EXPECT_EQ(slurp(dir / "m.csv").rfind("x,y,z,margin\n", 0), 0u);
   EXPECT_EQ(slurp(dir / "m.svg").rfind("<svg", 0), 0u);

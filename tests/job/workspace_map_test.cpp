@@ -3,6 +3,8 @@
 
 #include <gtest/gtest.h>
 
+#include <random>
+
 #include <sstream>
 
 namespace cdpr {
@@ -37,7 +39,8 @@ TEST(WorkspaceMap, TheGridCoversTheFrameDownToTheFloor) {
         feasible += m >= 0;
       }
   const json out = workspace_json(job, map);
-  EXPECT_EQ(out["feasible_fraction"].get<double>(), feasible / 567.0);
+  EXPECT_EQ(out["feasible_node_fraction"].get<double>(), feasible / 567.0);
+  EXPECT_EQ(out["feasible_fraction"].get<double>(), map.feasible_fraction);
   ASSERT_EQ(out["margins"].size(), 567u);
   EXPECT_TRUE(out["margins"][9 * 9 * 6].is_null()) << "(0, 0, 3) is anchor 1: not a pose";
   EXPECT_EQ(out["checks"]["workspace"]["status"], "passed");
@@ -50,7 +53,7 @@ TEST(WorkspaceMap, TheGridCoversTheFrameDownToTheFloor) {
   ASSERT_EQ(map.slices.size(), 3u);
   EXPECT_EQ(map.slices[1].lower.z(), 1.5);
   const std::string svg = workspace_svg(job, map);
-  EXPECT_EQ(count(svg, "% feasible</text>"), 3u);
+  EXPECT_EQ(count(svg, "% of the area feasible</text>"), 3u);
   EXPECT_EQ(count(svg, "<circle"), 3u * 4u) << "four anchors on each slice";
   EXPECT_EQ(count(svg, "<polyline"), 3u) << "the trajectory on each slice";
   EXPECT_EQ(svg.find("red x"), std::string::npos) << "no violation to mark";
@@ -71,7 +74,7 @@ TEST(WorkspaceMap, ALeavingTrajectoryIsShownNotRefused) {
   EXPECT_EQ(count(svg, "&#215;"), 2u);
 }
 
-TEST(WorkspaceMap, BadOptionsAndTooFinerAGridNameTheirField) {
+TEST(WorkspaceMap, BadOptionsAndTooFineAGridNameTheirField) {
   const JobDocument job = parse_job_document(json::object());
   WorkspaceMapOptions options;
   options.step = 0;
@@ -92,3 +95,35 @@ TEST(WorkspaceMap, BadOptionsAndTooFinerAGridNameTheirField) {
 
 }  // namespace
 }  // namespace cdpr
+
+namespace {
+
+// Issue 24: the feasible fraction was the share of grid nodes, and the box's faces (always infeasible
+// for a frame whose anchors span it) made it fall as the grid coarsened: paper-4 71.9 % at 0.25 m,
+// 87.6 % at 0.1 m, while 10⁵ random points give 98.7 %. It is now the share of the volume (Halton
+// points), held here to a Monte Carlo estimate from the capacity margin at 20 000 uniform random
+// points (the margin itself is held to a GLPK LP in tests/plant/workspace_test.cpp) and to the
+// same value at both grids.
+TEST(WorkspaceMap, TheFeasibleFractionIsOfTheVolumeWhateverTheGrid) {
+  for (const char* preset : {"paper-4", "rectangle-6", "cube-8"}) {
+    const cdpr::JobDocument job = cdpr::parse_job_document(nlohmann::json{{"plant", {{"preset", preset}}}});
+    cdpr::WorkspaceMapOptions coarse, fine;
+    coarse.step = 0.25;
+    fine.step = 0.1;
+    const cdpr::WorkspaceMap a = cdpr::workspace_map(job, coarse, "--grid"), b = cdpr::workspace_map(job, fine, "--grid");
+    std::mt19937_64 rng(7);
+    std::uniform_real_distribution<double> u01(0.0, 1.0);
+    int inside = 0;
+    const int samples = 20000;
+    for (int i = 0; i < samples; ++i) {
+      const cdpr::Vec3 p = a.lower + (a.upper - a.lower).cwiseProduct(cdpr::Vec3(u01(rng), u01(rng), u01(rng)));
+      inside += cdpr::capacity_margin(job.model.frame, p, a.box).margin >= 0;
+    }
+    const double monte_carlo = static_cast<double>(inside) / samples;  // ± 0.4 % (2σ at 90 %)
+    EXPECT_NEAR(a.feasible_fraction, monte_carlo, 0.02) << preset << " at 0.25 m";
+    EXPECT_NEAR(b.feasible_fraction, monte_carlo, 0.01) << preset << " at 0.1 m";
+    EXPECT_LT(a.grid.feasible_fraction(), a.feasible_fraction - 0.02) << preset << ": the nodes' share is the biased one";
+  }
+}
+
+}  // namespace

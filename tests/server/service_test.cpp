@@ -196,7 +196,9 @@ TEST(Service, ListPagingNewestFirstAndStatusFilter) {
   get(c, "/v1/jobs?status=done", 400);
 }
 
-TEST(Service, IdempotencyKey) {
+// The same Idempotency-Key and body is the same job (200), another body a 409 naming the key, another
+// key another job; a burst of one key from several connections at once is one job.
+TEST(Service, AnIdempotencyKeyNamesOneJobAndABodyConflictIsA409) {
   Server s = Server::start(fresh_dir("idem"));
   auto c = s.client();
   const json a = post(c, "/v1/jobs", kSmall, 202, {{"Idempotency-Key", "k1"}});
