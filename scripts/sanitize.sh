@@ -20,7 +20,7 @@ cd "$(dirname "$0")/.."
 # while another links, where make leaves a core idle at every library (scripts/install-deps.sh has it).
 export CMAKE_GENERATOR="${CMAKE_GENERATOR:-Ninja}"
 source scripts/stages.sh
-stage "install dependencies (again: no-op)" bash scripts/install-deps.sh
+stage "install dependencies (again)" bash scripts/install-deps.sh
 jobs="$(nproc)"
 
 stage "ASan+UBSan: configure and build" bash -c "cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=None -DCMAKE_CXX_FLAGS=-O1 \
