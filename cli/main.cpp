@@ -1,5 +1,7 @@
 // cdpr-tune: command-line front end. The product's I/O happens here, in server/ and in
 // job/compare.cpp (write_compare_outputs writes the --out files).
+#include <sys/resource.h>
+
 #include <fstream>
 #include <iostream>
 #include <iterator>
@@ -246,7 +248,8 @@ int serve(const std::vector<std::string>& args) {
     else if (a == "--max-connections") o.max_connections = static_cast<int>(std::min<long long>(number(a, v), 65536));
     else if (a == "--request-timeout") {
       o.request_timeout_s = static_cast<double>(number(a, v));
-      if (o.request_timeout_s < 1) throw UsageError("serve: --request-timeout expects whole seconds >= 1, found " + v);
+      if (o.request_timeout_s < 1 || o.request_timeout_s > 86400)
+        throw UsageError("serve: --request-timeout expects whole seconds from 1 to 86400, found " + v);
     }
     else throw UsageError("serve: unexpected argument " + a);
   }
@@ -254,6 +257,12 @@ int serve(const std::vector<std::string>& args) {
   if (o.max_connections > std::max(1, o.http_threads - 16))
     throw UsageError("serve: --max-connections " + std::to_string(o.max_connections) + " needs --http-threads of at least " +
                      std::to_string(o.max_connections + 16) + " (found " + std::to_string(o.http_threads) + ")");
+  // Every connection is a descriptor: the default soft limit (1 024) is below --max-connections plus
+  // the store's and listener's, and past it accept() fails before a connection can be evicted.
+  if (rlimit files{}; getrlimit(RLIMIT_NOFILE, &files) == 0 && files.rlim_cur < files.rlim_max) {
+    files.rlim_cur = files.rlim_max;
+    setrlimit(RLIMIT_NOFILE, &files);
+  }
   std::unique_ptr<cdpr::server::Service> service;
   try {
     service = std::make_unique<cdpr::server::Service>(o);

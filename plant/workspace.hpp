@@ -61,7 +61,8 @@ struct WorkspaceGrid {
 
 /// The fraction of the box [lower, upper]'s volume that is feasible for `box` (margin ≥ 0),
 /// estimated at cells_of(lower, upper, step) Halton points (one per cell of side `step`:
-/// quasi-random, error ≈ 1/points). Unlike the share of grid nodes (feasible_fraction), it does not
+/// quasi-random, so the error falls faster than random sampling's 1/√points; within 0.5 % of a
+/// 20 000-point Monte Carlo estimate on the presets, tests/job/workspace_map_test.cpp). Unlike the share of grid nodes (feasible_fraction), it does not
 /// count the box's faces, which are infeasible for a frame whose anchors span the box, so it does
 /// not fall as the grid coarsens (issue 24: paper-4 71.9 % of nodes at 0.25 m, 87.6 % at 0.1 m,
 /// 98.7 % of the volume). A flat box (lower.z = upper.z) gives the fraction of its area.

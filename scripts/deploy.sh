@@ -24,7 +24,7 @@ for a in "$@"; do
 done
 build/cdpr-tune serve --listen "$upstream" --data-dir "$data" --token-file "$data/token" "$@" &
 service=$!
-trap 'kill "$service" "${front:-}" 2>/dev/null; wait' INT TERM EXIT
+trap 'set +e; kill "$service" ${front:+"$front"} 2>/dev/null; wait' INT TERM EXIT
 CDPR_UPSTREAM="$upstream" CDPR_FRONT_DIR="$data/front" CDPR_MAX_BODY="$max_body" bash scripts/front.sh &
 front=$!
 wait -n "$service" "$front"

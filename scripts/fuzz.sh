@@ -21,6 +21,7 @@ mkdir -p build-fuzz/findings
 export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1" UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
 fuzz_one() {  # target: runs it from its seeds; its status in build-fuzz/<target>.status
   local target=$1 work="build-fuzz/corpus/$1" log="build-fuzz/$1.log"  # corpus: the seeds plus what this run finds
+  echo failed >"build-fuzz/$target.status"  # until this run says otherwise
   mkdir -p "$work"
   cp tests/fuzz/corpus/"$target"/* "$work"/
   # A fixed seed (FUZZ_SEED) makes the smoke run reproducible: the same inputs in the same order.

@@ -24,8 +24,9 @@ namespace cdpr::server {
 
 /// What a connection may take (ServiceOptions sets them from `serve` flags).
 struct ConnectionLimits {
-  /// A request's headers and body together, from its first byte; then it is answered 408 and
-  /// closed. (cpp-httplib's own timeout is per read: a byte every 4 s held a thread for ever.)
+  /// A request's headers and body together, from its first byte; then it is closed (with a 400 if
+  /// its headers were cut, a 408 if its body was). (cpp-httplib's own timeout is per read: a byte
+  /// every 4 s held a thread for ever.)
   double request_timeout_s = 30;
   /// Connections open at once; one more closes the one that has waited longest for its next
   /// request (never one being answered), so idle and slow clients cannot keep anyone out.

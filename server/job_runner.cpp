@@ -44,10 +44,6 @@ JobRunner::~JobRunner() { stop(); }
 
 void JobRunner::recover() {
   for (const JobRecord& r : store_.unfinished()) {
-    if (!r.corrupt.empty()) {  // failed as the store reads it: stored so, never run
-      store_.finish(r.id, JobStatus::failed, nullptr, r.error, now_utc());
-      continue;
-    }
     if (r.status == JobStatus::running) {
       // The stored document is read by the one parser that accepted it; one that no longer parses
       // (a store written by an older build) fails that job, never the service's start.

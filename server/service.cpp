@@ -160,10 +160,11 @@ bool Service::admit(const httplib::Request& req, httplib::Response& res) {
     res.set_header("Allow", allow);
     return refuse(405, route_of(req.path) + " answers " + allow + ", not " + req.method);
   }
-  // A route that reads no body gets it read by cpp-httplib: a Content-Length is held to --max-body
-  // above, but a chunked body it would read whole, whatever its size.
-  if (*body < 0 && !route->body)
-    return refuse(413, std::string(route->method) + " " + route->path + " takes no request body (a chunked one is not read)");
+  // A route that reads no body: cpp-httplib reads a POST's or DELETE's (a Content-Length is held to
+  // --max-body above, but a chunked body it would read whole, whatever its size) and never a GET's,
+  // whose body would then be parsed as the next request on the connection.
+  if (*body != 0 && !route->body && (*body < 0 || req.method == "GET" || req.method == "HEAD"))
+    return refuse(413, std::string(route->method) + " " + route->path + " takes no request body");
   return false;
 }
 
@@ -198,7 +199,11 @@ void Service::configure() {
     else send_error(res, res.status, "", "HTTP " + std::to_string(res.status));
   });
   s.set_logger([this](const httplib::Request& req, const httplib::Response& res) {
-    requests_.count(req.method, route_of(req.path), res.status);  // labels from the route table only
+    // Labels from fixed lists only: the route table's templates, and HTTP's methods (cpp-httplib
+    // sets an unparsed request line's first word as the method: any other word is "(other)").
+    static constexpr std::string_view kMethods[] = {"GET", "HEAD", "POST", "PUT", "DELETE", "OPTIONS", "PATCH", "CONNECT", "TRACE"};
+    const bool known = std::find(std::begin(kMethods), std::end(kMethods), req.method) != std::end(kMethods);
+    requests_.count(known ? req.method : "(other)", route_of(req.path), res.status);
     if (res.get_header_value("Connection") == "close") close_after_response();
   });
 }
@@ -413,7 +418,12 @@ void Service::routes() {
       // at that write, so its thread and stream slot come back within a second.
       for (int waited = 0; waited < 20 && !stopping_; ++waited) {
         bool done = false;
-        const std::string out = next_events(store_, id, *last, done);
+        std::string out;
+        try {  // (outside cpp-httplib's try: an exception here would end the process)
+          out = next_events(store_, id, *last, done);
+        } catch (const std::exception&) {
+          return false;  // a store error or an unreadable stored progress ends this stream alone
+        }
         if (done) {
           if (!out.empty()) sink.write(out.data(), out.size());
           sink.done();

@@ -58,11 +58,13 @@ struct ServiceOptions {
   int http_threads = 1024;          // most connection threads; the pool grows to this as connections arrive
                                     // (an idle keep-alive client holds one for up to 5 s)
   int max_streams = 128;            // open /events streams; more get 503 + Retry-After
-  double request_timeout_s = 30;    // a request's headers and body in total; then 408 and closed
-  int max_connections = 0;          // open connections (0: http_threads - 16); one more closes the
+  double request_timeout_s = 30;    // a request's headers and body in total; then closed (400 or 408)
+  int max_connections = 0;          // open connections (0: connection_cap()); one more closes the
                                     // connection that has waited longest for a request
-  /// The connection cap in force: max_connections, or http_threads - 16 (at least 1).
-  int connection_cap() const { return max_connections > 0 ? max_connections : std::max(1, http_threads - 16); }
+  /// The connection cap in force: max_connections, or http_threads - 16 (half of them below 32).
+  int connection_cap() const {
+    return max_connections > 0 ? max_connections : http_threads >= 32 ? http_threads - 16 : std::max(1, http_threads / 2);
+  }
 };
 
 class Service {

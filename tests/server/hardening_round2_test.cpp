@@ -55,7 +55,7 @@ TEST(Hardening, AnUnreadableStoredRowFailsAloneAndIsListed) {
                   "UPDATE jobs SET status = 'bogus' WHERE id = '" + ids[1] + "';"
                   "UPDATE jobs SET request = '{\"optimizer\":' WHERE id = '" + ids[2] + "';"
                   "UPDATE jobs SET progress = 'not json', error = x'6261642062797465ff' WHERE id = '" + ids[3] + "';"
-                  "UPDATE jobs SET note = x'ff', error = x'ff' WHERE id = '" + ids[4] + "';");
+                  "UPDATE jobs SET note = x'ff', error = x'ff', progress = '{\"iterations\": \"x\"}' WHERE id = '" + ids[4] + "';");
   Server again = Server::start(dir);
   ASSERT_GT(again.port, 0) << "the service did not start (exit " << -again.pid << ")";
   auto c = again.client();
@@ -76,6 +76,10 @@ TEST(Hardening, AnUnreadableStoredRowFailsAloneAndIsListed) {
   const json five = get(c, "/v1/jobs/" + ids[4]);
   EXPECT_EQ(five["status"], "succeeded") << "text that is not UTF-8 is quoted, the job is otherwise readable";
   EXPECT_EQ(five["note"], "\\xff");
+  // Its progress is an object whose iterations are not a number: its event stream ends, the
+  // service stays (the stream's reader ran outside cpp-httplib's try, and the exception ended it).
+  c.Get(("/v1/jobs/" + ids[4] + "/events").c_str());
+  EXPECT_EQ(get(c, "/healthz")["status"], "ok") << "the service ended with the stream";
   auto m = c.Get("/metrics");
   ASSERT_TRUE(m);
   EXPECT_NE(m->body.find("cdpr_jobs{status=\"failed\"} 4"), std::string::npos) << m->body.substr(0, 400);
@@ -110,6 +114,11 @@ TEST(Hardening, AChunkedBodyIsNeverReadWhereNoRouteTakesOne) {
     EXPECT_LT(std::chrono::duration<double>(Clock::now() - t0).count(), 2.0) << c.request << ": waited for the body";
     EXPECT_NE(answer.find("Connection: close"), std::string::npos) << c.request;
   }
+  // A GET's body is never read by cpp-httplib: it would be parsed as the next request.
+  Socket get_body(s.port, "GET /healthz HTTP/1.1\r\nHost: x\r\nContent-Length: 30\r\n\r\nGET /smuggled HTTP/1.1\r\nX: y\r\n\r\n");
+  const std::string got = get_body.read_all(3);
+  EXPECT_EQ(status_line(got).substr(0, 12), "HTTP/1.1 413") << got.substr(0, 200);
+  EXPECT_EQ(got.find("HTTP/1.1", 12), std::string::npos) << "a second answer: the body was read as a request";
   // A Content-Length over --max-body is a 413 before the token is asked for.
   Socket big(s.port, "POST /v1/jobs HTTP/1.1\r\nHost: x\r\nContent-Length: 99999999\r\n\r\n");
   EXPECT_EQ(status_line(big.read_all(3)).substr(0, 12), "HTTP/1.1 413");
@@ -122,15 +131,18 @@ TEST(Hardening, MetricsLabelsComeFromTheRouteTable) {
   auto c = s.client();
   EXPECT_EQ(c.Get("/zz%22%7D%201%0Acdpr_jobs%7Bstatus=%22pwned2%22%7D%207%0A%23")->status, 401);
   for (int i = 0; i < 300; ++i) c.Get(("/unique-" + std::to_string(i)).c_str());
+  for (int i = 0; i < 20; ++i) Socket(s.port, "BOGUS" + std::to_string(i) + " /healthz HTTP/1.1\r\n\r\n").read_some(2);
   c.set_bearer_token_auth("s3cret");
   auto m = c.Get("/metrics");
   ASSERT_TRUE(m);
   ASSERT_EQ(m->status, 200);
   EXPECT_EQ(m->body.find("pwned2"), std::string::npos) << "a request's text reached /metrics";
   EXPECT_EQ(m->body.find("unique-"), std::string::npos);
+  EXPECT_EQ(m->body.find("BOGUS"), std::string::npos) << "an unparsed request line's first word as a method label";
+  EXPECT_NE(m->body.find("method=\"(other)\""), std::string::npos);
   int lines = 0;
   for (std::size_t at = 0; (at = m->body.find("route=\"(unmatched)\"", at)) != std::string::npos; ++at) ++lines;
-  EXPECT_EQ(lines, 1) << "one line for the 401s of every unmatched path";
+  EXPECT_EQ(lines, 2) << "one line for the 401s of every unmatched path, one for the 400s of unparsed request lines";
   for (std::size_t at = 0; (at = m->body.find('\n', at)) != std::string::npos; ++at) {
     const std::size_t start = m->body.rfind('\n', at - 1) + 1;
     const std::string line = m->body.substr(start, at - start);
