@@ -310,14 +310,9 @@ TEST(Hardening, AnAlgorithmsOwnWorkIsCappedAndACancelIsHeard) {
   json within = nsga2;
   within["optimizer"]["population"] = 1000;  // ≈ 0.1 s a generation
   within["optimizer"]["max_evaluations"] = 5000000;
-  const std::string id = post(c, "/v1/jobs", within, 202)["id"];
-  for (int i = 0; i < 500 && get(c, "/v1/jobs/" + id)["status"] != "running"; ++i)
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  std::this_thread::sleep_for(std::chrono::milliseconds(500));
-  const auto t0 = Clock::now();
-  post(c, "/v1/jobs/" + id + ":cancel", json::object(), 200);
-  EXPECT_EQ(wait_finished(c, id, 10)["status"], "cancelled");
-  EXPECT_LT(std::chrono::duration<double>(Clock::now() - t0).count(), 2.0);
+  const auto [done, seconds] = cancel_running(c, post(c, "/v1/jobs", within, 202)["id"], 500);
+  EXPECT_EQ(done["status"], "cancelled");
+  EXPECT_LT(seconds, 2.0);
 }
 
 }  // namespace

@@ -235,15 +235,9 @@ TEST(Hardening, CancellingACompareJobStopsTheRunInProgress) {
   auto c = s.client();
   const json doc = {{"kind", "compare"}, {"algorithms", {"da", "random"}}, {"seeds", 2},
                     {"simulation", {{"duration", 2.0}}}, {"optimizer", {{"population", 16}, {"iterations", 20000}}}};
-  const std::string id = post(c, "/v1/jobs", doc, 202)["id"];
-  for (int i = 0; i < 500 && get(c, "/v1/jobs/" + id)["status"] != "running"; ++i)
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  std::this_thread::sleep_for(std::chrono::milliseconds(200));
-  const auto t0 = Clock::now();
-  post(c, "/v1/jobs/" + id + ":cancel", json::object(), 200);
-  const json done = wait_finished(c, id, 10);
+  const auto [done, seconds] = cancel_running(c, post(c, "/v1/jobs", doc, 202)["id"], 200);
   EXPECT_EQ(done["status"], "cancelled");
-  EXPECT_LT(std::chrono::duration<double>(Clock::now() - t0).count(), 2.0);
+  EXPECT_LT(seconds, 2.0);
   EXPECT_EQ(done["progress"]["iteration"], 0) << "no run of 20 000 iterations finished";
 }
 

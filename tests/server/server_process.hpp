@@ -205,6 +205,18 @@ inline int wait_iteration(httplib::Client& c, const std::string& id, int n) {
   return iteration;
 }
 
+// Waits until job `id` runs, lets it run `settle_ms` more, cancels it (200) and waits for it to end:
+// the finished job and the seconds from the cancel to its end.
+inline std::pair<json, double> cancel_running(httplib::Client& c, const std::string& id, int settle_ms) {
+  for (int i = 0; i < 500 && get(c, "/v1/jobs/" + id)["status"] != "running"; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  std::this_thread::sleep_for(std::chrono::milliseconds(settle_ms));
+  const auto t0 = std::chrono::steady_clock::now();
+  post(c, "/v1/jobs/" + id + ":cancel", json::object(), 200);
+  json done = wait_finished(c, id, 10);
+  return {done, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()};
+}
+
 // The parts of a result that must not depend on timing.
 inline json timeless(json r) {
   r.erase("wall_s");
