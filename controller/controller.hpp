@@ -6,7 +6,7 @@
 // gain groups, their rules and default search bounds — which the job document and `optimize` read.
 //
 // Adding a controller type: its enum value, options and law here, its registry entry in
-// controller.cpp, its dispatch in rollout/closed_loop.cpp.
+// controller.cpp, its policy and ControlLaws entry in controller/laws.hpp (closed_loop.cpp unchanged).
 #include <array>
 #include <string>
 #include <string_view>

@@ -2,6 +2,7 @@
 #include "rollout/rollout.hpp"
 
 #include "controller/fuzzy_axis.hpp"
+#include "controller/laws.hpp"
 #include "plant/dynamics.hpp"
 #include "plant/closed_form_four.hpp"
 #include "plant/dual_newton.hpp"
@@ -23,9 +24,8 @@ template <int L>
 struct alignas(64) LaneState {
   double P[3][L], V[3][L];
   double phi[3][kRules][L];
-  double v[3][L], w[3][L], gain[L];  // gain = Ts·Γ
-  double lambda[3][L], reach[3][L], eta[3][L], layer[L];
-  double kp[3][L], kd[3][L];
+  double gains[kLawGainSlots][3][L];  // the running law's gains (controller/laws.hpp)
+  double adaptation[L];               // Ts·Γ (eq. 26)
   double itae[L], iae[L], ise[L], sumsq[L], mae[L], prev_eps[L];
   double tmin[L], tmax[L], diverged_at[L];
   double live[L];  // 1 while the lane has not diverged
@@ -45,6 +45,42 @@ struct alignas(64) LaneState {
   double y[3][L], yvalid[L];
 };
 
+// What every stage reads and none changes: the model's options and the scenario's tables, read once
+// per rollout.
+struct Loop {
+  const RolloutModel& model;
+  const Frame& frame;
+  const ScenarioTables& tab;
+  int n;      // real lanes; lanes n..L−1 repeat lane n − 1
+  int K, S;   // control steps, RK4 substeps
+  double Ts, h;
+  ControllerType type;
+  LawConstants law;
+  double g, m, limit, lo, hi;
+  bool cables, four, disturbed;
+  int NT;  // entries of a command: tensions, or the force (ideal)
+  // model.md §8: with every effect off none of their stages runs and the loop is §3–§6 exactly.
+  bool effects, sensing, noisy, differencing, filtered, lag;
+  double alpha, q, beta;
+  int d;
+  MembershipConstants basis;
+
+  Loop(const RolloutModel& model_, const ScenarioTables& tab_, const ControllerModel& c0, int n_)
+      : model(model_), frame(model_.frame), tab(tab_), n(n_), K(tab_.steps), S(model_.simulation.substeps),
+        Ts(model_.simulation.control_period), h(Ts / S), type(c0.type),
+        law{c0.nominal_mass, c0.gain_convention == GainConvention::rate}, g(c0.gravity), m(tab_.mass),
+        limit(model_.simulation.divergence_limit), lo(frame.tension_min), hi(frame.tension_max),
+        cables(frame.actuation == Actuation::cables), four(cables && frame.cables() == 4),
+        disturbed(!tab_.disturbance.empty()), NT(cables ? frame.cables() : 3), effects(model_.effects()),
+        sensing(model_.sensing.active()), noisy(!tab_.noise.empty()),
+        differencing(model_.sensing.velocity == VelocityEstimate::difference),
+        filtered(model_.sensing.velocity_cutoff.has_value()),
+        lag(frame.motor.time_constant > 0),
+        alpha(filtered ? lowpass_alpha(*model_.sensing.velocity_cutoff, Ts) : 0.0),
+        q(model_.sensing.position_resolution), beta(lag ? 1.0 - std::exp(-Ts / frame.motor.time_constant) : 0.0),
+        d(model_.simulation.delay_steps), basis(membership_constants(c0.fuzzy)) {}
+};
+
 // F̂ for the three axes of lane l, added to τ; φ updated (fuzzy_axis.hpp).
 template <int L, bool Recurrence>
 [[gnu::always_inline]] inline void fuzzy_lane(const MembershipConstants& basis, LaneState<L>& s, int l) {
@@ -52,7 +88,7 @@ template <int L, bool Recurrence>
   const double sig[3] = {s.sig[0][l], s.sig[1][l], s.sig[2][l]};
   double* const phi[3] = {&s.phi[0][0][l], &s.phi[1][0][l], &s.phi[2][0][l]};
   double f[3];
-  fuzzy_axes<L, Recurrence>(basis, e, ed, sig, s.gain[l], phi, f);
+  fuzzy_axes<L, Recurrence>(basis, e, ed, sig, s.adaptation[l], phi, f);
 #pragma GCC unroll 3
   for (int ax = 0; ax < 3; ++ax) s.tau[ax][l] += f[ax];
 }
@@ -96,8 +132,8 @@ template <int L>
 
 // F = W T for the four cables of lane l (closed_form_four.hpp), from the tensions T[0..3][l].
 template <int L>
-[[gnu::always_inline]] inline void four_force(LaneState<L>& s, const double (*T)[L], int l, double (&t)[4]) {
-  double u[4][3], F[3];
+[[gnu::always_inline]] inline void four_force(LaneState<L>& s, const double (*T)[L], int l) {
+  double u[4][3], t[4], F[3];
   load_u(s, l, u);
 #pragma GCC unroll 4
   for (int i = 0; i < 4; ++i) t[i] = T[i][l];
@@ -145,8 +181,8 @@ template <int L>
 // Padding lanes l ≥ n are not solved: they take lane n − 1's answer and warm start, here and after
 // its fallback (the caller's copy_to_padding), so that they repeat it step for step.
 template <int L>
-[[gnu::always_inline]] inline void general_command(const Frame& frame, const double (*Pc)[L], LaneState<L>& s,
-                                                   double lo, double hi, int n) {
+[[gnu::always_inline]] inline void dual_command(const Frame& frame, const double (*Pc)[L], LaneState<L>& s,
+                                                double lo, double hi, int n) {
   DualNewtonLanes<L>& d = s.dual;
   const int N = frame.cables();
   for (int i = 0; i < N; ++i) {
@@ -174,9 +210,313 @@ template <int L>
 
 bool uses_dual_newton(const Frame& frame) { return frame.actuation == Actuation::cables && frame.cables() >= 5; }
 
-// The delay lines the threads keep (one per thread, shared by every kernel instantiation).
+// The scalar tension distribution of one lane (plant/tension_distribution.hpp) and its workspace.
+struct ScalarTensions {
+  CableGeometry geometry;
+  TensionDistribution dist;
+  DualStart start;  // N ≥ 5: the lane's warm start for its next step, as tension_distribution() recovers it
+};
+
+// Lane l's command on the geometry at Pc by tension_distribution(): where the fast method finds no
+// answer (N = 4: the closed form found no feasible λ; N ≥ 5: the dual Newton method did not converge)
+// and for N = 3. It falls back as tension_distribution() does: the automatic method for N ≤ 4, the
+// general one for N ≥ 5.
+template <int L, bool Dual>
+void scalar_command(const Loop& c, const double (*Pc)[L], LaneState<L>& s, int l, ScalarTensions& x) {
+  cable_geometry(c.frame, Vec3(Pc[0][l], Pc[1][l], Pc[2][l]), x.geometry);
+  x.start.valid = false;
+  for (int r = 0; r < 3; ++r) x.start.y[r] = s.y[r][l];
+  tension_distribution(x.geometry.structure, Vec3(s.tau[0][l], s.tau[1][l], s.tau[2][l]), c.lo, c.hi, x.dist,
+                       Dual ? TensionMethod::general : TensionMethod::automatic, Dual ? &x.start : nullptr);
+  if (Dual) {
+    for (int r = 0; r < 3; ++r) s.y[r][l] = x.start.y[r];
+    s.yvalid[l] = x.start.valid ? 1.0 : 0.0;
+  }
+}
+
+// The delay line of model.md §8.4: d + 1 commands per lane. Up to kKeptDelayDoubles it is the
+// thread's own buffer, grown once and kept (no allocation after the first rollout); a longer one (long
+// delays on many cables) is the caller's `own`, so no thread keeps megabytes after it.
 constexpr std::size_t kKeptDelayDoubles = 32768;  // 256 KB: d = 255 on 16 cables × 8 lanes
 thread_local std::vector<double> t_delay_line;
+
+template <int L>
+double* delay_line(const Loop& c, std::vector<double>& own) {
+  const std::size_t doubles = c.effects && c.d > 0 ? static_cast<std::size_t>(c.d + 1) * c.NT * L : 0;
+  if (doubles > kKeptDelayDoubles) {
+    own.resize(doubles);
+    return own.data();
+  }
+  if (doubles == 0) return nullptr;
+  if (t_delay_line.size() < doubles) t_delay_line.resize(kKeptDelayDoubles);
+  return t_delay_line.data();
+}
+
+// ---- The stages of one control step, in the order the kernel runs them.
+
+// Every lane at t = 0 (model.md §3, §5, §8): the initial state, the law's gains, the fuzzy weights'
+// initial singletons, empty metrics, T^a_{−1} = T_h.
+template <int L>
+void start_lanes(const Loop& c, const ControllerModel* ctrl, LaneState<L>& s) {
+  const RuleVector phi0 = initial_weights(ctrl[0].fuzzy);
+  for (int l = 0; l < L; ++l) {
+    const ControllerModel& cl = ctrl[std::min(l, c.n - 1)];  // padding lanes repeat the last candidate
+    with_control_law(c.type, [&]<class Law>() {
+      for (int slot = 0; slot < Law::slots; ++slot)
+        for (int ax = 0; ax < 3; ++ax) s.gains[slot][ax][l] = Law::gain(cl, slot, ax);
+    });
+    for (int ax = 0; ax < 3; ++ax) {
+      s.P[ax][l] = c.model.initial_state.position(ax);
+      s.V[ax][l] = c.model.initial_state.velocity(ax);
+      for (int r = 0; r < kRules; ++r) s.phi[ax][r][l] = phi0[r];
+    }
+    s.adaptation[l] = cl.control_period * cl.fuzzy.adaptation_rate;
+    s.itae[l] = s.iae[l] = s.ise[l] = s.sumsq[l] = s.mae[l] = s.prev_eps[l] = 0.0;
+    s.tmin[l] = std::numeric_limits<double>::infinity();
+    s.tmax[l] = -std::numeric_limits<double>::infinity();
+    s.diverged_at[l] = 0.0;
+    s.live[l] = 1.0;
+    s.samples[l] = s.steps[l] = 0.0;
+    s.infeasible[l] = 0;
+    s.max_dT[l] = 0.0;
+    for (int i = 0; i < c.NT; ++i) s.Tprev[i][l] = c.tab.hover[static_cast<std::size_t>(i)];  // T^a_{−1} = T_h
+    s.y[0][l] = s.y[1][l] = s.y[2][l] = 0.0;
+    s.yvalid[l] = 0.0;  // the first step starts cold, as a new DualStart does
+    for (int i = 0; i < kMaxCables; ++i) s.dual.T[i][l] = 0.0;  // (read for lanes that never converge)
+    for (int r = 0; r < 3; ++r) s.dual.F[r][l] = 0.0;
+  }
+}
+
+// model.md §6 at t_k on the true state: e = P_d − P, ε_k, divergence, the trapezoid sums. False when
+// every lane has diverged.
+template <int L>
+[[gnu::always_inline]] inline bool score(const Loop& c, LaneState<L>& s, const double* ref, int k, double t,
+                                         double prev_t) {
+  // ε_k = ‖P_d − P‖₂ as Eigen's norm() sums it, sqrt((e0² + e1²) + e2²) (the oracle's order).
+  for (int ax = 0; ax < 3; ++ax) {
+    const double pd = ref[ax];
+    CDPR_LANES s.e[ax][l] = pd - s.P[ax][l];
+  }
+  CDPR_LANES s.eps[l] = std::sqrt(s.e[0][l] * s.e[0][l] + s.e[1][l] * s.e[1][l] + s.e[2][l] * s.e[2][l]);
+  // Divergence (model.md §6): a non-finite state (x − x ≠ 0 exactly when x is ±∞ or NaN) or ε > limit.
+  const double limit = c.limit;
+  CDPR_LANES {
+    const bool finite = (s.P[0][l] - s.P[0][l] == 0.0) & (s.P[1][l] - s.P[1][l] == 0.0) &
+                        (s.P[2][l] - s.P[2][l] == 0.0) & (s.V[0][l] - s.V[0][l] == 0.0) &
+                        (s.V[1][l] - s.V[1][l] == 0.0) & (s.V[2][l] - s.V[2][l] == 0.0);
+    const bool bad = !(finite & (s.eps[l] <= limit));
+    const bool was = s.live[l] != 0.0;
+    s.diverged_at[l] = was & bad ? t : s.diverged_at[l];
+    s.live[l] = was & !bad ? 1.0 : 0.0;
+  }
+  double alive = 0.0;  // a plain reduction after the lane loop, which has none
+  for (int l = 0; l < L; ++l) alive += s.live[l];
+  if (alive == 0.0) return false;
+  // Trapezoid rule; a diverged lane keeps its metrics.
+  const double Ts = c.Ts, half = 0.5 * Ts, w_prev = k > 0 ? 1.0 : 0.0;
+  CDPR_LANES {
+    const bool on = s.live[l] != 0.0;
+    const double ep = s.eps[l], pe = s.prev_eps[l];
+    const double di = 0.5 * Ts * (prev_t * pe + t * ep), da = half * (pe + ep), ds = half * (pe * pe + ep * ep);
+    s.itae[l] = on && w_prev != 0.0 ? s.itae[l] + di : s.itae[l];
+    s.iae[l] = on && w_prev != 0.0 ? s.iae[l] + da : s.iae[l];
+    s.ise[l] = on && w_prev != 0.0 ? s.ise[l] + ds : s.ise[l];
+    s.sumsq[l] = on ? s.sumsq[l] + ep * ep : s.sumsq[l];
+    s.mae[l] = on && ep > s.mae[l] ? ep : s.mae[l];
+    s.prev_eps[l] = on ? ep : pe;
+  }
+  CDPR_LANES s.samples[l] += s.live[l];
+  return true;
+}
+
+// model.md §8.1–§8.2: what the controller measures, P̃_k and V̂_k; the control error becomes P_d − P̃.
+template <int L>
+[[gnu::always_inline]] inline void measure(const Loop& c, LaneState<L>& s, const double* ref, int k) {
+  const double* noise = c.noisy ? &c.tab.noise[static_cast<std::size_t>(k) * 6] : nullptr;
+  const bool noisy = c.noisy, differencing = c.differencing, filtered = c.filtered;
+  const double q = c.q, Ts = c.Ts, alpha = c.alpha;
+  for (int ax = 0; ax < 3; ++ax) {
+    const double np = noisy ? noise[ax] : 0.0, nv = noisy ? noise[3 + ax] : 0.0, pd = ref[ax];
+    CDPR_LANES {
+      const double pm = quantise(noisy ? s.P[ax][l] + np : s.P[ax][l], q);  // P̃_k = Q(P_k + n_k)
+      const double prev = k > 0 ? s.Pm_prev[ax][l] : pm;                   // P̃_{−1} = P̃_0
+      const double vm = differencing ? (pm - prev) / Ts : (noisy ? s.V[ax][l] + nv : s.V[ax][l]);
+      const double vh = filtered ? first_order_step(k > 0 ? s.Vh[ax][l] : vm, vm, alpha) : vm;
+      s.Pm[ax][l] = pm, s.Pm_prev[ax][l] = pm, s.Vh[ax][l] = vh;
+      s.e[ax][l] = pd - pm;
+    }
+  }
+}
+
+// model.md §3: the law's τ at t_k on every axis (controller/laws.hpp), then, for an adaptive law,
+// the shared compensator (eq. 18, 21, 26), all three axes at once, lane by lane.
+template <class Law, int L>
+[[gnu::always_inline]] inline void control(const Loop& c, LaneState<L>& s, const double* ref, const double (*Vc)[L]) {
+  const LawConstants law = c.law;
+  for (int ax = 0; ax < 3; ++ax) {
+    const double vd = ref[3 + ax], acc = ref[6 + ax];
+    const double grav = ax == 2 ? law.nominal_mass * c.g : 0.0;
+    CDPR_LANES {
+      s.ed[ax][l] = vd - Vc[ax][l];
+      s.tau[ax][l] = Law::template tau<L>(s.gains, ax, l, law, s.e[ax][l], s.ed[ax][l], acc, grav, s.sig[ax][l]);
+    }
+  }
+  if constexpr (Law::adaptive) {
+    if (c.basis.recurrence)
+      CDPR_LANES fuzzy_lane<L, true>(c.basis, s, l);
+    else
+      CDPR_LANES fuzzy_lane<L, false>(c.basis, s, l);
+  }
+}
+
+// model.md §3 (§8.3 with effects): the command T^c_k for τ on the geometry at Pc into s.Tap (ideal
+// actuation: τ itself), the step's infeasibility counted. N = 4 by the closed form and N ≥ 5 by the
+// dual Newton method across lanes, the scalar method where they find no answer (and for N = 3).
+// Without effects the command is applied as it is, so its force W(P_k) T^c_k goes to s.F here.
+template <int L, bool Dual>
+[[gnu::always_inline]] inline void command(const Loop& c, LaneState<L>& s, const double (*Pc)[L], ScalarTensions& x) {
+  const int n = c.n, NT = c.NT;
+  if (!c.cables) {
+    for (int ax = 0; ax < 3; ++ax) CDPR_LANES s.Tap[ax][l] = s.tau[ax][l];
+    return;
+  }
+  const bool fast = c.four || Dual;  // a lockstep method runs before the scalar one
+  if (c.four) {
+    four_command(s, c.lo, c.hi);  // on s.u, the directions at Pc
+    const bool effects = c.effects;
+    CDPR_LANES {
+#pragma GCC unroll 4
+      for (int i = 0; i < 4; ++i) s.Tap[i][l] = s.T[i][l];
+      if (!effects) four_force(s, s.T, l);
+      s.stepinf[l] = 0.0;
+      s.solved[l] = (s.solved[l] != 0.0) | (s.live[l] == 0.0) ? 1.0 : 0.0;
+    }
+  } else if constexpr (Dual) {
+    dual_command(c.frame, Pc, s, c.lo, c.hi, n);
+    for (int i = 0; i < NT; ++i) CDPR_LANES s.Tap[i][l] = s.dual.T[i][l];
+    CDPR_LANES {
+      for (int r = 0; r < 3; ++r) s.F[r][l] = s.dual.F[r][l];
+      s.stepinf[l] = 0.0;
+    }
+  }
+  for (int l = 0; l < n; ++l) {
+    if (s.live[l] == 0.0 || (fast && s.solved[l] != 0.0)) continue;
+    scalar_command<L, Dual>(c, Pc, s, l, x);
+    for (int i = 0; i < NT; ++i) s.Tap[i][l] = x.dist.tensions(i);
+    for (int r = 0; r < 3; ++r) s.F[r][l] = x.dist.force(r);
+    s.stepinf[l] = x.dist.feasible ? 0.0 : 1.0;
+  }
+  copy_to_padding(s.Tap, n), copy_to_padding(s.stepinf, n), copy_to_padding(s.F, n);
+  if constexpr (Dual) copy_to_padding(s.y, n), copy_to_padding(s.yvalid, n);
+  CDPR_LANES s.infeasible[l] += s.live[l] != 0.0 && s.stepinf[l] != 0.0 ? 1 : 0;
+}
+
+// model.md §8.4: the command that reaches the motors is T^c_{k−d}; before the first, the hover command.
+template <int L>
+[[gnu::always_inline]] inline void delay(const Loop& c, LaneState<L>& s, int k, double* line) {
+  const int d = c.d;
+  double* slot = &line[static_cast<std::size_t>(k % (d + 1)) * c.NT * L];
+  const double* due = &line[static_cast<std::size_t>((k + 1) % (d + 1)) * c.NT * L];  // = (k − d) mod (d + 1)
+  for (int i = 0; i < c.NT; ++i) {
+    const double hover = c.tab.hover[static_cast<std::size_t>(i)];
+    CDPR_LANES {
+      slot[i * L + l] = s.Tap[i][l];
+      s.Tap[i][l] = k >= d ? due[i * L + l] : hover;
+    }
+  }
+}
+
+// model.md §8.5: T^a_k = T^a_{k−1} + β (T^c_{k−d} − T^a_{k−1}).
+template <int L>
+[[gnu::always_inline]] inline void motor_lag(const Loop& c, LaneState<L>& s) {
+  const double beta = c.beta;
+  for (int i = 0; i < c.NT; ++i) CDPR_LANES s.Tap[i][l] = first_order_step(s.Tprev[i][l], s.Tap[i][l], beta);
+}
+
+// model.md §6, §8: the applied tensions' range, their largest change per step (max_tension_rate),
+// and T^a_{k−1} for the next step.
+template <int L>
+[[gnu::always_inline]] inline void record_tensions(const Loop& c, LaneState<L>& s, int k) {
+  if (c.cables)
+    for (int i = 0; i < c.NT; ++i)
+      CDPR_LANES {
+        const bool on = s.live[l] != 0.0;
+        s.tmin[l] = on & (s.Tap[i][l] < s.tmin[l]) ? s.Tap[i][l] : s.tmin[l];
+        s.tmax[l] = on & (s.Tap[i][l] > s.tmax[l]) ? s.Tap[i][l] : s.tmax[l];
+      }
+  for (int i = 0; i < c.NT; ++i)
+    CDPR_LANES {
+      const double change = std::abs(s.Tap[i][l] - s.Tprev[i][l]);
+      const bool use = (s.live[l] != 0.0) & (k > 0) & (change > s.max_dT[l]);
+      s.max_dT[l] = use ? change : s.max_dT[l];
+      s.Tprev[i][l] = s.Tap[i][l];
+    }
+}
+
+// model.md §8.6: with effects the applied tensions act on the true geometry, F_k = W(P_k) T^a_k
+// (ideal: F_k = τ^a_k, with or without effects).
+template <int L>
+[[gnu::always_inline]] inline void apply(const Loop& c, LaneState<L>& s, ScalarTensions& x) {
+  if (!c.cables) {
+    for (int ax = 0; ax < 3; ++ax) CDPR_LANES s.F[ax][l] = s.Tap[ax][l];
+    return;
+  }
+  if (!c.effects) return;  // command() applied T^c_k = T^a_k on W(P_k)
+  if (c.four) {
+    four_unit_vectors(c.frame, s.P, s);  // the true u_i
+    CDPR_LANES four_force(s, s.Tap, l);
+    return;
+  }
+  for (int l = 0; l < c.n; ++l) {
+    if (s.live[l] == 0.0) continue;
+    cable_geometry(c.frame, Vec3(s.P[0][l], s.P[1][l], s.P[2][l]), x.geometry);
+    double T[kMaxCables], F[3];
+    for (int i = 0; i < c.NT; ++i) T[i] = s.Tap[i][l];
+    applied_force(x.geometry, T, c.NT, F);
+    for (int r = 0; r < 3; ++r) s.F[r][l] = F[r];
+  }
+  copy_to_padding(s.F, c.n);
+}
+
+// model.md §2, §4: F_k held over [t_k, t_{k+1}), S RK4 substeps, D(t) from the tables.
+template <int L>
+[[gnu::always_inline]] inline void integrate(const Loop& c, LaneState<L>& s, int k) {
+  const bool disturbed = c.disturbed;
+  const double m = c.m, h = c.h;
+  for (int sub = 0; sub < c.S; ++sub) {
+    const double* D = disturbed ? &c.tab.disturbance[(static_cast<std::size_t>(k) * c.S + sub) * 9] : nullptr;
+    for (int ax = 0; ax < 3; ++ax) {
+      const double gz = ax == 2 ? c.g : 0.0;
+      const double d0 = D ? D[ax] : 0.0, d_mid = D ? D[3 + ax] : 0.0, d1 = D ? D[6 + ax] : 0.0;
+      CDPR_LANES {
+        const double f = s.F[ax][l];
+        rk4_held_force_step(s.P[ax][l], s.V[ax][l], plant_acceleration(f, disturbed, d0, m, gz),
+                            plant_acceleration(f, disturbed, d_mid, m, gz), plant_acceleration(f, disturbed, d1, m, gz),
+                            h);
+      }
+    }
+  }
+  CDPR_LANES s.steps[l] += s.live[l];
+}
+
+template <int L>
+void write_metrics(const Loop& c, const LaneState<L>& s, Metrics* out) {
+  for (int l = 0; l < c.n; ++l) {
+    Metrics& r = out[l];
+    r = Metrics{};
+    r.itae = s.itae[l], r.iae = s.iae[l], r.ise = s.ise[l], r.mae = s.mae[l];
+    r.samples = static_cast<int>(s.samples[l]);
+    r.rmse = r.samples > 0 ? std::sqrt(s.sumsq[l] / r.samples) : 0.0;
+    r.diverged = s.live[l] == 0.0;
+    r.diverged_at = s.diverged_at[l];
+    r.max_tension_rate = s.max_dT[l] / c.Ts;  // max |ΔT|/Ts = (max |ΔT|)/Ts: division by Ts > 0 is monotone
+    if (c.cables && s.steps[l] > 0) {
+      r.min_tension = s.tmin[l];
+      r.max_tension = s.tmax[l];
+      r.infeasible_fraction = static_cast<double>(s.infeasible[l]) / s.steps[l];
+    }
+  }
+}
 
 // What the one-lane rollout records (Sample per k); the batch passes NoObserver, which compiles away.
 struct NoObserver {
@@ -195,383 +535,57 @@ struct SeriesObserver {
   }
 };
 
+template <int L, class Observer>
+[[gnu::always_inline]] inline void observe(const Loop& c, const LaneState<L>& s, Observer& observer, double t,
+                                           const double* ref, bool last) {
+  if constexpr (Observer::kActive) {  // lane 0 is the only lane, and it is live
+    double T[kMaxCables] = {};
+    const int nT = c.cables && !last ? c.NT : 0;
+    for (int i = 0; i < nT; ++i) T[i] = s.Tap[i][0];
+    observer.sample(t, Vec3(s.P[0][0], s.P[1][0], s.P[2][0]), ref, T, nT, c.cables && !last && s.stepinf[0] != 0.0);
+  }
+}
+
 // One binary, three ISAs chosen at load time: x86-64-v4 (AVX-512), v3 (AVX2), baseline x86-64; all give
 // the same bits (no implicit FMA contraction, CMakeLists.txt; the explicit std::fma is exact on each).
 // Dual: N ≥ 5 with cables, the instance with the dual Newton method's lanes (plant/dual_newton.hpp);
 // the others do not contain it (inlined but never run, it slowed the four-cable loop by a half).
+// The law is found once per step among ControlLaws (controller/laws.hpp), outside the lane loops.
 template <int L, class Observer, bool Dual>
 CDPR_TARGET_CLONES("arch=x86-64-v4", "arch=x86-64-v3", "default") void kernel(
     const RolloutModel& model, const ScenarioTables& tab, const ControllerModel* ctrl, int n, Metrics* out,
     LaneState<L>& s, Observer& observer) {
-  const Frame& frame = model.frame;
-  const SimulationOptions& sim = model.simulation;
-  const ControllerModel& c0 = ctrl[0];
-  const FuzzyOptions& fz = c0.fuzzy;
-  const int K = tab.steps, S = sim.substeps;
-  const double Ts = sim.control_period, h = Ts / S;
-  const bool cables = frame.actuation == Actuation::cables;
-  const bool four = cables && frame.cables() == 4;
-  // Where the fast method finds no answer: N = 4 and 3, the automatic method (closed form, then
-  // nearest force); N ≥ 5, the general method, as tension_distribution() falls back to it.
-  const TensionMethod fallback = Dual ? TensionMethod::general : TensionMethod::automatic;
-  const double mhat = c0.nominal_mass, g = c0.gravity, m = tab.mass, limit = sim.divergence_limit;
-  const double lo = frame.tension_min, hi = frame.tension_max;
-  const ControllerType type = c0.type;
-  const bool fuzzy = c0.adaptive();
-  const bool rate = c0.gain_convention == GainConvention::rate;
-  const bool disturbed = !tab.disturbance.empty();
-  // model.md §8: with every effect off none of this runs and the loop is §3–§6 exactly.
-  const bool effects = model.effects();
-  const SensingOptions& sense = model.sensing;
-  const bool sensing = sense.active(), noisy = !tab.noise.empty();
-  const bool differencing = sense.velocity == VelocityEstimate::difference;
-  const bool filtered = sense.velocity_cutoff.has_value();
-  const double alpha = filtered ? lowpass_alpha(*sense.velocity_cutoff, Ts) : 0.0;
-  const double q = sense.position_resolution;
-  const int d = sim.delay_steps;
-  const bool lag = frame.motor.time_constant > 0;
-  const double beta = lag ? 1.0 - std::exp(-Ts / frame.motor.time_constant) : 0.0;
-  const int NT = cables ? frame.cables() : 3;  // entries of a command: tensions, or the force (ideal)
-  // The delay line: d + 1 commands per lane. Up to kKeptDelayDoubles it is the thread's own buffer,
-  // grown once and kept (no allocation after the first rollout); a longer one (long delays on many
-  // cables) is this call's, so no thread keeps megabytes after it.
-  const std::size_t delay_doubles = effects && d > 0 ? static_cast<std::size_t>(d + 1) * NT * L : 0;
-  std::vector<double> long_delay_line;
-  double* delay_line = nullptr;
-  if (delay_doubles > kKeptDelayDoubles) {
-    long_delay_line.resize(delay_doubles);
-    delay_line = long_delay_line.data();
-  } else if (delay_doubles > 0) {
-    if (t_delay_line.size() < delay_doubles) t_delay_line.resize(kKeptDelayDoubles);
-    delay_line = t_delay_line.data();
-  }
-
-  const RuleVector phi0 = initial_weights(fz);
-  const MembershipConstants basis = membership_constants(fz);
-  for (int l = 0; l < L; ++l) {
-    const ControllerModel& c = ctrl[std::min(l, n - 1)];  // padding lanes repeat the last candidate
-    for (int ax = 0; ax < 3; ++ax) {
-      s.P[ax][l] = model.initial_state.position(ax);
-      s.V[ax][l] = model.initial_state.velocity(ax);
-      s.v[ax][l] = c.v(ax), s.w[ax][l] = c.w(ax);
-      s.lambda[ax][l] = c.sliding.lambda(ax), s.reach[ax][l] = c.sliding.reaching_gain(ax);
-      s.eta[ax][l] = c.sliding.switching_gain(ax);
-      s.kp[ax][l] = c.pd.kp(ax), s.kd[ax][l] = c.pd.kd(ax);
-      for (int r = 0; r < kRules; ++r) s.phi[ax][r][l] = phi0[r];
-    }
-    s.gain[l] = c.control_period * c.fuzzy.adaptation_rate;
-    s.layer[l] = c.sliding.boundary_layer;  // Φ itself, divided as the scalar path does: 1/(1/Φ) need not be Φ
-    s.itae[l] = s.iae[l] = s.ise[l] = s.sumsq[l] = s.mae[l] = s.prev_eps[l] = 0.0;
-    s.tmin[l] = std::numeric_limits<double>::infinity();
-    s.tmax[l] = -std::numeric_limits<double>::infinity();
-    s.diverged_at[l] = 0.0;
-    s.live[l] = 1.0;
-    s.samples[l] = s.steps[l] = 0.0;
-    s.infeasible[l] = 0;
-    s.max_dT[l] = 0.0;
-    for (int i = 0; i < NT; ++i) s.Tprev[i][l] = tab.hover[static_cast<std::size_t>(i)];  // T^a_{−1} = T_h
-    s.y[0][l] = s.y[1][l] = s.y[2][l] = 0.0;
-    s.yvalid[l] = 0.0;  // the first step starts cold, as a new DualStart does
-    for (int i = 0; i < kMaxCables; ++i) s.dual.T[i][l] = 0.0;  // (read for lanes that never converge)
-    for (int c = 0; c < 3; ++c) s.dual.F[c][l] = 0.0;
-  }
-  CableGeometry geometry;
-  TensionDistribution dist;
-  // The scalar tension distribution for lane l (N = 3; N = 4 where the closed form found no feasible
-  // λ; N ≥ 5 where the dual Newton method did not converge).
-  DualStart start;  // N ≥ 5: a fallback lane's warm start for its next step, as tension_distribution() recovers it
-  auto fallback_tensions = [&](const double (*Pc)[L], int l) {
-    cable_geometry(frame, Vec3(Pc[0][l], Pc[1][l], Pc[2][l]), geometry);
-    start.valid = false;
-    for (int c = 0; c < 3; ++c) start.y[c] = s.y[c][l];
-    tension_distribution(geometry.structure, Vec3(s.tau[0][l], s.tau[1][l], s.tau[2][l]), lo, hi, dist, fallback,
-                         Dual ? &start : nullptr);
-    if (Dual) {
-      for (int c = 0; c < 3; ++c) s.y[c][l] = start.y[c];
-      s.yvalid[l] = start.valid ? 1.0 : 0.0;
-    }
-  };
-  auto scalar_tensions = [&](int l) {
-    fallback_tensions(s.P, l);
-    for (int ax = 0; ax < 3; ++ax) s.F[ax][l] = dist.force(ax);
-    for (int i = 0; i < dist.tensions.size(); ++i) s.Tap[i][l] = dist.tensions(i);
-    s.tmin[l] = std::min(s.tmin[l], dist.tensions.minCoeff());
-    s.tmax[l] = std::max(s.tmax[l], dist.tensions.maxCoeff());
-    s.infeasible[l] += dist.feasible ? 0 : 1;
-    s.stepinf[l] = dist.feasible ? 0.0 : 1.0;
-  };
-  // model.md §8.3–§8.6, every lane: the command on the measured geometry, d periods of delay, the
-  // motor lag, and the applied tensions on the true geometry. T^a goes to s.Tap, the force to s.F.
-  auto actuate_with_effects = [&](int k, const double (*Pc)[L]) {
-    // §8.3: the command T^c_k (ideal: τ^c_k) into s.Tap for now; its infeasibility is the step's.
-    if (!cables) {
-      for (int ax = 0; ax < 3; ++ax) CDPR_LANES s.Tap[ax][l] = s.tau[ax][l];
-    } else {
-      if (four) {
-        four_command(s, lo, hi);
-        CDPR_LANES {
-#pragma GCC unroll 4
-          for (int i = 0; i < 4; ++i) s.Tap[i][l] = s.T[i][l];
-          s.stepinf[l] = 0.0;
-          s.solved[l] = (s.solved[l] != 0.0) | (s.live[l] == 0.0) ? 1.0 : 0.0;
-        }
-      } else if constexpr (Dual) {
-        general_command(frame, Pc, s, lo, hi, n);  // W(P̃_k)
-        for (int i = 0; i < NT; ++i) CDPR_LANES s.Tap[i][l] = s.dual.T[i][l];
-        CDPR_LANES s.stepinf[l] = 0.0;
-      }
-      for (int l = 0; l < n; ++l) {
-        if (s.live[l] == 0.0 || ((four || Dual) && s.solved[l] != 0.0)) continue;
-        fallback_tensions(Pc, l);  // W(P̃_k)
-        for (int i = 0; i < NT; ++i) s.Tap[i][l] = dist.tensions(i);
-        s.stepinf[l] = dist.feasible ? 0.0 : 1.0;
-      }
-      copy_to_padding(s.Tap, n), copy_to_padding(s.stepinf, n);
-      if constexpr (Dual) copy_to_padding(s.y, n), copy_to_padding(s.yvalid, n);
-      CDPR_LANES s.infeasible[l] += s.live[l] != 0.0 && s.stepinf[l] != 0.0 ? 1 : 0;
-    }
-    // §8.4: the command that reaches the motors is T^c_{k−d}; before the first, the hover command.
-    if (d > 0) {
-      double* slot = &delay_line[static_cast<std::size_t>(k % (d + 1)) * NT * L];
-      const double* due = &delay_line[static_cast<std::size_t>((k + 1) % (d + 1)) * NT * L];  // = (k − d) mod (d + 1)
-      for (int i = 0; i < NT; ++i) {
-        const double hover = tab.hover[static_cast<std::size_t>(i)];
-        CDPR_LANES {
-          slot[i * L + l] = s.Tap[i][l];
-          s.Tap[i][l] = k >= d ? due[i * L + l] : hover;
-        }
-      }
-    }
-    // §8.5: T^a_k = T^a_{k−1} + β (T^c_{k−d} − T^a_{k−1}).
-    if (lag)
-      for (int i = 0; i < NT; ++i) CDPR_LANES s.Tap[i][l] = first_order_step(s.Tprev[i][l], s.Tap[i][l], beta);
-    // §8.6: F_k = W(P_k) T^a_k on the true geometry (ideal: τ^a_k); tension range over T^a.
-    if (!cables) {
-      for (int ax = 0; ax < 3; ++ax) CDPR_LANES s.F[ax][l] = s.Tap[ax][l];
-      return;
-    }
-    for (int i = 0; i < NT; ++i)
-      CDPR_LANES {
-        const bool on = s.live[l] != 0.0;
-        s.tmin[l] = on & (s.Tap[i][l] < s.tmin[l]) ? s.Tap[i][l] : s.tmin[l];
-        s.tmax[l] = on & (s.Tap[i][l] > s.tmax[l]) ? s.Tap[i][l] : s.tmax[l];
-      }
-    if (four) {
-      four_unit_vectors(frame, s.P, s);  // the true u_i
-      CDPR_LANES {
-        double T[4];
-        four_force(s, s.Tap, l, T);
-      }
-    } else {
-      for (int l = 0; l < n; ++l) {
-        if (s.live[l] == 0.0) continue;
-        cable_geometry(frame, Vec3(s.P[0][l], s.P[1][l], s.P[2][l]), geometry);
-        double T[kMaxCables], F[3];
-        for (int i = 0; i < NT; ++i) T[i] = s.Tap[i][l];
-        applied_force(geometry, T, NT, F);
-        for (int c = 0; c < 3; ++c) s.F[c][l] = F[c];
-      }
-      copy_to_padding(s.F, n);
-    }
-  };
+  const Loop c(model, tab, ctrl[0], n);
+  std::vector<double> own_delay_line;
+  double* const line = delay_line<L>(c, own_delay_line);
+  ScalarTensions scalar;
+  start_lanes(c, ctrl, s);
+  const double (*const Pc)[L] = c.sensing ? s.Pm : s.P;  // what the controller believes P is
+  const double (*const Vc)[L] = c.sensing ? s.Vh : s.V;
   double prev_t = 0.0;
-
-  for (int k = 0; k <= K; ++k) {
-    const double t = k * Ts;
+  for (int k = 0; k <= c.K; ++k) {
+    const double t = k * c.Ts;
     const double* ref = &tab.reference[static_cast<std::size_t>(k) * 9];
-    // ε_k = ‖P_d − P‖₂ as Eigen's norm() sums it, sqrt((e0² + e1²) + e2²) (the oracle's order).
-    for (int ax = 0; ax < 3; ++ax) {
-      const double pd = ref[ax];
-      CDPR_LANES s.e[ax][l] = pd - s.P[ax][l];
-    }
-    CDPR_LANES s.eps[l] = std::sqrt(s.e[0][l] * s.e[0][l] + s.e[1][l] * s.e[1][l] + s.e[2][l] * s.e[2][l]);
-    // Divergence (model.md §6): a non-finite state (x − x ≠ 0 exactly when x is ±∞ or NaN) or ε > limit.
-    CDPR_LANES {
-      const bool finite = (s.P[0][l] - s.P[0][l] == 0.0) & (s.P[1][l] - s.P[1][l] == 0.0) &
-                          (s.P[2][l] - s.P[2][l] == 0.0) & (s.V[0][l] - s.V[0][l] == 0.0) &
-                          (s.V[1][l] - s.V[1][l] == 0.0) & (s.V[2][l] - s.V[2][l] == 0.0);
-      const bool bad = !(finite & (s.eps[l] <= limit));
-      const bool was = s.live[l] != 0.0;
-      s.diverged_at[l] = was & bad ? t : s.diverged_at[l];
-      s.live[l] = was & !bad ? 1.0 : 0.0;
-    }
-    double alive = 0.0;  // a plain reduction after the lane loop, which has none
-    for (int l = 0; l < L; ++l) alive += s.live[l];
-    if (alive == 0.0) break;
-    // model.md §6, trapezoid rule; a diverged lane keeps its metrics.
-    const double half = 0.5 * Ts, w_prev = k > 0 ? 1.0 : 0.0;
-    CDPR_LANES {
-      const bool on = s.live[l] != 0.0;
-      const double ep = s.eps[l], pe = s.prev_eps[l];
-      const double di = 0.5 * Ts * (prev_t * pe + t * ep), da = half * (pe + ep), ds = half * (pe * pe + ep * ep);
-      s.itae[l] = on && w_prev != 0.0 ? s.itae[l] + di : s.itae[l];
-      s.iae[l] = on && w_prev != 0.0 ? s.iae[l] + da : s.iae[l];
-      s.ise[l] = on && w_prev != 0.0 ? s.ise[l] + ds : s.ise[l];
-      s.sumsq[l] = on ? s.sumsq[l] + ep * ep : s.sumsq[l];
-      s.mae[l] = on && ep > s.mae[l] ? ep : s.mae[l];
-      s.prev_eps[l] = on ? ep : pe;
-    }
-    CDPR_LANES s.samples[l] += s.live[l];
+    if (!score(c, s, ref, k, t, prev_t)) break;
     prev_t = t;
-    if (k == K) {
-      if constexpr (Observer::kActive) observer.sample(t, Vec3(s.P[0][0], s.P[1][0], s.P[2][0]), ref, nullptr, 0, false);
+    if (k == c.K) {
+      observe(c, s, observer, t, ref, true);
       break;
     }
-
-    // model.md §8.1–§8.2: what the controller measures; the control error becomes P_d − P̃.
-    if (sensing) {
-      const double* noise = noisy ? &tab.noise[static_cast<std::size_t>(k) * 6] : nullptr;
-      for (int ax = 0; ax < 3; ++ax) {
-        const double np = noisy ? noise[ax] : 0.0, nv = noisy ? noise[3 + ax] : 0.0, pd = ref[ax];
-        CDPR_LANES {
-          const double pm = quantise(noisy ? s.P[ax][l] + np : s.P[ax][l], q);  // P̃_k = Q(P_k + n_k)
-          const double prev = k > 0 ? s.Pm_prev[ax][l] : pm;                   // P̃_{−1} = P̃_0
-          const double vm = differencing ? (pm - prev) / Ts : (noisy ? s.V[ax][l] + nv : s.V[ax][l]);
-          const double vh = filtered ? first_order_step(k > 0 ? s.Vh[ax][l] : vm, vm, alpha) : vm;
-          s.Pm[ax][l] = pm, s.Pm_prev[ax][l] = pm, s.Vh[ax][l] = vh;
-          s.e[ax][l] = pd - pm;
-        }
-      }
-    }
-    const double (*const Pc)[L] = sensing ? s.Pm : s.P;  // what the controller believes P is
-    const double (*const Vc)[L] = sensing ? s.Vh : s.V;
-
-    // model.md §3, N = 4: the cable directions depend only on P, so they are computed before the
-    // control law (their square roots overlap with it).
-    if (four) four_unit_vectors(frame, Pc, s);
-
-    // model.md §3: the control law at t_k (controller/controller.hpp).
-    for (int ax = 0; ax < 3; ++ax) {
-      const double vd = ref[3 + ax], acc = ref[6 + ax];
-      const double grav = ax == 2 ? mhat * g : 0.0;
-      if (type == ControllerType::pd) {
-        CDPR_LANES {
-          s.ed[ax][l] = vd - Vc[ax][l];
-          s.tau[ax][l] = pd_law(s.kp[ax][l], s.kd[ax][l], s.e[ax][l], s.ed[ax][l], grav);
-        }
-      } else if (type == ControllerType::afsmc) {
-        CDPR_LANES {
-          s.ed[ax][l] = vd - Vc[ax][l];
-          s.tau[ax][l] = sliding_mode_law(s.lambda[ax][l], s.reach[ax][l], s.eta[ax][l], s.layer[l], mhat, s.e[ax][l],
-                                          s.ed[ax][l], acc, grav, s.sig[ax][l]);
-        }
-      } else {
-        CDPR_LANES {
-          s.ed[ax][l] = vd - Vc[ax][l];
-          s.tau[ax][l] =
-              synergetic_law(s.v[ax][l], s.w[ax][l], rate, mhat, s.e[ax][l], s.ed[ax][l], acc, grav, s.sig[ax][l]);
-        }
-      }
-    }
-    // eq. 18, 21, 26: the shared compensator, all three axes at once, lane by lane.
-    if (fuzzy) {
-      if (basis.recurrence)
-        CDPR_LANES fuzzy_lane<L, true>(basis, s, l);
-      else
-        CDPR_LANES fuzzy_lane<L, false>(basis, s, l);
-    }
-
-    // model.md §3: tension distribution; N = 4 closed form across lanes, the scalar method elsewhere.
-    if (!effects && !cables) {
-      for (int ax = 0; ax < 3; ++ax) CDPR_LANES s.F[ax][l] = s.Tap[ax][l] = s.tau[ax][l];
-    } else if (!effects && four) {
-      four_command(s, lo, hi);
-      CDPR_LANES {
-        double T[4];
-        four_force(s, s.T, l, T);
-#pragma GCC unroll 4
-        for (int i = 0; i < 4; ++i) s.Tap[i][l] = T[i];  // (the general method overwrites where it runs)
-        s.stepinf[l] = 0.0;
-        // (Ternaries, not std::min: references into T would keep it out of registers.)
-        const double min01 = T[1] < T[0] ? T[1] : T[0], min23 = T[3] < T[2] ? T[3] : T[2];
-        const double max01 = T[0] < T[1] ? T[1] : T[0], max23 = T[2] < T[3] ? T[3] : T[2];
-        const double tmn = min23 < min01 ? min23 : min01, tmx = max01 < max23 ? max23 : max01;
-        const bool use = (s.live[l] != 0.0) & (s.solved[l] != 0.0);
-        s.tmin[l] = use & (tmn < s.tmin[l]) ? tmn : s.tmin[l];
-        s.tmax[l] = use & (tmx > s.tmax[l]) ? tmx : s.tmax[l];
-        s.solved[l] = use | (s.live[l] == 0.0) ? 1.0 : 0.0;  // from here on: 0 = needs the general method
-      }
-      double fallback = 0.0;
-      for (int l = 0; l < L; ++l) fallback += 1.0 - s.solved[l];
-      // Outside the wrench-feasible set (or degenerate): the general method of tension_distribution().
-      for (int l = 0; fallback != 0.0 && l < n; ++l)
-        if (s.solved[l] == 0.0) scalar_tensions(l);
-      if (fallback != 0.0) copy_to_padding(s.F, n), copy_to_padding(s.Tap, n);
-    } else if (Dual && !effects) {
-      if constexpr (Dual) general_command(frame, s.P, s, lo, hi, n);
-      for (int i = 0; i < NT; ++i)
-        CDPR_LANES {
-          const double T = s.dual.T[i][l];
-          s.Tap[i][l] = T;
-          const bool use = (s.live[l] != 0.0) & (s.yvalid[l] != 0.0);
-          s.tmin[l] = use & (T < s.tmin[l]) ? T : s.tmin[l];
-          s.tmax[l] = use & (T > s.tmax[l]) ? T : s.tmax[l];
-        }
-      CDPR_LANES {
-        for (int c = 0; c < 3; ++c) s.F[c][l] = s.dual.F[c][l];
-        s.stepinf[l] = 0.0;
-      }
-      double fallback_lanes = 0.0;
-      for (int l = 0; l < L; ++l) fallback_lanes += 1.0 - s.solved[l];
-      for (int l = 0; fallback_lanes != 0.0 && l < n; ++l)
-        if (s.solved[l] == 0.0) scalar_tensions(l);
-      if (fallback_lanes != 0.0)
-        copy_to_padding(s.F, n), copy_to_padding(s.Tap, n), copy_to_padding(s.y, n), copy_to_padding(s.yvalid, n);
-    } else if (!effects) {
-      for (int l = 0; l < n; ++l)
-        if (s.live[l] != 0.0) scalar_tensions(l);
-      copy_to_padding(s.F, n), copy_to_padding(s.Tap, n);
-    } else {
-      actuate_with_effects(k, Pc);
-    }
-    // The applied tensions' largest change per step (§8: max_tension_rate), and T^a_{k−1} for the next.
-    for (int i = 0; i < NT; ++i)
-      CDPR_LANES {
-        const double change = std::abs(s.Tap[i][l] - s.Tprev[i][l]);
-        const bool use = (s.live[l] != 0.0) & (k > 0) & (change > s.max_dT[l]);
-        s.max_dT[l] = use ? change : s.max_dT[l];
-        s.Tprev[i][l] = s.Tap[i][l];
-      }
-
-    if constexpr (Observer::kActive) {  // lane 0 is the only lane, and it is live
-      double T[kMaxCables] = {};
-      const int nT = cables ? NT : 0;
-      for (int i = 0; i < nT; ++i) T[i] = s.Tap[i][0];
-      observer.sample(t, Vec3(s.P[0][0], s.P[1][0], s.P[2][0]), ref, T, nT, cables && s.stepinf[0] != 0.0);
-    }
-
-    // model.md §2, §4: F_k held over [t_k, t_{k+1}), S RK4 substeps, D(t) from the tables.
-    for (int sub = 0; sub < S; ++sub) {
-      const double* D = disturbed ? &tab.disturbance[(static_cast<std::size_t>(k) * S + sub) * 9] : nullptr;
-      for (int ax = 0; ax < 3; ++ax) {
-        const double gz = ax == 2 ? g : 0.0;
-        const double d0 = D ? D[ax] : 0.0, d_mid = D ? D[3 + ax] : 0.0, d1 = D ? D[6 + ax] : 0.0;
-        CDPR_LANES {
-          const double f = s.F[ax][l];
-          rk4_held_force_step(s.P[ax][l], s.V[ax][l], plant_acceleration(f, disturbed, d0, m, gz),
-                              plant_acceleration(f, disturbed, d_mid, m, gz),
-                              plant_acceleration(f, disturbed, d1, m, gz), h);
-        }
-      }
-    }
-    CDPR_LANES s.steps[l] += s.live[l];
+    if (c.sensing) measure(c, s, ref, k);
+    // N = 4: the cable directions depend only on P, so they are computed before the control law
+    // (their square roots overlap with it).
+    if (c.four) four_unit_vectors(c.frame, Pc, s);
+    with_control_law(c.type, [&]<class Law>() __attribute__((always_inline)) { control<Law>(c, s, ref, Vc); });
+    command<L, Dual>(c, s, Pc, scalar);
+    if (c.effects && c.d > 0) delay(c, s, k, line);
+    if (c.effects && c.lag) motor_lag(c, s);
+    apply(c, s, scalar);
+    record_tensions(c, s, k);
+    observe(c, s, observer, t, ref, false);
+    integrate(c, s, k);
   }
-
-  for (int l = 0; l < n; ++l) {
-    Metrics& r = out[l];
-    r = Metrics{};
-    r.itae = s.itae[l], r.iae = s.iae[l], r.ise = s.ise[l], r.mae = s.mae[l];
-    r.samples = static_cast<int>(s.samples[l]);
-    r.rmse = r.samples > 0 ? std::sqrt(s.sumsq[l] / r.samples) : 0.0;
-    r.diverged = s.live[l] == 0.0;
-    r.diverged_at = s.diverged_at[l];
-    r.max_tension_rate = s.max_dT[l] / Ts;  // max |ΔT|/Ts = (max |ΔT|)/Ts: division by Ts > 0 is monotone
-    if (cables && s.steps[l] > 0) {
-      r.min_tension = s.tmin[l];
-      r.max_tension = s.tmax[l];
-      r.infeasible_fraction = static_cast<double>(s.infeasible[l]) / s.steps[l];
-    }
-  }
+  write_metrics(c, s, out);
 }
 
 }  // namespace

@@ -5,7 +5,10 @@
 // candidates. A single rollout is the one-lane case, with an observer that records the time series.
 // Each formula is one inline function on plain doubles (controller/controller.hpp,
 // controller/fuzzy_axis.hpp, plant/dynamics.hpp, plant/sensing.hpp, plant/closed_form_four.hpp) that
-// every lane calls; the real-robot effects of model.md §8 too.
+// every lane calls; the real-robot effects of model.md §8 too. The kernel is a short loop of named
+// stages over the lanes — score (§6), measure (§8.1–2), control (the law's policy, controller/laws.hpp),
+// command (tension distribution), delay and motor_lag (§8.4–5, only with effects), apply, record_tensions,
+// integrate (§2, §4) — so a stage is read next to its equation and an effect is one more stage.
 // The independent slow path that tests compare against is tests/oracle/reference_rollout.hpp.
 #include <cstdint>
 #include <optional>

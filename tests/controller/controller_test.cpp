@@ -1,6 +1,7 @@
 // The controller laws: the reference path's Eigen laws (tests/oracle/) against the equations written
 // out by hand, and the closed loop's per-axis laws (controller/controller.hpp) against those, to the bit.
 #include "controller/controller.hpp"
+#include "controller/laws.hpp"
 
 #include <gtest/gtest.h>
 
@@ -146,3 +147,39 @@ TEST(ControlLaw, PerAxisLawsMatchTheReferenceLawsBitForBit) {
 
 }  // namespace
 }  // namespace cdpr
+
+// controller/laws.hpp: every registered type has exactly one policy, which agrees with the model on
+// whether the fuzzy compensator follows it and keeps its gains where the registry says they are.
+TEST(ControlLaws, EveryRegisteredTypeHasAPolicyThatLoadsItsGains) {
+  for (const ControllerInfo& info : controller_registry()) {
+    ControllerModel c;
+    c.type = info.type;
+    c.v = Vec3(1, 2, 3), c.w = Vec3(4, 5, 6), c.pd.kp = Vec3(7, 8, 9), c.pd.kd = Vec3(10, 11, 12);
+    c.sliding.lambda = Vec3(13, 14, 15), c.sliding.boundary_layer = 0.25;
+    int found = 0;
+    with_control_law(info.type, [&]<class Law>() {
+      ++found;
+      EXPECT_EQ(Law::adaptive, c.adaptive()) << info.name;
+      EXPECT_LE(Law::slots, kLawGainSlots) << info.name;
+      // One axis through the policy and through the law it wraps: the same τ.
+      double g[kLawGainSlots][3][1] = {};
+      for (int slot = 0; slot < Law::slots; ++slot)
+        for (int ax = 0; ax < 3; ++ax) g[slot][ax][0] = Law::gain(c, slot, ax);
+      double s1 = 0, s2 = 0;
+      const double tau = Law::template tau<1>(g, 1, 0, LawConstants{5.0, true}, 0.1, -0.2, 0.3, 0.0, s1);
+      double expected = 0;
+      switch (info.type) {
+        case ControllerType::synergetic:
+        case ControllerType::afsc: expected = synergetic_law(2, 5, true, 5.0, 0.1, -0.2, 0.3, 0.0, s2); break;
+        case ControllerType::afsmc:
+          expected = sliding_mode_law(14, c.sliding.reaching_gain(1), c.sliding.switching_gain(1), 0.25, 5.0, 0.1, -0.2, 0.3,
+                                      0.0, s2);
+          break;
+        case ControllerType::pd: expected = pd_law(8, 11, 0.1, -0.2, 0.0); break;
+      }
+      EXPECT_EQ(tau, expected) << info.name;
+      EXPECT_EQ(s1, s2) << info.name;
+    });
+    EXPECT_EQ(found, 1) << info.name;
+  }
+}
