@@ -60,6 +60,7 @@ endif()
 # Model code: no I/O (plant/, controller/, rollout/).
 add_library(cdpr_model
   plant/frame.cpp plant/tension_distribution.cpp plant/sensing.cpp plant/workspace.cpp
+  plant/platform.cpp plant/platform_presets.cpp
   controller/fuzzy_compensator.cpp controller/controller.cpp
   rollout/trajectory.cpp rollout/metrics.cpp rollout/rollout.cpp rollout/closed_loop.cpp)
 target_include_directories(cdpr_model PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

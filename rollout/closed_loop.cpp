@@ -437,19 +437,17 @@ template <int L>
 // and T^a_{k−1} for the next step.
 template <int L>
 [[gnu::always_inline]] inline void record_tensions(const Loop& c, LaneState<L>& s, int k) {
-  if (c.cables)
-    for (int i = 0; i < c.NT; ++i)
-      CDPR_LANES {
-        const bool on = s.live[l] != 0.0;
-        s.tmin[l] = on & (s.Tap[i][l] < s.tmin[l]) ? s.Tap[i][l] : s.tmin[l];
-        s.tmax[l] = on & (s.Tap[i][l] > s.tmax[l]) ? s.Tap[i][l] : s.tmax[l];
-      }
+  const bool range = c.cables;  // (ideal actuation: Tap holds forces, not tensions)
   for (int i = 0; i < c.NT; ++i)
-    CDPR_LANES {
-      const double change = std::abs(s.Tap[i][l] - s.Tprev[i][l]);
-      const bool use = (s.live[l] != 0.0) & (k > 0) & (change > s.max_dT[l]);
+    CDPR_LANES {  // one pass: each T^a is read once
+      const double T = s.Tap[i][l];
+      const bool on = s.live[l] != 0.0, ranged = range & on;
+      s.tmin[l] = ranged & (T < s.tmin[l]) ? T : s.tmin[l];
+      s.tmax[l] = ranged & (T > s.tmax[l]) ? T : s.tmax[l];
+      const double change = std::abs(T - s.Tprev[i][l]);
+      const bool use = on & (k > 0) & (change > s.max_dT[l]);
       s.max_dT[l] = use ? change : s.max_dT[l];
-      s.Tprev[i][l] = s.Tap[i][l];
+      s.Tprev[i][l] = T;
     }
 }
 

@@ -15,6 +15,7 @@ packages=(
   nlohmann-json3-dev     # the job document and every JSON output
   libgtest-dev           # unit tests
   libglpk-dev            # tests: the linear program the workspace margin is checked against
+  libmujoco-dev          # tests: MuJoCo, the independent engine the rigid platform (model.md §9) is checked against
   libbenchmark-dev       # benchmarks/
   clang libclang-rt-14-dev  # libFuzzer and its sanitizer runtimes (scripts/fuzz.sh)
   chromium               # the dashboard's browser tests (web/tests/, driven by playwright-core)

@@ -27,6 +27,7 @@ stage "ASan+UBSan: configure and build" bash -c "cmake -S . -B build-asan -DCMAK
   -DCDPR_SANITIZE=address,undefined -DCDPR_BUILD_TESTS=ON -DCDPR_BUILD_BENCHMARKS=OFF -DCDPR_WITH_MPI=OFF >/dev/null &&
   cmake --build build-asan -j $jobs >/dev/null"
 ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:detect_stack_use_after_return=1" \
+LSAN_OPTIONS="suppressions=$PWD/tests/lsan-suppressions.txt" \
 UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1" CDPR_CRASH_ROUNDS=8 \
   stage "ASan+UBSan: ctest" ctest --test-dir build-asan --output-on-failure -j "$jobs" -E '^(Soak|Dashboard|Front)\.'
 

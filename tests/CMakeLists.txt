@@ -21,6 +21,14 @@ find_library(GLPK_LIBRARY glpk REQUIRED)
 find_path(GLPK_INCLUDE_DIR glpk.h REQUIRED)
 target_include_directories(plant_tests PRIVATE ${GLPK_INCLUDE_DIR})
 target_link_libraries(plant_tests PRIVATE ${GLPK_LIBRARY})
+# model.md §9's rigid platform against MuJoCo (Debian's libmujoco-dev, tests only, like GLPK) and an LP.
+# (The library and header, not Debian's mujoco::mujoco target: it names /usr/include/libqhull_r, which
+# only libqhull-dev installs.)
+find_library(MUJOCO_LIBRARY mujoco REQUIRED)
+find_path(MUJOCO_INCLUDE_DIR mujoco/mujoco.h REQUIRED)
+cdpr_test(platform_tests plant/platform_test.cpp)
+target_include_directories(platform_tests PRIVATE ${GLPK_INCLUDE_DIR} ${MUJOCO_INCLUDE_DIR})
+target_link_libraries(platform_tests PRIVATE ${GLPK_LIBRARY} ${MUJOCO_LIBRARY})
 cdpr_test(controller_tests controller/fuzzy_compensator_test.cpp controller/controller_test.cpp controller/exp_series_test.cpp)
 cdpr_test(rollout_tests rollout/trajectory_test.cpp rollout/rollout_test.cpp rollout/closed_loop_test.cpp rollout/validation_test.cpp)
 cdpr_test(job_tests job/job_document_test.cpp job/json_reader_test.cpp job/work_test.cpp job/checkpoint_test.cpp

@@ -1,0 +1,23 @@
+#pragma once
+// model.md §9's rigid-platform robots as their sources publish them (issue 25), with §9's b_i relative
+// to the CoM. Not yet accepted by a job document (the closed loop still carries a point mass, §1–§8);
+// the plant is checked on them against MuJoCo (tests/plant/platform_mujoco_test.cpp).
+#include <string>
+#include <vector>
+
+#include "plant/platform.hpp"
+
+namespace cdpr {
+
+struct PlatformPreset {
+  std::string name;
+  std::string source;  // where the numbers come from
+  Frame frame;         // anchors A_i, mass m̂, tension limits
+  Platform platform;   // b_i (relative to the CoM), Î_b (about the CoM)
+  Vec3 start;          // a CoM position where the identity orientation hovers with taut cables
+};
+
+/// cogiro, ipanema-2, ipanema-3.
+const std::vector<PlatformPreset>& platform_presets();
+
+}  // namespace cdpr

@@ -1,0 +1,315 @@
+// model.md §9: the rigid platform's plant, held to independent truths: the structure matrix against
+// finite differences of the cable lengths (virtual work), the free body's conserved energy and angular
+// momentum, the presets' hover (an LP, GLPK), and MuJoCo driven by the same held tensions.
+#include <glpk.h>
+#include <gtest/gtest.h>
+#include <mujoco/mujoco.h>
+
+#include <Eigen/Dense>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <unistd.h>
+
+#include "plant/dynamics.hpp"
+#include "plant/platform.hpp"
+#include "plant/platform_presets.hpp"
+
+namespace cdpr {
+namespace {
+
+PlatformState at(const Vec3& P, const Mat3& R) {
+  PlatformState x;
+  x.position = P;
+  x.orientation = quaternion_of(R);
+  return x;
+}
+
+double cable_length(const Frame& f, const Platform& p, int i, const Vec3& P, const Mat3& R) {
+  return (f.anchors[static_cast<std::size_t>(i)] - (P + R * p.attachments[static_cast<std::size_t>(i)])).norm();
+}
+
+TEST(Platform, RotationHelpersInvertEachOther) {
+  for (const Vec3& r : {Vec3(0.3, -0.2, 0.1), Vec3(0, 0, 3.0), Vec3(1e-14, 0, 0), Vec3(-2.0, 1.0, 0.5)}) {
+    const Mat3 R = rotation_exp(r);
+    EXPECT_NEAR((R * R.transpose() - Mat3::Identity()).norm(), 0, 1e-14);
+    EXPECT_NEAR((rotation_log(R) - r).norm(), 0, 1e-12) << r.transpose();
+    EXPECT_NEAR((rotation_matrix(quaternion_of(R)) - R).norm(), 0, 1e-14);
+  }
+  EXPECT_NEAR(rotation_log(rotation_exp(Vec3(0, M_PI - 1e-9, 0))).norm(), M_PI - 1e-9, 1e-8);
+}
+
+// Virtual work: a tension T_i does −T_i dl_i, so column i of W is −∂l_i/∂(P, rotation) (§9: pulling
+// along u_i shortens the cable). The rotation is a small world-frame rotation vector δ: R → Exp(δ) R.
+TEST(Platform, StructureMatrixIsMinusTheGradientOfTheCableLengths) {
+  for (const PlatformPreset& preset : platform_presets()) {
+    const Mat3 R = rotation_exp(Vec3(0.1, -0.05, 0.2));
+    const Vec3 P = preset.start + Vec3(0.1, -0.2, 0.05);
+    WrenchMatrix W;
+    wrench_matrix(preset.frame, preset.platform, P, R, W);
+    const double h = 1e-6;
+    for (int i = 0; i < preset.frame.cables(); ++i)
+      for (int a = 0; a < 6; ++a) {
+        Vec3 dP = Vec3::Zero(), dr = Vec3::Zero();
+        (a < 3 ? dP : dr)(a % 3) = h;
+        const double plus = cable_length(preset.frame, preset.platform, i, P + dP, rotation_exp(dr) * R);
+        const double minus = cable_length(preset.frame, preset.platform, i, P - dP, rotation_exp(-dr) * R);
+        EXPECT_NEAR(W(a, i), -(plus - minus) / (2 * h), 1e-8) << preset.name << " cable " << i << " row " << a;
+      }
+  }
+}
+
+// Without cables, gravity or loads the body is free: ½ m ‖Ṗ‖² + ½ ωᵀ I_w ω and the angular momentum
+// I_w ω are conserved (a tumbling asymmetric body: ω × (I_w ω) ≠ 0), and RK4 keeps them to its order.
+TEST(Platform, AFreeBodyConservesEnergyAndAngularMomentum) {
+  const PlatformPreset& cogiro = platform_presets().front();
+  Frame frame = cogiro.frame;
+  const RigidBody body{cogiro.frame.mass, cogiro.platform.inertia, 0.0};
+  PlatformState x = at(cogiro.start, Mat3::Identity());
+  x.velocity = Vec3(0.1, 0.2, -0.1);
+  x.angular_velocity = Vec3(0.7, -1.1, 0.4);
+  auto energy_momentum = [&](const PlatformState& s) {
+    const Mat3 R = rotation_matrix(s.orientation);
+    const Mat3 Iw = R * body.inertia * R.transpose();
+    const Vec3 L = Iw * s.angular_velocity;
+    return std::pair{0.5 * body.mass * s.velocity.squaredNorm() + 0.5 * s.angular_velocity.dot(L), L};
+  };
+  const auto [E0, L0] = energy_momentum(x);
+  const double T[8] = {};
+  for (int k = 0; k < 5000; ++k) platform_rk4_step(frame, cogiro.platform, body, T, StepLoads{}, 1e-3, x);
+  const auto [E1, L1] = energy_momentum(x);
+  EXPECT_NEAR(E1 / E0, 1.0, 1e-9);
+  EXPECT_NEAR((L1 - L0).norm() / L0.norm(), 0.0, 1e-9);
+  EXPECT_NEAR((x.position - (cogiro.start + 5.0 * Vec3(0.1, 0.2, -0.1))).norm(), 0.0, 1e-10);  // 5 000 sums of ~1e-16
+}
+
+// Tensions in [lo, hi] with W T = w, by GLPK's simplex (minimum Σ T); false where none exists.
+bool lp_tensions(const WrenchMatrix& W, const Vec6& w, double lo, double hi, Eigen::VectorXd& T) {
+  const int n = static_cast<int>(W.cols());
+  glp_prob* lp = glp_create_prob();
+  glp_set_obj_dir(lp, GLP_MIN);
+  glp_add_rows(lp, 6);
+  for (int r = 0; r < 6; ++r) glp_set_row_bnds(lp, r + 1, GLP_FX, w(r), w(r));
+  glp_add_cols(lp, n);
+  std::vector<int> ia{0}, ja{0};
+  std::vector<double> ar{0.0};
+  for (int k = 0; k < n; ++k) {
+    glp_set_col_bnds(lp, k + 1, GLP_DB, lo, hi);
+    glp_set_obj_coef(lp, k + 1, 1.0);
+    for (int r = 0; r < 6; ++r) ia.push_back(r + 1), ja.push_back(k + 1), ar.push_back(W(r, k));
+  }
+  glp_load_matrix(lp, static_cast<int>(ia.size()) - 1, ia.data(), ja.data(), ar.data());
+  glp_term_out(GLP_OFF);
+  glp_smcp parm;
+  glp_init_smcp(&parm);
+  const bool ok = glp_simplex(lp, &parm) == 0 && glp_get_status(lp) == GLP_OPT;
+  T.resize(n);
+  for (int k = 0; ok && k < n; ++k) T(k) = glp_get_col_prim(lp, k + 1);
+  glp_delete_prob(lp);
+  return ok;
+}
+
+Vec6 hover_wrench(const PlatformPreset& p) {
+  Vec6 w = Vec6::Zero();
+  w(2) = p.frame.mass * p.frame.gravity;  // the cables carry m g; no moment about the CoM
+  return w;
+}
+
+// §9: a platform needs rank W = 6 and a feasible hover at the start pose.
+TEST(Platform, EveryPresetHasRankSixAndHoversWithTautCablesAtItsStart) {
+  for (const PlatformPreset& p : platform_presets()) {
+    ASSERT_FALSE(p.platform.validate(p.frame.cables())) << p.name;
+    ASSERT_FALSE(p.frame.validate()) << p.name;
+    WrenchMatrix W;
+    wrench_matrix(p.frame, p.platform, p.start, Mat3::Identity(), W);
+    EXPECT_EQ(Eigen::FullPivLU<Eigen::MatrixXd>(W).rank(), 6) << p.name;
+    Eigen::VectorXd T;
+    ASSERT_TRUE(lp_tensions(W, hover_wrench(p), p.frame.tension_min, p.frame.tension_max, T)) << p.name;
+    EXPECT_NEAR((W * T - hover_wrench(p)).norm(), 0.0, 1e-9 * p.frame.mass * p.frame.gravity) << p.name;
+  }
+}
+
+TEST(Platform, ValidationNamesTheField) {
+  Platform p = platform_presets().front().platform;
+  EXPECT_EQ(p.validate(7)->field, "attachments");
+  p.inertia(0, 1) = 100.0, p.inertia(1, 0) = 100.0;  // indefinite
+  EXPECT_EQ(p.validate(8)->field, "inertia");
+  p = platform_presets().front().platform;
+  p.attachments[3].x() = std::nan("");
+  EXPECT_EQ(p.validate(8)->field, "attachments[3]");
+}
+
+// ---- MuJoCo (model.md §9, An independent engine): the same robot as MJCF, the same held tensions.
+
+std::string num(double x) {
+  char b[40];
+  std::snprintf(b, sizeof b, "%.17g", x);
+  return b;
+}
+
+std::string vec(const Vec3& v) { return num(v.x()) + " " + num(v.y()) + " " + num(v.z()); }
+
+// A free body at the CoM (mass, full inertia), spatial tendons from world sites A_i to body sites b_i,
+// one motor per tendon with gear −1 (a positive control pulls), RK4 at Ts/S, contacts off.
+std::string platform_mjcf(const Frame& f, const Platform& p, const RigidBody& b, const PlatformState& x0, double dt) {
+  std::ostringstream s;
+  const Mat3& I = b.inertia;
+  s << "<mujoco model=\"platform\">\n  <option timestep=\"" << num(dt) << "\" integrator=\"RK4\" gravity=\"0 0 "
+    << num(-b.gravity) << "\"><flag contact=\"disable\"/></option>\n  <worldbody>\n";
+  for (int i = 0; i < f.cables(); ++i) s << "    <site name=\"A" << i << "\" pos=\"" << vec(f.anchors[i]) << "\"/>\n";
+  const Quat& q = x0.orientation;
+  s << "    <body name=\"platform\" pos=\"" << vec(x0.position) << "\" quat=\"" << num(q(0)) << " " << num(q(1)) << " "
+    << num(q(2)) << " " << num(q(3)) << "\">\n      <freejoint/>\n      <inertial pos=\"0 0 0\" mass=\"" << num(b.mass)
+    << "\" fullinertia=\"" << num(I(0, 0)) << " " << num(I(1, 1)) << " " << num(I(2, 2)) << " " << num(I(0, 1)) << " "
+    << num(I(0, 2)) << " " << num(I(1, 2)) << "\"/>\n";
+  for (int i = 0; i < f.cables(); ++i)
+    s << "      <site name=\"B" << i << "\" pos=\"" << vec(p.attachments[i]) << "\"/>\n";
+  s << "    </body>\n  </worldbody>\n  <tendon>\n";
+  for (int i = 0; i < f.cables(); ++i)
+    s << "    <spatial name=\"c" << i << "\"><site site=\"A" << i << "\"/><site site=\"B" << i << "\"/></spatial>\n";
+  s << "  </tendon>\n  <actuator>\n";
+  for (int i = 0; i < f.cables(); ++i) s << "    <motor tendon=\"c" << i << "\" gear=\"-1\"/>\n";
+  s << "  </actuator>\n</mujoco>\n";
+  return s.str();
+}
+
+// A point mass on three slide joints; the cable force enters as xfrc_applied (held over the step).
+std::string point_mjcf(double mass, double g, const Vec3& P0, double dt) {
+  std::ostringstream s;
+  s << "<mujoco model=\"point\">\n  <option timestep=\"" << num(dt) << "\" integrator=\"RK4\" gravity=\"0 0 " << num(-g)
+    << "\"><flag contact=\"disable\"/></option>\n  <worldbody>\n    <body name=\"ee\" pos=\"0 0 0\">\n"
+    << "      <joint name=\"x\" type=\"slide\" axis=\"1 0 0\"/><joint name=\"y\" type=\"slide\" axis=\"0 1 0\"/>"
+    << "<joint name=\"z\" type=\"slide\" axis=\"0 0 1\"/>\n      <inertial pos=\"0 0 0\" mass=\"" << num(mass)
+    << "\" diaginertia=\"1 1 1\"/>\n    </body>\n  </worldbody>\n</mujoco>\n";
+  (void)P0;
+  return s.str();
+}
+
+struct MuJoCo {
+  mjModel* model = nullptr;
+  mjData* data = nullptr;
+  explicit MuJoCo(const std::string& xml) {
+    const std::filesystem::path file =
+        std::filesystem::temp_directory_path() / ("cdpr-mjcf-" + std::to_string(::getpid()) + ".xml");
+    std::ofstream(file) << xml;
+    char error[1000] = "";
+    model = mj_loadXML(file.c_str(), nullptr, error, sizeof error);
+    std::filesystem::remove(file);
+    if (!model) throw std::runtime_error(std::string("MuJoCo: ") + error + "\n" + xml);
+    data = mj_makeData(model);
+  }
+  ~MuJoCo() {
+    mj_deleteData(data);
+    mj_deleteModel(model);
+  }
+};
+
+struct Gap {
+  double position = 0, angle = 0;
+};
+
+// Both engines from the preset's start, driven by the same tensions: T_h (an LP's hover solution)
+// times 1 + 5 % sin(2π f_i t + φ_i), held over each control period of Ts, S substeps of Ts/S.
+Gap replay(const PlatformPreset& p, const Mat3& R0, double Ts, int S, double duration, int self_reference = 0) {
+  const RigidBody body{p.frame.mass, p.platform.inertia, p.frame.gravity};
+  PlatformState x = at(p.start, R0);
+  WrenchMatrix W;
+  wrench_matrix(p.frame, p.platform, x.position, rotation_matrix(x.orientation), W);
+  Eigen::VectorXd Th;
+  if (!lp_tensions(W, hover_wrench(p), p.frame.tension_min, p.frame.tension_max, Th)) throw std::runtime_error("no hover");
+  MuJoCo mj(platform_mjcf(p.frame, p.platform, body, x, Ts / S));
+  mj_forward(mj.model, mj.data);
+  const int N = p.frame.cables(), K = static_cast<int>(std::lround(duration / Ts));
+  double T[kMaxCables];
+  Gap gap;
+  PlatformState fine = x;  // self_reference > 0: our plant at S = self_reference in MuJoCo's place
+  for (int k = 0; k < K; ++k) {
+    const double t = k * Ts;
+    for (int i = 0; i < N; ++i) T[i] = Th(i) * (1.0 + 0.05 * std::sin(2 * M_PI * (0.3 + 0.17 * i) * t + i));
+    for (int i = 0; i < N; ++i) mj.data->ctrl[i] = T[i];
+    for (int s = 0; s < S; ++s) {
+      platform_rk4_step(p.frame, p.platform, body, T, StepLoads{}, Ts / S, x);
+      if (!self_reference) mj_step(mj.model, mj.data);
+    }
+    for (int s = 0; s < self_reference; ++s)
+      platform_rk4_step(p.frame, p.platform, body, T, StepLoads{}, Ts / self_reference, fine);
+    const double* qp = mj.data->qpos;
+    const Vec3 P = self_reference ? fine.position : Vec3(qp[0], qp[1], qp[2]);
+    const Quat q = self_reference ? fine.orientation : Quat(qp[3], qp[4], qp[5], qp[6]);
+    gap.position = std::max(gap.position, (P - x.position).norm());
+    gap.angle = std::max(gap.angle, rotation_log(rotation_matrix(q / q.norm()) * rotation_matrix(x.orientation).transpose()).norm());
+  }
+  return gap;
+}
+
+// At Ts = 1 ms with S = 1 the two engines differ by up to 1.3e-6 (cogiro, ipanema-2) and 7.2e-6 rad
+// (ipanema-3), above the issue's 1e-6: MuJoCo's RK4 combines the stages' angular velocities and then
+// steps the quaternion on the manifold, which is second order in the rotation, while §9's RK4 on the
+// 4-vector is fourth order. The gap is the scheme's, not the model's: it shrinks 4× per halving of
+// Ts/S, as (Ts/S)² (below), while our plant moves by < 1e-9 rad from S = 1 to S = 16. With S = 4 every preset
+// agrees within the bound. (cogiro keeps a 2e-8 m, 8e-8 rad floor, the only preset with products of
+// inertia: MuJoCo diagonalises the tensor into principal axes.)
+TEST(PlatformMuJoCo, EveryPresetAgreesOverFiveSecondsWithAndWithoutARotationAtFourSubsteps) {
+  for (const PlatformPreset& p : platform_presets())
+    for (const Mat3& R0 : {Mat3(Mat3::Identity()), rotation_exp(Vec3(0.05, -0.03, 0.1))}) {
+      const Gap g = replay(p, R0, 1e-3, 4, 5.0);
+      std::printf("%-10s rotated %d, S = 4: max |ΔP| %.3g m, max angle %.3g rad\n", p.name.c_str(),
+                  R0 != Mat3::Identity(), g.position, g.angle);
+      EXPECT_LE(g.position, 1e-6) << p.name;
+      EXPECT_LE(g.angle, 1e-6) << p.name;
+    }
+}
+
+TEST(PlatformMuJoCo, TheGapIsMuJoCosSecondOrderRotationStepNotAModelError) {
+  const Mat3 R0 = rotation_exp(Vec3(0.05, -0.03, 0.1));
+  for (const PlatformPreset& p : platform_presets()) {
+    const Gap mj1 = replay(p, R0, 1e-3, 1, 5.0), mj2 = replay(p, R0, 1e-3, 2, 5.0);
+    const Gap own1 = replay(p, R0, 1e-3, 1, 5.0, 16), own2 = replay(p, R0, 1e-3, 2, 5.0, 16);
+    std::printf("%-10s MuJoCo gap S=1 %.3g rad, S=2 %.3g rad; ours against S=16: %.3g, %.3g rad\n", p.name.c_str(),
+                mj1.angle, mj2.angle, own1.angle, own2.angle);
+    EXPECT_NEAR(mj1.angle / mj2.angle, 4.0, 0.6) << p.name;  // (Ts/S)²
+    EXPECT_GE(own1.angle / own2.angle, 12.0) << p.name;      // (Ts/S)⁴
+    EXPECT_LE(own1.angle, 1e-9) << p.name;
+    EXPECT_LE(own1.position, 1e-9) << p.name;
+  }
+}
+
+// §3's point mass (paper-4 frame, the force W(P_k) T_k held over the step, here from a fixed tension
+// profile) against a MuJoCo body on three slides with the same force as xfrc_applied: both RK4s are
+// exact for a constant acceleration, so they agree to rounding.
+TEST(PlatformMuJoCo, ThePointMassAgreesWithAnExternalForceReplay) {
+  const Frame frame;  // paper-4
+  const double m = frame.mass, Ts = 1e-3;
+  Vec3 P(2.6, 2.0, 1.5), V = Vec3::Zero();
+  MuJoCo mj(point_mjcf(m, frame.gravity, P, Ts));
+  for (int a = 0; a < 3; ++a) mj.data->qpos[a] = P(a);
+  mj_forward(mj.model, mj.data);
+  CableGeometry geo;
+  double worst = 0;
+  for (int k = 0; k < 5000; ++k) {
+    const double t = k * Ts;
+    const double T[4] = {20.6 + 3 * std::sin(t), 20.6 + 2 * std::cos(1.3 * t), 30.5 - 2 * std::sin(0.7 * t), 30.5};
+    cable_geometry(frame, P, geo);
+    double F[3];
+    applied_force(geo, T, 4, F);
+    const Vec3 Pmj(mj.data->qpos[0], mj.data->qpos[1], mj.data->qpos[2]);
+    cable_geometry(frame, Pmj, geo);
+    double Fmj[3];
+    applied_force(geo, T, 4, Fmj);
+    for (int a = 0; a < 3; ++a) mj.data->xfrc_applied[6 * 1 + a] = Fmj[a];
+    mj_step(mj.model, mj.data);
+    for (int a = 0; a < 3; ++a) {  // model.md §2, §4: the kernel's RK4 with F held
+      const double acc = plant_acceleration(F[a], false, 0.0, m, a == 2 ? frame.gravity : 0.0);
+      rk4_held_force_step(P(a), V(a), acc, acc, acc, Ts);
+    }
+    worst = std::max(worst, (Vec3(mj.data->qpos[0], mj.data->qpos[1], mj.data->qpos[2]) - P).norm());
+  }
+  std::printf("point mass: max |ΔP| %.3g m over 5 s\n", worst);
+  EXPECT_LE(worst, 1e-6);
+}
+
+}  // namespace
+}  // namespace cdpr
