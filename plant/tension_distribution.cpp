@@ -9,24 +9,36 @@
 #include <array>
 #include <cmath>
 #include <limits>
+#include <type_traits>
 
 namespace cdpr {
 namespace {
 
-using FreeMatrix = Eigen::Matrix<double, 3, Eigen::Dynamic, 0, 3, kMaxCables>;
-using FreeMatrixT = Eigen::Matrix<double, Eigen::Dynamic, 3, 0, kMaxCables, 3>;
+// The general methods below are written once for R rows: R = 3, the point mass's force (§3; these
+// are exactly the types StructureMatrix, Vec3 and Matrix3d, so its bits are what they were), and
+// R = 6, a platform's wrench (§9).
+template <int R>
+using Rows = Eigen::Matrix<double, R, Eigen::Dynamic, 0, R, kMaxCables>;  // W, and W_F
+template <int R>
+using RowsT = Eigen::Matrix<double, Eigen::Dynamic, R, 0, kMaxCables, R>;  // W_Fᵀ
+template <int R>
+using VecR = Eigen::Matrix<double, R, 1>;
+template <int R>
+using SquareR = Eigen::Matrix<double, R, R>;
 using FreeVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxCables, 1>;
+static_assert(std::is_same_v<Rows<3>, StructureMatrix> && std::is_same_v<VecR<3>, Vec3>);
 
 enum class Bound : unsigned char { lower, upper, free };
 
 // Columns of W whose index is free, packed left to right.
-int gather_free(const StructureMatrix& W, const std::array<Bound, kMaxCables>& state, FreeMatrix& WF,
+template <int R>
+int gather_free(const Rows<R>& W, const std::array<Bound, kMaxCables>& state, Rows<R>& WF,
                 std::array<int, kMaxCables>& index) {
   const int n = static_cast<int>(W.cols());
   int f = 0;
   for (int i = 0; i < n; ++i)
     if (state[i] == Bound::free) index[f++] = i;
-  WF.resize(3, f);
+  WF.resize(R, f);
   for (int j = 0; j < f; ++j) WF.col(j) = W.col(index[j]);
   return f;
 }
@@ -66,35 +78,36 @@ bool closed_form_four(const StructureMatrix& W, const Vec3& tau, double lo, doub
 // inside the box) and a backtracking line search on the concave dual ψ(y) = yᵀτ − Σ h_i((Wᵀy)_i)
 // reaches it in a few steps from the unconstrained solution. Returns false where it does not
 // converge (τ infeasible: ψ is unbounded; or a singular face), leaving the case to the general method.
-bool dual_newton(const StructureMatrix& W, const Vec3& tau, double lo, double hi, TensionVector& T) {
+template <int R>
+bool dual_newton(const Rows<R>& W, const VecR<R>& tau, double lo, double hi, TensionVector& T) {
   const int n = static_cast<int>(W.cols());
-  auto primal = [&](const Vec3& y, TensionVector& t) { t = (W.transpose() * y).cwiseMax(lo).cwiseMin(hi); };
-  auto dual = [&](const Vec3& y, const TensionVector& t) {  // ψ(y) = yᵀτ − Σ (s_i t_i − ½ t_i²), s = Wᵀy
+  auto primal = [&](const VecR<R>& y, TensionVector& t) { t = (W.transpose() * y).cwiseMax(lo).cwiseMin(hi); };
+  auto dual = [&](const VecR<R>& y, const TensionVector& t) {  // ψ(y) = yᵀτ − Σ (s_i t_i − ½ t_i²), s = Wᵀy
     const TensionVector s = W.transpose() * y;
     return y.dot(tau) - (s.cwiseProduct(t) - 0.5 * t.cwiseProduct(t)).sum();
   };
-  const Eigen::Matrix3d WWt = W * W.transpose();
-  Vec3 y = WWt.ldlt().solve(tau);
+  const SquareR<R> WWt = W * W.transpose();
+  VecR<R> y = WWt.ldlt().solve(tau);
   TensionVector t(n), trial(n);
   primal(y, t);
   const double scale = std::max(1.0, tau.norm());
   for (int iter = 0; iter < 30; ++iter) {
-    const Vec3 g = tau - W * t;  // ∇ψ
+    const VecR<R> g = tau - W * t;  // ∇ψ
     if (g.norm() <= 1e-12 * scale) {
       T = t;
       return true;
     }
-    Eigen::Matrix3d J = Eigen::Matrix3d::Zero();
+    SquareR<R> J = SquareR<R>::Zero();
     const TensionVector s = W.transpose() * y;
     for (int i = 0; i < n; ++i)
       if (s(i) > lo && s(i) < hi) J += W.col(i) * W.col(i).transpose();
-    const Eigen::LDLT<Eigen::Matrix3d> ldlt(J);
+    const Eigen::LDLT<SquareR<R>> ldlt(J);
     if (ldlt.info() != Eigen::Success || !(ldlt.vectorD().array() > 1e-12 * WWt.trace()).all()) return false;
-    const Vec3 step = ldlt.solve(g);
+    const VecR<R> step = ldlt.solve(g);
     const double psi = dual(y, t);
     double alpha = 1.0;
     for (int ls = 0; ls < 30; ++ls, alpha *= 0.5) {
-      const Vec3 y2 = y + alpha * step;
+      const VecR<R> y2 = y + alpha * step;
       primal(y2, trial);
       if (dual(y2, trial) >= psi + 1e-4 * alpha * g.dot(step)) {
         y = y2;
@@ -107,10 +120,9 @@ bool dual_newton(const StructureMatrix& W, const Vec3& tau, double lo, double hi
   return false;
 }
 
-}  // namespace
-
-double nearest_feasible_tensions(const StructureMatrix& W, const Vec3& tau, double lo, double hi,
-                                 TensionVector& T) {
+// Box-constrained least squares (Stark & Parker's BVLS), for R rows.
+template <int R>
+double nearest_tensions(const Rows<R>& W, const VecR<R>& tau, double lo, double hi, TensionVector& T) {
   const int n = static_cast<int>(W.cols());
   std::array<Bound, kMaxCables> state{};
   std::array<int, kMaxCables> index{};
@@ -118,7 +130,7 @@ double nearest_feasible_tensions(const StructureMatrix& W, const Vec3& tau, doub
   for (int i = 0; i < n; ++i) state[i] = Bound::lower;
   const double tol = 1e-12 * std::max(1.0, tau.norm()) * std::max(1.0, W.norm());
   unsigned blocked = 0;  // variables that just failed to move off their bound at this point
-  FreeMatrix WF;
+  Rows<R> WF;
   FreeVector z;
   for (int outer = 0; outer < 4 * n + 16; ++outer) {
     // Negative gradient of ½‖W T − τ‖²; a bound variable whose gradient points into the box may move.
@@ -134,12 +146,12 @@ double nearest_feasible_tensions(const StructureMatrix& W, const Vec3& tau, doub
     if (t < 0) break;  // Kuhn–Tucker conditions hold
     state[t] = Bound::free;
     for (int inner = 0; inner <= n; ++inner) {
-      const int f = gather_free(W, state, WF, index);
+      const int f = gather_free<R>(W, state, WF, index);
       if (f == 0) {  // the last step put every variable on a bound: nothing left to solve, T stands
         blocked = 0;  // (a decomposition of the empty W_F is undefined: Eigen asserts, found under -O1)
         break;
       }
-      Vec3 rhs = tau;
+      VecR<R> rhs = tau;
       for (int i = 0; i < n; ++i)
         if (state[i] != Bound::free) rhs -= W.col(i) * T(i);
       min_norm_solve(WF, rhs, z);
@@ -175,18 +187,20 @@ double nearest_feasible_tensions(const StructureMatrix& W, const Vec3& tau, doub
   return (W * T - tau).norm();
 }
 
-void minimum_norm_tensions(const StructureMatrix& W, double lo, double hi, TensionVector& T) {
+// Minimum-norm T with W T fixed, by a primal active-set method, for R rows.
+template <int R>
+void least_norm_tensions(const Rows<R>& W, double lo, double hi, TensionVector& T) {
   const int n = static_cast<int>(W.cols());
   std::array<Bound, kMaxCables> state{};
   std::array<int, kMaxCables> index{};
   for (int i = 0; i < n; ++i)
     state[i] = T(i) <= lo ? Bound::lower : T(i) >= hi ? Bound::upper : Bound::free;
-  FreeMatrix WF;
+  Rows<R> WF;
   FreeVector TF, p, proj;
-  Vec3 y;
+  VecR<R> y;
   const double tol = 1e-12 * std::max(1.0, T.norm());
   for (int iter = 0; iter < 4 * n + 16; ++iter) {
-    const int f = gather_free(W, state, WF, index);
+    const int f = gather_free<R>(W, state, WF, index);
     TF.resize(f);
     for (int j = 0; j < f; ++j) TF(j) = T(index[j]);
     // Step to the minimiser of ½‖T_F‖² on {W_F T_F = const}: p = −(I − W_F⁺ W_F) T_F.
@@ -199,7 +213,7 @@ void minimum_norm_tensions(const StructureMatrix& W, double lo, double hi, Tensi
     if (p.norm() <= tol) {
       // Stationary on this face: y solves W_Fᵀ y = T_F; bound multipliers μ = ±(T_i − (Wᵀy)_i) ≥ 0.
       if (f > 0) {
-        const FreeMatrixT WFt = WF.transpose();
+        const RowsT<R> WFt = WF.transpose();
         min_norm_solve(WFt, TF, y);
       } else {
         y.setZero();
@@ -236,6 +250,37 @@ void minimum_norm_tensions(const StructureMatrix& W, double lo, double hi, Tensi
       state[block] = block_lower ? Bound::lower : Bound::upper;
     }
   }
+}
+
+}  // namespace
+
+double nearest_feasible_tensions(const StructureMatrix& W, const Vec3& tau, double lo, double hi,
+                                 TensionVector& T) {
+  return nearest_tensions<3>(W, tau, lo, hi, T);
+}
+
+void minimum_norm_tensions(const StructureMatrix& W, double lo, double hi, TensionVector& T) {
+  least_norm_tensions<3>(W, lo, hi, T);
+}
+
+void wrench_distribution(const WrenchMatrix& W, const Vec6& tau, double lo, double hi, double radius,
+                         WrenchDistribution& out) {
+  const int n = static_cast<int>(W.cols());
+  out.tensions.resize(n);
+  if (dual_newton<6>(W, tau, lo, hi, out.tensions)) {
+    out.feasible = true;
+  } else {
+    // §9: the nearest wrench in ‖S (W T − τ)‖, S = diag(1, 1, 1, 1/ℓ, 1/ℓ, 1/ℓ), then the least-norm
+    // tensions that give it ({T : W T = w} is the same set whichever rows are scaled).
+    Vec6 s = Vec6::Ones();
+    s.tail<3>().setConstant(1.0 / radius);
+    const WrenchMatrix SW = s.asDiagonal() * W;
+    const Vec6 Stau = s.cwiseProduct(tau);
+    const double residual = nearest_tensions<6>(SW, Stau, lo, hi, out.tensions);
+    out.feasible = residual <= 1e-9 * std::max(1.0, Stau.norm());
+    least_norm_tensions<6>(W, lo, hi, out.tensions);
+  }
+  out.wrench = W * out.tensions;
 }
 
 void tension_distribution(const StructureMatrix& W, const Vec3& tau, double lo, double hi,
@@ -285,7 +330,7 @@ void tension_distribution(const StructureMatrix& W, const Vec3& tau, double lo, 
     }
     return;
   }
-  if (dual_newton(W, tau, lo, hi, out.tensions)) {
+  if (dual_newton<3>(W, tau, lo, hi, out.tensions)) {
     out.feasible = true;
   } else {
     const double residual = nearest_feasible_tensions(W, tau, lo, hi, out.tensions);

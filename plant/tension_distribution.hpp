@@ -3,6 +3,7 @@
 // T_min ≤ T ≤ T_max; where none exists, the feasible force nearest to τ
 // (T = argmin ‖W T − τ‖₂ over the box, the minimum-norm such T) and the step is infeasible.
 #include "plant/frame.hpp"
+#include "plant/platform.hpp"
 
 namespace cdpr {
 
@@ -40,5 +41,17 @@ double nearest_feasible_tensions(const StructureMatrix& W, const Vec3& tau, doub
 /// Minimum 2-norm T over {T : W T = W T_start, t_min ≤ T ≤ t_max} by a primal active-set method,
 /// starting from the feasible T_start (overwritten with the answer).
 void minimum_norm_tensions(const StructureMatrix& W, double t_min, double t_max, TensionVector& T);
+
+/// model.md §9: a platform's tensions for the 6-D wrench command τ (W 6 × N): the minimum 2-norm T in
+/// the box with W T = τ (dual Newton with a line search); where none exists, the wrench nearest to τ in
+/// ‖S (W T − τ)‖₂, S = diag(1, 1, 1, 1/ℓ, 1/ℓ, 1/ℓ) with ℓ = `radius` (BVLS), applied by the minimum-norm
+/// tensions that give it (active set), and the step is infeasible.
+struct WrenchDistribution {
+  TensionVector tensions;  // T [N]
+  Vec6 wrench;             // W T: the force [N] and moment about the CoM [N·m] the cables apply
+  bool feasible = true;
+};
+void wrench_distribution(const WrenchMatrix& W, const Vec6& tau, double t_min, double t_max, double radius,
+                         WrenchDistribution& out);
 
 }  // namespace cdpr

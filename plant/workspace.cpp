@@ -1,6 +1,9 @@
 #include "plant/workspace.hpp"
 
 #include <Eigen/Geometry>  // cross products
+#include <Eigen/LU>
+
+#include <bit>
 
 #include <algorithm>
 #include <cmath>
@@ -87,6 +90,46 @@ CapacityMargin capacity_margin(const Frame& frame, const Vec3& position, const F
   CableGeometry g;
   cable_geometry(frame, position, g);
   return capacity_margin(g.structure, frame.tension_min, frame.tension_max, box);
+}
+
+WrenchMargin wrench_capacity_margin(const WrenchMatrix& W, double lo, double hi, double radius, const WrenchBox& box) {
+  const int n = static_cast<int>(W.cols());
+  Vec6 s = Vec6::Ones();
+  s.tail<3>().setConstant(1.0 / radius);
+  const WrenchMatrix A = s.asDiagonal() * W;  // the scaled generators S w_k
+  const Vec6 c = s.cwiseProduct(box.center), b = s.cwiseProduct(box.half_widths);
+  const Vec6 sum = A.rowwise().sum();
+  WrenchMargin best;
+  best.margin = std::numeric_limits<double>::infinity();
+  // The facet normal to generators {i : bit i of `subset`} (five of them), both orientations: h(±n)
+  // from a_k = n·(S w_k) as in R³ (capacity_margin above), less the box's reach along ±n.
+  auto consider = [&](const Vec6& normal) {
+    double positive = 0.0;
+    for (int k = 0; k < n; ++k) positive += std::max(normal.dot(A.col(k)), 0.0);
+    const double ns = normal.dot(sum), nc = normal.dot(c), spread = normal.cwiseAbs().dot(b);
+    const double up = lo * ns + (hi - lo) * positive, down = lo * ns + (hi - lo) * (ns - positive);
+    const double m_up = up - nc - spread, m_down = -down + nc - spread;
+    if (m_up < best.margin) best.margin = m_up, best.normal = normal;
+    if (m_down < best.margin) best.margin = m_down, best.normal = -normal;
+  };
+  Eigen::Matrix<double, 5, 6> M;
+  for (unsigned subset = 0; subset < (1u << n); ++subset) {
+    if (std::popcount(subset) != 5) continue;
+    for (int k = 0, r = 0; k < n; ++k)
+      if ((subset >> k) & 1u) M.row(r++) = A.col(k).transpose();
+    const Eigen::FullPivLU<Eigen::Matrix<double, 5, 6>> lu(M);
+    if (lu.rank() != 5) continue;  // generators that span no facet
+    consider(lu.kernel().col(0).normalized());
+  }
+  if (!std::isfinite(best.margin) || Eigen::FullPivLU<Eigen::MatrixXd>(A).rank() < 6) {
+    best = WrenchMargin{};
+    best.margin = -std::numeric_limits<double>::infinity();
+    best.wrench = box.center;
+    return best;
+  }
+  best.wrench = box.center;
+  for (int a = 0; a < 6; ++a) best.wrench(a) += best.normal(a) >= 0 ? box.half_widths(a) : -box.half_widths(a);
+  return best;
 }
 
 double WorkspaceGrid::feasible_fraction() const {

@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "plant/frame.hpp"
+#include "plant/platform.hpp"
 
 namespace cdpr {
 
@@ -44,6 +45,27 @@ CapacityMargin capacity_margin(const StructureMatrix& W, double t_min, double t_
 
 /// The same at EE position `position` of `frame` (its tension limits; W from cable_geometry).
 CapacityMargin capacity_margin(const Frame& frame, const Vec3& position, const ForceBox& box);
+
+/// model.md §9, Workspace: the wrenches a platform's cables must be able to apply,
+/// w = center + diag(half_widths) s, s ∈ [−1, 1]⁶ (force [N], then moment about the CoM [N·m]).
+struct WrenchBox {
+  Vec6 center = Vec6::Zero();
+  Vec6 half_widths = Vec6::Zero();
+};
+
+struct WrenchMargin {
+  double margin = 0;             // in the scaled wrench space [N]; −∞ where rank W < 6
+  Vec6 wrench = Vec6::Zero();    // the box's vertex nearest to (or furthest outside) the binding facet
+  Vec6 normal = Vec6::Zero();    // that facet's outward unit normal, in the scaled space
+  bool feasible() const { return margin >= 0; }
+};
+
+/// The capacity margin of a platform (W 6 × N, ℓ = `radius`) for `box`, in the scaled space S w with
+/// S = diag(1, 1, 1, 1/ℓ, 1/ℓ, 1/ℓ) (a moment counts as the force that gives it at the attachments'
+/// radius): hyperplane shifting as in R³, each facet of S Z normal to five of its generators S w_i.
+/// margin ≥ 0 iff every wrench of the box is feasible. Allocates nothing.
+WrenchMargin wrench_capacity_margin(const WrenchMatrix& W, double t_min, double t_max, double radius,
+                                    const WrenchBox& box);
 
 /// Margins on a regular grid: points lower + (i, j, k)·step up to `upper` (inclusive where it falls
 /// on the grid), x fastest.

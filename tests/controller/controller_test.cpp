@@ -145,9 +145,6 @@ TEST(ControlLaw, PerAxisLawsMatchTheReferenceLawsBitForBit) {
   }
 }
 
-}  // namespace
-}  // namespace cdpr
-
 // controller/laws.hpp: every registered type has exactly one policy, which agrees with the model on
 // whether the fuzzy compensator follows it and keeps its gains where the registry says they are.
 TEST(ControlLaws, EveryRegisteredTypeHasAPolicyThatLoadsItsGains) {
@@ -183,3 +180,6 @@ TEST(ControlLaws, EveryRegisteredTypeHasAPolicyThatLoadsItsGains) {
     EXPECT_EQ(found, 1) << info.name;
   }
 }
+
+}  // namespace
+}  // namespace cdpr

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <random>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -17,6 +18,8 @@
 #include "plant/dynamics.hpp"
 #include "plant/platform.hpp"
 #include "plant/platform_presets.hpp"
+#include "plant/tension_distribution.hpp"
+#include "plant/workspace.hpp"
 
 namespace cdpr {
 namespace {
@@ -140,6 +143,138 @@ TEST(Platform, ValidationNamesTheField) {
   p = platform_presets().front().platform;
   p.attachments[3].x() = std::nan("");
   EXPECT_EQ(p.validate(8)->field, "attachments[3]");
+}
+
+// ---- §9 tension distribution and workspace, on ≥ 1 000 poses per preset against GLPK.
+
+struct PoseAndWrench {
+  Vec3 P;
+  Mat3 R;
+  Vec6 tau;
+};
+
+// A pose within ±0.6, ±0.6, ±0.4 m of the preset's start, rotated up to ≈ 0.35 rad, and the hover
+// wrench moved in a random scaled direction by up to 3 × the hover's capacity margin at the start (the
+// radius of the largest scaled ball of feasible wrenches there): about half of them are infeasible.
+PoseAndWrench draw(const PlatformPreset& p, std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const double l = p.platform.radius();
+  WrenchMatrix W0;
+  wrench_matrix(p.frame, p.platform, p.start, Mat3::Identity(), W0);
+  WrenchBox hover;
+  hover.center = hover_wrench(p);
+  const double reach = 3.0 * wrench_capacity_margin(W0, p.frame.tension_min, p.frame.tension_max, l, hover).margin;
+  PoseAndWrench x;
+  x.P = p.start + Vec3(0.6 * u(rng), 0.6 * u(rng), 0.4 * u(rng));
+  x.R = rotation_exp(Vec3(0.2 * u(rng), 0.2 * u(rng), 0.2 * u(rng)));
+  Vec6 d;
+  for (int a = 0; a < 6; ++a) d(a) = u(rng);
+  d *= reach * 0.5 * (1.0 + u(rng)) / d.norm();
+  d.tail<3>() *= l;  // S⁻¹
+  x.tau = hover_wrench(p) + d;
+  return x;
+}
+
+// Optimality certificates. Feasible: T in the box, W T = τ, and T = clamp(Wᵀy) for the y that fits
+// the free cables (the QP's KKT conditions). Infeasible: the scaled residual r = S(W T − τ) has
+// g = (S W)ᵀ r ≥ 0 on cables at T_min, ≤ 0 at T_max, 0 on the others (BVLS's).
+TEST(PlatformTensions, MinimumNormOrNearestWrenchAgreeWithAnLpAndTheirOptimalityConditions) {
+  std::mt19937_64 rng(19);
+  for (const PlatformPreset& p : platform_presets()) {
+    const double lo = p.frame.tension_min, hi = p.frame.tension_max, l = p.platform.radius();
+    const double scale = p.frame.mass * p.frame.gravity;
+    int feasible = 0, agree = 0;
+    constexpr int kPoses = 1000;
+    for (int k = 0; k < kPoses; ++k) {
+      const PoseAndWrench x = draw(p, rng);
+      WrenchMatrix W;
+      wrench_matrix(p.frame, p.platform, x.P, x.R, W);
+      WrenchDistribution d;
+      wrench_distribution(W, x.tau, lo, hi, l, d);
+      Eigen::VectorXd Tlp;
+      const bool lp = lp_tensions(W, x.tau, lo, hi, Tlp);
+      agree += lp == d.feasible;
+      EXPECT_EQ(lp, d.feasible) << p.name << " pose " << k;
+      const Eigen::VectorXd T = d.tensions;
+      ASSERT_TRUE((T.array() >= lo).all() && (T.array() <= hi).all()) << p.name << " pose " << k;
+      EXPECT_NEAR((W * T - d.wrench).norm(), 0.0, 1e-9 * scale);
+      const double tol = 1e-7 * scale;
+      if (d.feasible) {
+        ++feasible;
+        EXPECT_NEAR((W * T - x.tau).norm(), 0.0, 1e-8 * scale) << p.name << " pose " << k;
+        std::vector<int> free;
+        for (int i = 0; i < T.size(); ++i)
+          if (T(i) > lo + 1e-9 * hi && T(i) < hi - 1e-9 * hi) free.push_back(i);
+        Eigen::MatrixXd WF(6, free.size());
+        Eigen::VectorXd TF(free.size());
+        for (std::size_t j = 0; j < free.size(); ++j) WF.col(j) = W.col(free[j]), TF(j) = T(free[j]);
+        const Vec6 y = WF.transpose().completeOrthogonalDecomposition().solve(TF);
+        const Eigen::VectorXd s = W.transpose() * y;
+        for (int i = 0; i < T.size(); ++i) {
+          if (T(i) <= lo + 1e-9 * hi) EXPECT_LE(s(i), lo + 1e-6 * hi) << p.name << " pose " << k << " cable " << i;
+          else if (T(i) >= hi - 1e-9 * hi) EXPECT_GE(s(i), hi - 1e-6 * hi) << p.name << " pose " << k << " cable " << i;
+          else EXPECT_NEAR(s(i), T(i), 1e-6 * hi) << p.name << " pose " << k << " cable " << i;
+        }
+      } else {
+        Vec6 sc = Vec6::Ones();
+        sc.tail<3>().setConstant(1.0 / l);
+        const WrenchMatrix SW = sc.asDiagonal() * W;
+        const Eigen::VectorXd g = SW.transpose() * (SW * T - sc.cwiseProduct(x.tau));
+        for (int i = 0; i < T.size(); ++i) {  // (at a bound: within rounding of the active-set steps)
+          if (T(i) <= lo + 1e-9 * hi) EXPECT_GE(g(i), -tol) << p.name << " pose " << k << " cable " << i;
+          else if (T(i) >= hi - 1e-9 * hi) EXPECT_LE(g(i), tol) << p.name << " pose " << k << " cable " << i;
+          else EXPECT_NEAR(g(i), 0.0, tol) << p.name << " pose " << k << " cable " << i << " T " << T(i);
+        }
+      }
+    }
+    std::printf("%-10s %d poses: %d feasible, LP agrees on %d\n", p.name.c_str(), kPoses, feasible, agree);
+    EXPECT_GT(feasible, kPoses / 5) << p.name;
+    EXPECT_LT(feasible, kPoses - kPoses / 5) << p.name;
+  }
+}
+
+// The 6-D capacity margin: its sign is the LP's verdict on every vertex of the box, and its size is
+// the distance to the binding facet: 0.99 m along any scaled direction stays feasible, 1.01 m along
+// the facet's normal does not.
+TEST(PlatformWorkspace, TheCapacityMarginAgreesWithAnLpOnAThousandPosesPerPreset) {
+  std::mt19937_64 rng(25);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (const PlatformPreset& p : platform_presets()) {
+    const double lo = p.frame.tension_min, hi = p.frame.tension_max, l = p.platform.radius();
+    Vec6 unscale = Vec6::Ones();
+    unscale.tail<3>().setConstant(l);  // S⁻¹
+    int positive = 0;
+    for (int k = 0; k < 1000; ++k) {
+      const PoseAndWrench x = draw(p, rng);
+      WrenchMatrix W;
+      wrench_matrix(p.frame, p.platform, x.P, x.R, W);
+      WrenchBox box;
+      box.center = x.tau;
+      if (k % 20 == 0)  // a box: every one of its 64 vertices goes to the LP
+        for (int a = 0; a < 6; ++a) box.half_widths(a) = 0.05 * p.frame.mass * p.frame.gravity * (a < 3 ? 1.0 : l);
+      const WrenchMargin m = wrench_capacity_margin(W, lo, hi, l, box);
+      ASSERT_TRUE(std::isfinite(m.margin)) << p.name;
+      if (std::abs(m.margin) < 1e-6 * hi) continue;  // on a facet: either answer is right
+      bool all = true;
+      Eigen::VectorXd T;
+      for (unsigned v = 0; v < 64 && all; ++v) {
+        Vec6 w = box.center;
+        for (int a = 0; a < 6; ++a) w(a) += ((v >> a) & 1u ? 1.0 : -1.0) * box.half_widths(a);
+        all = lp_tensions(W, w, lo, hi, T);
+        if (box.half_widths.isZero()) break;
+      }
+      EXPECT_EQ(m.feasible(), all) << p.name << " pose " << k << " margin " << m.margin;
+      if (!m.feasible() || !box.half_widths.isZero()) continue;
+      ++positive;
+      Vec6 d;
+      for (int a = 0; a < 6; ++a) d(a) = u(rng);
+      d.normalize();
+      EXPECT_TRUE(lp_tensions(W, x.tau + 0.99 * m.margin * unscale.cwiseProduct(d), lo, hi, T)) << p.name << " pose " << k;
+      EXPECT_FALSE(lp_tensions(W, x.tau + 1.01 * m.margin * unscale.cwiseProduct(m.normal), lo, hi, T))
+          << p.name << " pose " << k;
+    }
+    EXPECT_GT(positive, 100) << p.name;
+  }
 }
 
 // ---- MuJoCo (model.md §9, An independent engine): the same robot as MJCF, the same held tensions.
