@@ -399,13 +399,16 @@ template <int L, bool Dual>
       s.stepinf[l] = 0.0;
     }
   }
+  bool scalar = false;  // whether any lane needed the scalar method
   for (int l = 0; l < n; ++l) {
     if (s.live[l] == 0.0 || (fast && s.solved[l] != 0.0)) continue;
+    scalar = true;
     scalar_command<L, Dual>(c, Pc, s, l, x);
     for (int i = 0; i < NT; ++i) s.Tap[i][l] = x.dist.tensions(i);
     for (int r = 0; r < 3; ++r) s.F[r][l] = x.dist.force(r);
     s.stepinf[l] = x.dist.feasible ? 0.0 : 1.0;
   }
+  if (!scalar) return;  // every lane's fast answer is in the box: padding lanes computed their own, none infeasible
   copy_to_padding(s.Tap, n), copy_to_padding(s.stepinf, n), copy_to_padding(s.F, n);
   if constexpr (Dual) copy_to_padding(s.y, n), copy_to_padding(s.yvalid, n);
   CDPR_LANES s.infeasible[l] += s.live[l] != 0.0 && s.stepinf[l] != 0.0 ? 1 : 0;
