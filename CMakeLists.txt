@@ -62,7 +62,7 @@ add_library(cdpr_model
   plant/frame.cpp plant/tension_distribution.cpp plant/sensing.cpp plant/workspace.cpp
   plant/platform.cpp plant/platform_presets.cpp
   controller/fuzzy_compensator.cpp controller/controller.cpp
-  rollout/trajectory.cpp rollout/metrics.cpp rollout/rollout.cpp rollout/closed_loop.cpp)
+  rollout/trajectory.cpp rollout/metrics.cpp rollout/rollout.cpp rollout/closed_loop.cpp rollout/platform_rollout.cpp)
 target_include_directories(cdpr_model PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(cdpr_model PUBLIC Eigen3::Eigen)
 # `#pragma omp simd` in the closed loop's lanes (no OpenMP runtime needed for that);

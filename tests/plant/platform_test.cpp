@@ -20,6 +20,7 @@
 #include "plant/platform_presets.hpp"
 #include "plant/tension_distribution.hpp"
 #include "plant/workspace.hpp"
+#include "rollout/platform_rollout.hpp"
 
 namespace cdpr {
 namespace {
@@ -444,6 +445,112 @@ TEST(PlatformMuJoCo, ThePointMassAgreesWithAnExternalForceReplay) {
   }
   std::printf("point mass: max |ΔP| %.3g m over 5 s\n", worst);
   EXPECT_LE(worst, 1e-6);
+}
+
+// ---- §9's closed loop (rollout/platform_rollout.hpp), one lane.
+
+PlatformModel loop_model(const PlatformPreset& p, double radius, double rotation, double duration) {
+  PlatformModel m;
+  m.frame = p.frame;
+  m.platform = p.platform;
+  CircleTrajectory circle;
+  circle.center = p.start - Vec3(radius, 0, 0);
+  circle.radius = radius;
+  m.trajectory.shape = circle;
+  m.orientation.axis = Vec3(0.3, -0.2, 1.0).normalized();
+  m.orientation.amplitude = rotation;
+  m.orientation.frequency = 0.1;
+  m.initial_state.position = p.start;  // P_d(0), R_d(0) = I
+  m.simulation.duration = duration;
+  return m;
+}
+
+// At rest on a constant reference the command is the hover wrench exactly, the tensions hold it, and
+// the platform stays: signs of gravity, moments and the rotation error all show here.
+TEST(PlatformLoop, EveryPresetHoldsItsHoverAtRest) {
+  for (const PlatformPreset& p : platform_presets()) {
+    const PlatformModel m = loop_model(p, 0.0, 0.0, 2.0);
+    ASSERT_FALSE(m.validate()) << p.name;
+    for (ControllerType type : {ControllerType::afsc, ControllerType::pd}) {
+      ControllerModel c;
+      c.type = type, c.nominal_mass = p.frame.mass;
+      const PlatformMetrics r = platform_rollout(m, c, PlatformGains::repeated(c));
+      EXPECT_FALSE(r.position.diverged) << p.name;
+      EXPECT_LE(r.position.mae, 1e-9) << p.name;
+      EXPECT_LE(r.mae_orientation, 1e-9) << p.name;
+      EXPECT_EQ(r.position.infeasible_fraction, 0.0) << p.name;
+      EXPECT_GE(*r.position.min_tension, p.frame.tension_min) << p.name;
+    }
+  }
+}
+
+// From 3 cm and 0.03 rad off a constant reference, each law brings position and orientation back.
+TEST(PlatformLoop, EveryLawRecoversPositionAndOrientationFromAnOffset) {
+  for (const PlatformPreset& p : platform_presets()) {
+    PlatformModel m = loop_model(p, 0.0, 0.0, 5.0);
+    m.initial_state.position += Vec3(0.03, -0.02, 0.01);
+    m.initial_state.orientation = quaternion_of(rotation_exp(Vec3(0.02, 0.01, -0.02)));
+    for (ControllerType type : {ControllerType::synergetic, ControllerType::afsc, ControllerType::afsmc}) {
+      ControllerModel c;
+      c.type = type, c.nominal_mass = p.frame.mass;
+      std::vector<PlatformSample> series;
+      const PlatformMetrics r = platform_rollout(m, c, PlatformGains::repeated(c), 1.0, &series);
+      ASSERT_FALSE(r.position.diverged) << p.name << " " << controller_info(type).name;
+      const PlatformSample& last = series.back();
+      EXPECT_LE((last.position - last.reference_position).norm(), 1e-4) << p.name << " " << controller_info(type).name;
+      EXPECT_LE(last.theta, 1e-4) << p.name << " " << controller_info(type).name;
+      EXPECT_GT(r.mae_orientation, 0.02) << p.name;  // it started there
+    }
+  }
+}
+
+// The loop's applied tensions, replayed in MuJoCo: the poses it recorded are MuJoCo's (with substeps
+// enough for the engines' schemes to agree, above), so the loop passes the plant what it says it applies.
+TEST(PlatformLoop, MuJoCoReplayingTheLoopsAppliedTensionsFollowsTheSamePoses) {
+  for (const PlatformPreset& p : platform_presets()) {
+    PlatformModel m = loop_model(p, 0.2, 0.05, 5.0);
+    // S = 8: the loop turns ipanema-2 (1 kg·m²) faster than the open-loop replay, and MuJoCo's
+    // second-order rotation step then needs 8 substeps for 1e-6 rad (1.6e-6 at 4, 3.9e-7 at 8, 9.8e-8 at 16).
+    const int S = 8;
+    m.simulation.substeps = S;
+    ControllerModel c;
+    c.nominal_mass = p.frame.mass;
+    std::vector<PlatformSample> series;
+    const PlatformMetrics r = platform_rollout(m, c, PlatformGains::repeated(c), 1.0, &series);
+    ASSERT_FALSE(r.position.diverged) << p.name;
+    const RigidBody body{p.frame.mass, p.platform.inertia, p.frame.gravity};
+    MuJoCo mj(platform_mjcf(p.frame, p.platform, body, m.initial_state, m.simulation.control_period / S));
+    mj_forward(mj.model, mj.data);
+    Gap gap;
+    for (std::size_t k = 0; k + 1 < series.size(); ++k) {
+      for (int i = 0; i < p.frame.cables(); ++i) mj.data->ctrl[i] = series[k].tensions(i);
+      for (int sub = 0; sub < S; ++sub) mj_step(mj.model, mj.data);
+      const double* qp = mj.data->qpos;
+      const Quat q(qp[3], qp[4], qp[5], qp[6]);
+      gap.position = std::max(gap.position, (Vec3(qp[0], qp[1], qp[2]) - series[k + 1].position).norm());
+      gap.angle = std::max(gap.angle, rotation_log(rotation_matrix(q / q.norm()) *
+                                                   rotation_matrix(series[k + 1].orientation).transpose())
+                                          .norm());
+    }
+    std::printf("%-10s closed loop, circle 0.2 m and 0.05 rad: ITAE %.3g m·s², orientation ITAE %.3g rad·s², "
+                "%.1f %% infeasible, T in [%.1f, %.1f] N; MuJoCo replay: %.3g m, %.3g rad\n",
+                p.name.c_str(), r.position.itae, r.itae_orientation, 100 * r.position.infeasible_fraction,
+                *r.position.min_tension, *r.position.max_tension, gap.position, gap.angle);
+    EXPECT_LE(gap.position, 1e-6) << p.name;
+    EXPECT_LE(gap.angle, 1e-6) << p.name;
+  }
+}
+
+TEST(PlatformLoop, AModelThatIsNoPlatformIsRefusedNamingTheField) {
+  PlatformModel m = loop_model(platform_presets().front(), 0.0, 0.0, 1.0);
+  m.frame.anchors.resize(4);
+  EXPECT_EQ(m.validate()->field, "platform");
+  m = loop_model(platform_presets().front(), 0.0, 0.0, 1.0);
+  m.platform.attachments.pop_back();
+  EXPECT_EQ(m.validate()->field, "platform.attachments");
+  m = loop_model(platform_presets().front(), 0.0, 0.0, 1.0);
+  m.frame.actuation = Actuation::ideal;
+  EXPECT_EQ(m.validate()->field, "actuation");
 }
 
 }  // namespace

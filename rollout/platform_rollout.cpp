@@ -1,0 +1,218 @@
+// model.md §9's closed loop, one lane (see platform_rollout.hpp).
+#include "rollout/platform_rollout.hpp"
+
+#include <Eigen/Cholesky>
+#include <Eigen/Geometry>
+#include <cmath>
+#include <limits>
+
+#include "controller/fuzzy_axis.hpp"
+#include "plant/tension_distribution.hpp"
+
+namespace cdpr {
+
+void OrientationReference::at(double t, Mat3& R, Vec3& omega, Vec3& omega_dot) const {
+  const Mat3 R0 = rotation_matrix(orientation / orientation.norm());
+  const double phase = 2.0 * M_PI * frequency * t, rate = 2.0 * M_PI * frequency;
+  R = rotation_exp(axis * (amplitude * std::sin(phase))) * R0;
+  omega = axis * (amplitude * rate * std::cos(phase));
+  omega_dot = axis * (-amplitude * rate * rate * std::sin(phase));
+}
+
+PlatformGains PlatformGains::repeated(const ControllerModel& c) {
+  PlatformGains g;
+  for (int a = 0; a < 6; ++a) {
+    const int t = a % 3;
+    g.v[a] = c.v(t), g.w[a] = c.w(t), g.kp[a] = c.pd.kp(t), g.kd[a] = c.pd.kd(t);
+    g.lambda[a] = c.sliding.lambda(t), g.reaching_gain[a] = c.sliding.reaching_gain(t);
+    g.switching_gain[a] = c.sliding.switching_gain(t);
+  }
+  return g;
+}
+
+std::optional<FieldError> PlatformModel::validate() const {
+  if (auto e = frame.validate()) return e;
+  if (frame.cables() < 6)
+    return FieldError{"platform", "a platform on at least 6 cables (model.md §9: rank W = 6)",
+                      {static_cast<double>(frame.cables())}, {}};
+  if (auto e = platform.validate(frame.cables())) return e->within("platform");
+  if (frame.actuation != Actuation::cables)
+    return FieldError{"actuation", "\"cables\" for a platform (ideal actuation is not yet modelled)", {}, "\"ideal\""};
+  if (auto e = simulation.validate()) return e->within("simulation");
+  if (simulation.delay_steps != 0 || frame.motor.time_constant != 0)
+    return FieldError{"simulation.delay_steps", "0 for a platform (model.md §8 is not yet modelled there)",
+                      {static_cast<double>(simulation.delay_steps)}, {}};
+  return std::nullopt;
+}
+
+namespace {
+
+// The per-step state of the loop beyond the plant's: φ on six axes and the metrics' running sums.
+struct LoopState {
+  double phi[6][kRules];
+  double itae = 0, iae = 0, ise = 0, sumsq = 0, mae = 0, prev_eps = 0;
+  double itae_o = 0, iae_o = 0, sumsq_o = 0, mae_o = 0, prev_theta = 0;
+  double tmin = std::numeric_limits<double>::infinity(), tmax = -std::numeric_limits<double>::infinity();
+  double max_dT = 0;
+  int infeasible = 0, steps = 0, samples = 0;
+};
+
+// §9, Errors: e = [P_d − P ; Log(R_d Rᵀ)], ė = [Ṗ_d − Ṗ ; ω_d − ω].
+struct Errors {
+  double e[6], e_dot[6];
+  double eps, theta;
+};
+
+Errors errors_of(const Reference& ref, const Mat3& Rd, const Vec3& omega_d, const PlatformState& x) {
+  Errors r;
+  const Vec3 eR = rotation_log(Rd * rotation_matrix(x.orientation).transpose());
+  for (int a = 0; a < 3; ++a) {
+    r.e[a] = ref.position(a) - x.position(a);
+    r.e[3 + a] = eR(a);
+    r.e_dot[a] = ref.velocity(a) - x.velocity(a);
+    r.e_dot[3 + a] = omega_d(a) - x.angular_velocity(a);
+  }
+  r.eps = Vec3(r.e[0], r.e[1], r.e[2]).norm();
+  r.theta = eR.norm();
+  return r;
+}
+
+// §9, Controllers: the wrench command. Each law of §3 per axis with m̂ = 1 and no gravity gives the
+// acceleration command a_n (PD gives a force or moment directly); then
+// τ = [m̂ (a_{1:3} + g e_z) ; Î_w a_{4:6} + ω × (Î_w ω)] + F̂, the fuzzy F̂ adapting on σ_n.
+Vec6 wrench_command(const ControllerModel& c, const PlatformGains& k, const Errors& err, const double (&acc)[6],
+                    const Mat3& Iw, const Vec3& omega, const MembershipConstants& basis, LoopState& s) {
+  const bool rate = c.gain_convention == GainConvention::rate;
+  double a[6], sigma[6] = {};
+  for (int n = 0; n < 6; ++n) {
+    const double e = err.e[n], ed = err.e_dot[n];
+    switch (c.type) {
+      case ControllerType::pd: a[n] = pd_law(k.kp[n], k.kd[n], e, ed, 0.0); break;
+      case ControllerType::afsmc:
+        a[n] = sliding_mode_law(k.lambda[n], k.reaching_gain[n], k.switching_gain[n], c.sliding.boundary_layer, 1.0, e,
+                                ed, acc[n], 0.0, sigma[n]);
+        break;
+      default: a[n] = synergetic_law(k.v[n], k.w[n], rate, 1.0, e, ed, acc[n], 0.0, sigma[n]);
+    }
+  }
+  const double mhat = c.nominal_mass;
+  const Vec3 gyro = omega.cross(Iw * omega);
+  Vec6 tau;
+  if (c.type == ControllerType::pd) {  // §9: PD's translational part as §3, its rotational part kp e_R + kd ė_R + ω × Î_w ω
+    tau << a[0], a[1], a[2] + mhat * c.gravity, Vec3(a[3], a[4], a[5]) + gyro;
+  } else {
+    tau.head<3>() = mhat * Vec3(a[0], a[1], a[2] + c.gravity);
+    tau.tail<3>() = Iw * Vec3(a[3], a[4], a[5]) + gyro;
+  }
+  if (c.adaptive()) {
+    const double gain = c.control_period * c.fuzzy.adaptation_rate;
+    for (int half = 0; half < 2; ++half) {  // axes 0–2, then 3–5: the shared three-axis compensator
+      const double e[3] = {err.e[3 * half], err.e[3 * half + 1], err.e[3 * half + 2]};
+      const double ed[3] = {err.e_dot[3 * half], err.e_dot[3 * half + 1], err.e_dot[3 * half + 2]};
+      const double sg[3] = {sigma[3 * half], sigma[3 * half + 1], sigma[3 * half + 2]};
+      double* const phi[3] = {s.phi[3 * half], s.phi[3 * half + 1], s.phi[3 * half + 2]};
+      double f[3];
+      if (basis.recurrence) fuzzy_axes<1, true>(basis, e, ed, sg, gain, phi, f);
+      else fuzzy_axes<1, false>(basis, e, ed, sg, gain, phi, f);
+      for (int n = 0; n < 3; ++n) tau(3 * half + n) += f[n];
+    }
+  }
+  return tau;
+}
+
+// §6 with §9's orientation metrics: the trapezoid sums at t_k.
+void score(LoopState& s, const Errors& r, int k, double t, double Ts) {
+  if (k > 0) {
+    const double tp = t - Ts;
+    s.itae += 0.5 * Ts * (tp * s.prev_eps + t * r.eps), s.iae += 0.5 * Ts * (s.prev_eps + r.eps);
+    s.ise += 0.5 * Ts * (s.prev_eps * s.prev_eps + r.eps * r.eps);
+    s.itae_o += 0.5 * Ts * (tp * s.prev_theta + t * r.theta), s.iae_o += 0.5 * Ts * (s.prev_theta + r.theta);
+  }
+  s.sumsq += r.eps * r.eps, s.sumsq_o += r.theta * r.theta;
+  s.mae = std::max(s.mae, r.eps), s.mae_o = std::max(s.mae_o, r.theta);
+  s.prev_eps = r.eps, s.prev_theta = r.theta;
+  ++s.samples;
+}
+
+bool finite(const PlatformState& x) {
+  return x.position.allFinite() && x.orientation.allFinite() && x.velocity.allFinite() &&
+         x.angular_velocity.allFinite();
+}
+
+}  // namespace
+
+PlatformMetrics platform_rollout(const PlatformModel& model, const ControllerModel& controller,
+                                 const PlatformGains& gains, double mass_scale, std::vector<PlatformSample>* series) {
+  const Frame& frame = model.frame;
+  const SimulationOptions& sim = model.simulation;
+  const int K = sim.steps(), S = sim.substeps, N = frame.cables();
+  const double Ts = sim.control_period, h = Ts / S;
+  const RigidBody body{mass_scale * frame.mass, mass_scale * model.platform.inertia, frame.gravity};
+  const double radius = model.platform.radius();
+  const MembershipConstants basis = membership_constants(controller.fuzzy);
+  const RuleVector phi0 = initial_weights(controller.fuzzy);
+  LoopState s;
+  for (auto& axis : s.phi)
+    for (int r = 0; r < kRules; ++r) axis[r] = phi0[r];
+  PlatformState x = model.initial_state;
+  WrenchMatrix W;
+  WrenchDistribution dist;
+  double Tprev[kMaxCables] = {};
+  PlatformMetrics out;
+  for (int k = 0; k <= K; ++k) {
+    const double t = k * Ts;
+    const Reference ref = model.trajectory.at(t);
+    Mat3 Rd;
+    Vec3 omega_d, omega_dot_d;
+    model.orientation.at(t, Rd, omega_d, omega_dot_d);
+    const Errors err = errors_of(ref, Rd, omega_d, x);
+    if (!finite(x) || !(err.eps <= sim.divergence_limit)) {
+      out.position.diverged = true;
+      out.position.diverged_at = t;
+      break;
+    }
+    score(s, err, k, t, Ts);
+    auto record = [&](bool last) {
+      if (!series) return;
+      PlatformSample p{t, x.position, ref.position, x.orientation, quaternion_of(Rd), err.theta,
+                       last ? TensionVector() : dist.tensions, !last && !dist.feasible};
+      series->push_back(p);
+    };
+    if (k == K) {
+      record(true);
+      break;
+    }
+    // §9: the wrench command on the measured (here: true) pose, then its tensions.
+    const Mat3 R = rotation_matrix(x.orientation);
+    const Mat3 Iw_hat = R * model.platform.inertia * R.transpose();
+    const double acc[6] = {ref.acceleration(0), ref.acceleration(1), ref.acceleration(2),
+                           omega_dot_d(0),      omega_dot_d(1),      omega_dot_d(2)};
+    const Vec6 tau = wrench_command(controller, gains, err, acc, Iw_hat, x.angular_velocity, basis, s);
+    wrench_matrix(frame, model.platform, x.position, R, W);
+    wrench_distribution(W, tau, frame.tension_min, frame.tension_max, radius, dist);
+    s.infeasible += dist.feasible ? 0 : 1;
+    for (int i = 0; i < N; ++i) {
+      const double T = dist.tensions(i);
+      s.tmin = std::min(s.tmin, T), s.tmax = std::max(s.tmax, T);
+      if (k > 0) s.max_dT = std::max(s.max_dT, std::abs(T - Tprev[i]));
+      Tprev[i] = T;
+    }
+    record(false);
+    // §9, Integration: the tensions held, the wrench recomputed at every stage.
+    for (int sub = 0; sub < S; ++sub) platform_rk4_step(frame, model.platform, body, Tprev, StepLoads{}, h, x);
+    ++s.steps;
+  }
+  Metrics& m = out.position;
+  m.itae = s.itae, m.iae = s.iae, m.ise = s.ise, m.mae = s.mae, m.samples = s.samples;
+  m.rmse = s.samples > 0 ? std::sqrt(s.sumsq / s.samples) : 0.0;
+  m.max_tension_rate = s.max_dT / Ts;
+  if (s.steps > 0) {
+    m.min_tension = s.tmin, m.max_tension = s.tmax;
+    m.infeasible_fraction = static_cast<double>(s.infeasible) / s.steps;
+  }
+  out.itae_orientation = s.itae_o, out.iae_orientation = s.iae_o, out.mae_orientation = s.mae_o;
+  out.rmse_orientation = s.samples > 0 ? std::sqrt(s.sumsq_o / s.samples) : 0.0;
+  return out;
+}
+
+}  // namespace cdpr

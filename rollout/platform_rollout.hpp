@@ -1,0 +1,78 @@
+#pragma once
+// model.md §9: the closed loop of a rigid platform, one candidate at a time. The stages are §3's:
+// the error on six axes (translation first), each law of controller.hpp per axis giving an acceleration
+// command, the wrench command with gravity and gyroscopic compensation, the fuzzy compensator on every
+// axis, the 6-D tension distribution (plant/tension_distribution.hpp), the tensions held over the
+// period while the wrench follows the pose (plant/platform.hpp), and §6's metrics plus the orientation's.
+//
+// Issue 25, first part: this is the slow path, one lane on Eigen. It is not yet reachable from a job
+// document and not yet in the batched kernel. Ideal actuation, §8's effects and disturbances are not
+// yet modelled for a platform (rejected by validate()).
+#include <array>
+#include <optional>
+#include <vector>
+
+#include "controller/controller.hpp"
+#include "plant/platform.hpp"
+#include "rollout/metrics.hpp"
+#include "rollout/rollout.hpp"
+#include "rollout/trajectory.hpp"
+
+namespace cdpr {
+
+/// §9, Reference: R_d(t) = Exp(a α sin(2π f t)) R_0, ω_d = a α 2π f cos(2π f t), ω̇_d its derivative.
+struct OrientationReference {
+  Quat orientation = Quat(1, 0, 0, 0);  // R_0 as [w, x, y, z]
+  Vec3 axis = Vec3::UnitZ();            // a, unit, world frame
+  double amplitude = 0.0;               // α [rad] (0: a constant orientation)
+  double frequency = 0.0;               // f_r [Hz]
+
+  void at(double t, Mat3& R, Vec3& omega, Vec3& omega_dot) const;
+};
+
+/// Six per-axis gains: translation x, y, z, then rotation about x, y, z.
+using AxisGains = std::array<double, 6>;
+
+/// A controller on six axes (§9, Controllers): each per-axis gain of ControllerModel, six times.
+struct PlatformGains {
+  AxisGains v{}, w{}, kp{}, kd{}, lambda{}, reaching_gain{}, switching_gain{};
+
+  /// The paper's v, w (and the registry's defaults for the others) repeated for the rotational axes.
+  static PlatformGains repeated(const ControllerModel& c);
+};
+
+struct PlatformModel {
+  Frame frame;          // anchors, m̂, g, tension limits
+  Platform platform;    // b_i, Î_b
+  Trajectory trajectory;                // P_d(t) of the CoM
+  OrientationReference orientation;     // R_d(t)
+  PlatformState initial_state;          // P(0), q(0), Ṗ(0), ω(0)
+  SimulationOptions simulation;
+
+  /// The first broken rule: the frame's and platform's, N ≥ 6, cables actuation, no delay (not yet).
+  std::optional<FieldError> validate() const;
+};
+
+/// Position metrics (§6) and the orientation's on θ_k = ‖Log(R_d Rᵀ)‖ [rad·s, rad·s, rad, rad].
+struct PlatformMetrics {
+  Metrics position;
+  double itae_orientation = 0, iae_orientation = 0, rmse_orientation = 0, mae_orientation = 0;
+};
+
+/// One sample: t_k, the true pose, the reference pose and the tensions applied over [t_k, t_{k+1}).
+struct PlatformSample {
+  double t = 0;
+  Vec3 position, reference_position;
+  Quat orientation, reference_orientation;
+  double theta = 0;
+  TensionVector tensions;
+  bool infeasible = false;
+};
+
+/// One rollout of `gains` under `controller`'s type, convention and fuzzy options, with the true mass
+/// and inertia scaled by `mass_scale`. Appends one sample per k to `series` when it is not null.
+PlatformMetrics platform_rollout(const PlatformModel& model, const ControllerModel& controller,
+                                 const PlatformGains& gains, double mass_scale = 1.0,
+                                 std::vector<PlatformSample>* series = nullptr);
+
+}  // namespace cdpr
