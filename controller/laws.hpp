@@ -1,8 +1,9 @@
 #pragma once
 // model.md §3: each controller type's law as a compile-time policy of the closed loop
 // (rollout/closed_loop.cpp): which gains it keeps in the lanes (`load`), its per-axis force command
-// (`tau`, on the laws of controller.hpp) and whether the fuzzy compensator follows it (`adaptive`).
-// The closed loop walks ControlLaws to find the running type's policy and knows none by name, so a
+// (`tau`, on the laws of controller.hpp), whether the fuzzy compensator follows it (`adaptive`) and
+// whether τ_n is a force rather than m̂ times an acceleration (`force_law`: a platform's wrench, §9).
+// The closed loops (rollout/closed_loop.cpp, rollout/platform_rollout.cpp) walk ControlLaws to find the running type's policy and knows none by name, so a
 // new controller type is its enum value and options in controller.hpp, its registry entry in
 // controller.cpp, and its policy and list entry here.
 #include <stdexcept>
@@ -24,6 +25,7 @@ struct LawConstants {
 struct SynergeticLaw {
   static constexpr ControllerType type = ControllerType::synergetic;
   static constexpr bool adaptive = false;
+  static constexpr bool force_law = false;  // τ_n / m̂ is an acceleration command (model.md §9)
   static constexpr int slots = 2;  // v, w
   static double gain(const ControllerModel& c, int slot, int ax) { return slot == 0 ? c.v(ax) : c.w(ax); }
   template <int L>
@@ -43,6 +45,7 @@ struct AfscLaw : SynergeticLaw {
 struct AfsmcLaw {
   static constexpr ControllerType type = ControllerType::afsmc;
   static constexpr bool adaptive = true;
+  static constexpr bool force_law = false;
   static constexpr int slots = 4;  // λ, k, η, Φ
   static double gain(const ControllerModel& c, int slot, int ax) {
     const SlidingModeOptions& o = c.sliding;
@@ -62,6 +65,7 @@ struct AfsmcLaw {
 struct PdLaw {
   static constexpr ControllerType type = ControllerType::pd;
   static constexpr bool adaptive = false;
+  static constexpr bool force_law = true;  // τ_n is a force (a moment on a platform's rotational axes), no m̂
   static constexpr int slots = 2;  // kp, kd
   static double gain(const ControllerModel& c, int slot, int ax) { return slot == 0 ? c.pd.kp(ax) : c.pd.kd(ax); }
   template <int L>

@@ -121,7 +121,7 @@ WrenchMargin wrench_capacity_margin(const WrenchMatrix& W, double lo, double hi,
     if (lu.rank() != 5) continue;  // generators that span no facet
     consider(lu.kernel().col(0).normalized());
   }
-  if (!std::isfinite(best.margin) || Eigen::FullPivLU<Eigen::MatrixXd>(A).rank() < 6) {
+  if (!std::isfinite(best.margin) || Eigen::FullPivLU<WrenchMatrix>(A).rank() < 6) {
     best = WrenchMargin{};
     best.margin = -std::numeric_limits<double>::infinity();
     best.wrench = box.center;

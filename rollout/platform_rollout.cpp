@@ -3,6 +3,7 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Geometry>
+#include <Eigen/LU>
 #include <cmath>
 #include <limits>
 
@@ -13,20 +14,19 @@ namespace cdpr {
 
 void OrientationReference::at(double t, Mat3& R, Vec3& omega, Vec3& omega_dot) const {
   const Mat3 R0 = rotation_matrix(orientation / orientation.norm());
+  const Vec3 a = axis / axis.norm();
   const double phase = 2.0 * M_PI * frequency * t, rate = 2.0 * M_PI * frequency;
-  R = rotation_exp(axis * (amplitude * std::sin(phase))) * R0;
-  omega = axis * (amplitude * rate * std::cos(phase));
-  omega_dot = axis * (-amplitude * rate * rate * std::sin(phase));
+  R = rotation_exp(a * (amplitude * std::sin(phase))) * R0;
+  omega = a * (amplitude * rate * std::cos(phase));
+  omega_dot = a * (-amplitude * rate * rate * std::sin(phase));
 }
 
 PlatformGains PlatformGains::repeated(const ControllerModel& c) {
   PlatformGains g;
-  for (int a = 0; a < 6; ++a) {
-    const int t = a % 3;
-    g.v[a] = c.v(t), g.w[a] = c.w(t), g.kp[a] = c.pd.kp(t), g.kd[a] = c.pd.kd(t);
-    g.lambda[a] = c.sliding.lambda(t), g.reaching_gain[a] = c.sliding.reaching_gain(t);
-    g.switching_gain[a] = c.sliding.switching_gain(t);
-  }
+  with_control_law(c.type, [&]<class Law>() {
+    for (int slot = 0; slot < Law::slots; ++slot)
+      for (int a = 0; a < 6; ++a) g.slots[slot][a] = Law::gain(c, slot, a % 3);
+  });
   return g;
 }
 
@@ -38,10 +38,31 @@ std::optional<FieldError> PlatformModel::validate() const {
   if (auto e = platform.validate(frame.cables())) return e->within("platform");
   if (frame.actuation != Actuation::cables)
     return FieldError{"actuation", "\"cables\" for a platform (ideal actuation is not yet modelled)", {}, "\"ideal\""};
+  if (frame.motor.time_constant != 0)
+    return FieldError{"motor.time_constant", "0 for a platform (model.md §8's motor lag is not yet modelled there)",
+                      {frame.motor.time_constant}, {}};
   if (auto e = simulation.validate()) return e->within("simulation");
-  if (simulation.delay_steps != 0 || frame.motor.time_constant != 0)
-    return FieldError{"simulation.delay_steps", "0 for a platform (model.md §8 is not yet modelled there)",
+  if (simulation.delay_steps != 0)
+    return FieldError{"simulation.delay_steps", "0 for a platform (model.md §8's delay is not yet modelled there)",
                       {static_cast<double>(simulation.delay_steps)}, {}};
+  const Quat& q0 = initial_state.orientation;
+  if (!q0.allFinite() || !(q0.norm() > 0))
+    return FieldError{"initial_state.orientation", "a non-zero quaternion [w, x, y, z]", {q0(0), q0(1), q0(2), q0(3)}, {}};
+  const Quat& r0 = orientation.orientation;
+  if (!r0.allFinite() || !(r0.norm() > 0))
+    return FieldError{"trajectory.orientation", "a non-zero quaternion [w, x, y, z]", {r0(0), r0(1), r0(2), r0(3)}, {}};
+  if (!orientation.axis.allFinite() || !(orientation.axis.norm() > 0))
+    return FieldError{"trajectory.rotation.axis", "a non-zero axis", {orientation.axis(0), orientation.axis(1), orientation.axis(2)}, {}};
+  // §9: rank W = 6 and a feasible hover (m̂ g e_z, no moment) at the initial pose.
+  WrenchMatrix W;
+  wrench_matrix(frame, platform, initial_state.position, rotation_matrix(q0 / q0.norm()), W);
+  Vec6 hover = Vec6::Zero();
+  hover(2) = frame.mass * frame.gravity;
+  WrenchDistribution d;
+  wrench_distribution(W, hover, frame.tension_min, frame.tension_max, platform.radius(), d);
+  if (Eigen::FullPivLU<WrenchMatrix>(W).rank() < 6 || !d.feasible)
+    return FieldError{"platform", "rank W = 6 and a feasible hover at the initial pose (model.md §9)", {},
+                      "no tensions in the limits hold the platform there"};
   return std::nullopt;
 }
 
@@ -77,34 +98,33 @@ Errors errors_of(const Reference& ref, const Mat3& Rd, const Vec3& omega_d, cons
   return r;
 }
 
-// §9, Controllers: the wrench command. Each law of §3 per axis with m̂ = 1 and no gravity gives the
-// acceleration command a_n (PD gives a force or moment directly); then
+// §9, Controllers: the wrench command. Each law of §3 per axis (controller/laws.hpp) with m̂ = 1 and
+// no gravity gives the acceleration command a_n (a force law, PD, gives a force or moment); then
 // τ = [m̂ (a_{1:3} + g e_z) ; Î_w a_{4:6} + ω × (Î_w ω)] + F̂, the fuzzy F̂ adapting on σ_n.
+template <class Law>
 Vec6 wrench_command(const ControllerModel& c, const PlatformGains& k, const Errors& err, const double (&acc)[6],
                     const Mat3& Iw, const Vec3& omega, const MembershipConstants& basis, LoopState& s) {
-  const bool rate = c.gain_convention == GainConvention::rate;
+  const LawConstants unit{1.0, c.gain_convention == GainConvention::rate};  // m̂ = 1: τ_n is a_n
   double a[6], sigma[6] = {};
-  for (int n = 0; n < 6; ++n) {
-    const double e = err.e[n], ed = err.e_dot[n];
-    switch (c.type) {
-      case ControllerType::pd: a[n] = pd_law(k.kp[n], k.kd[n], e, ed, 0.0); break;
-      case ControllerType::afsmc:
-        a[n] = sliding_mode_law(k.lambda[n], k.reaching_gain[n], k.switching_gain[n], c.sliding.boundary_layer, 1.0, e,
-                                ed, acc[n], 0.0, sigma[n]);
-        break;
-      default: a[n] = synergetic_law(k.v[n], k.w[n], rate, 1.0, e, ed, acc[n], 0.0, sigma[n]);
+  for (int half = 0; half < 2; ++half) {  // the law's three-axis gain layout, translation then rotation
+    double g[kLawGainSlots][3][1] = {};
+    for (int slot = 0; slot < Law::slots; ++slot)
+      for (int ax = 0; ax < 3; ++ax) g[slot][ax][0] = k.slots[slot][3 * half + ax];
+    for (int ax = 0; ax < 3; ++ax) {
+      const int n = 3 * half + ax;
+      a[n] = Law::template tau<1>(g, ax, 0, unit, err.e[n], err.e_dot[n], acc[n], 0.0, sigma[n]);
     }
   }
   const double mhat = c.nominal_mass;
   const Vec3 gyro = omega.cross(Iw * omega);
   Vec6 tau;
-  if (c.type == ControllerType::pd) {  // §9: PD's translational part as §3, its rotational part kp e_R + kd ė_R + ω × Î_w ω
+  if constexpr (Law::force_law) {  // §9: PD's translational part as §3, its rotational part kp e_R + kd ė_R + ω × Î_w ω
     tau << a[0], a[1], a[2] + mhat * c.gravity, Vec3(a[3], a[4], a[5]) + gyro;
   } else {
     tau.head<3>() = mhat * Vec3(a[0], a[1], a[2] + c.gravity);
     tau.tail<3>() = Iw * Vec3(a[3], a[4], a[5]) + gyro;
   }
-  if (c.adaptive()) {
+  if constexpr (Law::adaptive) {
     const double gain = c.control_period * c.fuzzy.adaptation_rate;
     for (int half = 0; half < 2; ++half) {  // axes 0–2, then 3–5: the shared three-axis compensator
       const double e[3] = {err.e[3 * half], err.e[3 * half + 1], err.e[3 * half + 2]};
@@ -121,9 +141,9 @@ Vec6 wrench_command(const ControllerModel& c, const PlatformGains& k, const Erro
 }
 
 // §6 with §9's orientation metrics: the trapezoid sums at t_k.
-void score(LoopState& s, const Errors& r, int k, double t, double Ts) {
+void score(LoopState& s, const Errors& r, int k, double t, double prev_t, double Ts) {
   if (k > 0) {
-    const double tp = t - Ts;
+    const double tp = prev_t;  // t_{k−1} as the kernel keeps it
     s.itae += 0.5 * Ts * (tp * s.prev_eps + t * r.eps), s.iae += 0.5 * Ts * (s.prev_eps + r.eps);
     s.ise += 0.5 * Ts * (s.prev_eps * s.prev_eps + r.eps * r.eps);
     s.itae_o += 0.5 * Ts * (tp * s.prev_theta + t * r.theta), s.iae_o += 0.5 * Ts * (s.prev_theta + r.theta);
@@ -155,6 +175,8 @@ PlatformMetrics platform_rollout(const PlatformModel& model, const ControllerMod
   for (auto& axis : s.phi)
     for (int r = 0; r < kRules; ++r) axis[r] = phi0[r];
   PlatformState x = model.initial_state;
+  x.orientation /= x.orientation.norm();
+  double prev_t = 0.0;
   WrenchMatrix W;
   WrenchDistribution dist;
   double Tprev[kMaxCables] = {};
@@ -171,7 +193,8 @@ PlatformMetrics platform_rollout(const PlatformModel& model, const ControllerMod
       out.position.diverged_at = t;
       break;
     }
-    score(s, err, k, t, Ts);
+    score(s, err, k, t, prev_t, Ts);
+    prev_t = t;
     auto record = [&](bool last) {
       if (!series) return;
       PlatformSample p{t, x.position, ref.position, x.orientation, quaternion_of(Rd), err.theta,
@@ -187,7 +210,10 @@ PlatformMetrics platform_rollout(const PlatformModel& model, const ControllerMod
     const Mat3 Iw_hat = R * model.platform.inertia * R.transpose();
     const double acc[6] = {ref.acceleration(0), ref.acceleration(1), ref.acceleration(2),
                            omega_dot_d(0),      omega_dot_d(1),      omega_dot_d(2)};
-    const Vec6 tau = wrench_command(controller, gains, err, acc, Iw_hat, x.angular_velocity, basis, s);
+    Vec6 tau;
+    with_control_law(controller.type, [&]<class Law>() {
+      tau = wrench_command<Law>(controller, gains, err, acc, Iw_hat, x.angular_velocity, basis, s);
+    });
     wrench_matrix(frame, model.platform, x.position, R, W);
     wrench_distribution(W, tau, frame.tension_min, frame.tension_max, radius, dist);
     s.infeasible += dist.feasible ? 0 : 1;

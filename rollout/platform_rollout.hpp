@@ -6,13 +6,14 @@
 // period while the wrench follows the pose (plant/platform.hpp), and §6's metrics plus the orientation's.
 //
 // Issue 25, first part: this is the slow path, one lane on Eigen. It is not yet reachable from a job
-// document and not yet in the batched kernel. Ideal actuation, §8's effects and disturbances are not
-// yet modelled for a platform (rejected by validate()).
+// document and not yet in the batched kernel. Ideal actuation and §8's effects are not yet modelled
+// for a platform (validate() refuses them); nor are disturbances (the rollout takes none).
 #include <array>
 #include <optional>
 #include <vector>
 
 #include "controller/controller.hpp"
+#include "controller/laws.hpp"
 #include "plant/platform.hpp"
 #include "rollout/metrics.hpp"
 #include "rollout/rollout.hpp"
@@ -30,14 +31,12 @@ struct OrientationReference {
   void at(double t, Mat3& R, Vec3& omega, Vec3& omega_dot) const;
 };
 
-/// Six per-axis gains: translation x, y, z, then rotation about x, y, z.
-using AxisGains = std::array<double, 6>;
-
-/// A controller on six axes (§9, Controllers): each per-axis gain of ControllerModel, six times.
+/// A controller on six axes (§9, Controllers): the running law's gain slots (controller/laws.hpp),
+/// six entries each, translation x, y, z first, then rotation about x, y, z.
 struct PlatformGains {
-  AxisGains v{}, w{}, kp{}, kd{}, lambda{}, reaching_gain{}, switching_gain{};
+  double slots[kLawGainSlots][6] = {};
 
-  /// The paper's v, w (and the registry's defaults for the others) repeated for the rotational axes.
+  /// `c`'s per-axis gains (the paper's v, w by default) repeated for the rotational axes (§9's default).
   static PlatformGains repeated(const ControllerModel& c);
 };
 
@@ -49,7 +48,10 @@ struct PlatformModel {
   PlatformState initial_state;          // P(0), q(0), Ṗ(0), ω(0)
   SimulationOptions simulation;
 
-  /// The first broken rule: the frame's and platform's, N ≥ 6, cables actuation, no delay (not yet).
+  /// The first broken rule: the frame's and the platform's; N ≥ 6; rank W = 6 and a feasible hover
+  /// at the initial pose ("platform"); a non-zero initial and reference quaternion and rotation axis;
+  /// cables actuation, no delay, no motor lag (not yet modelled). initial_state.orientation is the
+  /// caller's to set (R_d(0) is §9's default).
   std::optional<FieldError> validate() const;
 };
 

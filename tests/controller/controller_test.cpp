@@ -145,6 +145,11 @@ TEST(ControlLaw, PerAxisLawsMatchTheReferenceLawsBitForBit) {
   }
 }
 
+template <class... Laws>
+int policies_of(ControllerType type, LawList<Laws...>) {
+  return ((Laws::type == type ? 1 : 0) + ...);
+}
+
 // controller/laws.hpp: every registered type has exactly one policy, which agrees with the model on
 // whether the fuzzy compensator follows it and keeps its gains where the registry says they are.
 TEST(ControlLaws, EveryRegisteredTypeHasAPolicyThatLoadsItsGains) {
@@ -178,6 +183,7 @@ TEST(ControlLaws, EveryRegisteredTypeHasAPolicyThatLoadsItsGains) {
       EXPECT_EQ(s1, s2) << info.name;
     });
     EXPECT_EQ(found, 1) << info.name;
+    EXPECT_EQ(policies_of(info.type, ControlLaws{}), 1) << info.name;  // no second policy for the type
   }
 }
 

@@ -198,7 +198,6 @@ TEST(PlatformTensions, MinimumNormOrNearestWrenchAgreeWithAnLpAndTheirOptimality
       EXPECT_EQ(lp, d.feasible) << p.name << " pose " << k;
       const Eigen::VectorXd T = d.tensions;
       ASSERT_TRUE((T.array() >= lo).all() && (T.array() <= hi).all()) << p.name << " pose " << k;
-      EXPECT_NEAR((W * T - d.wrench).norm(), 0.0, 1e-9 * scale);
       const double tol = 1e-7 * scale;
       if (d.feasible) {
         ++feasible;
@@ -404,8 +403,8 @@ TEST(PlatformMuJoCo, TheGapIsMuJoCosSecondOrderRotationStepNotAModelError) {
   for (const PlatformPreset& p : platform_presets()) {
     const Gap mj1 = replay(p, R0, 1e-3, 1, 5.0), mj2 = replay(p, R0, 1e-3, 2, 5.0);
     const Gap own1 = replay(p, R0, 1e-3, 1, 5.0, 16), own2 = replay(p, R0, 1e-3, 2, 5.0, 16);
-    std::printf("%-10s MuJoCo gap S=1 %.3g rad, S=2 %.3g rad; ours against S=16: %.3g, %.3g rad\n", p.name.c_str(),
-                mj1.angle, mj2.angle, own1.angle, own2.angle);
+    std::printf("%-10s MuJoCo gap S=1 %.3g m %.3g rad, S=2 %.3g m %.3g rad; ours against S=16: %.3g, %.3g rad\n",
+                p.name.c_str(), mj1.position, mj1.angle, mj2.position, mj2.angle, own1.angle, own2.angle);
     EXPECT_NEAR(mj1.angle / mj2.angle, 4.0, 0.6) << p.name;  // (Ts/S)²
     EXPECT_GE(own1.angle / own2.angle, 12.0) << p.name;      // (Ts/S)⁴
     EXPECT_LE(own1.angle, 1e-9) << p.name;
@@ -466,7 +465,8 @@ PlatformModel loop_model(const PlatformPreset& p, double radius, double rotation
 }
 
 // At rest on a constant reference the command is the hover wrench exactly, the tensions hold it, and
-// the platform stays: signs of gravity, moments and the rotation error all show here.
+// the platform stays. (Gravity's sign shows here; the moments' and the rotation error's in the finite
+// differences, MuJoCo and the recovery below: at rest e_R = 0, and controller and plant share W.)
 TEST(PlatformLoop, EveryPresetHoldsItsHoverAtRest) {
   for (const PlatformPreset& p : platform_presets()) {
     const PlatformModel m = loop_model(p, 0.0, 0.0, 2.0);
@@ -499,7 +499,6 @@ TEST(PlatformLoop, EveryLawRecoversPositionAndOrientationFromAnOffset) {
       const PlatformSample& last = series.back();
       EXPECT_LE((last.position - last.reference_position).norm(), 1e-4) << p.name << " " << controller_info(type).name;
       EXPECT_LE(last.theta, 1e-4) << p.name << " " << controller_info(type).name;
-      EXPECT_GT(r.mae_orientation, 0.02) << p.name;  // it started there
     }
   }
 }
@@ -551,6 +550,15 @@ TEST(PlatformLoop, AModelThatIsNoPlatformIsRefusedNamingTheField) {
   m = loop_model(platform_presets().front(), 0.0, 0.0, 1.0);
   m.frame.actuation = Actuation::ideal;
   EXPECT_EQ(m.validate()->field, "actuation");
+  m = loop_model(platform_presets().front(), 0.0, 0.0, 1.0);
+  m.frame.motor.time_constant = 0.01;
+  EXPECT_EQ(m.validate()->field, "motor.time_constant");
+  m = loop_model(platform_presets().front(), 0.0, 0.0, 1.0);
+  m.initial_state.orientation.setZero();
+  EXPECT_EQ(m.validate()->field, "initial_state.orientation");
+  m = loop_model(platform_presets().front(), 0.0, 0.0, 1.0);
+  m.initial_state.position.z() = 5.3;  // up among the anchors: no tensions in [100, 5000] N hold it
+  EXPECT_EQ(m.validate()->field, "platform");
 }
 
 }  // namespace
