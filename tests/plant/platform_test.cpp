@@ -312,14 +312,13 @@ std::string platform_mjcf(const Frame& f, const Platform& p, const RigidBody& b,
 }
 
 // A point mass on three slide joints; the cable force enters as xfrc_applied (held over the step).
-std::string point_mjcf(double mass, double g, const Vec3& P0, double dt) {
+std::string point_mjcf(double mass, double g, double dt) {
   std::ostringstream s;
   s << "<mujoco model=\"point\">\n  <option timestep=\"" << num(dt) << "\" integrator=\"RK4\" gravity=\"0 0 " << num(-g)
     << "\"><flag contact=\"disable\"/></option>\n  <worldbody>\n    <body name=\"ee\" pos=\"0 0 0\">\n"
     << "      <joint name=\"x\" type=\"slide\" axis=\"1 0 0\"/><joint name=\"y\" type=\"slide\" axis=\"0 1 0\"/>"
     << "<joint name=\"z\" type=\"slide\" axis=\"0 0 1\"/>\n      <inertial pos=\"0 0 0\" mass=\"" << num(mass)
     << "\" diaginertia=\"1 1 1\"/>\n    </body>\n  </worldbody>\n</mujoco>\n";
-  (void)P0;
   return s.str();
 }
 
@@ -419,7 +418,7 @@ TEST(PlatformMuJoCo, ThePointMassAgreesWithAnExternalForceReplay) {
   const Frame frame;  // paper-4
   const double m = frame.mass, Ts = 1e-3;
   Vec3 P(2.6, 2.0, 1.5), V = Vec3::Zero();
-  MuJoCo mj(point_mjcf(m, frame.gravity, P, Ts));
+  MuJoCo mj(point_mjcf(m, frame.gravity, Ts));  // the start goes into qpos below
   for (int a = 0; a < 3; ++a) mj.data->qpos[a] = P(a);
   mj_forward(mj.model, mj.data);
   CableGeometry geo;
