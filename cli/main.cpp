@@ -300,11 +300,15 @@ int simulate(const std::vector<std::string>& args) {
   const std::string file = parse_args("simulate", args, {{"--series", &series_path}});
   const cdpr::JobDocument job = cdpr::parse_job_text(read_input(file));
   std::vector<cdpr::Sample> series;
-  const auto out = cdpr::simulate_json(job, series_path.empty() ? nullptr : &series);
-  if (!series_path.empty()) {
+  std::vector<cdpr::PlatformSample> platform_series;  // model.md §9
+  const bool want = !series_path.empty();
+  const auto out = cdpr::simulate_json(job, want ? &series : nullptr, want ? &platform_series : nullptr);
+  if (want) {
     std::ofstream csv(series_path);
     if (!csv) throw UsageError("cannot write " + series_path);
-    cdpr::write_series_csv(csv, series, job.model.frame.actuation == cdpr::Actuation::cables ? job.model.frame.cables() : 0);
+    const int cables = job.model.frame.actuation == cdpr::Actuation::cables ? job.model.frame.cables() : 0;
+    if (job.platform) cdpr::write_series_csv(csv, platform_series, cables);
+    else cdpr::write_series_csv(csv, series, cables);
   }
   std::cout << out.dump(2) << '\n';
   return 0;

@@ -51,34 +51,34 @@ const ControllerInfo* find_controller(std::string_view name) {
 namespace {
 
 template <class Keep>
-std::vector<std::string> names_of(const ControllerInfo& info, Keep keep) {
+std::vector<std::string> names_of(const ControllerInfo& info, int axes, Keep keep) {
   std::vector<std::string> out;
   for (const GainGroup& g : info.groups) {
     if (!keep(g)) continue;
     if (!g.per_axis) out.emplace_back(g.name);
     else
-      for (int a = 1; a <= 3; ++a) out.push_back(g.name + std::to_string(a));
+      for (int a = 1; a <= axes; ++a) out.push_back(g.name + std::to_string(a));
   }
   return out;
 }
 
 }  // namespace
 
-std::vector<std::string> ControllerInfo::parameter_names() const {
-  return names_of(*this, [](const GainGroup&) { return true; });
+std::vector<std::string> ControllerInfo::parameter_names(int axes) const {
+  return names_of(*this, axes, [](const GainGroup&) { return true; });
 }
 
-std::vector<std::string> ControllerInfo::default_parameters() const {
-  return names_of(*this, [](const GainGroup& g) { return g.tuned_by_default; });
+std::vector<std::string> ControllerInfo::default_parameters(int axes) const {
+  return names_of(*this, axes, [](const GainGroup& g) { return g.tuned_by_default; });
 }
 
-ParameterRef find_parameter(const ControllerInfo& info, std::string_view name) {
+ParameterRef find_parameter(const ControllerInfo& info, std::string_view name, int axes) {
   for (const GainGroup& g : info.groups) {
     const std::string_view group = g.name;
     if (!g.per_axis) {
       if (name == group) return {&g, -1};
     } else if (name.size() == group.size() + 1 && name.substr(0, group.size()) == group && name.back() >= '1' &&
-               name.back() <= '3') {
+               name.back() < '1' + axes) {
       return {&g, name.back() - '1'};
     }
   }

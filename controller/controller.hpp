@@ -126,9 +126,9 @@ struct ControllerInfo {
   const char* name;  // controller.type in the document
   std::vector<GainGroup> groups;
 
-  /// Parameter names in order: per-axis groups expand to <name>1..3.
-  std::vector<std::string> parameter_names() const;
-  std::vector<std::string> default_parameters() const;
+  /// Parameter names in order: per-axis groups expand to <name>1..axes (3, or 6 on a platform, §9).
+  std::vector<std::string> parameter_names(int axes = 3) const;
+  std::vector<std::string> default_parameters(int axes = 3) const;
 };
 
 /// One entry per ControllerType, in enum order.
@@ -138,12 +138,12 @@ const ControllerInfo& controller_info(ControllerType type);
 const ControllerInfo* find_controller(std::string_view name);
 
 /// A parameter name of `info` ("v2", "boundary_layer") resolved to its group and axis (−1 for a
-/// scalar); group nullptr if the type has no such parameter.
+/// scalar); group nullptr if the type has no such parameter. A platform (§9) has axes 1..6.
 struct ParameterRef {
   const GainGroup* group = nullptr;
   int axis = -1;
 };
-ParameterRef find_parameter(const ControllerInfo& info, std::string_view name);
+ParameterRef find_parameter(const ControllerInfo& info, std::string_view name, int axes = 3);
 
 /// Every distinct group of every type (one per document key), for parsing the document.
 const std::vector<GainGroup>& all_gain_groups();

@@ -36,13 +36,35 @@ void parse_sensing(ObjectReader r, SensingOptions& s) {
   r.finish();
 }
 
+// model.md §9, Body and Cables: plant.platform's attachments b_i and inertia Î_b, over a preset's.
+void parse_platform(ObjectReader r, Platform& p) {
+  if (const json* a = r.get("attachments")) {
+    const std::string path = r.path("attachments");
+    if (!a->is_array()) fail(path, "an array of attachment points [x, y, z] (body frame, relative to the CoM), one per anchor", *a);
+    p.attachments.clear();
+    for (std::size_t i = 0; i < a->size(); ++i) p.attachments.push_back(read_vec3((*a)[i], index_path(path, i)));
+  }
+  if (const json* i = r.get("inertia")) {
+    const auto v = read_numbers(*i, r.path("inertia"), 3, 6);
+    if (v.size() != 3 && v.size() != 6)
+      fail(r.path("inertia"), "[Ixx, Iyy, Izz] or [Ixx, Iyy, Izz, Ixy, Ixz, Iyz] (kg m^2, about the CoM)", *i);
+    p.inertia = inertia_tensor(v);
+  }
+  r.finish();
+}
+
 // plant.preset first (job/presets.hpp), then every other plant field over it. Returns the preset.
-const FramePreset* parse_plant(ObjectReader r, Frame& f) {
+const FramePreset* parse_plant(ObjectReader r, Frame& f, std::optional<Platform>& platform) {
   const FramePreset* preset = nullptr;
   if (const json* p = r.get("preset")) {
     if (p->is_string()) preset = find_preset(p->get<std::string>());
     if (!preset) fail(r.path("preset"), preset_names() + " (cdpr-tune presets lists them)", *p);
     f = preset->frame;
+    platform = preset->platform;
+  }
+  if (const json* p = r.get("platform")) {  // §9: the checks that need the pose are PlatformModel::validate's
+    if (!platform) platform = Platform{};
+    parse_platform(ObjectReader(*p, r.path("platform")), *platform);
   }
   if (const json* a = r.get("anchors")) {
     const std::string path = r.path("anchors");
@@ -68,7 +90,28 @@ const FramePreset* parse_plant(ObjectReader r, Frame& f) {
   return preset;
 }
 
-void parse_trajectory(ObjectReader r, Trajectory& traj) {
+// §9, Reference: a platform's trajectory.orientation (R_0) and trajectory.rotation (null: none).
+void parse_orientation(ObjectReader& r, PlatformSpec* platform) {
+  for (const char* key : {"orientation", "rotation"})
+    if ((r.has(key) || r.has_null(key)) && !platform)
+      throw JobError(r.path(key), "expected no orientation for a point-mass end-effector (plant.platform or a platform preset makes it a rigid platform, model.md §9)");
+  if (!platform) return;
+  OrientationReference& o = platform->orientation;
+  if (const json* q = r.get("orientation")) {
+    const auto v = read_numbers(*q, r.path("orientation"), 4, 4);
+    o.orientation = Quat(v[0], v[1], v[2], v[3]);
+  }
+  if (r.has_null("rotation")) o.amplitude = 0.0, o.frequency = 0.0;  // null: a constant orientation
+  if (const json* rot = r.get_nullable("rotation")) {
+    ObjectReader rr(*rot, r.path("rotation"));
+    o.axis = rr.vec3("axis", o.axis);
+    o.amplitude = rr.number("amplitude", o.amplitude);
+    o.frequency = rr.non_negative("frequency", o.frequency);
+    rr.finish();
+  }
+}
+
+void parse_trajectory(ObjectReader r, Trajectory& traj, PlatformSpec* platform) {
   enum class Kind { circle, line, waypoints };
   const Kind kind = r.choice("type", Kind::circle,
                              {{"circle", Kind::circle}, {"line", Kind::line}, {"waypoints", Kind::waypoints}});
@@ -111,6 +154,7 @@ void parse_trajectory(ObjectReader r, Trajectory& traj) {
     }
     traj.shape = p;
   }
+  parse_orientation(r, platform);
   r.finish();
 }
 
@@ -140,12 +184,31 @@ void parse_fuzzy(ObjectReader& r, FuzzyOptions& f) {
   f.input_scale = r.number("input_scale", f.input_scale);
 }
 
+// A platform's per-axis group: six entries, translation x, y, z then rotation about x, y, z (§9); the
+// rotational three in `rotation`, each under the group's value rule (the first three: validate's).
+void read_six(ObjectReader& r, const GainGroup& g, ControllerModel& c, ControllerModel& rotation) {
+  const json* v = r.get(g.name);
+  if (!v) return;
+  const std::string path = r.path(g.name);
+  if (!v->is_array() || v->size() != 6)
+    fail(path, "6 entries for a platform (translation x, y, z, then rotation about x, y, z; model.md §9)", *v);
+  const auto x = read_numbers(*v, path, 6, 6);
+  for (int a = 0; a < 3; ++a) {
+    *g.slot(c, a) = x[a];
+    if (!g.accepts(x[3 + a])) fail(index_path(path, 3 + a), std::string("a number ") + g.rule(), (*v)[3 + a]);
+    *g.slot(rotation, a) = x[3 + a];
+  }
+}
+
 // The gain groups (controller/controller.cpp) kept in `section` of the controller object; their
-// rules are ControllerModel::validate's. Every type's groups are accepted whatever the type.
-void read_gain_groups(ObjectReader& r, std::string_view section, ControllerModel& c) {
+// rules are ControllerModel::validate's. Every type's groups are accepted whatever the type. On a
+// platform (`rotation` set) a per-axis group has six entries.
+void read_gain_groups(ObjectReader& r, std::string_view section, ControllerModel& c, ControllerModel* rotation) {
   for (const GainGroup& g : all_gain_groups()) {
     if (section != g.section) continue;
-    if (g.per_axis) {
+    if (g.per_axis && rotation) {
+      read_six(r, g, c, *rotation);
+    } else if (g.per_axis) {
       const Vec3 v = r.vec3(g.name, Vec3(*g.slot(c, 0), *g.slot(c, 1), *g.slot(c, 2)));
       for (int a = 0; a < 3; ++a) *g.slot(c, a) = v(a);
     } else {
@@ -155,7 +218,7 @@ void read_gain_groups(ObjectReader& r, std::string_view section, ControllerModel
   }
 }
 
-void parse_controller(ObjectReader r, ControllerModel& c) {
+void parse_controller(ObjectReader r, ControllerModel& c, ControllerModel* rotation) {
   if (const json* t = r.get("type")) {
     const ControllerInfo* info = t->is_string() ? find_controller(t->get<std::string>()) : nullptr;
     if (!info) {
@@ -165,11 +228,11 @@ void parse_controller(ObjectReader r, ControllerModel& c) {
   }
   c.gain_convention = r.choice("gain_convention", c.gain_convention,
                                {{"rate", GainConvention::rate}, {"time_constant", GainConvention::time_constant}});
-  read_gain_groups(r, "", c);
+  read_gain_groups(r, "", c, rotation);
   if (const json* f = r.get("fuzzy")) {
     ObjectReader fr(*f, r.path("fuzzy"));
     parse_fuzzy(fr, c.fuzzy);
-    read_gain_groups(fr, "fuzzy", c);
+    read_gain_groups(fr, "fuzzy", c, rotation);
     fr.finish();
   }
   // The other sections ("sliding", "pd", …), each an object of its groups.
@@ -180,7 +243,7 @@ void parse_controller(ObjectReader r, ControllerModel& c) {
     sections.push_back(sec);
     if (const json* o = r.get(sec)) {
       ObjectReader sr(*o, r.path(sec));
-      read_gain_groups(sr, sec, c);
+      read_gain_groups(sr, sec, c, rotation);
       sr.finish();
     }
   }
@@ -188,7 +251,7 @@ void parse_controller(ObjectReader r, ControllerModel& c) {
   check(c.validate(), r.path());
 }
 
-Scenario parse_scenario(ObjectReader r) {
+Scenario parse_scenario(ObjectReader r, bool platform) {
   Scenario s;
   s.name = r.string("name", s.name);
   if (s.name.empty()) fail(r.path("name"), "a non-empty name", json(s.name));
@@ -201,6 +264,9 @@ Scenario parse_scenario(ObjectReader r) {
     s.disturbance.amplitude = dr.vec3("amplitude", s.disturbance.amplitude);
     s.disturbance.frequency = dr.number("frequency", s.disturbance.frequency);
     s.disturbance.phase = dr.number("phase", s.disturbance.phase);
+    if (dr.get("moment_amplitude") && !platform)
+      throw JobError(dr.path("moment_amplitude"), "expected no moment for a point-mass end-effector (a platform's only, model.md §9)");
+    s.disturbance.moment_amplitude = dr.vec3("moment_amplitude", s.disturbance.moment_amplitude);
     dr.finish();
   }
   if (const json* n = r.get("noise_seed")) {
@@ -237,6 +303,37 @@ void check_start_pose(const JobDocument& job, const std::string& path) {
   }
 }
 
+
+// initial_state: P(0), Ṗ(0) (default P_d(0), 0); a platform's q(0), ω(0) (default R_d(0), 0).
+void parse_initial_state(ObjectReader& root, JobDocument& job) {
+  PlantState& x = job.model.initial_state;
+  x.position = job.model.trajectory.at(0.0).position;
+  x.velocity = Vec3::Zero();
+  PlatformSpec* const platform = job.platform ? &*job.platform : nullptr;
+  if (platform) {
+    Mat3 Rd;
+    Vec3 omega_d, omega_dot_d;
+    platform->orientation.at(0.0, Rd, omega_d, omega_dot_d);
+    platform->initial_orientation = quaternion_of(Rd);
+    platform->initial_angular_velocity = Vec3::Zero();
+  }
+  const json* i = root.get("initial_state");
+  if (!i) return;
+  ObjectReader ir(*i, "initial_state");
+  x.position = ir.vec3("position", x.position);
+  x.velocity = ir.vec3("velocity", x.velocity);
+  for (const char* key : {"orientation", "angular_velocity"})
+    if (ir.has(key) && !platform)
+      throw JobError(ir.path(key), "expected no orientation for a point-mass end-effector (plant.platform or a platform preset makes it a rigid platform, model.md §9)");
+  if (platform) {
+    if (const json* q = ir.get("orientation")) {
+      const auto v = read_numbers(*q, ir.path("orientation"), 4, 4);
+      platform->initial_orientation = Quat(v[0], v[1], v[2], v[3]);
+    }
+    platform->initial_angular_velocity = ir.vec3("angular_velocity", platform->initial_angular_velocity);
+  }
+  ir.finish();
+}
 
 std::pair<double, double> read_interval(const json& v, const std::string& path) {
   const auto b = read_numbers(v, path, 2, 2);
@@ -308,6 +405,8 @@ void parse_optimizer(ObjectReader r, JobDocument& job) {
   } else if (algorithm->multi_objective) {
     throw JobError(r.path("objectives"), "expected 2 or more objectives for \"" + o.algorithm + "\" (e.g. [\"itae\", \"max_tension_rate\"]), found nothing");
   }
+  if (algorithm->multi_objective && job.platform)
+    throw JobError(r.path("algorithm"), "expected a single-objective algorithm for a platform (its multi-objective runs are not built yet), found \"" + o.algorithm + "\"");
   if (algorithm->multi_objective) {
     if (job.problem.function) throw JobError(r.path("algorithm"), "expected a single-objective algorithm for a test function, found \"" + o.algorithm + "\"");
     if (job.cost.constraints.any())
@@ -318,16 +417,17 @@ void parse_optimizer(ObjectReader r, JobDocument& job) {
 
   // Parameters: names valid for this controller type; bounds by group ("v") or by name ("v2").
   const ControllerInfo& controller = controller_info(job.controller.type);
-  std::vector<std::string> names = controller.default_parameters();
+  const int axes = job.platform ? 6 : 3;  // §9: v1..v6, w1..w6 on a platform
+  std::vector<std::string> names = controller.default_parameters(axes);
   if (const json* p = r.get("parameters")) {
     const std::string path = r.path("parameters");
     if (!p->is_array() || p->empty()) fail(path, "a non-empty array of parameter names", *p);
     names.clear();
     std::string valid;
-    for (const std::string& n : controller.parameter_names()) valid += (valid.empty() ? "" : ", ") + n;
+    for (const std::string& n : controller.parameter_names(axes)) valid += (valid.empty() ? "" : ", ") + n;
     for (std::size_t i = 0; i < p->size(); ++i) {
       const json& v = (*p)[i];
-      if (!v.is_string() || !find_parameter(controller, v.get<std::string>()).group)
+      if (!v.is_string() || !find_parameter(controller, v.get<std::string>(), axes).group)
         fail(index_path(path, i), std::string("a parameter of the ") + controller.name + " controller (" + valid + ")", v);
       if (std::find(names.begin(), names.end(), v.get<std::string>()) != names.end())
         fail(index_path(path, i), "each parameter once", v);
@@ -336,7 +436,7 @@ void parse_optimizer(ObjectReader r, JobDocument& job) {
   }
   o.parameters.clear();
   for (const std::string& n : names) {
-    const ParameterRef ref = find_parameter(controller, n);
+    const ParameterRef ref = find_parameter(controller, n, axes);
     o.parameters.push_back(TunedParameter{n, ref.group->lower, ref.group->upper, ref.group, ref.axis});
   }
   if (const json* b = r.get("bounds")) {
@@ -387,26 +487,34 @@ JobDocument parse_job_document(const json& document) {
   JobDocument job;
   job.source = document;
   ObjectReader root(document, "");
-  if (const json* p = root.get("plant"))
-    if (const FramePreset* preset = parse_plant(ObjectReader(*p, "plant"), job.model.frame))
-      job.model.trajectory.shape = preset->trajectory;  // the preset's default, unless "trajectory" is given
-  if (const json* t = root.get("trajectory")) parse_trajectory(ObjectReader(*t, "trajectory"), job.model.trajectory);
+  if (const json* p = root.get("plant")) {
+    std::optional<Platform> platform;
+    const FramePreset* preset = parse_plant(ObjectReader(*p, "plant"), job.model.frame, platform);
+    if (preset) job.model.trajectory.shape = preset->trajectory;  // the preset's default, unless "trajectory" is given
+    if (platform) {
+      job.platform.emplace();
+      job.platform->platform = *platform;
+      if (preset && preset->platform) job.platform->orientation = preset->rotation;
+    }
+  }
+  PlatformSpec* const platform = job.platform ? &*job.platform : nullptr;
+  if (const json* t = root.get("trajectory"))
+    parse_trajectory(ObjectReader(*t, "trajectory"), job.model.trajectory, platform);
   if (const json* s = root.get("simulation")) parse_simulation(ObjectReader(*s, "simulation"), job.model.simulation);
   if (const json* s = root.get("sensing")) parse_sensing(ObjectReader(*s, "sensing"), job.model.sensing);
   check(job.model.sensing.validate(job.model.simulation.control_period), "sensing");
+  if (platform && job.model.sensing.active())
+    throw JobError("sensing", "expected no sensing effects on a platform (model.md §8 on a platform is not built yet: "
+                              "its loop measures the true pose)");
 
-  // model.md §5: the default start is on the reference, at rest.
-  job.model.initial_state.position = job.model.trajectory.at(0.0).position;
-  job.model.initial_state.velocity = Vec3::Zero();
-  if (const json* i = root.get("initial_state")) {
-    ObjectReader ir(*i, "initial_state");
-    job.model.initial_state.position = ir.vec3("position", job.model.initial_state.position);
-    job.model.initial_state.velocity = ir.vec3("velocity", job.model.initial_state.velocity);
-    ir.finish();
-  }
-  check_start_pose(job, "initial_state.position");  // defaults to P_d(0) when absent
+  // model.md §5: the default start is on the reference, at rest (§9: at R_d(0), not turning).
+  parse_initial_state(root, job);
+  if (platform) check(platform_model(job).validate(), "");
+  else check_start_pose(job, "initial_state.position");  // defaults to P_d(0) when absent
 
-  if (const json* c = root.get("controller")) parse_controller(ObjectReader(*c, "controller"), job.controller);
+  if (platform) platform->rotation = job.controller;  // §9: the default gains repeated on the rotational axes
+  if (const json* c = root.get("controller"))
+    parse_controller(ObjectReader(*c, "controller"), job.controller, platform ? &platform->rotation : nullptr);
   bind_controller(job.model, job.controller);
 
   if (const json* s = root.get("scenarios")) {
@@ -414,7 +522,7 @@ JobDocument parse_job_document(const json& document) {
     job.scenarios.clear();
     std::set<std::string> names;
     for (std::size_t i = 0; i < s->size(); ++i) {
-      job.scenarios.push_back(parse_scenario(ObjectReader((*s)[i], index_path("scenarios", i))));
+      job.scenarios.push_back(parse_scenario(ObjectReader((*s)[i], index_path("scenarios", i)), platform != nullptr));
       if (!names.insert(job.scenarios.back().name).second)
         fail(index_path("scenarios", i) + ".name", "a name no other scenario has", json(job.scenarios.back().name));
     }
@@ -423,6 +531,9 @@ JobDocument parse_job_document(const json& document) {
     ObjectReader cr(*c, "cost");
     job.cost.metric = cr.choice_of("metric", job.cost.metric, kMetricNames);
     job.cost.aggregate = cr.choice("aggregate", job.cost.aggregate, {{"mean", Aggregate::mean}, {"max", Aggregate::max}});
+    if (cr.has("orientation_weight") && !platform)
+      throw JobError(cr.path("orientation_weight"), "expected no orientation weight for a point-mass end-effector (a platform's only, model.md §9)");
+    if (platform) platform->orientation_weight = cr.non_negative("orientation_weight", platform->platform.radius());
     if (const json* k = cr.get("constraints")) {  // null members: no such constraint
       ObjectReader kr(*k, cr.path("constraints"));
       Constraints& c = job.cost.constraints;
@@ -438,6 +549,10 @@ JobDocument parse_job_document(const json& document) {
     }
     cr.finish();
   }
+  if (platform && !root.has("cost")) platform->orientation_weight = platform->platform.radius();  // §9: λ = ℓ
+  if (platform && job.cost.metric == Metric::ise)
+    fail("cost.metric", "one of \"itae\", \"iae\", \"rmse\", \"mae\" for a platform (the metrics with an orientation counterpart, model.md §9)",
+         json("ise"));
   if (const json* p = root.get("problem")) parse_problem(ObjectReader(*p, "problem"), job.problem);
   if (const json* c = root.get("checks")) {
     ObjectReader cr(*c, "checks");
@@ -458,8 +573,40 @@ JobDocument parse_job_document(const json& document) {
 
 
 void apply_parameters(const std::vector<TunedParameter>& parameters, std::span<const double> x,
-                      ControllerModel& controller) {
-  for (std::size_t i = 0; i < parameters.size(); ++i) *parameters[i].group->slot(controller, parameters[i].axis) = x[i];
+                      ControllerModel& controller, ControllerModel* rotation) {
+  for (std::size_t i = 0; i < parameters.size(); ++i) {
+    const TunedParameter& p = parameters[i];
+    if (p.axis >= 3) *p.group->slot(*rotation, p.axis - 3) = x[i];  // §9: the rotational axes
+    else *p.group->slot(controller, p.axis) = x[i];
+  }
+}
+
+PlatformModel platform_model(const JobDocument& job) {
+  const PlatformSpec& p = *job.platform;
+  PlatformModel m;
+  m.frame = job.model.frame;
+  m.platform = p.platform;
+  m.trajectory = job.model.trajectory;
+  m.orientation = p.orientation;
+  m.initial_state.position = job.model.initial_state.position;
+  m.initial_state.velocity = job.model.initial_state.velocity;
+  m.initial_state.orientation = p.initial_orientation;
+  m.initial_state.angular_velocity = p.initial_angular_velocity;
+  m.simulation = job.model.simulation;
+  return m;
+}
+
+PlatformGains platform_gains(const ControllerModel& controller, const ControllerModel& rotation) {
+  ControllerModel r = controller;  // the controller's scalars (Φ, the fuzzy options), rotation's per-axis gains
+  for (const GainGroup& g : controller_info(controller.type).groups)
+    if (g.per_axis)
+      for (int a = 0; a < 3; ++a) *g.slot(r, a) = *g.slot(const_cast<ControllerModel&>(rotation), a);
+  PlatformGains out;
+  with_control_law(controller.type, [&]<class Law>() {
+    for (int slot = 0; slot < Law::slots; ++slot)
+      for (int a = 0; a < 6; ++a) out.slots[slot][a] = Law::gain(a < 3 ? controller : r, slot, a % 3);
+  });
+  return out;
 }
 
 }  // namespace cdpr

@@ -9,6 +9,7 @@
 #include "job/json_reader.hpp"
 #include "optimizer/dragonfly.hpp"
 #include "optimizer/test_functions.hpp"
+#include "rollout/platform_rollout.hpp"
 #include "rollout/rollout.hpp"
 
 namespace cdpr {
@@ -24,7 +25,7 @@ struct TunedParameter {
   std::string name;  // "v2", "adaptation_rate", "kp1", …
   double lower = 0.1, upper = 100.0;
   const GainGroup* group = nullptr;  // in the controller registry (controller/controller.hpp)
-  int axis = -1;                     // 0..2 for per-axis groups
+  int axis = -1;                     // 0..2 for per-axis groups (0..5 on a platform, model.md §9)
 };
 
 struct OptimizerSpec {
@@ -54,9 +55,24 @@ struct ChecksSpec {
   std::optional<Vec3> force_box;  // checks.force_box: the required forces' half-widths [N]; none: derived
 };
 
+/// model.md §9: a rigid platform (plant.platform, or a platform preset). Everything else of the
+/// document keeps its meaning: model.frame holds the anchors, m̂ and the limits, model.trajectory the
+/// CoM's P_d, model.initial_state its P(0) and Ṗ(0), `controller` the translational axes' gains.
+struct PlatformSpec {
+  Platform platform;                  // plant.platform: attachments b_i (relative to the CoM), Î_b
+  OrientationReference orientation;   // trajectory.orientation, trajectory.rotation
+  Quat initial_orientation = Quat(1, 0, 0, 0);  // initial_state.orientation (default R_d(0))
+  Vec3 initial_angular_velocity = Vec3::Zero();  // initial_state.angular_velocity
+  /// The per-axis gains' entries 4..6 (rotation about x, y, z) in the per-axis slots of a model
+  /// otherwise equal to the job's controller; parameters v4..v6, w4..w6, … write here.
+  ControllerModel rotation;
+  double orientation_weight = 0;      // cost.orientation_weight λ [m/rad]; default ℓ = max ‖b_i‖
+};
+
 struct JobDocument {
   RolloutModel model;             // plant, trajectory, initial state, simulation
   ControllerModel controller;     // bound to the model (nominal mass, gravity, Ts)
+  std::optional<PlatformSpec> platform;  // model.md §9; none: the point mass of §1–§8
   std::vector<Scenario> scenarios = {Scenario{}};
   CostOptions cost;
   OptimizerSpec optimizer;
@@ -65,9 +81,16 @@ struct JobDocument {
   nlohmann::json source;          // the document as submitted
 };
 
-/// Sets the named parameters of `controller` to x (same order as `parameters`).
+/// Sets the named parameters of `controller` to x (same order as `parameters`); a platform's axes
+/// 4..6 (TunedParameter::axis 3..5) in `rotation`.
 void apply_parameters(const std::vector<TunedParameter>& parameters, std::span<const double> x,
-                      ControllerModel& controller);
+                      ControllerModel& controller, ControllerModel* rotation = nullptr);
+
+/// §9: the platform loop's model of a platform document (job.platform set).
+PlatformModel platform_model(const JobDocument& job);
+/// §9: six entries per gain slot, the translational axes from `controller`, the rotational from
+/// `rotation`'s per-axis slots.
+PlatformGains platform_gains(const ControllerModel& controller, const ControllerModel& rotation);
 
 /// Parses and validates a job document. Throws JobError naming the JSON path of the first problem.
 JobDocument parse_job_text(std::string_view text);

@@ -15,8 +15,23 @@ using nlohmann::json;
 
 namespace {
 
-json diagonal(const Vec3& d) {
-  return json::array({json::array({d(0), 0.0, 0.0}), json::array({0.0, d(1), 0.0}), json::array({0.0, 0.0, d(2)})});
+// diag(d) as rows: 3 × 3, or 6 × 6 on a platform (model.md §9).
+json diagonal(const std::vector<double>& d) {
+  json rows = json::array();
+  for (std::size_t i = 0; i < d.size(); ++i) {
+    json row = json::array();
+    for (std::size_t j = 0; j < d.size(); ++j) row.push_back(i == j ? d[i] : 0.0);
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+// A per-axis group's entries: the three of `c`, then (a platform) the three of `rotation`.
+std::vector<double> axis_values(const GainGroup& g, ControllerModel& c, ControllerModel* rotation) {
+  std::vector<double> v = {*g.slot(c, 0), *g.slot(c, 1), *g.slot(c, 2)};
+  if (rotation)
+    for (int a = 0; a < 3; ++a) v.push_back(*g.slot(*rotation, a));
+  return v;
 }
 
 // What each thread did (timing only: which thread ran what depends on the schedule).
@@ -131,9 +146,10 @@ json optimize_json(const JobDocument& job, const opt::Summary& s, const Executio
     const ControllerModel best = problem.controller_at(s.best_x);
     // The controller's gain matrices (its per-axis groups, diagonal) and the scalar parameters tuned.
     json gains = json::object();
-    ControllerModel at = best;
+    ControllerModel at = best, rotation = problem.rotation_at(s.best_x);
+    ControllerModel* const rot = problem.platform() ? &rotation : nullptr;
     for (const GainGroup& g : controller_info(best.type).groups)
-      if (g.per_axis) gains[g.name] = diagonal(Vec3(*g.slot(at, 0), *g.slot(at, 1), *g.slot(at, 2)));
+      if (g.per_axis) gains[g.name] = diagonal(axis_values(g, at, rot));
     for (std::size_t i = 0; i < job.optimizer.parameters.size(); ++i) {
       const TunedParameter& t = job.optimizer.parameters[i];
       if (!t.group->per_axis) gains[t.name] = s.best_x[i];
@@ -149,13 +165,14 @@ json optimize_json(const JobDocument& job, const opt::Summary& s, const Executio
                                      [&](const TunedParameter& t) { return t.group == &g; });
       if (!tuned) continue;
       json& section = *g.section ? controller[g.section] : controller;
-      section[g.name] = g.per_axis ? json::array({*g.slot(at, 0), *g.slot(at, 1), *g.slot(at, 2)}) : json(*g.slot(at, 0));
+      section[g.name] = g.per_axis ? json(axis_values(g, at, rot)) : json(*g.slot(at, 0));
     }
     out["best_controller"] = controller;
     json metrics = json::array();
     for (std::size_t i = 0; i < job.scenarios.size(); ++i) {
-      const Metrics m = problem.metrics(s.best_x, static_cast<int>(i));
-      json entry = {{"name", job.scenarios[i].name}, {"metrics", metrics_json(m)}};
+      const PlatformMetrics pm = problem.platform() ? problem.platform_metrics(s.best_x, static_cast<int>(i)) : PlatformMetrics{};
+      const Metrics m = problem.platform() ? pm.position : problem.metrics(s.best_x, static_cast<int>(i));
+      json entry = {{"name", job.scenarios[i].name}, {"metrics", problem.platform() ? metrics_json(pm) : metrics_json(m)}};
       if (job.cost.constraints.any()) {  // each constraint at the best point: holds, and by what margin
         json checks = json::array();
         for (const ConstraintCheck& c : check_constraints(m, job.cost.constraints))

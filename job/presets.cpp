@@ -1,6 +1,7 @@
 #include "job/presets.hpp"
 
 #include "job/json_reader.hpp"
+#include "plant/platform_presets.hpp"
 
 namespace cdpr {
 
@@ -21,6 +22,18 @@ FramePreset make(std::string name, std::string description, std::vector<Vec3> an
 }
 
 
+// §9's presets: a 0.2 m circle at the paper's rate starting at the preset's hover pose, turning by
+// 0.05 rad about a tilted axis at 0.1 Hz (inside each workspace: tests/job/presets_test.cpp).
+FramePreset platform_preset(const PlatformPreset& p) {
+  FramePreset f = make(p.name, p.source, p.frame.anchors, p.frame.mass, p.frame.tension_min, p.frame.tension_max,
+                       p.start - Vec3(0.2, 0, 0), 0.2);
+  f.platform = p.platform;
+  f.rotation.axis = Vec3(0.3, -0.2, 1.0).normalized();
+  f.rotation.amplitude = 0.05;
+  f.rotation.frequency = 0.1;
+  return f;
+}
+
 }  // namespace
 
 const std::vector<FramePreset>& frame_presets() {
@@ -38,6 +51,7 @@ const std::vector<FramePreset>& frame_presets() {
                      "T >= 10 N",
                      {{0, 0, 3}, {3, 0, 3}, {3, 3, 3}, {0, 3, 3}, {0, 0, 0}, {3, 0, 0}, {3, 3, 0}, {0, 3, 0}}, 2.0, 10.0,
                      2000.0, Vec3(1.5, 1.5, 1.5), 0.5));
+    for (const PlatformPreset& q : platform_presets()) p.push_back(platform_preset(q));
     return p;
   }();
   return presets;
@@ -59,11 +73,22 @@ json preset_json(const FramePreset& p) {
   json anchors = json::array();
   for (const Vec3& a : p.frame.anchors) anchors.push_back(vec3_json(a));
   const CircleTrajectory& c = p.trajectory;
-  return {{"name", p.name},
-          {"description", p.description},
-          {"plant", {{"anchors", anchors}, {"mass", p.frame.mass}, {"tension_limits", {p.frame.tension_min, p.frame.tension_max}}}},
-          {"trajectory", {{"type", "circle"}, {"center", vec3_json(c.center)}, {"radius", c.radius},
-                          {"angular_rate", c.angular_rate}, {"phase", c.phase}}}};
+  json out = {{"name", p.name},
+              {"description", p.description},
+              {"plant", {{"anchors", anchors}, {"mass", p.frame.mass}, {"tension_limits", {p.frame.tension_min, p.frame.tension_max}}}},
+              {"trajectory", {{"type", "circle"}, {"center", vec3_json(c.center)}, {"radius", c.radius},
+                              {"angular_rate", c.angular_rate}, {"phase", c.phase}}}};
+  if (p.platform) {
+    json attachments = json::array();
+    for (const Vec3& b : p.platform->attachments) attachments.push_back(vec3_json(b));
+    const Mat3& I = p.platform->inertia;
+    out["plant"]["platform"] = {{"attachments", attachments},
+                                {"inertia", {I(0, 0), I(1, 1), I(2, 2), I(0, 1), I(0, 2), I(1, 2)}}};
+    const OrientationReference& r = p.rotation;
+    out["trajectory"]["orientation"] = {r.orientation(0), r.orientation(1), r.orientation(2), r.orientation(3)};
+    out["trajectory"]["rotation"] = {{"axis", vec3_json(r.axis)}, {"amplitude", r.amplitude}, {"frequency", r.frequency}};
+  }
+  return out;
 }
 
 }  // namespace cdpr

@@ -1,6 +1,7 @@
 #include "job/tuning_problem.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <array>
 #include <limits>
 
@@ -8,7 +9,15 @@ namespace cdpr {
 
 TuningProblem::TuningProblem(const JobDocument& job)
     : model_(job.model), controller_(job.controller), scenarios_(job.scenarios), cost_(job.cost),
-      parameters_(job.optimizer.parameters), objectives_(job.optimizer.objectives) {
+      parameters_(job.optimizer.parameters), objectives_(job.optimizer.objectives),
+      limit_(job.model.simulation.divergence_limit) {
+  if (job.platform) {
+    platform_ = platform_model(job);
+    rotation_ = job.platform->rotation;
+    orientation_weight_ = job.platform->orientation_weight;
+    limit_ += orientation_weight_ * M_PI;
+    return;  // the platform loop reads the model itself (no tables)
+  }
   for (const Scenario& s : scenarios_) tables_.push_back(make_tables(model_, s));
 }
 
@@ -25,32 +34,58 @@ std::vector<double> TuningProblem::upper_bounds() const {
 }
 
 ControllerModel TuningProblem::controller_at(std::span<const double> x) const {
-  ControllerModel c = controller_;
-  apply_parameters(parameters_, x, c);
+  ControllerModel c = controller_, r = rotation_;
+  apply_parameters(parameters_, x, c, &r);
   return c;
 }
 
+ControllerModel TuningProblem::rotation_at(std::span<const double> x) const {
+  ControllerModel c = controller_, r = rotation_;
+  apply_parameters(parameters_, x, c, &r);
+  return r;
+}
+
 Metrics TuningProblem::metrics(std::span<const double> x, int term) const {
+  if (platform_) return platform_metrics(x, term).position;
   return rollout(model_, tables_[static_cast<std::size_t>(term)], controller_at(x));
 }
 
+PlatformMetrics TuningProblem::platform_metrics(std::span<const double> x, int term) const {
+  ControllerModel c = controller_, r = rotation_;
+  apply_parameters(parameters_, x, c, &r);
+  return platform_rollout(*platform_, c, platform_gains(c, r), scenarios_[static_cast<std::size_t>(term)]);
+}
+
 double TuningProblem::term_cost(const Metrics& m) const {
-  return constrained_cost(m, cost_.metric, model_.simulation.divergence_limit, model_.simulation.duration,
-                          cost_.constraints);
+  return constrained_cost(m, cost_.metric, limit_, model_.simulation.duration, cost_.constraints);
+}
+
+double TuningProblem::term_cost(const PlatformMetrics& m) const {
+  Metrics c = m.position;  // §9: metric + λ·metric_orientation (ise is refused for a platform)
+  const double l = orientation_weight_;
+  c.itae += l * m.itae_orientation, c.iae += l * m.iae_orientation;
+  c.rmse += l * m.rmse_orientation, c.mae += l * m.mae_orientation;
+  return term_cost(c);
 }
 
 double TuningProblem::combine(std::span<const double> costs) const {
   if (!cost_.constraints.any()) return aggregate_costs(costs, cost_.aggregate);
-  return aggregate_constrained(costs, cost_.aggregate,
-                               metric_bound(cost_.metric, model_.simulation.divergence_limit, model_.simulation.duration));
+  return aggregate_constrained(costs, cost_.aggregate, metric_bound(cost_.metric, limit_, model_.simulation.duration));
 }
 
-double TuningProblem::evaluate_term(std::span<const double> x, int term) const { return term_cost(metrics(x, term)); }
+double TuningProblem::evaluate_term(std::span<const double> x, int term) const {
+  if (platform_) return term_cost(platform_metrics(x, term));
+  return term_cost(metrics(x, term));
+}
 
 void TuningProblem::evaluate_term_batch(std::span<const double> xs, int count, int term, std::span<double> out) const {
+  const int d = dimension();
+  if (platform_) {  // §9's one-lane loop per candidate (not yet in the batched kernel)
+    for (int i = 0; i < count; ++i) out[i] = evaluate_term(xs.subspan(static_cast<std::size_t>(i) * d, d), term);
+    return;
+  }
   std::array<ControllerModel, kLanes> controllers;
   std::array<Metrics, kLanes> metrics;
-  const int d = dimension();
   for (int i = 0; i < count; ++i) controllers[i] = controller_at(xs.subspan(static_cast<std::size_t>(i) * d, d));
   rollout_batch(model_, tables_[static_cast<std::size_t>(term)], std::span(controllers).first(count),
                 std::span(metrics).first(count));

@@ -2,6 +2,8 @@
 // The one adapter between a job document and the optimizer's Problem: a candidate x sets the
 // controller parameters named in optimizer.parameters; its cost is the document's metric per
 // scenario (model.md §6, diverged rollouts at their finite penalty), aggregated over scenarios.
+// A platform document (§9) scores metric + λ·metric_orientation of rollout/platform_rollout's loop,
+// its divergence penalty taken at the limit ε_max + λπ (θ ≤ π), so that no finite rollout exceeds it.
 #include <memory>
 
 #include "job/job_document.hpp"
@@ -20,8 +22,11 @@ class TuningProblem : public opt::Problem {
   int terms() const override { return static_cast<int>(scenarios_.size()); }
   /// One rollout of scenario `term` with the candidate's gains (the fast path, one lane). Allocates nothing.
   double evaluate_term(std::span<const double> x, int term) const override;
-  /// The metrics behind evaluate_term's cost.
+  /// The metrics behind evaluate_term's cost (a platform's position metrics).
   Metrics metrics(std::span<const double> x, int term) const;
+  /// A platform's metrics, position and orientation (§9); requires platform().
+  PlatformMetrics platform_metrics(std::span<const double> x, int term) const;
+  bool platform() const { return platform_.has_value(); }
   /// The scenarios' costs aggregated (mean or max); with constraints set, aggregate_constrained.
   double combine(std::span<const double> costs) const override;
   /// The closed loop (rollout/rollout.hpp): up to kLanes candidates of one scenario in
@@ -35,11 +40,15 @@ class TuningProblem : public opt::Problem {
   void evaluate_term_objectives_batch(std::span<const double> xs, int count, int term, std::span<double> out) const override;
   void combine_objectives(std::span<const double> term_values, std::span<double> out) const override;
 
-  /// The controller with the candidate's gains.
+  /// The controller with the candidate's gains (a platform's translational axes).
   ControllerModel controller_at(std::span<const double> x) const;
+  /// A platform's rotational axes' gains, in the per-axis slots (PlatformSpec::rotation).
+  ControllerModel rotation_at(std::span<const double> x) const;
 
   /// The cost of one scenario's metrics (constrained_cost under the document's constraints).
   double term_cost(const Metrics& m) const;
+  /// A platform's: the position metrics with λ × the orientation's added, then term_cost's rule.
+  double term_cost(const PlatformMetrics& m) const;
 
  private:
   RolloutModel model_;
@@ -48,7 +57,11 @@ class TuningProblem : public opt::Problem {
   CostOptions cost_;
   std::vector<TunedParameter> parameters_;
   std::vector<Objective> objectives_;
-  std::vector<ScenarioTables> tables_;  // one per scenario, shared by every evaluation
+  std::vector<ScenarioTables> tables_;  // one per scenario, shared by every evaluation (point mass)
+  std::optional<PlatformModel> platform_;  // §9
+  ControllerModel rotation_;
+  double orientation_weight_ = 0;
+  double limit_ = 0;  // the divergence penalty's ε bound: ε_max, + λπ on a platform
 };
 
 /// The problem a document describes: its test function, or the tuning problem.

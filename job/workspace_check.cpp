@@ -5,6 +5,8 @@
 #include <bit>
 #include <cstdio>
 
+#include <Eigen/Geometry>
+
 #include "job/json_reader.hpp"
 
 namespace cdpr {
@@ -55,23 +57,117 @@ ForceBox required_forces(const JobDocument& job) {
   return box;
 }
 
-WorkspaceReport check_trajectory(const JobDocument& job) {
-  WorkspaceReport r;
-  r.box = required_forces(job);
+namespace {
+
+// Every sample t_k = k Ts (as the rollout's tables take it) of the reference: margin_at(t, P_d(t)).
+template <class Report, class MarginAt>
+Report sample_margins(const JobDocument& job, Report r, MarginAt&& margin_at) {
   r.min_margin = INFINITY;
-  const Frame& f = job.model.frame;
   const SimulationOptions& sim = job.model.simulation;
-  CableGeometry g;
   for (long long k = 0, K = sim.steps(); k <= K; ++k) {
-    const double t = static_cast<double>(k) * sim.control_period;  // t_k as the rollout's tables take it
+    const double t = static_cast<double>(k) * sim.control_period;
     const Vec3 p = job.model.trajectory.at(t).position;
-    cable_geometry(f, p, g);
-    const CapacityMargin m = capacity_margin(g.structure, f.tension_min, f.tension_max, r.box);
+    const auto m = margin_at(t, p);
     if (m.margin < r.min_margin) r.min_margin = m.margin, r.min_margin_t = t, r.min_margin_position = p;
-    if (!m.feasible() && !r.first_violation) r.first_violation = WorkspaceReport::Violation{t, p, m};
+    if (!m.feasible() && !r.first_violation) r.first_violation = typename Report::Violation{t, p, m};
   }
   return r;
 }
+
+}  // namespace
+
+WorkspaceReport check_trajectory(const JobDocument& job) {
+  const Frame& f = job.model.frame;
+  CableGeometry g;
+  WorkspaceReport r;
+  r.box = required_forces(job);
+  return sample_margins(job, r, [&](double, const Vec3& p) {
+    cable_geometry(f, p, g);
+    return capacity_margin(g.structure, f.tension_min, f.tension_max, r.box);
+  });
+}
+
+WrenchBox required_wrenches(const JobDocument& job) {
+  const ForceBox forces = required_forces(job);
+  WrenchBox box;
+  box.center.head<3>() = forces.center;
+  box.half_widths.head<3>() = forces.half_widths;
+  const PlatformSpec& p = *job.platform;
+  const SimulationOptions& sim = job.model.simulation;
+  Vec3 moment = Vec3::Zero();  // max_k |Î_w ω̇_d + ω_d × (Î_w ω_d)|_a at the nominal inertia
+  Mat3 Rd;
+  Vec3 w, w_dot;
+  for (long long k = 0, K = sim.steps(); k <= K; ++k) {
+    p.orientation.at(static_cast<double>(k) * sim.control_period, Rd, w, w_dot);
+    const Mat3 Iw = Rd * p.platform.inertia * Rd.transpose();
+    moment = moment.cwiseMax((Iw * w_dot + w.cross(Iw * w)).cwiseAbs());
+  }
+  for (const Scenario& s : job.scenarios) {
+    Vec3 n = s.mass_scale * moment;
+    if (s.disturbed) n += s.disturbance.moment_amplitude.cwiseAbs();
+    box.half_widths.tail<3>() = box.half_widths.tail<3>().cwiseMax(n);
+  }
+  return box;
+}
+
+PlatformWorkspaceReport check_platform_trajectory(const JobDocument& job) {
+  const Frame& f = job.model.frame;
+  const PlatformSpec& p = *job.platform;
+  const double radius = p.platform.radius();
+  WrenchMatrix W;
+  PlatformWorkspaceReport r;
+  r.box = required_wrenches(job);
+  return sample_margins(job, r, [&](double t, const Vec3& P) {  // at the reference orientation R_d(t)
+    Mat3 Rd;
+    Vec3 w, w_dot;
+    p.orientation.at(t, Rd, w, w_dot);
+    wrench_matrix(f, p.platform, P, Rd, W);
+    return wrench_capacity_margin(W, f.tension_min, f.tension_max, radius, r.box);
+  });
+}
+
+std::string describe_violation(const JobDocument& job, const PlatformWorkspaceReport& report) {
+  const auto& v = *report.first_violation;
+  const Frame& f = job.model.frame;
+  const Vec6& c = report.box.center;
+  const Vec6& b = report.box.half_widths;
+  char s[700];
+  std::snprintf(s, sizeof s,
+                "expected a reference inside the wrench-feasible workspace at the reference orientation (every wrench of the "
+                "box [%g, %g, %g] N ± [%g, %g, %g] N and ± [%g, %g, %g] N m feasible with T in [%g, %g] N), found it leaves "
+                "at t = %.4g s, P_d = [%.4g, %.4g, %.4g] m",
+                c(0), c(1), c(2), b(0), b(1), b(2), b(3), b(4), b(5), f.tension_min, f.tension_max, v.t, v.position.x(),
+                v.position.y(), v.position.z());
+  std::string out = s;
+  if (!std::isfinite(v.margin.margin)) return out + ": the cables there do not span every wrench (rank W < 6)";
+  const Vec6& w = v.margin.wrench;
+  std::snprintf(s, sizeof s,
+                ": the wrench [%.4g, %.4g, %.4g] N, [%.4g, %.4g, %.4g] N m lies %.4g N (moments scaled by 1/%.3g m) "
+                "outside the wrenches the cables can apply",
+                w(0), w(1), w(2), w(3), w(4), w(5), -v.margin.margin, job.platform->platform.radius());
+  return out + s;
+}
+
+namespace {
+
+json platform_checks(const JobDocument& job) {
+  const PlatformWorkspaceReport r = check_platform_trajectory(job);
+  if (r.first_violation && job.checks.workspace == WorkspaceCheck::error)
+    throw JobError("trajectory", describe_violation(job, r) + " (checks.workspace \"warn\" runs it anyway)");
+  const auto six = [](const Vec6& v) { return json::array({v(0), v(1), v(2), v(3), v(4), v(5)}); };
+  json w = {{"status", r.first_violation ? "failed" : "passed"},
+            {"wrench_box", {{"center", six(r.box.center)}, {"half_widths", six(r.box.half_widths)}}},
+            {"min_margin", std::isfinite(r.min_margin) ? json(r.min_margin) : json(nullptr)},
+            {"min_margin_at", {{"t", r.min_margin_t}, {"position", vec3_json(r.min_margin_position)}}}};
+  if (r.first_violation) {
+    const auto& v = *r.first_violation;
+    w["message"] = "trajectory: " + describe_violation(job, r);
+    w["violation"] = {{"t", v.t}, {"position", vec3_json(v.position)}, {"wrench", six(v.margin.wrench)}};
+  }
+  return w;
+}
+
+}  // namespace
 
 std::string describe_violation(const JobDocument& job, const WorkspaceReport& report) {
   const auto& v = *report.first_violation;
@@ -114,6 +210,8 @@ json run_checks(const JobDocument& job) {
     w = {{"status", "not_applicable"}};
   } else if (job.checks.workspace == WorkspaceCheck::off) {
     w = {{"status", "off"}};
+  } else if (job.platform) {
+    w = platform_checks(job);
   } else {
     const WorkspaceReport r = check_trajectory(job);
     if (r.first_violation && job.checks.workspace == WorkspaceCheck::error)

@@ -18,26 +18,40 @@ namespace cdpr {
 ForceBox required_forces(const JobDocument& job);
 
 /// The smallest capacity margin along the trajectory, sampled at t_k = k Ts, k = 0..K, and the first
-/// sample where it is negative.
-struct WorkspaceReport {
-  ForceBox box;
-  double min_margin = 0;        // [N]
+/// sample where it is negative: of the force box (a point mass) or of the wrench box (a platform).
+template <class Box, class Margin>
+struct MarginReport {
+  Box box;
+  double min_margin = 0;        // [N] (a platform's in the scaled wrench space)
   double min_margin_t = 0;      // where it occurs
   Vec3 min_margin_position = Vec3::Zero();
   struct Violation {
     double t = 0;
     Vec3 position = Vec3::Zero();
-    CapacityMargin margin;
+    Margin margin;
   };
   std::optional<Violation> first_violation;
 };
+using WorkspaceReport = MarginReport<ForceBox, CapacityMargin>;
+using PlatformWorkspaceReport = MarginReport<WrenchBox, WrenchMargin>;
 
 /// Samples the reference of `job` (cables only: call it when the frame has them).
 WorkspaceReport check_trajectory(const JobDocument& job);
 
+/// model.md §9, Workspace: the wrenches a platform's cables must be able to apply: the force box of
+/// required_forces (the CoM's reference) and, about the CoM, half-widths per axis a
+///     n_a = max over scenarios and k of  s |Î_w ω̇_d + ω_d × (Î_w ω_d)|_a + |D_n,a|,   Î_w = R_d Î_b R_dᵀ.
+WrenchBox required_wrenches(const JobDocument& job);
+
+/// A platform's check: the capacity margin (scaled wrench space, plant/workspace.hpp) at (P_d, R_d).
+PlatformWorkspaceReport check_platform_trajectory(const JobDocument& job);
+
 /// The one-line description of a violation: time, point, the force that fails and how far, the
 /// cables at which limit on the facet it crosses.
 std::string describe_violation(const JobDocument& job, const WorkspaceReport& report);
+
+/// The same for a platform: the wrench, its distance outside in the scaled space.
+std::string describe_violation(const JobDocument& job, const PlatformWorkspaceReport& report);
 
 /// What each command calls before it runs: under checks.workspace = "error" a trajectory that leaves
 /// the workspace throws JobError at "trajectory"; otherwise the result's "checks" object:

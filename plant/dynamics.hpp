@@ -9,12 +9,15 @@
 namespace cdpr {
 
 /// D(t) = amplitude ∘ sin(frequency · t + phase); frequency in rad/s (the paper's sin(10 t)).
+/// A platform (model.md §9) also takes the moment D_n(t) = moment_amplitude ∘ sin(frequency · t + phase).
 struct SinusoidDisturbance {
-  Vec3 amplitude = Vec3(4, 2, 4);  // [N]
-  double frequency = 10.0;         // [rad/s]
-  double phase = 0.0;              // [rad]
+  Vec3 amplitude = Vec3(4, 2, 4);             // [N]
+  double frequency = 10.0;                    // [rad/s]
+  double phase = 0.0;                         // [rad]
+  Vec3 moment_amplitude = Vec3::Zero();       // [N·m], a platform's only (§9)
 
   Vec3 at(double t) const { return amplitude * std::sin(frequency * t + phase); }
+  Vec3 moment_at(double t) const { return moment_amplitude * std::sin(frequency * t + phase); }
 };
 
 struct PlantState {

@@ -12,15 +12,6 @@
 
 namespace cdpr {
 
-void OrientationReference::at(double t, Mat3& R, Vec3& omega, Vec3& omega_dot) const {
-  const Mat3 R0 = rotation_matrix(orientation / orientation.norm());
-  const Vec3 a = axis / axis.norm();
-  const double phase = 2.0 * M_PI * frequency * t, rate = 2.0 * M_PI * frequency;
-  R = rotation_exp(a * (amplitude * std::sin(phase))) * R0;
-  omega = a * (amplitude * rate * std::cos(phase));
-  omega_dot = a * (-amplitude * rate * rate * std::sin(phase));
-}
-
 PlatformGains PlatformGains::repeated(const ControllerModel& c) {
   PlatformGains g;
   with_control_law(c.type, [&]<class Law>() {
@@ -31,15 +22,15 @@ PlatformGains PlatformGains::repeated(const ControllerModel& c) {
 }
 
 std::optional<FieldError> PlatformModel::validate() const {
-  if (auto e = frame.validate()) return e;
+  if (auto e = frame.validate()) return e->within("plant");
   if (frame.cables() < 6)
-    return FieldError{"platform", "a platform on at least 6 cables (model.md §9: rank W = 6)",
+    return FieldError{"plant.platform", "a platform on at least 6 cables (model.md §9: rank W = 6)",
                       {static_cast<double>(frame.cables())}, {}};
-  if (auto e = platform.validate(frame.cables())) return e->within("platform");
+  if (auto e = platform.validate(frame.cables())) return e->within("plant.platform");
   if (frame.actuation != Actuation::cables)
-    return FieldError{"actuation", "\"cables\" for a platform (ideal actuation is not yet modelled)", {}, "\"ideal\""};
+    return FieldError{"plant.actuation", "\"cables\" for a platform (ideal actuation is not yet modelled)", {}, "\"ideal\""};
   if (frame.motor.time_constant != 0)
-    return FieldError{"motor.time_constant", "0 for a platform (model.md §8's motor lag is not yet modelled there)",
+    return FieldError{"plant.motor.time_constant", "0 for a platform (model.md §8's motor lag is not yet modelled there)",
                       {frame.motor.time_constant}, {}};
   if (auto e = simulation.validate()) return e->within("simulation");
   if (simulation.delay_steps != 0)
@@ -61,7 +52,7 @@ std::optional<FieldError> PlatformModel::validate() const {
   WrenchDistribution d;
   wrench_distribution(W, hover, frame.tension_min, frame.tension_max, platform.radius(), d);
   if (Eigen::FullPivLU<WrenchMatrix>(W).rank() < 6 || !d.feasible)
-    return FieldError{"platform", "rank W = 6 and a feasible hover at the initial pose (model.md §9)", {},
+    return FieldError{"plant.platform", "rank W = 6 and a feasible hover at the initial pose (model.md §9)", {},
                       "no tensions in the limits hold the platform there"};
   return std::nullopt;
 }
@@ -162,7 +153,9 @@ bool finite(const PlatformState& x) {
 }  // namespace
 
 PlatformMetrics platform_rollout(const PlatformModel& model, const ControllerModel& controller,
-                                 const PlatformGains& gains, double mass_scale, std::vector<PlatformSample>* series) {
+                                 const PlatformGains& gains, const Scenario& scenario,
+                                 std::vector<PlatformSample>* series) {
+  const double mass_scale = scenario.mass_scale;
   const Frame& frame = model.frame;
   const SimulationOptions& sim = model.simulation;
   const int K = sim.steps(), S = sim.substeps, N = frame.cables();
@@ -225,7 +218,15 @@ PlatformMetrics platform_rollout(const PlatformModel& model, const ControllerMod
     }
     record(false);
     // §9, Integration: the tensions held, the wrench recomputed at every stage.
-    for (int sub = 0; sub < S; ++sub) platform_rk4_step(frame, model.platform, body, Tprev, StepLoads{}, h, x);
+    for (int sub = 0; sub < S; ++sub) {
+      StepLoads loads;  // §9: D(t) and D_n(t) at the substep's RK4 stage times t0, t0 + h/2, t0 + h
+      if (scenario.disturbed) {
+        const double t0 = t + sub * h, at[3] = {t0, t0 + 0.5 * h, t0 + h};
+        for (int j = 0; j < 3; ++j)
+          loads.force[j] = scenario.disturbance.at(at[j]), loads.moment[j] = scenario.disturbance.moment_at(at[j]);
+      }
+      platform_rk4_step(frame, model.platform, body, Tprev, loads, h, x);
+    }
     ++s.steps;
   }
   Metrics& m = out.position;

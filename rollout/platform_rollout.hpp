@@ -5,9 +5,9 @@
 // axis, the 6-D tension distribution (plant/tension_distribution.hpp), the tensions held over the
 // period while the wrench follows the pose (plant/platform.hpp), and §6's metrics plus the orientation's.
 //
-// Issue 25, first part: this is the slow path, one lane on Eigen. It is not yet reachable from a job
-// document and not yet in the batched kernel. Ideal actuation and §8's effects are not yet modelled
-// for a platform (validate() refuses them); nor are disturbances (the rollout takes none).
+// Issue 25: this is the one-lane path on Eigen, what a platform job document runs (simulate, optimize,
+// compare); not yet in the batched kernel. Ideal actuation and §8's effects are not yet modelled for a
+// platform (validate() refuses them; the job document refuses sensing).
 #include <array>
 #include <optional>
 #include <vector>
@@ -20,16 +20,6 @@
 #include "rollout/trajectory.hpp"
 
 namespace cdpr {
-
-/// §9, Reference: R_d(t) = Exp(a α sin(2π f t)) R_0, ω_d = a α 2π f cos(2π f t), ω̇_d its derivative.
-struct OrientationReference {
-  Quat orientation = Quat(1, 0, 0, 0);  // R_0 as [w, x, y, z]
-  Vec3 axis = Vec3::UnitZ();            // a, unit, world frame
-  double amplitude = 0.0;               // α [rad] (0: a constant orientation)
-  double frequency = 0.0;               // f_r [Hz]
-
-  void at(double t, Mat3& R, Vec3& omega, Vec3& omega_dot) const;
-};
 
 /// A controller on six axes (§9, Controllers): the running law's gain slots (controller/laws.hpp),
 /// six entries each, translation x, y, z first, then rotation about x, y, z.
@@ -48,8 +38,8 @@ struct PlatformModel {
   PlatformState initial_state;          // P(0), q(0), Ṗ(0), ω(0)
   SimulationOptions simulation;
 
-  /// The first broken rule: the frame's and the platform's; N ≥ 6; rank W = 6 and a feasible hover
-  /// at the initial pose ("platform"); a non-zero initial and reference quaternion and rotation axis;
+  /// The first broken rule, named by its job-document path: the frame's and the platform's
+  /// ("plant.…"); N ≥ 6; rank W = 6 and a feasible hover at the initial pose ("plant.platform"); a non-zero initial and reference quaternion and rotation axis;
   /// cables actuation, no delay, no motor lag (not yet modelled). initial_state.orientation is the
   /// caller's to set (R_d(0) is §9's default).
   std::optional<FieldError> validate() const;
@@ -71,10 +61,11 @@ struct PlatformSample {
   bool infeasible = false;
 };
 
-/// One rollout of `gains` under `controller`'s type, convention and fuzzy options, with the true mass
-/// and inertia scaled by `mass_scale`. Appends one sample per k to `series` when it is not null.
+/// One rollout of `gains` under `controller`'s type, convention and fuzzy options in `scenario`: the
+/// true mass and inertia scaled by its mass_scale, its disturbance force and moment (§9) on the body.
+/// Appends one sample per k to `series` when it is not null.
 PlatformMetrics platform_rollout(const PlatformModel& model, const ControllerModel& controller,
-                                 const PlatformGains& gains, double mass_scale = 1.0,
+                                 const PlatformGains& gains, const Scenario& scenario = Scenario{},
                                  std::vector<PlatformSample>* series = nullptr);
 
 }  // namespace cdpr

@@ -45,4 +45,13 @@ Reference Trajectory::at(double t) const {
   return path_at(std::get<MinimumJerkPath>(shape), t);
 }
 
+void OrientationReference::at(double t, Mat3& R, Vec3& omega, Vec3& omega_dot) const {
+  const Mat3 R0 = rotation_matrix(orientation / orientation.norm());
+  const Vec3 a = axis / axis.norm();
+  const double phase = 2.0 * M_PI * frequency * t, rate = 2.0 * M_PI * frequency;
+  R = rotation_exp(a * (amplitude * std::sin(phase))) * R0;
+  omega = a * (amplitude * rate * std::cos(phase));
+  omega_dot = a * (-amplitude * rate * rate * std::sin(phase));
+}
+
 }  // namespace cdpr

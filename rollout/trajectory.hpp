@@ -1,9 +1,10 @@
 #pragma once
-// model.md §5: the reference trajectory P_d(t) with analytic Ṗ_d, P̈_d.
+// model.md §5: the reference trajectory P_d(t) with analytic Ṗ_d, P̈_d; §9: a platform's R_d(t), ω_d, ω̇_d.
 #include <variant>
 #include <vector>
 
 #include "controller/controller.hpp"
+#include "plant/platform.hpp"
 
 namespace cdpr {
 
@@ -28,6 +29,16 @@ struct Trajectory {
 
   /// P_d, Ṗ_d, P̈_d at time t. Allocates nothing.
   Reference at(double t) const;
+};
+
+/// A rigid platform's reference orientation (model.md §9, Reference): R_d(t) = Exp(a α sin(2π f t)) R_0, ω_d = a α 2π f cos(2π f t), ω̇_d its derivative.
+struct OrientationReference {
+  Quat orientation = Quat(1, 0, 0, 0);  // R_0 as [w, x, y, z]
+  Vec3 axis = Vec3::UnitZ();            // a, unit, world frame
+  double amplitude = 0.0;               // α [rad] (0: a constant orientation)
+  double frequency = 0.0;               // f_r [Hz]
+
+  void at(double t, Mat3& R, Vec3& omega, Vec3& omega_dot) const;
 };
 
 }  // namespace cdpr

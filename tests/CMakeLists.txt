@@ -32,7 +32,7 @@ target_link_libraries(platform_tests PRIVATE ${GLPK_LIBRARY} ${MUJOCO_LIBRARY})
 cdpr_test(controller_tests controller/fuzzy_compensator_test.cpp controller/controller_test.cpp controller/exp_series_test.cpp)
 cdpr_test(rollout_tests rollout/trajectory_test.cpp rollout/rollout_test.cpp rollout/closed_loop_test.cpp rollout/validation_test.cpp)
 cdpr_test(job_tests job/job_document_test.cpp job/json_reader_test.cpp job/work_test.cpp job/checkpoint_test.cpp
-  job/workspace_check_test.cpp job/presets_test.cpp job/workspace_map_test.cpp)
+  job/workspace_check_test.cpp job/presets_test.cpp job/workspace_map_test.cpp job/platform_job_test.cpp)
 cdpr_test(cli_tests cli/cli_test.cpp)
 target_compile_definitions(cli_tests PRIVATE CDPR_TUNE_BINARY="$<TARGET_FILE:cdpr-tune>"
   CDPR_EXAMPLES_DIR="${PROJECT_SOURCE_DIR}/examples")

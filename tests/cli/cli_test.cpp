@@ -64,6 +64,22 @@ TEST(Cli, SeriesWritesTheFirstScenariosTimeSeries) {
   std::filesystem::remove(csv);
 }
 
+// A platform preset (model.md §9): the orientation columns after the position's.
+TEST(Cli, APlatformsSeriesCarriesItsOrientation) {
+  const auto csv = std::filesystem::temp_directory_path() / ("cdpr-series-p-" + std::to_string(::getpid()) + ".csv");
+  const Outcome r = run("simulate - --series " + csv.string(), R"({"plant": {"preset": "ipanema-3"}, "simulation": {"duration": 0.01}})");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_TRUE(nlohmann::json::parse(r.out)["scenarios"][0]["metrics"].contains("rmse_orientation"));
+  std::ifstream in(csv);
+  std::string header, line;
+  std::getline(in, header);
+  EXPECT_EQ(header, "t,x,y,z,qw,qx,qy,qz,xd,yd,zd,qdw,qdx,qdy,qdz,ex,ey,ez,error,theta,T1,T2,T3,T4,T5,T6,T7,T8,infeasible");
+  int rows = 0;
+  while (std::getline(in, line)) ++rows;
+  EXPECT_EQ(rows, 11);
+  std::filesystem::remove(csv);
+}
+
 class CliRejects : public ::testing::TestWithParam<std::pair<const char*, const char*>> {};
 
 TEST_P(CliRejects, WithExitTwoAndOneLineOnStderrAndNothingOnStdout) {
@@ -96,6 +112,8 @@ INSTANTIATE_TEST_SUITE_P(
                       std::pair{R"({"trajectory": {"type": "line", "start": [2, 2, 1.5], "end": [4.6, 2, 1.5], "duration": 4}})",
                                 "trajectory: expected a reference inside the wrench-feasible workspace"},
                       std::pair{R"({"checks": {"workspace": "warm"}})", "checks.workspace"},
+                      std::pair{R"({"plant": {"preset": "cogiro"}, "controller": {"v": [1, 2, 3]}})", "controller.v"},
+                      std::pair{R"({"plant": {"platform": {"attachments": [[0,0,0],[0,0,0],[0,0,0],[0,0,0]]}}})", "plant.platform"},
                       std::pair{R"({"plant": )", "malformed JSON"}),
     [](const auto& info) {
       std::string name = "case" + std::to_string(info.index) + "_";

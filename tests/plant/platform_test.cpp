@@ -493,7 +493,7 @@ TEST(PlatformLoop, EveryLawRecoversPositionAndOrientationFromAnOffset) {
       ControllerModel c;
       c.type = type, c.nominal_mass = p.frame.mass;
       std::vector<PlatformSample> series;
-      const PlatformMetrics r = platform_rollout(m, c, PlatformGains::repeated(c), 1.0, &series);
+      const PlatformMetrics r = platform_rollout(m, c, PlatformGains::repeated(c), Scenario{}, &series);
       ASSERT_FALSE(r.position.diverged) << p.name << " " << controller_info(type).name;
       const PlatformSample& last = series.back();
       EXPECT_LE((last.position - last.reference_position).norm(), 1e-4) << p.name << " " << controller_info(type).name;
@@ -514,7 +514,7 @@ TEST(PlatformLoop, MuJoCoReplayingTheLoopsAppliedTensionsFollowsTheSamePoses) {
     ControllerModel c;
     c.nominal_mass = p.frame.mass;
     std::vector<PlatformSample> series;
-    const PlatformMetrics r = platform_rollout(m, c, PlatformGains::repeated(c), 1.0, &series);
+    const PlatformMetrics r = platform_rollout(m, c, PlatformGains::repeated(c), Scenario{}, &series);
     ASSERT_FALSE(r.position.diverged) << p.name;
     const RigidBody body{p.frame.mass, p.platform.inertia, p.frame.gravity};
     MuJoCo mj(platform_mjcf(p.frame, p.platform, body, m.initial_state, m.simulation.control_period / S));
@@ -542,22 +542,22 @@ TEST(PlatformLoop, MuJoCoReplayingTheLoopsAppliedTensionsFollowsTheSamePoses) {
 TEST(PlatformLoop, AModelThatIsNoPlatformIsRefusedNamingTheField) {
   PlatformModel m = loop_model(platform_presets().front(), 0.0, 0.0, 1.0);
   m.frame.anchors.resize(4);
-  EXPECT_EQ(m.validate()->field, "platform");
+  EXPECT_EQ(m.validate()->field, "plant.platform");
   m = loop_model(platform_presets().front(), 0.0, 0.0, 1.0);
   m.platform.attachments.pop_back();
-  EXPECT_EQ(m.validate()->field, "platform.attachments");
+  EXPECT_EQ(m.validate()->field, "plant.platform.attachments");
   m = loop_model(platform_presets().front(), 0.0, 0.0, 1.0);
   m.frame.actuation = Actuation::ideal;
-  EXPECT_EQ(m.validate()->field, "actuation");
+  EXPECT_EQ(m.validate()->field, "plant.actuation");
   m = loop_model(platform_presets().front(), 0.0, 0.0, 1.0);
   m.frame.motor.time_constant = 0.01;
-  EXPECT_EQ(m.validate()->field, "motor.time_constant");
+  EXPECT_EQ(m.validate()->field, "plant.motor.time_constant");
   m = loop_model(platform_presets().front(), 0.0, 0.0, 1.0);
   m.initial_state.orientation.setZero();
   EXPECT_EQ(m.validate()->field, "initial_state.orientation");
   m = loop_model(platform_presets().front(), 0.0, 0.0, 1.0);
   m.initial_state.position.z() = 5.3;  // up among the anchors: no tensions in [100, 5000] N hold it
-  EXPECT_EQ(m.validate()->field, "platform");
+  EXPECT_EQ(m.validate()->field, "plant.platform");
 }
 
 }  // namespace

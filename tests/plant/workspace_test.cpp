@@ -189,6 +189,7 @@ TEST(Workspace, PaperFrameAgreesWithLinearProgram) {
 TEST(Workspace, PresetFramesAgreeWithLinearProgram) {
   std::uint64_t seed = 3;
   for (const FramePreset& p : frame_presets()) {
+    if (p.platform) continue;  // a rigid platform's workspace is 6-D (tests/plant/platform_test.cpp)
     SCOPED_TRACE(p.name);
     check_against_lp(p.frame, seed++);
   }

@@ -335,6 +335,13 @@ TEST(Service, LimitsAnswerWithTheirCodes) {
   json warned = outside;
   warned["checks"] = {{"workspace", "warn"}};
   EXPECT_EQ(post(c, "/v1/simulate", warned, 200)["checks"]["workspace"]["status"], "failed");
+  // A rigid platform (model.md §9): the orientation's metrics and series; a 3-entry gain is a 400.
+  const json platform = post(c, "/v1/simulate", json{{"plant", {{"preset", "cogiro"}}}, {"simulation", {{"duration", 0.2}}}, {"series", true}}, 200);
+  EXPECT_TRUE(platform["scenarios"][0]["metrics"].contains("itae_orientation"));
+  EXPECT_EQ(platform["series"]["orientation"].size(), 201u);
+  EXPECT_EQ(platform["series"]["tensions"][0].size(), 8u);
+  EXPECT_EQ(post(c, "/v1/simulate", json{{"plant", {{"preset", "cogiro"}}}, {"controller", {{"v", {1, 2, 3}}}}}, 400)["error"]["field"],
+            "controller.v");
 }
 
 // kill -9 in the middle of a DA job; a new process on the same store resumes it from its last
