@@ -19,7 +19,7 @@ json margin_json(double m) { return std::isfinite(m) ? json(m) : json(nullptr); 
 }  // namespace
 
 void WorkspaceMapOptions::validate(const std::string& step_field, const std::string& slices_field) const {
-  if (!(step > 0) || !std::isfinite(step)) fail(step_field, "a grid step > 0 (metres)", json(step));
+  if (step && (!(*step > 0) || !std::isfinite(*step))) fail(step_field, "a grid step > 0 (metres)", json(*step));
   if (slices.size() > 12) fail(slices_field, "at most 12 slice heights", json(slices));
   for (double z : slices)
     if (!std::isfinite(z)) fail(slices_field, "finite heights (metres)", json(slices));
@@ -33,24 +33,45 @@ void workspace_bounds(const Frame& frame, Vec3& lower, Vec3& upper) {
 
 WorkspaceMap workspace_map(const JobDocument& job, const WorkspaceMapOptions& options, const std::string& step_field) {
   WorkspaceMap map;
+  const double step = options.step.value_or(job.platform ? 0.5 : 0.1);
   map.box = required_forces(job);
   workspace_bounds(job.model.frame, map.lower, map.upper);
+  Mat3 R = Mat3::Identity();
+  if (job.platform) {  // §9: the constant-orientation workspace at R_d(0), for the wrench box
+    map.wrench_box = required_wrenches(job);
+    Vec3 w, w_dot;
+    job.platform->orientation.at(0.0, R, w, w_dot);
+    map.orientation = quaternion_of(R);
+  }
+  const auto grid = [&](const Vec3& from, const Vec3& to) {
+    return map.wrench_box ? workspace_grid(job.model.frame, job.platform->platform, R, *map.wrench_box, from, to, step)
+                          : workspace_grid(job.model.frame, map.box, from, to, step);
+  };
+  const auto fraction = [&](const Vec3& from, const Vec3& to) {
+    return map.wrench_box
+               ? feasible_volume_fraction(job.model.frame, job.platform->platform, R, *map.wrench_box, from, to, step)
+               : feasible_volume_fraction(job.model.frame, map.box, from, to, step);
+  };
   // The 3-D grid and every slice's nx × ny points count against the cap.
   const long long slices = options.slices.empty() ? 4 : static_cast<long long>(options.slices.size());
   const Vec3 flat_upper(map.upper.x(), map.upper.y(), map.lower.z());
   // (and the cell centres of the volume fractions: about as many again)
-  const long long per_slice = saturating_add(workspace_points(map.lower, flat_upper, options.step),
-                                             cells_of(map.lower, flat_upper, options.step));
-  const long long points = saturating_add(saturating_add(workspace_points(map.lower, map.upper, options.step),
-                                                         cells_of(map.lower, map.upper, options.step)),
-                                          saturating_mul(slices, per_slice));
+  const long long per_slice = saturating_add(workspace_points(map.lower, flat_upper, step),
+                                             cells_of(map.lower, flat_upper, step));
+  const long long points = saturating_mul(
+      saturating_add(saturating_add(workspace_points(map.lower, map.upper, step), cells_of(map.lower, map.upper, step)),
+                     saturating_mul(slices, per_slice)),
+      job.platform ? kPlatformPointCost : 1);
   if (points > options.max_points)
     throw JobError(step_field, "expected a grid of at most " + std::to_string(options.max_points) +
                                    " points over the frame's bounding box and its slices, found " +
                                    (points > kMaxWorkspacePoints ? "more than " + std::to_string(kMaxWorkspacePoints)
-                                                                 : std::to_string(points)) + " (a larger step)");
-  map.grid = workspace_grid(job.model.frame, map.box, map.lower, map.upper, options.step);
-  map.feasible_fraction = feasible_volume_fraction(job.model.frame, map.box, map.lower, map.upper, options.step);
+                                                                 : std::to_string(points)) +
+                                   (job.platform ? " (a platform's points count " + std::to_string(kPlatformPointCost) +
+                                                       " each; a larger step)"
+                                                 : " (a larger step)"));
+  map.grid = grid(map.lower, map.upper);
+  map.feasible_fraction = fraction(map.lower, map.upper);
   JobDocument warned = job;  // the map reports the check, it does not refuse the job
   if (warned.checks.workspace == WorkspaceCheck::error) warned.checks.workspace = WorkspaceCheck::warn;
   map.checks = run_checks(warned);
@@ -69,13 +90,13 @@ WorkspaceMap workspace_map(const JobDocument& job, const WorkspaceMapOptions& op
     for (int i = 1; i <= 3; ++i) heights.push_back(map.lower.z() + (map.upper.z() - map.lower.z()) * i / 4.0);
     std::sort(heights.begin(), heights.end());
     // One slice per height: the trajectory may sit at one of the quarter heights.
-    heights.erase(std::unique(heights.begin(), heights.end(), [&](double a, double b) { return b - a < options.step / 2; }),
+    heights.erase(std::unique(heights.begin(), heights.end(), [&](double a, double b) { return b - a < step / 2; }),
                   heights.end());
   }
   for (double z : heights) {
     const Vec3 from(map.lower.x(), map.lower.y(), z), to(map.upper.x(), map.upper.y(), z);
-    map.slices.push_back(workspace_grid(job.model.frame, map.box, from, to, options.step));
-    map.slice_fractions.push_back(feasible_volume_fraction(job.model.frame, map.box, from, to, options.step));
+    map.slices.push_back(grid(from, to));
+    map.slice_fractions.push_back(fraction(from, to));
   }
   return map;
 }
@@ -90,7 +111,7 @@ json workspace_json(const JobDocument& job, const WorkspaceMap& map) {
     if (std::isfinite(m)) lo = std::min(lo, m), hi = std::max(hi, m);
   }
   const WorkspaceGrid& g = map.grid;
-  return {{"frame", {{"anchors", anchors}, {"mass", job.model.frame.mass},
+  json out = {{"frame", {{"anchors", anchors}, {"mass", job.model.frame.mass},
                      {"tension_limits", {job.model.frame.tension_min, job.model.frame.tension_max}}}},
           {"force_box", {{"center", vec3_json(map.box.center)}, {"half_widths", vec3_json(map.box.half_widths)}}},
           {"margin", "capacity margin [N]: the smallest distance from a required force to the boundary of the available "
@@ -106,6 +127,15 @@ json workspace_json(const JobDocument& job, const WorkspaceMap& map) {
           {"margin_max", margin_json(hi)},
           {"checks", map.checks},
           {"margins", margins}};
+  if (map.wrench_box) {  // §9: the 6-D box and the orientation the map holds
+    const auto six = [](const Vec6& v) { return json::array({v(0), v(1), v(2), v(3), v(4), v(5)}); };
+    out["wrench_box"] = {{"center", six(map.wrench_box->center)}, {"half_widths", six(map.wrench_box->half_widths)}};
+    out["orientation"] = {map.orientation(0), map.orientation(1), map.orientation(2), map.orientation(3)};
+    out["margin"] = "capacity margin [N] of a rigid platform at the reference orientation R_d(0) (orientation, [w, x, y, z]): "
+                    "the smallest distance from a required wrench to the boundary of the available wrench set, moments "
+                    "scaled by 1/l (l the attachments' radius; negative: outside); plant/workspace.hpp, model.md §9";
+  }
+  return out;
 }
 
 void write_workspace_csv(std::ostream& out, const WorkspaceMap& map) {
@@ -168,7 +198,11 @@ std::string workspace_svg(const JobDocument& job, const WorkspaceMap& map) {
          svg_number(frame.tension_min, "%g") + ", " + svg_number(frame.tension_max, "%g") + "] N; required forces [" +
          svg_number(map.box.center.x(), "%g") + ", " + svg_number(map.box.center.y(), "%g") + ", " +
          svg_number(map.box.center.z(), "%.4g") + "] ± [" + svg_number(map.box.half_widths.x(), "%.3g") + ", " +
-         svg_number(map.box.half_widths.y(), "%.3g") + ", " + svg_number(map.box.half_widths.z(), "%.3g") + "] N")
+         svg_number(map.box.half_widths.y(), "%.3g") + ", " + svg_number(map.box.half_widths.z(), "%.3g") + "] N" +
+         (map.wrench_box ? ", moments ± [" + svg_number(map.wrench_box->half_widths(3), "%.3g") + ", " +
+                               svg_number(map.wrench_box->half_widths(4), "%.3g") + ", " +
+                               svg_number(map.wrench_box->half_widths(5), "%.3g") + "] N m at the reference orientation"
+                         : std::string()))
     << "</text>\n<text x=\"10\" y=\"38\">" << svg_escape("trajectory check: " + status + "; whole box " +
          svg_number(100 * map.feasible_fraction, "%.1f") + " % of its volume feasible at a " + svg_number(map.grid.step, "%g") +
          " m grid") << "</text>\n";

@@ -15,7 +15,9 @@
 namespace cdpr {
 
 struct WorkspaceMapOptions {
-  double step = 0.1;            // grid spacing [m] (--grid); > 0
+  /// Grid spacing [m] (--grid, "grid"), > 0; none: 0.1 m for a point mass, 0.5 m for a platform
+  /// (model.md §9: each of its points costs about 100 times a point mass's).
+  std::optional<double> step;
   std::vector<double> slices;   // heights of the SVG's slices [m] (--slices); empty: the trajectory's mean height and 3 more
   long long max_points = kMaxWorkspacePoints;  // the 3-D grid's and the slices' points together (the service sets its own)
 
@@ -24,7 +26,9 @@ struct WorkspaceMapOptions {
 };
 
 struct WorkspaceMap {
-  ForceBox box;
+  ForceBox box;            // the required forces (a platform's: its wrench box's first three entries)
+  std::optional<WrenchBox> wrench_box;  // §9: a platform's, mapped at the reference orientation R_d(0)
+  Quat orientation = Quat(1, 0, 0, 0);
   Vec3 lower, upper;       // the box mapped: the anchors' bounding box, down to the floor z = 0 if above it
   WorkspaceGrid grid;      // margins on it
   double feasible_fraction = 0;       // of the box's volume (feasible_volume_fraction at the grid's step)
@@ -38,7 +42,9 @@ struct WorkspaceMap {
 /// (a suspended frame's room goes down to the floor).
 void workspace_bounds(const Frame& frame, Vec3& lower, Vec3& upper);
 
-/// Throws JobError at `step_field` when the grid would exceed options.max_points.
+/// Throws JobError at `step_field` when the grid would exceed options.max_points (a platform's points
+/// count kPlatformPointCost each).
+inline constexpr long long kPlatformPointCost = 100;
 WorkspaceMap workspace_map(const JobDocument& job, const WorkspaceMapOptions& options, const std::string& step_field);
 
 /// {"frame", "force_box", "grid": {lower, upper, step, nx, ny, nz}, "feasible_fraction",

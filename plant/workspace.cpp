@@ -180,28 +180,30 @@ double radical_inverse(long long i, int b) {
 }
 }  // namespace
 
-double feasible_volume_fraction(const Frame& frame, const ForceBox& box, const Vec3& lower, const Vec3& upper,
-                                double step) {
+namespace {
+
+// feasible_volume_fraction's estimate for any margin_at(point).
+template <class MarginAt>
+double volume_fraction(const Vec3& lower, const Vec3& upper, double step, MarginAt&& margin_at) {
   const long long points = cells_of(lower, upper, step);
   check_count(points, "workspace volume");
   // Halton points (bases 2, 3, 5) over the box: quasi-random, so thin infeasible bands along the
   // faces count by their volume whatever the step (a cell-centred grid misses a band thinner than
   // half a step). A flat axis (a slice) keeps its one coordinate.
   const int base[3] = {2, 3, 5};
-  CableGeometry g;
   long long feasible = 0;
   for (long long i = 1; i <= points; ++i) {
     Vec3 p;
     for (int a = 0, used = 0; a < 3; ++a)
       p(a) = upper(a) > lower(a) ? lower(a) + (upper(a) - lower(a)) * radical_inverse(i, base[used++]) : lower(a);
-    cable_geometry(frame, p, g);
-    feasible += capacity_margin(g.structure, frame.tension_min, frame.tension_max, box).margin >= 0;
+    feasible += margin_at(p) >= 0;
   }
   return static_cast<double>(feasible) / static_cast<double>(points);
 }
 
-WorkspaceGrid workspace_grid(const Frame& frame, const ForceBox& box, const Vec3& lower, const Vec3& upper,
-                             double step) {
+// workspace_grid's nodes for any margin_at(point).
+template <class MarginAt>
+WorkspaceGrid grid_of(const Vec3& lower, const Vec3& upper, double step, MarginAt&& margin_at) {
   const long long points = workspace_points(lower, upper, step);
   check_count(points, "workspace grid");
   WorkspaceGrid grid;
@@ -211,15 +213,56 @@ WorkspaceGrid workspace_grid(const Frame& frame, const ForceBox& box, const Vec3
   grid.ny = grid_count(lower.y(), upper.y(), step);
   grid.nz = grid_count(lower.z(), upper.z(), step);
   grid.margin.resize(static_cast<std::size_t>(points));
-  CableGeometry g;
   for (int k = 0; k < grid.nz; ++k)
     for (int j = 0; j < grid.ny; ++j)
-      for (int i = 0; i < grid.nx; ++i) {
-        cable_geometry(frame, grid.point(i, j, k), g);
-        grid.margin[i + grid.nx * (j + static_cast<std::size_t>(grid.ny) * k)] =
-            capacity_margin(g.structure, frame.tension_min, frame.tension_max, box).margin;
-      }
+      for (int i = 0; i < grid.nx; ++i)
+        grid.margin[i + grid.nx * (j + static_cast<std::size_t>(grid.ny) * k)] = margin_at(grid.point(i, j, k));
   return grid;
+}
+
+// The point mass's margin at p, and a platform's at (p, R) in the scaled wrench space (§9).
+struct PointMargin {
+  const Frame& frame;
+  const ForceBox& box;
+  CableGeometry g;
+  double operator()(const Vec3& p) {
+    cable_geometry(frame, p, g);
+    return capacity_margin(g.structure, frame.tension_min, frame.tension_max, box).margin;
+  }
+};
+
+struct PlatformMargin {
+  const Frame& frame;
+  const Platform& platform;
+  const Mat3& R;
+  const WrenchBox& box;
+  WrenchMatrix W;
+  double operator()(const Vec3& p) {
+    wrench_matrix(frame, platform, p, R, W);
+    return wrench_capacity_margin(W, frame.tension_min, frame.tension_max, platform.radius(), box).margin;
+  }
+};
+
+}  // namespace
+
+double feasible_volume_fraction(const Frame& frame, const ForceBox& box, const Vec3& lower, const Vec3& upper,
+                                double step) {
+  return volume_fraction(lower, upper, step, PointMargin{frame, box, {}});
+}
+
+WorkspaceGrid workspace_grid(const Frame& frame, const ForceBox& box, const Vec3& lower, const Vec3& upper,
+                             double step) {
+  return grid_of(lower, upper, step, PointMargin{frame, box, {}});
+}
+
+double feasible_volume_fraction(const Frame& frame, const Platform& platform, const Mat3& R, const WrenchBox& box,
+                                const Vec3& lower, const Vec3& upper, double step) {
+  return volume_fraction(lower, upper, step, PlatformMargin{frame, platform, R, box, {}});
+}
+
+WorkspaceGrid workspace_grid(const Frame& frame, const Platform& platform, const Mat3& R, const WrenchBox& box,
+                             const Vec3& lower, const Vec3& upper, double step) {
+  return grid_of(lower, upper, step, PlatformMargin{frame, platform, R, box, {}});
 }
 
 }  // namespace cdpr

@@ -106,4 +106,12 @@ long long workspace_points(const Vec3& lower, const Vec3& upper, double step);
 WorkspaceGrid workspace_grid(const Frame& frame, const ForceBox& box, const Vec3& lower, const Vec3& upper,
                              double step);
 
+/// model.md §9: a platform's constant-orientation workspace, the CoM at each point with orientation R,
+/// margins in the scaled wrench space (wrench_capacity_margin). Same grid, points and caps as above;
+/// each point costs about 100 times the point mass's (the 5-subsets' facets of a 6-D zonotope).
+WorkspaceGrid workspace_grid(const Frame& frame, const Platform& platform, const Mat3& R, const WrenchBox& box,
+                             const Vec3& lower, const Vec3& upper, double step);
+double feasible_volume_fraction(const Frame& frame, const Platform& platform, const Mat3& R, const WrenchBox& box,
+                                const Vec3& lower, const Vec3& upper, double step);
+
 }  // namespace cdpr

@@ -42,7 +42,7 @@ def fmt_gains(g):
     return "v = [" + ", ".join(f"{x:.4g}" for x in diag(g["v"])) + "], w = [" + ", ".join(f"{x:.4g}" for x in diag(g["w"])) + "]"
 
 
-presets = run(["presets"], {})["presets"]
+presets = [p for p in run(["presets"], {})["presets"] if "platform" not in p["plant"]]  # platforms: platform-tuning.py
 md = ["# New frames: the presets' workspaces, and DA tuning the AFSC on each", "",
       "Regenerate: `python3 scripts/new-frames.py` (after `bash scripts/build.sh`; "
       f"{args.population} x {args.iterations} DA, seed 1; machine: {platform.machine()}, {os.cpu_count()} cores).",

@@ -10,6 +10,7 @@
 #include "job/report.hpp"
 #include "job/tuning_problem.hpp"
 #include "job/workspace_check.hpp"
+#include "job/workspace_map.hpp"
 #include "plant/platform_presets.hpp"
 
 namespace cdpr {
@@ -255,6 +256,51 @@ TEST(PlatformJob, TheWorkspaceCheckAddsTheRotationsMomentsAndRefusesWhatTheCable
   EXPECT_EQ(warned["status"], "failed");
   EXPECT_LT(warned["min_margin"].get<double>(), 0.0);
   EXPECT_EQ(warned["violation"]["wrench"].size(), 6u);
+}
+
+// §9's constant-orientation workspace map: each node is the wrench margin of the document's wrench
+// box with the CoM there at R_d(0); the trajectory's own start is inside it; a platform's points
+// count kPlatformPointCost each against the cap.
+TEST(PlatformJob, TheWorkspaceMapIsTheWrenchMarginAtTheReferenceOrientation) {
+  const JobDocument job = parse_job_document(preset("ipanema-3", 1.0));
+  WorkspaceMapOptions options;
+  options.step = 1.0;
+  options.slices = {1.3};
+  const WorkspaceMap map = workspace_map(job, options, "grid");
+  ASSERT_TRUE(map.wrench_box);
+  EXPECT_EQ(map.orientation, Quat(1, 0, 0, 0));
+  const WrenchBox box = required_wrenches(job);
+  EXPECT_EQ(map.wrench_box->half_widths, box.half_widths);
+  const Platform& body = job.platform->platform;
+  WrenchMatrix W;
+  int checked = 0, feasible = 0;
+  for (int k = 0; k < map.grid.nz; ++k)
+    for (int j = 0; j < map.grid.ny; ++j)
+      for (int i = 0; i < map.grid.nx; i += 3) {
+        wrench_matrix(job.model.frame, body, map.grid.point(i, j, k), Mat3::Identity(), W);
+        const double m = wrench_capacity_margin(W, job.model.frame.tension_min, job.model.frame.tension_max, body.radius(), box).margin;
+        EXPECT_EQ(map.grid.at(i, j, k), m);
+        ++checked, feasible += m >= 0;
+      }
+  EXPECT_GT(checked, 100);
+  EXPECT_GT(feasible, 0);
+  EXPECT_GT(map.feasible_fraction, 0.0);
+  EXPECT_LT(map.feasible_fraction, 1.0);
+  ASSERT_EQ(map.slices.size(), 1u);
+  const json out = workspace_json(job, map);
+  EXPECT_EQ(out["wrench_box"]["half_widths"].size(), 6u);
+  EXPECT_EQ(out["checks"]["workspace"]["status"], "passed");
+  EXPECT_NE(workspace_svg(job, map).find("moments"), std::string::npos);
+  // The cap counts a platform's points at their cost.
+  options.step = 0.25;
+  options.max_points = 1'000'000;
+  try {
+    workspace_map(job, options, "grid");
+    ADD_FAILURE() << "expected the cap to refuse it";
+  } catch (const JobError& e) {
+    EXPECT_EQ(e.path(), "grid");
+    EXPECT_NE(std::string(e.what()).find("a platform's points count"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace

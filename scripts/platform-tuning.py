@@ -1,0 +1,172 @@
+#!/usr/bin/env python3
+"""Regenerates results/platform-tuning.md and results/platform-tuning/: model.md §9's rigid-platform
+presets (cogiro, ipanema-2, ipanema-3) tuned from job documents, as a user would run them.
+
+For each preset: its constant-orientation workspace (`cdpr-tune workspace`: SVG slices at the
+reference orientation), then DA tuning the AFSC's 12 gains (v1..v6, w1..w6) on the preset's default
+reference (a 0.2 m circle turning by 0.05 rad), nominal and robust (nominal + a heavier platform
+pushed by a force and a moment), beside the paper's gains repeated on the rotational axes; at the
+tuned gains, tensions and position and orientation errors over time. Then `cdpr-tune compare` of DA
+against the three best baselines of results/comparison-paper-scenario.md (crs2, pso, bobyqa) on
+CoGiRo, several seeds, one budget.
+
+usage: scripts/platform-tuning.py [path/to/cdpr-tune] [--population N --iterations T] [--out results]
+       [--duration S] [--seeds K]
+"""
+import argparse
+import csv
+import json
+import os
+import platform
+import subprocess
+import sys
+
+sys.path.insert(0, os.path.dirname(__file__))
+from svgplot import line_plot  # noqa: E402
+
+ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+ap.add_argument("binary", nargs="?", default="build/cdpr-tune")
+ap.add_argument("--population", type=int, default=20)
+ap.add_argument("--iterations", type=int, default=30)
+ap.add_argument("--duration", type=float, default=10.0)
+ap.add_argument("--seeds", type=int, default=5)
+ap.add_argument("--out", default="results")
+args = ap.parse_args()
+
+folder = os.path.join(args.out, "platform-tuning")
+os.makedirs(folder, exist_ok=True)
+PUSHED = {"name": "pushed", "mass_scale": 1.1,
+          "disturbance": {"type": "sinusoid", "amplitude": [20, 10, 20], "moment_amplitude": [4, 4, 2], "frequency": 10}}
+OPT = {"population": args.population, "iterations": args.iterations, "seed": 1}
+SIM = {"duration": args.duration}
+BASELINES = ["crs2", "pso", "bobyqa"]
+
+
+def run(cmd, doc):
+    p = subprocess.run([args.binary] + cmd, input=json.dumps(doc), capture_output=True, text=True)
+    if p.returncode != 0:
+        sys.exit(f"{' '.join(cmd)} failed: {p.stderr}")
+    return json.loads(p.stdout)
+
+
+def diag(m):
+    return [m[i][i] for i in range(len(m))]
+
+
+def fmt(v):
+    return "[" + ", ".join(f"{x:.3g}" for x in v) + "]"
+
+
+def save(name, data):
+    with open(os.path.join(folder, name), "w") as f:
+        json.dump(data, f, indent=2)
+
+
+presets = [p for p in run(["presets"], {})["presets"] if "platform" in p["plant"]]
+budget = args.population * args.iterations
+md = ["# Rigid platforms tuned from job documents (model.md §9)", "",
+      f"Regenerate: `python3 scripts/platform-tuning.py --population {args.population} --iterations {args.iterations} "
+      f"--duration {args.duration:g} --seeds {args.seeds}` (after `bash scripts/build.sh`; machine: {platform.machine()}, "
+      f"{os.cpu_count()} cores). Every number below is read from the files the script writes in `results/platform-tuning/`.", "",
+      f"**Budget**: DA {args.population} × {args.iterations} = {budget} evaluations of {args.duration:g} s rollouts "
+      f"(half a lap of the preset's circle), seed 1. Why not the paper's 100 × 250 over 20 s: a platform's rollout "
+      "runs §9's one-lane loop (rollout/platform_rollout.cpp: Eigen, a 6-D tension distribution per step), not yet "
+      "the batched kernel; at ≈ 6 µs per step 25 000 evaluations of 20 s are ≈ 50 min of both cores per job, "
+      "and this page runs nine jobs and a comparison.", "",
+      "Gains: AFSC, the 12 parameters `v1..v6`, `w1..w6` (translation x, y, z, then rotation about x, y, z) in the "
+      "paper's box [0.1, 100]; the cost is §9's `itae + λ·itae_orientation` with λ = ℓ, the attachments' radius. "
+      "Scenario `pushed`: mass and inertia × 1.1, a force [20, 10, 20] N and a moment [4, 4, 2] N·m at 10 rad/s. "
+      "§8's realistic effects (examples/realistic-lab-cdpr.json) are not yet modelled for a platform "
+      "(a platform document with `sensing`, `delay_steps` or a motor lag is refused naming the field), so there "
+      "is no realistic row yet.", ""]
+summary = []
+for preset in presets:
+    name = preset["name"]
+    base = {"plant": {"preset": name}, "simulation": SIM}
+    ws = run(["workspace", "-", "--svg", os.path.join(folder, name + "-workspace.svg")], base)
+    check = ws["checks"]["workspace"]
+    md += [f"## `{name}`", "", preset["description"], "",
+           f"![workspace of {name}](platform-tuning/{name}-workspace.svg)", "",
+           f"- Constant-orientation workspace at R_d(0) (the required wrench box: forces ± "
+           f"{fmt(ws['wrench_box']['half_widths'][:3])} N, moments ± {fmt(ws['wrench_box']['half_widths'][3:])} N·m): "
+           f"**{100 * ws['feasible_fraction']:.1f} %** of the anchors' bounding box at a {ws['grid']['step']:g} m grid; "
+           f"the reference's smallest margin {check['min_margin']:.4g} N (scaled wrench space).", ""]
+    rows = []
+    paper = run(["simulate", "-"], dict(base, scenarios=[{"name": "nominal"}, PUSHED]))
+    for m in paper["scenarios"]:
+        rows.append(("paper's v, w repeated", m["name"], m["metrics"]))
+    for job, scenarios in (("nominal", [{"name": "nominal"}]), ("robust", [{"name": "nominal"}, PUSHED])):
+        doc = dict(base, scenarios=scenarios, optimizer=OPT)
+        save(f"{name}-{job}.json", doc)
+        result = run(["optimize", "-"], doc)
+        save(f"{name}-{job}-result.json", result)
+        for m in result["metrics"]:
+            rows.append((f"DA, {job}", m["name"], m["metrics"]))
+        summary.append((name, job, result))
+        tuned = dict(base, scenarios=scenarios[:1], controller=result["best_controller"])
+        save(f"{name}-{job}-tuned.json", tuned)
+        series_path = os.path.join(folder, f"{name}-{job}-series.csv")  # read, plotted, not kept
+        run(["simulate", "-", "--series", series_path], tuned)
+        with open(series_path) as f:
+            data = list(csv.DictReader(f))[:-1:10]
+        os.remove(series_path)
+        t = [float(r["t"]) for r in data]
+        lo = preset["plant"]["tension_limits"][0]
+        tensions = [{"label": f"T{i}", "x": t, "y": [float(r[f"T{i}"]) for r in data]} for i in range(1, 9)]
+        tensions.append({"label": f"T_min = {lo:g} N", "x": [t[0], t[-1]], "y": [lo, lo]})
+        with open(os.path.join(folder, f"{name}-{job}-tensions.svg"), "w") as f:
+            f.write(line_plot(tensions, f"{name}, DA {job} gains: cable tensions (nominal)", "t [s]", "tension [N]", log_y=False))
+        errors = [{"label": "|P_d - P| [m]", "x": t, "y": [max(float(r["error"]), 1e-12) for r in data]},
+                  {"label": "theta = |Log(R_d R^T)| [rad]", "x": t, "y": [max(float(r["theta"]), 1e-12) for r in data]}]
+        with open(os.path.join(folder, f"{name}-{job}-error.svg"), "w") as f:
+            f.write(line_plot(errors, f"{name}, DA {job} gains: position and orientation errors (nominal)", "t [s]",
+                              "error", log_y=True))
+    md += ["| gains | scenario | ITAE [m·s²] | ITAE orientation [rad·s²] | RMSE [m] | RMSE orientation [rad] | "
+           "min T [N] | max T [N] | infeasible | max dT/dt [N/s] |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for label, scen, m in rows:
+        md.append(f"| {label} | {scen} | {m['itae']:.4g} | {m['itae_orientation']:.4g} | {m['rmse']:.3g} | "
+                  f"{m['rmse_orientation']:.3g} | {m['min_tension']:.4g} | {m['max_tension']:.4g} | "
+                  f"{100 * m['infeasible_fraction']:.2f} % | {m['max_tension_rate']:.3g} |")
+    md.append("")
+    for job in ("nominal", "robust"):
+        r = next(r for n, j, r in summary if n == name and j == job)
+        md.append(f"- DA {job}: v = {fmt(diag(r['gains']['v']))}, w = {fmt(diag(r['gains']['w']))}; best cost "
+                  f"{r['best_cost']:.6g}; {r['evaluations']} evaluations in {r['wall_s']:.1f} s"
+                  + ("; on a bound: " + ", ".join(f"{b['parameter']} ({b['bound']})" for b in r["at_bounds"])
+                     if r.get("at_bounds") else "") + ".")
+    md += ["", f"Over time at the DA gains (every 10th step, nominal scenario; `{name}-<job>-tuned.json` runs them): "
+           f"nominal [tensions](platform-tuning/{name}-nominal-tensions.svg), [errors](platform-tuning/{name}-nominal-error.svg); "
+           f"robust [tensions](platform-tuning/{name}-robust-tensions.svg), [errors](platform-tuning/{name}-robust-error.svg).", ""]
+
+# DA against the three best baselines of the paper-scenario comparison, on CoGiRo.
+compare_doc = {"plant": {"preset": "cogiro"}, "simulation": SIM, "optimizer": OPT}
+save("cogiro-compare.json", compare_doc)
+path = os.path.join(folder, "cogiro-compare-input.json")
+with open(path, "w") as f:
+    json.dump(compare_doc, f)
+p = subprocess.run([args.binary, "compare", path, "--algorithms", ",".join(["da"] + BASELINES),
+                    "--seeds", str(args.seeds)], capture_output=True, text=True)
+os.remove(path)
+if p.returncode != 0:
+    sys.exit("compare failed: " + p.stderr)
+cmp = json.loads(p.stdout)
+save("cogiro-compare-result.json", cmp)
+md += ["## DA against crs2, pso and bobyqa on CoGiRo", "",
+       f"`cdpr-tune compare` of `cogiro-compare.json` (nominal scenario, 12 gains), {cmp['budget']} evaluations per run, "
+       f"seeds 1–{args.seeds}, wall time {cmp['wall_s']:.0f} s. p vs DA: two-sided Mann–Whitney U on the final costs. "
+       "The three are the best of results/comparison-paper-scenario.md's scenario one (at 25 000 evaluations, "
+       "6 gains); here the budget is small for 12 gains, which is the question a user with a platform asks.", "",
+       "| algorithm | median cost | IQR | min | max | p vs DA | median evaluations |", "|---|---|---|---|---|---|---|"]
+for a in sorted(cmp["algorithms"], key=lambda a: a["median"]):
+    pv = "—" if a["p_value_vs_da"] is None else f"{a['p_value_vs_da']:.3g}"
+    evals = sorted(a["evaluations"])[len(a["evaluations"]) // 2]
+    md.append(f"| {a['algorithm']} | {a['median']:.6g} | {a['iqr']:.3g} | {a['min']:.6g} | {a['max']:.6g} | {pv} | {evals} |")
+md.append("")
+md += ["## Tuning time", "", "| preset | job | evaluations | wall time [s] | rollouts/s |", "|---|---|---|---|---|"]
+for name, job, r in summary:
+    rollouts = r["evaluations"] * (2 if job == "robust" else 1)
+    md.append(f"| {name} | {job} | {r['evaluations']} | {r['wall_s']:.1f} | {rollouts / r['wall_s']:.1f} |")
+md.append("")
+with open(os.path.join(args.out, "platform-tuning.md"), "w") as f:
+    f.write("\n".join(md) + "\n")
+print("\n".join(md))
