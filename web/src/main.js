@@ -92,7 +92,8 @@ async function submitView(gen) {
   const [names, frames] = await Promise.all([algorithms(), api("/v1/presets").catch(() => ({ presets: [] }))]);
   if (stale(gen)) return;
   const presets = [...PRESETS, ...frames.presets.filter((p) => p.name !== "paper-4").map((p) => ({
-    id: "frame-" + p.name, label: `Frame ${p.name}: ${p.description}`, doc: { plant: { preset: p.name } } }))];
+    id: "frame-" + p.name, label: `${p.plant.platform ? "Rigid platform" : "Frame"} ${p.name}: ${p.description}`,
+    doc: { plant: { preset: p.name } } }))];
   const nonce = Math.random().toString(36).slice(2);
   view.innerHTML = `<h1>Submit a tuning job</h1>
     <div class="card">
@@ -185,6 +186,8 @@ function matrixTable(name, m) {
 
 function metricsTable(rows) {
   const keys = ["itae", "iae", "rmse", "mae", "min_tension", "max_tension", "infeasible_fraction", "max_tension_rate"];
+  if (rows.some((r) => "itae_orientation" in r.metrics))  // a rigid platform (model.md §9): the orientation's too
+    keys.splice(4, 0, "itae_orientation", "rmse_orientation", "mae_orientation");
   return `<table class="metrics"><thead><tr><th>Scenario</th>${keys.map((k) => `<th class="num">${k}</th>`).join("")}<th>diverged</th></tr></thead><tbody>
     ${rows.map((r) => `<tr><td>${esc(r.name)}</td>${keys.map((k) => `<td class="num">${num(r.metrics[k])}</td>`).join("")}<td>${r.metrics.diverged ? "yes" : "no"}</td></tr>`).join("")}</tbody></table>`;
 }
@@ -314,8 +317,10 @@ async function series(job, result, index, gen) {
   try { sim = await api("/v1/simulate", { method: "POST", body: doc }); } catch (e) { if (!late()) out.innerHTML = `<div class="error">${esc(e.message)}</div>`; return; }
   if (late()) return;
   const s = sim.series;
+  const platform = Array.isArray(s.theta);  // a rigid platform (model.md §9): orientation and θ in the series
   out.innerHTML = `<div class="grid3"><div id="plot-x"></div><div id="plot-y"></div><div id="plot-z"></div></div>
     <div class="grid2"><div id="plot-error"></div><div id="plot-tensions"></div></div>
+    ${platform ? `<div class="grid2"><div id="plot-theta"></div></div>` : ""}
     <h2>The frame in 3-D</h2><div id="frame-3d"></div>`;
   const every = Math.max(1, Math.floor(s.t.length / 4000));  // at most 4 000 points a curve
   const pick = (a) => a.filter((_, k) => k % every === 0);
@@ -325,13 +330,17 @@ async function series(job, result, index, gen) {
     series: [{ label: axis, values: pick(s.position).map((p) => p[a]) }, { label: `${axis}_d`, values: pick(s.reference).map((p) => p[a]), dash: [6, 4], color: "#444" }] }));
   linePlot(out.querySelector("#plot-error"), { title: "tracking error ‖P_d − P‖", x: t, xlabel: "t [s]", ylabel: "m", log: true,
     series: [{ label: "error", values: pick(s.error).map((v) => (v > 0 ? v : null)) }] });  // (0 at t = 0: no point on a log axis)
+  if (platform)
+    linePlot(out.querySelector("#plot-theta"), { title: "orientation error θ = ‖Log(R_d Rᵀ)‖", x: t, xlabel: "t [s]", ylabel: "rad", log: true,
+      series: [{ label: "θ", values: pick(s.theta).map((v) => (v > 0 ? v : null)) }] });
   const presets = await api("/v1/presets").catch(() => ({ presets: [] }));
   if (late()) return;
   const plant = job.document.plant || {};
   const preset = plant.preset ? presets.presets.find((p) => p.name === plant.preset) : null;
   const anchors = plant.anchors || (preset ? preset.plant.anchors : [[0, 0, 3], [0, 4, 3], [4, 0, 3], [4, 4, 3]]);
+  const attachments = platform ? (plant.platform?.attachments || preset?.plant.platform?.attachments) : null;
   if (stop3d) stop3d();
-  stop3d = frameView(out.querySelector("#frame-3d"), { anchors, series: s });
+  stop3d = frameView(out.querySelector("#frame-3d"), { anchors, series: s, attachments });
   const tensions = pick(s.tensions).slice(0, -1), tt = t.slice(0, tensions.length);
   const cables = tensions.length ? tensions[0].length : 0;
   const box = out.querySelector("#plot-tensions");

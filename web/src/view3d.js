@@ -5,10 +5,12 @@ import * as THREE from "three";
 import { OrbitControls } from "three/examples/jsm/controls/OrbitControls.js";
 
 /**
- * In `el`: anchors [[x,y,z],…], the series of POST /v1/simulate (t, position, reference). Returns a
- * dispose function, or null where the browser has no WebGL (a message is shown instead).
+ * In `el`: anchors [[x,y,z],…], the series of POST /v1/simulate (t, position, reference; a platform's
+ * orientation [w,x,y,z]) and, for a rigid platform (model.md §9), its attachments b_i relative to the
+ * CoM: the platform is drawn as its attachment polygons, oriented, with each cable from A_i to
+ * B_i = P + R b_i. Returns a dispose function, or null where the browser has no WebGL.
  */
-export function frameView(el, { anchors, series }) {
+export function frameView(el, { anchors, series, attachments = null }) {
   el.innerHTML = "";
   let renderer;
   try {
@@ -64,7 +66,9 @@ export function frameView(el, { anchors, series }) {
   const pick = (a) => a.filter((_, k) => k % every === 0);
   line(pick(series.reference), 0x444444, true);
   line(pick(series.position), 0x1f4e9c);
-  const ee = new THREE.Mesh(new THREE.SphereGeometry(r * 1.6, 20, 14), new THREE.MeshLambertMaterial({ color: 0xd62728 }));
+  const ee = new THREE.Group();  // the end-effector: a point mass's sphere, or the platform's body frame
+  ee.add(new THREE.Mesh(new THREE.SphereGeometry(r * (attachments ? 0.8 : 1.6), 20, 14), new THREE.MeshLambertMaterial({ color: 0xd62728 })));
+  if (attachments) drawPlatform(ee, attachments, r);
   scene.add(ee);
   const cables = anchors.map(() => line([[0, 0, 0], [0, 0, 0]], 0x2ca02c));
   for (const c of cables) c.frustumCulled = false;  // their geometry moves: no stale bounding sphere
@@ -77,7 +81,13 @@ export function frameView(el, { anchors, series }) {
   const place = (k) => {
     const p = series.position[k];
     ee.position.set(...p);
-    anchors.forEach((a, i) => cables[i].geometry.setFromPoints([new THREE.Vector3(...a), new THREE.Vector3(...p)]));
+    if (attachments) {
+      const [w, x, y, z] = series.orientation[k];
+      ee.quaternion.set(x, y, z, w);
+      ee.updateMatrixWorld(true);
+    }
+    const end = (i) => (attachments ? ee.localToWorld(new THREE.Vector3(...attachments[i])) : new THREE.Vector3(...p));
+    anchors.forEach((a, i) => cables[i].geometry.setFromPoints([new THREE.Vector3(...a), end(i)]));
     label.textContent = ` t = ${series.t[k].toFixed(2)} s`;
   };
   slider.addEventListener("input", () => place(+slider.value));
@@ -93,4 +103,35 @@ export function frameView(el, { anchors, series }) {
     renderer.dispose();
     renderer.forceContextLoss();
   };
+}
+
+// The platform in its body frame: a small sphere at each attachment and, per level (attachments at
+// about the same body height), the polygon through them in angular order around the CoM, plus the
+// edges from each attachment of one level to the nearest of the next: CoGiRo's two squares and the
+// struts between them.
+function drawPlatform(group, attachments, r) {
+  const material = new THREE.LineBasicMaterial({ color: 0xd62728 });
+  const dot = new THREE.MeshLambertMaterial({ color: 0x7a271a });
+  const points = attachments.map((b) => new THREE.Vector3(...b));
+  for (const p of points) {
+    const s = new THREE.Mesh(new THREE.SphereGeometry(r * 0.5, 12, 8), dot);
+    s.position.copy(p);
+    group.add(s);
+  }
+  const span = Math.max(...points.map((p) => p.length()), 1e-9);
+  const levels = [];
+  for (const p of [...points].sort((a, b) => a.z - b.z)) {
+    const last = levels[levels.length - 1];
+    if (last && Math.abs(last[0].z - p.z) < 0.1 * span) last.push(p);
+    else levels.push([p]);
+  }
+  for (const level of levels) {
+    level.sort((a, b) => Math.atan2(a.y, a.x) - Math.atan2(b.y, b.x));
+    if (level.length > 1) group.add(new THREE.LineLoop(new THREE.BufferGeometry().setFromPoints(level), material));
+  }
+  for (let l = 0; l + 1 < levels.length; ++l)
+    for (const p of levels[l]) {
+      const near = levels[l + 1].reduce((a, b) => (a.distanceTo(p) <= b.distanceTo(p) ? a : b));
+      group.add(new THREE.Line(new THREE.BufferGeometry().setFromPoints([p, near]), material));
+    }
 }

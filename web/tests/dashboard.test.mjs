@@ -109,6 +109,27 @@ test("a job submitted from the form converges live and shows its gains and tensi
   await shot("jobs");
 });
 
+// A rigid platform (model.md §9) from the form's preset list: 12 gains as two 6 × 6 matrices, the
+// orientation's metrics and error plot, the platform drawn in 3-D on its 8 cables.
+test("a rigid-platform preset tunes 12 gains and shows its orientation", async () => {
+  await openSubmit();
+  const option = await page.$$eval("#preset option", (os) => os.map((o) => [o.value, o.textContent]).find(([, t]) => t.startsWith("Rigid platform cogiro")));
+  assert.ok(option, "the form offers the CoGiRo platform preset");
+  await page.selectOption("#preset", option[0]);
+  await page.dispatchEvent("#preset", "change");
+  await fillSmallJob({ population: 6, iterations: 3, seconds: 1 });
+  await page.click("#submit");
+  await page.waitForURL(/#\/jobs\/[^/]+$/);
+  await page.waitForSelector("[data-status='succeeded']", { timeout: 120_000 });
+  assert.equal((await page.$$("#gains table.matrix tr")).length, 12, "two 6 × 6 matrices");
+  const heads = await page.$$eval("table.metrics th", (ths) => ths.map((t) => t.textContent));
+  assert.ok(heads.includes("itae_orientation"), heads.join(", "));
+  await page.waitForSelector("#plot-theta canvas", { timeout: 60_000 });
+  await page.waitForSelector("#plot-tensions[data-cables='8'] canvas");
+  await page.waitForSelector("#frame-3d[data-ready='1'] canvas", { timeout: 30_000 });
+  await shot("platform-job");
+});
+
 // The paper's job as a new user submits it (the form's defaults: DA 100 × 250, scenario one): the
 // page stays responsive while its 250 iterations stream in, a reload halfway resumes the curve
 // (Last-Event-ID) without losing or repeating a point, and it ends with the gains.
