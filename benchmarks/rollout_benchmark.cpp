@@ -78,6 +78,22 @@ BENCHMARK_CAPTURE(BM_BatchedRollout, afsc_four_infeasible, R"({"trajectory": {"a
 BENCHMARK_CAPTURE(BM_BatchedRollout, afsc_six_infeasible, R"({"plant": {"preset": "rectangle-6"}, "trajectory": {"angular_rate": 4.0}})")
     ->Arg(kLanes)->Unit(benchmark::kMillisecond);
 
+// Issue 25: a rigid platform's rollout (model.md §9), one candidate through the tuning problem's
+// path (rollout/platform_rollout.cpp, not yet in the batched kernel), each preset's default reference,
+// 20 s at 1 kHz. steps_per_s against BM_BatchedRollout/afsc_cables/8's per lane is the speed target's
+// ratio (an 8-cable platform at most 3× the 4-cable point mass per lane).
+void BM_PlatformRollout(benchmark::State& state, const char* preset) {
+  const JobDocument job = parse_job_text(std::string(R"({"plant": {"preset": ")") + preset + R"("}})");
+  const TuningProblem problem(job);
+  const std::vector<double> x = {12.4861, 5.8431, 11.6797, 12.4861, 5.8431, 11.6797,
+                                 14.6230, 100.0,   100.0,   14.6230, 100.0,  100.0};
+  for (auto _ : state) benchmark::DoNotOptimize(problem.evaluate_term(x, 0));
+  steps_counter(state, 1, job.model.simulation.steps());
+}
+BENCHMARK_CAPTURE(BM_PlatformRollout, cogiro, "cogiro")->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_PlatformRollout, ipanema_2, "ipanema-2")->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_PlatformRollout, ipanema_3, "ipanema-3")->Unit(benchmark::kMillisecond);
+
 // The realistic example (examples/realistic-lab-cdpr.json: noise, quantisation, differencing with a
 // low-pass, 2 ms delay, 5 ms motor lag, a 5 N tension floor), its first scenario at the paper's gains.
 std::string realistic_example() {

@@ -78,8 +78,11 @@ bool closed_form_four(const StructureMatrix& W, const Vec3& tau, double lo, doub
 // inside the box) and a backtracking line search on the concave dual ψ(y) = yᵀτ − Σ h_i((Wᵀy)_i)
 // reaches it in a few steps from the unconstrained solution. Returns false where it does not
 // converge (τ infeasible: ψ is unbounded; or a singular face), leaving the case to the general method.
+// From y = (W Wᵀ)⁻¹ τ, or from `from` (the previous step's y) when given; `converged` (if given)
+// receives the y that converged.
 template <int R>
-bool dual_newton(const Rows<R>& W, const VecR<R>& tau, double lo, double hi, TensionVector& T) {
+bool dual_newton(const Rows<R>& W, const VecR<R>& tau, double lo, double hi, TensionVector& T,
+                 const VecR<R>* from = nullptr, VecR<R>* converged = nullptr) {
   const int n = static_cast<int>(W.cols());
   auto primal = [&](const VecR<R>& y, TensionVector& t) { t = (W.transpose() * y).cwiseMax(lo).cwiseMin(hi); };
   auto dual = [&](const VecR<R>& y, const TensionVector& t) {  // ψ(y) = yᵀτ − Σ (s_i t_i − ½ t_i²), s = Wᵀy
@@ -87,7 +90,7 @@ bool dual_newton(const Rows<R>& W, const VecR<R>& tau, double lo, double hi, Ten
     return y.dot(tau) - (s.cwiseProduct(t) - 0.5 * t.cwiseProduct(t)).sum();
   };
   const SquareR<R> WWt = W * W.transpose();
-  VecR<R> y = WWt.ldlt().solve(tau);
+  VecR<R> y = from ? *from : VecR<R>(WWt.ldlt().solve(tau));
   TensionVector t(n), trial(n);
   primal(y, t);
   const double scale = std::max(1.0, tau.norm());
@@ -95,12 +98,20 @@ bool dual_newton(const Rows<R>& W, const VecR<R>& tau, double lo, double hi, Ten
     const VecR<R> g = tau - W * t;  // ∇ψ
     if (g.norm() <= 1e-12 * scale) {
       T = t;
+      if (converged) *converged = y;
       return true;
     }
     SquareR<R> J = SquareR<R>::Zero();
     const TensionVector s = W.transpose() * y;
     for (int i = 0; i < n; ++i)
       if (s(i) > lo && s(i) < hi) J += W.col(i) * W.col(i).transpose();
+    // Six rows (a platform, §9): fewer than six free cables make J singular, which is common on a
+    // fully constrained frame with cables at the floor; a small ridge keeps the step defined there and
+    // the line search keeps it an ascent, so the method still ends at the box QP's answer (g = 0)
+    // instead of handing the step to the slower general method. On every step: a J barely above the
+    // singular threshold gives huge steps the line search cuts down for long (CoGiRo: 1.7× slower
+    // when the ridge was added only to singular J). (Three rows: unchanged bits.)
+    if constexpr (R == 6) J.diagonal().array() += 1e-9 * WWt.trace();
     const Eigen::LDLT<SquareR<R>> ldlt(J);
     if (ldlt.info() != Eigen::Success || !(ldlt.vectorD().array() > 1e-12 * WWt.trace()).all()) return false;
     const VecR<R> step = ldlt.solve(g);
@@ -264,10 +275,16 @@ void minimum_norm_tensions(const StructureMatrix& W, double lo, double hi, Tensi
 }
 
 void wrench_distribution(const WrenchMatrix& W, const Vec6& tau, double lo, double hi, double radius,
-                         WrenchDistribution& out) {
+                         WrenchDistribution& out, WrenchStart* start) {
   const int n = static_cast<int>(W.cols());
   out.tensions.resize(n);
-  if (dual_newton<6>(W, tau, lo, hi, out.tensions)) {
+  // Warm from the previous step's y (one or two Newton steps where it moved little); where that does
+  // not converge, cold, so that the start never decides feasibility.
+  Vec6 y = Vec6::Zero();
+  bool solved = start && start->valid && dual_newton<6>(W, tau, lo, hi, out.tensions, &start->y, &y);
+  if (!solved) solved = dual_newton<6>(W, tau, lo, hi, out.tensions, nullptr, &y);
+  if (start) start->y = y, start->valid = solved;
+  if (solved) {
     out.feasible = true;
   } else {
     // §9: the nearest wrench in ‖S (W T − τ)‖, S = diag(1, 1, 1, 1/ℓ, 1/ℓ, 1/ℓ), then the least-norm

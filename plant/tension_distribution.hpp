@@ -51,7 +51,12 @@ struct WrenchDistribution {
   Vec6 wrench;             // W T: the force [N] and moment about the CoM [N·m] the cables apply
   bool feasible = true;
 };
+/// A step's warm start for the next (the dual variable y that converged), as DualStart for 3 rows.
+struct WrenchStart {
+  Vec6 y = Vec6::Zero();
+  bool valid = false;
+};
 void wrench_distribution(const WrenchMatrix& W, const Vec6& tau, double t_min, double t_max, double radius,
-                         WrenchDistribution& out);
+                         WrenchDistribution& out, WrenchStart* start = nullptr);
 
 }  // namespace cdpr

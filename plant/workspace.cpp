@@ -2,6 +2,7 @@
 
 #include <Eigen/Geometry>  // cross products
 #include <Eigen/LU>
+#include <Eigen/QR>
 
 #include <bit>
 
@@ -112,14 +113,19 @@ WrenchMargin wrench_capacity_margin(const WrenchMatrix& W, double lo, double hi,
     if (m_up < best.margin) best.margin = m_up, best.normal = normal;
     if (m_down < best.margin) best.margin = m_down, best.normal = -normal;
   };
-  Eigen::Matrix<double, 5, 6> M;
+  // The facet's normal: the last column of Q in the QR factorisation of the five generators (6 × 5),
+  // orthogonal to all of them and of unit length. Householder QR of a fixed 6 × 5 matrix costs a
+  // fraction of a full-pivoting LU and its kernel (the check samples every control period).
+  Eigen::Matrix<double, 6, 5> M;
+  Eigen::HouseholderQR<Eigen::Matrix<double, 6, 5>> qr;
   for (unsigned subset = 0; subset < (1u << n); ++subset) {
     if (std::popcount(subset) != 5) continue;
-    for (int k = 0, r = 0; k < n; ++k)
-      if ((subset >> k) & 1u) M.row(r++) = A.col(k).transpose();
-    const Eigen::FullPivLU<Eigen::Matrix<double, 5, 6>> lu(M);
-    if (lu.rank() != 5) continue;  // generators that span no facet
-    consider(lu.kernel().col(0).normalized());
+    for (int k = 0, c = 0; k < n; ++k)
+      if ((subset >> k) & 1u) M.col(c++) = A.col(k);
+    qr.compute(M);
+    const auto diagonal = qr.matrixQR().diagonal().cwiseAbs();
+    if (!(diagonal.minCoeff() > 1e-12 * diagonal.maxCoeff())) continue;  // generators that span no facet
+    consider(qr.householderQ() * Vec6::Unit(5));
   }
   if (!std::isfinite(best.margin) || Eigen::FullPivLU<WrenchMatrix>(A).rank() < 6) {
     best = WrenchMargin{};

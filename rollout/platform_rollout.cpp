@@ -8,6 +8,7 @@
 #include <limits>
 
 #include "controller/fuzzy_axis.hpp"
+#include "plant/target_clones.hpp"
 #include "plant/tension_distribution.hpp"
 
 namespace cdpr {
@@ -89,6 +90,24 @@ Errors errors_of(const Reference& ref, const Mat3& Rd, const Vec3& omega_d, cons
   return r;
 }
 
+// F̂ on the six axes (eq. 18, 21, 26), axes 0–2 then 3–5 through the kernel's three-axis compensator
+// (controller/fuzzy_axis.hpp). Compiled for each ISA like the kernel, so that its std::fma is an
+// instruction rather than a libm call; plain doubles, the same bits on each.
+CDPR_TARGET_CLONES("arch=x86-64-v4", "arch=x86-64-v3", "default")
+void fuzzy_six(const MembershipConstants& basis, const Errors& err, const double (&sigma)[6], double gain,
+               double (&phi_all)[6][kRules], double (&f)[6]) {
+  for (int half = 0; half < 2; ++half) {
+    const double e[3] = {err.e[3 * half], err.e[3 * half + 1], err.e[3 * half + 2]};
+    const double ed[3] = {err.e_dot[3 * half], err.e_dot[3 * half + 1], err.e_dot[3 * half + 2]};
+    const double sg[3] = {sigma[3 * half], sigma[3 * half + 1], sigma[3 * half + 2]};
+    double* const phi[3] = {phi_all[3 * half], phi_all[3 * half + 1], phi_all[3 * half + 2]};
+    double out[3];
+    if (basis.recurrence) fuzzy_axes<1, true>(basis, e, ed, sg, gain, phi, out);
+    else fuzzy_axes<1, false>(basis, e, ed, sg, gain, phi, out);
+    for (int n = 0; n < 3; ++n) f[3 * half + n] = out[n];
+  }
+}
+
 // §9, Controllers: the wrench command. Each law of §3 per axis (controller/laws.hpp) with m̂ = 1 and
 // no gravity gives the acceleration command a_n (a force law, PD, gives a force or moment); then
 // τ = [m̂ (a_{1:3} + g e_z) ; Î_w a_{4:6} + ω × (Î_w ω)] + F̂, the fuzzy F̂ adapting on σ_n.
@@ -116,17 +135,9 @@ Vec6 wrench_command(const ControllerModel& c, const PlatformGains& k, const Erro
     tau.tail<3>() = Iw * Vec3(a[3], a[4], a[5]) + gyro;
   }
   if constexpr (Law::adaptive) {
-    const double gain = c.control_period * c.fuzzy.adaptation_rate;
-    for (int half = 0; half < 2; ++half) {  // axes 0–2, then 3–5: the shared three-axis compensator
-      const double e[3] = {err.e[3 * half], err.e[3 * half + 1], err.e[3 * half + 2]};
-      const double ed[3] = {err.e_dot[3 * half], err.e_dot[3 * half + 1], err.e_dot[3 * half + 2]};
-      const double sg[3] = {sigma[3 * half], sigma[3 * half + 1], sigma[3 * half + 2]};
-      double* const phi[3] = {s.phi[3 * half], s.phi[3 * half + 1], s.phi[3 * half + 2]};
-      double f[3];
-      if (basis.recurrence) fuzzy_axes<1, true>(basis, e, ed, sg, gain, phi, f);
-      else fuzzy_axes<1, false>(basis, e, ed, sg, gain, phi, f);
-      for (int n = 0; n < 3; ++n) tau(3 * half + n) += f[n];
-    }
+    double f[6];
+    fuzzy_six(basis, err, sigma, c.control_period * c.fuzzy.adaptation_rate, s.phi, f);
+    for (int n = 0; n < 6; ++n) tau(n) += f[n];
   }
   return tau;
 }
@@ -172,6 +183,7 @@ PlatformMetrics platform_rollout(const PlatformModel& model, const ControllerMod
   double prev_t = 0.0;
   WrenchMatrix W;
   WrenchDistribution dist;
+  WrenchStart start;  // the 6-D dual Newton method's warm start, step to step
   double Tprev[kMaxCables] = {};
   PlatformMetrics out;
   for (int k = 0; k <= K; ++k) {
@@ -208,7 +220,7 @@ PlatformMetrics platform_rollout(const PlatformModel& model, const ControllerMod
       tau = wrench_command<Law>(controller, gains, err, acc, Iw_hat, x.angular_velocity, basis, s);
     });
     wrench_matrix(frame, model.platform, x.position, R, W);
-    wrench_distribution(W, tau, frame.tension_min, frame.tension_max, radius, dist);
+    wrench_distribution(W, tau, frame.tension_min, frame.tension_max, radius, dist, &start);
     s.infeasible += dist.feasible ? 0 : 1;
     for (int i = 0; i < N; ++i) {
       const double T = dist.tensions(i);

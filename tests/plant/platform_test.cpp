@@ -233,6 +233,37 @@ TEST(PlatformTensions, MinimumNormOrNearestWrenchAgreeWithAnLpAndTheirOptimality
   }
 }
 
+// The warm start the platform loop passes from step to step (WrenchStart): along a path of nearby
+// poses and wrenches, warm and cold give the same verdict and the same tensions to rounding, and a
+// stale start (from far away) changes neither: a warm start that does not converge falls back cold.
+TEST(PlatformTensions, AWarmStartChangesNeitherTheVerdictNorTheTensions) {
+  std::mt19937_64 rng(31);
+  for (const PlatformPreset& p : platform_presets()) {
+    const double lo = p.frame.tension_min, hi = p.frame.tension_max, l = p.platform.radius();
+    WrenchStart start, stale;
+    int warm_feasible = 0;
+    PoseAndWrench x = draw(p, rng);
+    for (int k = 0; k < 400; ++k) {
+      PoseAndWrench next = draw(p, rng);  // a step of 1 % towards a fresh draw: a smooth path
+      x.P += 0.01 * (next.P - x.P), x.tau += 0.01 * (next.tau - x.tau);
+      x.R = rotation_exp(0.01 * rotation_log(next.R * x.R.transpose())) * x.R;
+      WrenchMatrix W;
+      wrench_matrix(p.frame, p.platform, x.P, x.R, W);
+      WrenchDistribution cold, warm, odd;
+      wrench_distribution(W, x.tau, lo, hi, l, cold);
+      wrench_distribution(W, x.tau, lo, hi, l, warm, &start);
+      if (k % 50 == 0) stale.y = Vec6::Constant(1e3), stale.valid = true;
+      wrench_distribution(W, x.tau, lo, hi, l, odd, &stale);
+      ASSERT_EQ(warm.feasible, cold.feasible) << p.name << " step " << k;
+      ASSERT_EQ(odd.feasible, cold.feasible) << p.name << " step " << k;
+      EXPECT_LE((warm.tensions - cold.tensions).cwiseAbs().maxCoeff(), 1e-6 * hi) << p.name << " step " << k;
+      EXPECT_LE((odd.tensions - cold.tensions).cwiseAbs().maxCoeff(), 1e-6 * hi) << p.name << " step " << k;
+      warm_feasible += warm.feasible;
+    }
+    EXPECT_GT(warm_feasible, 0) << p.name;
+  }
+}
+
 // The 6-D capacity margin: its sign is the LP's verdict on every vertex of the box, and its size is
 // the distance to the binding facet: 0.99 m along any scaled direction stays feasible, 1.01 m along
 // the facet's normal does not.
