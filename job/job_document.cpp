@@ -335,6 +335,38 @@ void parse_initial_state(ObjectReader& root, JobDocument& job) {
   ir.finish();
 }
 
+// cost: the metric, its aggregate over scenarios, the constraints; a platform's orientation weight λ
+// (§9: default ℓ) and its metrics, which need an orientation counterpart.
+void parse_cost(ObjectReader& root, JobDocument& job) {
+  PlatformSpec* const platform = job.platform ? &*job.platform : nullptr;
+  if (platform) platform->orientation_weight = platform->platform.radius();  // §9: λ = ℓ
+  if (const json* c = root.get("cost")) {
+    ObjectReader cr(*c, "cost");
+    job.cost.metric = cr.choice_of("metric", job.cost.metric, kMetricNames);
+    job.cost.aggregate = cr.choice("aggregate", job.cost.aggregate, {{"mean", Aggregate::mean}, {"max", Aggregate::max}});
+    if (cr.has("orientation_weight") && !platform)
+      throw JobError(cr.path("orientation_weight"), "expected no orientation weight for a point-mass end-effector (a platform's only, model.md §9)");
+    if (platform) platform->orientation_weight = cr.non_negative("orientation_weight", platform->orientation_weight);
+    if (const json* k = cr.get("constraints")) {  // null members: no such constraint
+      ObjectReader kr(*k, cr.path("constraints"));
+      Constraints& c = job.cost.constraints;
+      auto limit = [&kr](const char* key, std::optional<double>& out) {
+        if (const json* v = kr.get_nullable(key)) out = read_number(*v, kr.path(key));
+      };
+      limit("min_tension", c.min_tension);
+      limit("max_tension", c.max_tension);
+      limit("max_infeasible_fraction", c.max_infeasible_fraction);
+      limit("max_tension_rate", c.max_tension_rate);
+      kr.finish();
+      check(c.validate(job.model.frame.actuation == Actuation::cables), kr.path());
+    }
+    cr.finish();
+  }
+  if (platform && job.cost.metric == Metric::ise)
+    fail("cost.metric", "one of \"itae\", \"iae\", \"rmse\", \"mae\" for a platform (the metrics with an orientation counterpart, model.md §9)",
+         json("ise"));
+}
+
 std::pair<double, double> read_interval(const json& v, const std::string& path) {
   const auto b = read_numbers(v, path, 2, 2);
   if (!(b[0] < b[1])) fail(path, "[lower, upper] with lower < upper", v);
@@ -527,32 +559,7 @@ JobDocument parse_job_document(const json& document) {
         fail(index_path("scenarios", i) + ".name", "a name no other scenario has", json(job.scenarios.back().name));
     }
   }
-  if (const json* c = root.get("cost")) {
-    ObjectReader cr(*c, "cost");
-    job.cost.metric = cr.choice_of("metric", job.cost.metric, kMetricNames);
-    job.cost.aggregate = cr.choice("aggregate", job.cost.aggregate, {{"mean", Aggregate::mean}, {"max", Aggregate::max}});
-    if (cr.has("orientation_weight") && !platform)
-      throw JobError(cr.path("orientation_weight"), "expected no orientation weight for a point-mass end-effector (a platform's only, model.md §9)");
-    if (platform) platform->orientation_weight = cr.non_negative("orientation_weight", platform->platform.radius());
-    if (const json* k = cr.get("constraints")) {  // null members: no such constraint
-      ObjectReader kr(*k, cr.path("constraints"));
-      Constraints& c = job.cost.constraints;
-      auto limit = [&kr](const char* key, std::optional<double>& out) {
-        if (const json* v = kr.get_nullable(key)) out = read_number(*v, kr.path(key));
-      };
-      limit("min_tension", c.min_tension);
-      limit("max_tension", c.max_tension);
-      limit("max_infeasible_fraction", c.max_infeasible_fraction);
-      limit("max_tension_rate", c.max_tension_rate);
-      kr.finish();
-      check(c.validate(job.model.frame.actuation == Actuation::cables), kr.path());
-    }
-    cr.finish();
-  }
-  if (platform && !root.has("cost")) platform->orientation_weight = platform->platform.radius();  // §9: λ = ℓ
-  if (platform && job.cost.metric == Metric::ise)
-    fail("cost.metric", "one of \"itae\", \"iae\", \"rmse\", \"mae\" for a platform (the metrics with an orientation counterpart, model.md §9)",
-         json("ise"));
+  parse_cost(root, job);
   if (const json* p = root.get("problem")) parse_problem(ObjectReader(*p, "problem"), job.problem);
   if (const json* c = root.get("checks")) {
     ObjectReader cr(*c, "checks");

@@ -11,7 +11,7 @@ namespace {
 
 FramePreset make(std::string name, std::string description, std::vector<Vec3> anchors, double mass, double t_min,
                  double t_max, Vec3 center, double radius) {
-  FramePreset p{std::move(name), std::move(description), Frame{}, CircleTrajectory{}};
+  FramePreset p{std::move(name), std::move(description), Frame{}, CircleTrajectory{}, std::nullopt, OrientationReference{}};
   p.frame.anchors = std::move(anchors);
   p.frame.mass = mass;
   p.frame.tension_min = t_min;

@@ -1,8 +1,8 @@
 #pragma once
 // model.md §9's rigid-platform robots as their sources publish them (issue 25), with §9's b_i relative
-// to the CoM. Not yet accepted by a job document (the batched kernel and the document still carry a
-// point mass, §1–§8); the plant and rollout/platform_rollout are checked on them against MuJoCo and an
-// LP (tests/plant/platform_test.cpp).
+// to the CoM. A job document names them as plant.preset (job/presets.cpp adds each one's default
+// reference); the plant and rollout/platform_rollout are checked on them against MuJoCo and an LP
+// (tests/plant/platform_test.cpp).
 #include <string>
 #include <vector>
 

@@ -69,7 +69,7 @@ std::string openapi_document() {
         "responses": {"200": {"description": "text/event-stream", "content": {"text/event-stream": {"schema": {"type": "string"}}}},
                       "400": {"$ref": "#/components/responses/Error"}, "401": {"$ref": "#/components/responses/Error"}, "404": {"$ref": "#/components/responses/Error"}}}},
     "/v1/presets": {
-      "get": {"summary": "The frame presets plant.preset accepts, each with the plant fields and the default trajectory it stands for (cdpr-tune presets)",
+      "get": {"summary": "The frame presets plant.preset accepts, each with the plant fields and the default trajectory it stands for (cdpr-tune presets); a rigid platform's with plant.platform and trajectory.rotation",
         "responses": {"200": {"description": "Presets", "content": {"application/json": {"schema": {"type": "object", "required": ["presets"],
                         "properties": {"presets": {"type": "array", "items": {"type": "object", "required": ["name", "description", "plant", "trajectory"]}}}}}}},
                       "401": {"$ref": "#/components/responses/Error"}}}},
@@ -103,7 +103,7 @@ std::string openapi_document() {
       "Status": {"type": "string", "enum": ["queued", "running", "succeeded", "failed", "cancelled"]},
       "Error": {"type": "object", "required": ["error"], "properties": {"error": {"type": "object", "required": ["message"],
                 "properties": {"field": {"type": ["string", "null"], "description": "JSON path of the offending field"}, "message": {"type": "string"}}}}},
-      "JobDocument": {"type": "object", "description": "shared/spec/job-document.md: plant (with motor and preset), sensing, trajectory, initial_state, simulation (with delay_steps), controller, scenarios (with noise_seed), cost (with constraints), optimizer (with objectives for nsga2), problem, checks (workspace: error, warn or off; force_box); every field optional, unknown fields rejected"},
+      "JobDocument": {"type": "object", "description": "shared/spec/job-document.md: plant (with motor, preset and, for a rigid platform of model.md §9, platform: attachments and inertia), sensing, trajectory (a platform's orientation and rotation), initial_state (a platform's orientation and angular_velocity), simulation (with delay_steps), controller (a platform's per-axis gains with 6 entries), scenarios (with noise_seed; a platform's disturbance.moment_amplitude), cost (with constraints; a platform's orientation_weight), optimizer (with objectives for nsga2), problem, checks (workspace: error, warn or off; force_box); every field optional, unknown fields rejected"},
       "JobRequest": {"allOf": [{"$ref": "#/components/schemas/JobDocument"}, {"type": "object", "properties": {
                       "kind": {"enum": ["optimize", "compare"], "default": "optimize"},
                       "algorithms": {"type": "array", "items": {"enum": @ALGORITHMS@}, "description": "compare only"},
