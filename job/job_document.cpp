@@ -100,11 +100,13 @@ void parse_orientation(ObjectReader& r, PlatformSpec* platform) {
   if (const json* q = r.get("orientation")) {
     const auto v = read_numbers(*q, r.path("orientation"), 4, 4);
     o.orientation = Quat(v[0], v[1], v[2], v[3]);
+    if (!(o.orientation.norm() > 0)) fail(r.path("orientation"), "a non-zero quaternion [w, x, y, z] (normalised)", *q);
   }
   if (r.has_null("rotation")) o.amplitude = 0.0, o.frequency = 0.0;  // null: a constant orientation
   if (const json* rot = r.get_nullable("rotation")) {
     ObjectReader rr(*rot, r.path("rotation"));
     o.axis = rr.vec3("axis", o.axis);
+    if (!(o.axis.norm() > 0)) fail(rr.path("axis"), "a non-zero axis [x, y, z] (world frame, normalised)", vec3_json(o.axis));
     o.amplitude = rr.number("amplitude", o.amplitude);
     o.frequency = rr.non_negative("frequency", o.frequency);
     rr.finish();
@@ -535,9 +537,13 @@ JobDocument parse_job_document(const json& document) {
   if (const json* s = root.get("simulation")) parse_simulation(ObjectReader(*s, "simulation"), job.model.simulation);
   if (const json* s = root.get("sensing")) parse_sensing(ObjectReader(*s, "sensing"), job.model.sensing);
   check(job.model.sensing.validate(job.model.simulation.control_period), "sensing");
-  if (platform && job.model.sensing.active())
-    throw JobError("sensing", "expected no sensing effects on a platform (model.md §8 on a platform is not built yet: "
-                              "its loop measures the true pose)");
+  if (platform && job.model.sensing.active()) {
+    const SensingOptions& s = job.model.sensing;
+    const char* field = s.position_noise > 0 ? "position_noise" : s.position_resolution > 0 ? "position_resolution"
+                        : s.velocity_noise > 0 ? "velocity_noise" : s.velocity_cutoff ? "velocity_cutoff" : "velocity";
+    throw JobError(std::string("sensing.") + field, "expected no sensing effects on a platform (model.md §8 on a platform "
+                                                    "is not built yet: its loop measures the true pose)");
+  }
 
   // model.md §5: the default start is on the reference, at rest (§9: at R_d(0), not turning).
   parse_initial_state(root, job);

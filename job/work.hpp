@@ -10,6 +10,14 @@
 
 namespace cdpr {
 
+/// What one control step of a rigid platform (model.md §9) counts against the step caps, in point-mass
+/// lane steps: its one-lane rollout costs 38–80 of them (results/platforms.md, "Speed").
+inline constexpr long long kPlatformStepCost = 64;
+/// A synchronous POST /v1/simulate: its workspace check samples the 6-D margin at every step (≈ 40 µs
+/// each, 10–20× the rollout's step), so a platform's step counts this against --max-simulate-steps
+/// (a default 20 s platform simulation: 320 000 of the 1 000 000).
+inline constexpr long long kPlatformSimulateCost = 16;
+
 /// a × b, or LLONG_MAX when the exact product does not fit (both must be >= 0).
 long long saturating_mul(long long a, long long b);
 /// a + b, or LLONG_MAX when the exact sum does not fit (both must be >= 0).
@@ -21,7 +29,7 @@ struct Work {
   std::string budget_field;         // the field that sets the evaluations: "seeds", "optimizer.iterations", …
   long long evaluations = 0;        // every run's budget together
   long long steps_per_rollout = 0;  // K × S (0 for a test function)
-  long long rollout_steps = 0;      // evaluations × scenarios × K × S: the simulation work itself
+  long long rollout_steps = 0;      // evaluations × scenarios × K × S (× kPlatformStepCost on a platform)
   long long neighbour_pairs = 0;    // DA: P² pairs a neighbour search, × iterations × DA runs
   long long state_values = 0;       // the most one run holds (the registry's OwnCost; P × dimension for most)
   long long algorithm_ns = 0;       // the algorithms' own arithmetic over every run (OwnCost::run_ns)

@@ -71,15 +71,15 @@ md = ["# Rigid platforms tuned from job documents (model.md §9)", "",
       f"**Budget**: DA {args.population} × {args.iterations} = {budget} evaluations of {args.duration:g} s rollouts "
       f"(half a lap of the preset's circle), seed 1. Why not the paper's 100 × 250 over 20 s: a platform's rollout "
       "runs §9's one-lane loop (rollout/platform_rollout.cpp: Eigen, a 6-D tension distribution per step), not yet "
-      "the batched kernel; at 2–5 µs per step (results/platforms.md, \"Speed\") 25 000 evaluations of 20 s are 15–30 min of both "
+      "the batched kernel; at 2–5 µs per step (results/platforms.md, \"Speed\") 25 000 evaluations of 20 s are 9–20 min of both "
       "cores per job, and this page runs six jobs and a 20-run comparison.", "",
       "Gains: AFSC, the 12 parameters `v1..v6`, `w1..w6` (translation x, y, z, then rotation about x, y, z) in the "
       "paper's box [0.1, 100]; the cost is §9's `itae + λ·itae_orientation` with λ = ℓ, the attachments' radius. "
       "Scenario `pushed`: mass and inertia × 1.1, a force [20, 10, 20] N and a moment [4, 4, 2] N·m at 10 rad/s. "
       "§8's realistic effects (examples/realistic-lab-cdpr.json) are not yet modelled for a platform "
       "(a platform document with `sensing`, `delay_steps` or a motor lag is refused naming the field), so there "
-      "is no realistic row yet.", "",
-      "**What the runs say**: DA ends on the box's upper bound for most gains, and the robust jobs and both IPAnemas' nominal jobs for all twelve (listed under each table): at this budget and in the paper's box the stiffest gains win, as on the point-mass frames (results/new-frames.md). `optimizer.bounds` widens the box; these runs keep the paper's so that the robots compare. Even so, DA's gains cut the nominal position ITAE 18-19x and the orientation's 14-36x against the paper's gains repeated, with a similar tension range. With a larger budget or a wider box, expect the gains to move further, and check `max_tension_rate` (chattering) before hardware.", ""]
+      "is no realistic row yet.", ""]
+says_at = len(md)  # "What the runs say", written below once the runs are in
 summary = []
 for preset in presets:
     name = preset["name"]
@@ -138,6 +138,26 @@ for preset in presets:
     md += ["", f"Over time at the DA gains (every 10th step, nominal scenario; `{name}-<job>-tuned.json` runs them): "
            f"nominal [tensions](platform-tuning/{name}-nominal-tensions.svg), [errors](platform-tuning/{name}-nominal-error.svg); "
            f"robust [tensions](platform-tuning/{name}-robust-tensions.svg), [errors](platform-tuning/{name}-robust-error.svg).", ""]
+
+# What the runs say, from them: DA's gains on the box's bounds, and its gain over the paper's gains.
+on_bound = {(n, j): len(r.get("at_bounds", [])) for n, j, r in summary}
+gain_p, gain_o = [], []
+for name in (p["name"] for p in presets):
+    da_nominal = next(r for n, j, r in summary if n == name and j == "nominal")
+    base_doc = {"plant": {"preset": name}, "simulation": SIM, "scenarios": [{"name": "nominal"}]}
+    paper_nominal = run(["simulate", "-"], base_doc)["scenarios"][0]["metrics"]
+    tuned = da_nominal["metrics"][0]["metrics"]
+    gain_p.append(paper_nominal["itae"] / tuned["itae"])
+    gain_o.append(paper_nominal["itae_orientation"] / tuned["itae_orientation"])
+all_twelve = [f"{n} {j}" for (n, j), c in on_bound.items() if c == 12]
+md[says_at:says_at] = [
+    f"**What the runs say**: DA ends on the paper's box's upper bound on {min(on_bound.values())}–"
+    f"{max(on_bound.values())} of the 12 gains per job (all twelve: {', '.join(all_twelve) or 'none'}; listed under "
+    "each table): at this budget and in this box the stiffest gains win, as on the point-mass frames "
+    "(results/new-frames.md). `optimizer.bounds` widens the box; these runs keep the paper's so that the robots "
+    f"compare. DA's nominal gains cut the nominal position ITAE {min(gain_p):.1f}–{max(gain_p):.1f}× and the "
+    f"orientation's {min(gain_o):.1f}–{max(gain_o):.1f}× against the paper's gains repeated. With a larger budget "
+    "or a wider box expect the gains to move further; check `max_tension_rate` (chattering) before hardware.", ""]
 
 # DA against the three best baselines of the paper-scenario comparison, on CoGiRo.
 compare_doc = {"plant": {"preset": "cogiro"}, "simulation": SIM, "optimizer": OPT}

@@ -81,7 +81,7 @@ std::string openapi_document() {
     "/v1/workspace": {
       "post": {"summary": "The wrench-feasible workspace of the document's frame for its required forces (cdpr-tune workspace): capacity margins on a grid over the frame's bounding box; Accept: text/csv for the grid as CSV, image/svg+xml for horizontal slices with the anchors and the trajectory",
         "requestBody": {"required": true, "content": {"application/json": {"schema": {"allOf": [{"$ref": "#/components/schemas/JobDocument"},
-                        {"type": "object", "properties": {"grid": {"type": "number", "exclusiveMinimum": 0, "default": 0.1, "description": "grid step [m]"},
+                        {"type": "object", "properties": {"grid": {"type": "number", "exclusiveMinimum": 0, "description": "grid step [m]; default 0.1 for a point mass, 0.5 for a rigid platform (model.md §9)"},
                                                           "slices": {"type": "array", "items": {"type": "number"}, "maxItems": 12, "description": "heights of the SVG's slices [m]"}}}]}}}},
         "responses": {"200": {"description": "The map", "content": {
                         "application/json": {"schema": {"type": "object", "required": ["grid", "feasible_fraction", "margins", "checks"]}},

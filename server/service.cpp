@@ -14,6 +14,7 @@
 #include "job/optimize.hpp"
 #include "job/presets.hpp"
 #include "job/report.hpp"
+#include "job/work.hpp"
 #include "job/workspace_map.hpp"
 #include "server/events.hpp"
 #include "server/job_request.hpp"
@@ -475,12 +476,15 @@ void Service::routes() {
       return send_error(res, 400, e.path(), e.what());
     }
     const long long K = job.model.simulation.steps();
-    const long long steps = saturating_mul(saturating_mul(K, job.model.simulation.substeps),
-                                           static_cast<long long>(job.scenarios.size()));
+    // A platform's step (its rollout and its 6-D workspace check) counts kPlatformSimulateCost.
+    const long long weight = job.platform ? kPlatformSimulateCost : 1;
+    const long long steps = saturating_mul(saturating_mul(saturating_mul(K, job.model.simulation.substeps),
+                                                          static_cast<long long>(job.scenarios.size())), weight);
     if (steps > options_.max_simulate_steps)
       return send_error(res, 400, "simulation", "expected at most " + std::to_string(options_.max_simulate_steps) +
-                                                    " steps × substeps × scenarios for a synchronous simulation, found " +
-                                                    std::to_string(steps) + " (submit a job instead)");
+                                                    " steps × substeps × scenarios for a synchronous simulation" +
+                                                    (job.platform ? " (a platform's step counts " + std::to_string(weight) + ")" : std::string()) +
+                                                    ", found " + std::to_string(steps) + " (submit a job instead)");
     if (series && K + 1 > options_.max_series_samples)
       return send_error(res, 400, "series", "expected at most " + std::to_string(options_.max_series_samples) +
                                                 " samples in a time series (--max-series-samples), found " +

@@ -112,7 +112,13 @@ TEST(PlatformJob, AFourCablePlatformAndAnUnholdableStartAreRefusedNamingPlantPla
   EXPECT_EQ(path_of(zero), "initial_state.orientation");
   json sensed = preset("cogiro");
   sensed["sensing"] = {{"position_noise", 1e-4}};
-  EXPECT_EQ(path_of(sensed), "sensing");
+  EXPECT_EQ(path_of(sensed), "sensing.position_noise");
+  json zero_r0 = preset("ipanema-2");
+  zero_r0["trajectory"] = {{"orientation", {0, 0, 0, 0}}};
+  EXPECT_EQ(path_of(zero_r0), "trajectory.orientation") << "not initial_state.orientation, which defaults to R_d(0)";
+  json zero_axis = preset("ipanema-2");
+  zero_axis["trajectory"] = {{"rotation", {{"axis", {0, 0, 0}}, {"amplitude", 0.1}, {"frequency", 0.1}}}};
+  EXPECT_EQ(path_of(zero_axis), "trajectory.rotation.axis");
   json ise = preset("cogiro");
   ise["cost"] = {{"metric", "ise"}};
   EXPECT_EQ(path_of(ise), "cost.metric");
@@ -205,13 +211,31 @@ TEST(PlatformJob, TheTuningCostIsTheMetricPlusLambdaTimesTheOrientationsAndBatch
     for (int i = 0; i < 12; ++i) xs.push_back(x[i] * (1.0 + 0.1 * c));
   std::vector<double> out(3);
   p.evaluate_term_batch(xs, 3, 1, out);
-  for (int c = 0; c < 3; ++c) EXPECT_EQ(out[c], p.evaluate_term(std::span(xs).subspan(12 * c, 12), 1));
+  for (int c = 0; c < 3; ++c) {  // each candidate's cost is §9's loop on its own gains, built here independently
+    const std::span<const double> xc = std::span(xs).subspan(12 * c, 12);
+    ControllerModel translation = job.controller, rotation = job.platform->rotation;
+    for (int i = 0; i < 3; ++i)  // v1..v6, w1..w6: translation then rotation
+      translation.v(i) = xc[i], rotation.v(i) = xc[3 + i], translation.w(i) = xc[6 + i], rotation.w(i) = xc[9 + i];
+    const PlatformMetrics m = platform_rollout(platform_model(job), translation, platform_gains(translation, rotation),
+                                               job.scenarios[1]);
+    EXPECT_EQ(out[c], m.position.iae + 0.25 * m.iae_orientation) << "candidate " << c;
+  }
   std::vector<double> rotated = x;
   rotated[3] *= 2;  // v4: rotation about x
   const PlatformMetrics a = p.platform_metrics(x, 0), b = p.platform_metrics(rotated, 0);
   EXPECT_NE(a.iae_orientation, b.iae_orientation);
   EXPECT_EQ(p.controller_at(rotated).v, p.controller_at(x).v) << "v4 is not a translational gain";
   EXPECT_EQ(p.rotation_at(rotated).v(0), 2 * x[3]);
+}
+
+// scenarios[].disturbance.moment_amplitude alone (same force, mass, frequency) turns the platform.
+TEST(PlatformJob, TheMomentDisturbanceAloneActsOnTheOrientation) {
+  json doc = preset("ipanema-3", 1.0);
+  doc["scenarios"] = json::parse(R"([{"name": "force", "disturbance": {"amplitude": [5, 0, 0]}},
+      {"name": "force and moment", "disturbance": {"amplitude": [5, 0, 0], "moment_amplitude": [0, 0, 3]}}])");
+  const json out = simulate_json(parse_job_document(doc));
+  const json &a = out["scenarios"][0]["metrics"], &b = out["scenarios"][1]["metrics"];
+  EXPECT_GT(b["itae_orientation"].get<double>(), 2 * a["itae_orientation"].get<double>());
 }
 
 TEST(PlatformJob, TheSeriesCarriesTheOrientationsAndTheta) {
@@ -242,7 +266,6 @@ TEST(PlatformJob, TheWorkspaceCheckAddsTheRotationsMomentsAndRefusesWhatTheCable
   EXPECT_GT(box.half_widths.tail<3>().norm(), 0.0) << "the rotation's ω̇_d needs moments";
   json fast = preset("ipanema-2");
   fast["trajectory"] = {{"rotation", {{"axis", {0, 0, 1}}, {"amplitude", 0.8}, {"frequency", 2.0}}}};
-  const std::string refused = message_of(fast);
   EXPECT_EQ(path_of(fast), "(accepted)") << "parsing accepts it; the check runs before a command";
   try {
     simulate_json(parse_job_document(fast));
