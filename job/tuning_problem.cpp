@@ -34,7 +34,12 @@ std::vector<double> TuningProblem::upper_bounds() const {
 }
 
 ControllerModel TuningProblem::controller_at(std::span<const double> x) const {
-  ControllerModel c = controller_, r = rotation_;
+  ControllerModel c = controller_;
+  if (!platform_) {  // a point mass has no rotational axes (parameter axes 0..2 only)
+    apply_parameters(parameters_, x, c);
+    return c;
+  }
+  ControllerModel r = rotation_;
   apply_parameters(parameters_, x, c, &r);
   return c;
 }

@@ -12,7 +12,6 @@ import csv
 import json
 import os
 import platform
-import subprocess
 import sys
 
 sys.path.insert(0, os.path.dirname(__file__))
@@ -28,14 +27,10 @@ OPT = {"population": args.population, "iterations": args.iterations, "seed": 1}
 
 
 def run(cmd, doc):
-    p = subprocess.run([args.binary] + cmd, input=json.dumps(doc), capture_output=True, text=True)
-    if p.returncode != 0:
-        sys.exit(f"{' '.join(cmd)} failed: {p.stderr}")
-    return json.loads(p.stdout)
+    return result_args.run(args.binary, cmd, doc)
 
 
-def diag(m):
-    return [m[i][i] for i in range(3)]
+diag = result_args.diag
 
 
 def fmt_gains(g):

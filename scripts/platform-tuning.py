@@ -13,7 +13,6 @@ CoGiRo, several seeds, one budget.
 usage: scripts/platform-tuning.py [path/to/cdpr-tune] [--population N --iterations T] [--out results]
        [--duration S] [--seeds K]
 """
-import argparse
 import csv
 import json
 import os
@@ -22,16 +21,12 @@ import subprocess
 import sys
 
 sys.path.insert(0, os.path.dirname(__file__))
+import result_args  # noqa: E402
+from result_args import diag  # noqa: E402
 from svgplot import line_plot  # noqa: E402
 
-ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-ap.add_argument("binary", nargs="?", default="build/cdpr-tune")
-ap.add_argument("--population", type=int, default=20)
-ap.add_argument("--iterations", type=int, default=30)
-ap.add_argument("--duration", type=float, default=10.0)
-ap.add_argument("--seeds", type=int, default=5)
-ap.add_argument("--out", default="results")
-args = ap.parse_args()
+args = result_args.parse(__doc__, population=20, iterations=30,
+                         extra=[("--duration", float, 10.0), ("--seeds", int, 5)])
 
 folder = os.path.join(args.out, "platform-tuning")
 os.makedirs(folder, exist_ok=True)
@@ -43,14 +38,7 @@ BASELINES = ["crs2", "pso", "bobyqa"]
 
 
 def run(cmd, doc):
-    p = subprocess.run([args.binary] + cmd, input=json.dumps(doc), capture_output=True, text=True)
-    if p.returncode != 0:
-        sys.exit(f"{' '.join(cmd)} failed: {p.stderr}")
-    return json.loads(p.stdout)
-
-
-def diag(m):
-    return [m[i][i] for i in range(len(m))]
+    return result_args.run(args.binary, cmd, doc)
 
 
 def fmt(v):

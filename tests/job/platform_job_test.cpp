@@ -18,23 +18,17 @@ namespace {
 
 using nlohmann::json;
 
-std::string path_of(const json& document) {
+// The field a document is refused at and the message, or "(accepted)" for both.
+std::pair<std::string, std::string> refusal(const json& document) {
   try {
     parse_job_document(document);
   } catch (const JobError& e) {
-    return e.path();
+    return {e.path(), e.what()};
   }
-  return "(accepted)";
+  return {"(accepted)", "(accepted)"};
 }
-
-std::string message_of(const json& document) {
-  try {
-    parse_job_document(document);
-  } catch (const JobError& e) {
-    return e.what();
-  }
-  return "(accepted)";
-}
+std::string path_of(const json& document) { return refusal(document).first; }
+std::string message_of(const json& document) { return refusal(document).second; }
 
 json preset(const std::string& name, double duration = 2.0) {
   return {{"plant", {{"preset", name}}}, {"simulation", {{"duration", duration}}}};
