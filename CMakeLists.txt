@@ -50,12 +50,30 @@ if(CDPR_SANITIZE)
     add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
   endif()
 endif()
-# libFuzzer targets (tests/fuzz/, scripts/fuzz.sh): clang only; the libraries are instrumented for
-# coverage, the targets link libFuzzer's main.
+# libFuzzer targets (tests/fuzz/, scripts/fuzz.sh): clang only, built in the ASan+UBSan tree beside
+# the test suite (scripts/asan-build.sh), so one sanitizer build serves both. The sources the fuzz
+# inputs steer (parsers, the request path, the checks before a run) are instrumented for coverage;
+# the closed loop's hot code is not, since the same tree's test suite runs it (coverage there doubled
+# the suite's time) and a fuzz input's reach into it is decided by the document it parsed.
 option(CDPR_BUILD_FUZZERS "Build the libFuzzer targets (needs clang)" OFF)
 if(CDPR_BUILD_FUZZERS)
-  add_compile_options(-fsanitize=fuzzer-no-link)
+  set_source_files_properties(job/json_reader.cpp job/job_document.cpp job/presets.cpp job/checkpoint.cpp job/work.cpp
+    job/workspace_check.cpp job/report.cpp job/tuning_problem.cpp rollout/trajectory.cpp
+    server/http_support.cpp server/routes.cpp server/service.cpp server/job_request.cpp
+    PROPERTIES COMPILE_OPTIONS -fsanitize=fuzzer-no-link SKIP_PRECOMPILE_HEADERS ON)
 endif()
+
+# Precompiled headers (CI time, issue 29): each library and test target parses Eigen, nlohmann/json,
+# cpp-httplib and GoogleTest once instead of in every source (they are most of a small source's
+# compile time). Only headers that need no configuring macro; a source compiled with its own options
+# (COMPILE_OPTIONS below) skips them, since a precompiled header must see the same options.
+option(CDPR_PRECOMPILED_HEADERS "Precompile the third-party headers of each target" ON)
+function(cdpr_precompile target)
+  if(CDPR_PRECOMPILED_HEADERS)
+    target_precompile_headers(${target} PRIVATE ${ARGN})
+  endif()
+endfunction()
+set(CDPR_STD_HEADERS <algorithm> <array> <cmath> <functional> <map> <memory> <optional> <string> <string_view> <vector>)
 
 # Model code: no I/O (plant/, controller/, rollout/).
 add_library(cdpr_model
@@ -68,10 +86,13 @@ target_link_libraries(cdpr_model PUBLIC Eigen3::Eigen)
 # `#pragma omp simd` in the closed loop's lanes (no OpenMP runtime needed for that);
 # -fno-math-errno: sqrt becomes an instruction; -fno-trapping-math: branches on lanes become blends.
 # Neither changes an IEEE result.
-set_source_files_properties(rollout/closed_loop.cpp PROPERTIES COMPILE_OPTIONS "-fopenmp-simd;-fno-math-errno;-fno-trapping-math")
+set_source_files_properties(rollout/closed_loop.cpp PROPERTIES COMPILE_OPTIONS "-fopenmp-simd;-fno-math-errno;-fno-trapping-math"
+  SKIP_PRECOMPILE_HEADERS ON)
 # The one-lane instance of the closed loop's dual Newton method (plant/dual_newton.hpp) reads its
 # `omp simd` lane loops too.
-set_source_files_properties(plant/tension_distribution.cpp PROPERTIES COMPILE_OPTIONS "-fopenmp-simd")
+set_source_files_properties(plant/tension_distribution.cpp PROPERTIES COMPILE_OPTIONS "-fopenmp-simd"
+  SKIP_PRECOMPILE_HEADERS ON)
+cdpr_precompile(cdpr_model <Eigen/Dense> ${CDPR_STD_HEADERS})
 
 # Optimizers: a box-bounded problem and batch evaluation; nothing about robots, no I/O.
 add_library(cdpr_optimizer optimizer/problem.cpp optimizer/broker.cpp optimizer/dragonfly.cpp optimizer/test_functions.cpp
@@ -79,12 +100,14 @@ add_library(cdpr_optimizer optimizer/problem.cpp optimizer/broker.cpp optimizer/
   optimizer/statistics.cpp)
 target_include_directories(cdpr_optimizer PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(cdpr_optimizer PUBLIC OpenMP::OpenMP_CXX PRIVATE ${CDPR_NLOPT} Pagmo::pagmo)
+cdpr_precompile(cdpr_optimizer ${CDPR_STD_HEADERS})
 
 # The job document, the adapter that binds it to an optimizer problem, and the JSON/CSV renderings,
 # shared by the CLI and the service.
 add_library(cdpr_job job/json_reader.cpp job/job_document.cpp job/presets.cpp job/workspace_check.cpp job/workspace_map.cpp job/tuning_problem.cpp job/report.cpp job/optimize.cpp
   job/compare.cpp job/svg_plot.cpp job/checkpoint.cpp job/work.cpp)
 target_link_libraries(cdpr_job PUBLIC cdpr_model cdpr_optimizer nlohmann_json::nlohmann_json)
+cdpr_precompile(cdpr_job <nlohmann/json.hpp> <Eigen/Dense> ${CDPR_STD_HEADERS})
 
 # The web dashboard (web/, built by `npm ci && npm run build` into web/dist), embedded into the
 # binary: one file to copy, nothing to find at run time.
@@ -101,6 +124,9 @@ add_library(cdpr_server server/job_store.cpp server/job_request.cpp server/job_r
   server/openapi.cpp ${CDPR_WEB_ASSETS})
 add_dependencies(cdpr_server cdpr_web_assets)
 target_link_libraries(cdpr_server PUBLIC cdpr_job SQLite::SQLite3 PkgConfig::HTTPLIB)
+# Eigen before cpp-httplib: <resolv.h> (from httplib.h) defines `_res`, a parameter name in Eigen.
+cdpr_precompile(cdpr_server <Eigen/Dense> <nlohmann/json.hpp> <httplib.h> ${CDPR_STD_HEADERS})
+set_source_files_properties(${CDPR_WEB_ASSETS} PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
 
 add_executable(cdpr-tune cli/main.cpp)
 target_link_libraries(cdpr-tune PRIVATE cdpr_job cdpr_server)

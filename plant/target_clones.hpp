@@ -1,10 +1,11 @@
 #pragma once
 // CDPR_TARGET_CLONES("arch=x86-64-v3", "default"): one function compiled for several ISAs, chosen
 // at load time (GCC's target_clones). Every clone gives the same bits (CMakeLists.txt: no implicit
-// FMA contraction). Clang 14 supports neither clones of templates nor the arch= levels, so there
-// (the libFuzzer build, scripts/fuzz.sh) the functions are compiled once, for the baseline ISA. So
-// they are under ThreadSanitizer: GCC instruments the clones' ifunc resolver, which the dynamic
-// loader runs before the TSan runtime is up (a SIGSEGV at load).
+// FMA contraction). Clang 14 supports neither clones of templates nor the arch= levels, so in the
+// clang builds (ASan + UBSan with the fuzz targets, scripts/asan-build.sh; TSan) the functions are
+// compiled once, for the baseline ISA. Under ThreadSanitizer they would be with GCC too: GCC
+// instruments the clones' ifunc resolver, which the dynamic loader runs before the TSan runtime is
+// up (a SIGSEGV at load).
 #if defined(__clang__) || defined(__SANITIZE_THREAD__)
 #define CDPR_TARGET_CLONES(...)
 #else

@@ -93,6 +93,40 @@ CapacityMargin capacity_margin(const Frame& frame, const Vec3& position, const F
   return capacity_margin(g.structure, frame.tension_min, frame.tension_max, box);
 }
 
+namespace {
+
+// The unit vector y ∈ R^{d+1} orthogonal to the d columns of Zc ((d+1) × d), or false where they
+// are dependent (no unique direction). d ≤ 2 in closed form (up to 8 cables), larger d by Householder
+// QR: the last column of Q.
+using NullBasis = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxCables, kMaxCables - 6>;
+using NullVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxCables - 5, 1>;
+bool orthogonal_direction(const NullBasis& Zc, NullVector& y) {
+  const int d = static_cast<int>(Zc.cols());
+  y.resize(d + 1);
+  if (d == 0) {
+    y(0) = 1.0;
+  } else if (d == 1) {
+    y << -Zc(1, 0), Zc(0, 0);
+  } else if (d == 2) {
+    y << Zc(1, 0) * Zc(2, 1) - Zc(2, 0) * Zc(1, 1), Zc(2, 0) * Zc(0, 1) - Zc(0, 0) * Zc(2, 1),
+        Zc(0, 0) * Zc(1, 1) - Zc(1, 0) * Zc(0, 1);
+  } else {
+    const Eigen::HouseholderQR<NullBasis> qr(Zc);
+    const auto diagonal = qr.matrixQR().diagonal().cwiseAbs();
+    if (!(diagonal.minCoeff() > 1e-12)) return false;
+    y = qr.householderQ() * NullVector::Unit(d + 1, d);
+    return true;
+  }
+  // Zc's columns are orthonormal rows of an orthonormal basis: |y| ≤ 1, and |y| → 0 as they become
+  // dependent (the five generators then span no facet).
+  const double norm = y.norm();
+  if (!(norm > 1e-12)) return false;
+  y /= norm;
+  return true;
+}
+
+}  // namespace
+
 WrenchMargin wrench_capacity_margin(const WrenchMatrix& W, double lo, double hi, double radius, const WrenchBox& box) {
   const int n = static_cast<int>(W.cols());
   Vec6 s = Vec6::Ones();
@@ -102,8 +136,8 @@ WrenchMargin wrench_capacity_margin(const WrenchMatrix& W, double lo, double hi,
   const Vec6 sum = A.rowwise().sum();
   WrenchMargin best;
   best.margin = std::numeric_limits<double>::infinity();
-  // The facet normal to generators {i : bit i of `subset`} (five of them), both orientations: h(±n)
-  // from a_k = n·(S w_k) as in R³ (capacity_margin above), less the box's reach along ±n.
+  // The facet with unit normal `normal`, both orientations: h(±n) from a_k = n·(S w_k) as in R³
+  // (capacity_margin above), less the box's reach along ±n.
   auto consider = [&](const Vec6& normal) {
     double positive = 0.0;
     for (int k = 0; k < n; ++k) positive += std::max(normal.dot(A.col(k)), 0.0);
@@ -113,21 +147,38 @@ WrenchMargin wrench_capacity_margin(const WrenchMatrix& W, double lo, double hi,
     if (m_up < best.margin) best.margin = m_up, best.normal = normal;
     if (m_down < best.margin) best.margin = m_down, best.normal = -normal;
   };
-  // The facet's normal: the last column of Q in the QR factorisation of the five generators (6 × 5),
-  // orthogonal to all of them and of unit length. Householder QR of a fixed 6 × 5 matrix costs a
-  // fraction of a full-pivoting LU and its kernel (the check samples every control period).
-  Eigen::Matrix<double, 6, 5> M;
-  Eigen::HouseholderQR<Eigen::Matrix<double, 6, 5>> qr;
+  // Each facet of S Z is normal to five generators {a_k : k ∈ F}. One factorisation per pose gives
+  // every facet's normal (instead of one per five-subset): with Aᵀ Π = Q R (column-pivoted QR), the
+  // last d = N − 6 columns Z of Q span the kernel of A, and a normal ν has ν = Π R₁⁻¹ Q₁ᵀ y where
+  // y = Aᵀ ν is 0 on F, so y ⊥ Z leaves y's other d + 1 entries (the complement C) orthogonal to the
+  // d columns of Z's rows C: one direction, a cross product for 8 cables.
+  using Transposed = Eigen::Matrix<double, Eigen::Dynamic, 6, 0, kMaxCables, 6>;
+  const Eigen::ColPivHouseholderQR<Transposed> qr(A.transpose());
+  if (qr.rank() < 6 || !std::isfinite(qr.maxPivot())) {  // no wrench-closure: rank W < 6 (or NaN)
+    best.margin = -std::numeric_limits<double>::infinity();
+    best.wrench = box.center;
+    return best;
+  }
+  const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxCables, kMaxCables> Q = qr.householderQ();
+  const Eigen::Matrix<double, 6, 6> R1 = qr.matrixR().topLeftCorner<6, 6>().triangularView<Eigen::Upper>();
+  // P = Π R₁⁻¹ Q₁ᵀ (6 × N): ν = P y.
+  const WrenchMatrix P = qr.colsPermutation() * R1.triangularView<Eigen::Upper>().solve(Q.leftCols<6>().transpose());
+  const int d = n - 6;
+  NullBasis Zc(d + 1, d);
+  NullVector y;
+  std::array<int, kMaxCables> complement{};
   for (unsigned subset = 0; subset < (1u << n); ++subset) {
     if (std::popcount(subset) != 5) continue;
-    for (int k = 0, c = 0; k < n; ++k)
-      if ((subset >> k) & 1u) M.col(c++) = A.col(k);
-    qr.compute(M);
-    const auto diagonal = qr.matrixQR().diagonal().cwiseAbs();
-    if (!(diagonal.minCoeff() > 1e-12 * diagonal.maxCoeff())) continue;  // generators that span no facet
-    consider(qr.householderQ() * Vec6::Unit(5));
+    for (int k = 0, r = 0; k < n; ++k)
+      if (!((subset >> k) & 1u)) complement[r] = k, Zc.row(r++) = Q.block(k, 6, 1, d);
+    if (!orthogonal_direction(Zc, y)) continue;  // generators that span no facet
+    Vec6 normal = Vec6::Zero();
+    for (int r = 0; r <= d; ++r) normal += y(r) * P.col(complement[r]);
+    const double norm = normal.norm();
+    if (!(norm > 0)) continue;
+    consider(normal / norm);
   }
-  if (!std::isfinite(best.margin) || Eigen::FullPivLU<WrenchMatrix>(A).rank() < 6) {
+  if (!std::isfinite(best.margin)) {
     best = WrenchMargin{};
     best.margin = -std::numeric_limits<double>::infinity();
     best.wrench = box.center;

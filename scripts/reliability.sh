@@ -20,11 +20,11 @@ mkdir -p "$log"
 FUZZ_SECONDS=1 bash scripts/fuzz.sh >/dev/null
 export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1" UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
 fuzz_one() {
-  local target=$1 work="build-fuzz/corpus/$1"
+  local target=$1 work="build-asan/fuzz/corpus/$1"
   mkdir -p "$work"
   cp tests/fuzz/corpus/"$target"/* "$work"/
-  if build-fuzz/tests/fuzz/"$target" "$work" -max_total_time="$fuzz_seconds" -timeout=10 -rss_limit_mb=4096 \
-       -max_len=8192 -artifact_prefix=build-fuzz/findings/ -print_final_stats=1 >"$log/$target.log" 2>&1; then
+  if build-asan/tests/fuzz/"$target" "$work" -max_total_time="$fuzz_seconds" -timeout=10 -rss_limit_mb=4096 \
+       -max_len=8192 -artifact_prefix=build-asan/fuzz/findings/ -print_final_stats=1 >"$log/$target.log" 2>&1; then
     echo ok >"$log/$target.status"
   else
     echo FAILED >"$log/$target.status"
@@ -36,8 +36,8 @@ fuzz_rows=""
 for target in fuzz_job_document fuzz_simulate fuzz_checkpoint fuzz_http; do
   runs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$log/$target.log" | grep -o '[0-9]*$')
   cov=$(grep -o 'cov: [0-9]*' "$log/$target.log" | tail -1 | grep -o '[0-9]*')
-  corpus=$(ls "build-fuzz/corpus/$target" | wc -l)
-  findings=$([ "$(cat "$log/$target.status")" = ok ] && echo 0 || echo "see build-fuzz/findings/")
+  corpus=$(ls "build-asan/fuzz/corpus/$target" | wc -l)
+  findings=$([ "$(cat "$log/$target.status")" = ok ] && echo 0 || echo "see build-asan/fuzz/findings/")
   fuzz_rows+="| \`$target\` | $fuzz_seconds s | $runs | $cov | $corpus | $findings |"$'\n'
 done
 

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The test suite under sanitizers, every finding fatal (-fno-sanitize-recover, halt_on_error):
-#   build-asan/: the whole ctest suite under AddressSanitizer + LeakSanitizer + UBSan;
+#   build-asan/: the whole ctest suite under AddressSanitizer + LeakSanitizer + UBSan (clang; the same
+#                tree holds the fuzz targets, scripts/asan-build.sh);
 #   build-tsan/: the service tests (a TSan-built `cdpr-tune serve` and its clients), the batch
 #                evaluator, evaluation broker and compare tests under ThreadSanitizer. Built with clang and LLVM's OpenMP runtime
 #                with Archer (libarcher, from libomp-14-dev), which tells TSan about OpenMP's
@@ -23,9 +24,7 @@ source scripts/stages.sh
 stage "install dependencies (again)" bash scripts/install-deps.sh
 jobs="$(nproc)"
 
-stage "ASan+UBSan: configure and build" bash -c "cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=None -DCMAKE_CXX_FLAGS=-O1 \
-  -DCDPR_SANITIZE=address,undefined -DCDPR_BUILD_TESTS=ON -DCDPR_BUILD_BENCHMARKS=OFF -DCDPR_WITH_MPI=OFF >/dev/null &&
-  cmake --build build-asan -j $jobs >/dev/null"
+stage "ASan+UBSan (suite and fuzz targets): configure and build" bash scripts/asan-build.sh
 ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:detect_stack_use_after_return=1" \
 LSAN_OPTIONS="suppressions=$PWD/tests/lsan-suppressions.txt" \
 UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1" CDPR_CRASH_ROUNDS=8 \

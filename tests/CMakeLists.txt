@@ -6,16 +6,26 @@ add_library(cdpr_test_support STATIC oracle/reference_rollout.cpp)
 target_include_directories(cdpr_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(cdpr_test_support PUBLIC cdpr_model)
 
+# One precompiled header for every test target (they share their compile options; the macros some
+# add, such as CDPR_TUNE_BINARY, appear in none of its headers).
+add_library(cdpr_test_pch OBJECT pch.cpp)
+target_link_libraries(cdpr_test_pch PRIVATE cdpr_job GTest::gtest)
+cdpr_precompile(cdpr_test_pch <gtest/gtest.h> <nlohmann/json.hpp> <Eigen/Dense> ${CDPR_STD_HEADERS})
+
 function(cdpr_test name)
   add_executable(${name} ${ARGN})
   target_link_libraries(${name} PRIVATE cdpr_job cdpr_test_support GTest::gtest_main)
+  if(CDPR_PRECOMPILED_HEADERS)
+    target_precompile_headers(${name} REUSE_FROM cdpr_test_pch)
+  endif()
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
 endfunction()
 
 cdpr_test(plant_tests plant/frame_test.cpp plant/tension_distribution_test.cpp plant/dynamics_test.cpp plant/sensing_test.cpp
   plant/workspace_test.cpp)
 # The dual Newton method's 8-lane instance as the kernel compiles it (`omp simd` lane loops).
-set_source_files_properties(plant/tension_distribution_test.cpp PROPERTIES COMPILE_OPTIONS "-fopenmp-simd")
+set_source_files_properties(plant/tension_distribution_test.cpp PROPERTIES COMPILE_OPTIONS "-fopenmp-simd"
+  SKIP_PRECOMPILE_HEADERS ON)
 # GLPK: the linear program the capacity margin is tested against (tests only).
 find_library(GLPK_LIBRARY glpk REQUIRED)
 find_path(GLPK_INCLUDE_DIR glpk.h REQUIRED)

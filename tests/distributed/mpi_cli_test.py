@@ -28,6 +28,9 @@ EXAMPLES = sys.argv[3] if len(sys.argv) > 3 else os.path.join(os.path.dirname(__
 MPI = [MPIRUN, "--oversubscribe", "--allow-run-as-root", "-np"]
 TIMING = ("wall_s", "per_thread", "per_rank", "threads", "lanes", "concurrency", "message")
 failures = []
+# Rollouts of 5 s instead of the paper's 20 where a job only has to give the same bits on any rank
+# count: that does not depend on their length, and the suite runs this test alone.
+SECONDS = 5.0
 
 
 def check(ok, what):
@@ -58,12 +61,14 @@ def same_bits():
     with open(os.path.join(EXAMPLES, "realistic-lab-cdpr.json")) as f:
         realistic = json.load(f)
     realistic["optimizer"].update({"population": 16, "iterations": 4})
+    realistic["simulation"] = {**realistic.get("simulation", {}), "duration": SECONDS}
     jobs = {
-        "paper job": {"optimizer": {"iterations": 12}},
+        "paper job": {"simulation": {"duration": SECONDS}, "optimizer": {"iterations": 12}},
         "real-robot example": realistic,
-        "cube-8 preset": {"plant": {"preset": "cube-8"}, "optimizer": {"population": 16, "iterations": 4}},
-        "nsga2, two objectives": {"optimizer": {"algorithm": "nsga2", "objectives": ["itae", "ise"], "population": 16,
-                                                "iterations": 4}},
+        "cube-8 preset": {"plant": {"preset": "cube-8"}, "simulation": {"duration": SECONDS},
+                          "optimizer": {"population": 16, "iterations": 4}},
+        "nsga2, two objectives": {"simulation": {"duration": SECONDS},
+                                  "optimizer": {"algorithm": "nsga2", "objectives": ["itae", "ise"], "population": 16, "iterations": 4}},
         "test function": {"problem": {"type": "function", "name": "rastrigin", "dim": 6},
                           "optimizer": {"population": 30, "iterations": 20}},
     }
@@ -77,7 +82,7 @@ def same_bits():
                   f"optimize, {name}: rank 0's entry is its threads' sum")
             check(sum(w["term_evaluations"] for w in r["per_rank"]) == r["evaluations"] * len(doc.get("scenarios", [0])),
                   f"optimize, {name}: the ranks' evaluations add up to evaluations x scenarios")
-    doc = {"optimizer": {"iterations": 5}}
+    doc = {"simulation": {"duration": SECONDS}, "optimizer": {"iterations": 5}}
     args = ["compare", "-", "--algorithms", "da,pso,sbplx,cmaes", "--seeds", "2"]
     alone = timeless(cli(args, doc))
     for ranks in (2, 3):
@@ -123,7 +128,7 @@ class Service:
 
 
 def service():
-    doc = {"optimizer": {"iterations": 20}}
+    doc = {"simulation": {"duration": SECONDS}, "optimizer": {"iterations": 20}}
     with tempfile.TemporaryDirectory() as data:
         s = Service(data, ranks=2)
         try:
@@ -139,7 +144,7 @@ def service():
             s.stop()
 
 
-def dead_rank():
+def dead_rank():  # (the paper's 20 s rollouts: the job must still be running when the rank dies)
     doc = {"optimizer": {"iterations": 150}}
     with tempfile.TemporaryDirectory() as data:
         s = Service(data, ranks=2)
@@ -165,7 +170,7 @@ def dead_rank():
             plain.stop()
 
 
-def silent_rank():
+def silent_rank():  # (as dead_rank)
     doc = {"optimizer": {"iterations": 150}}
     with tempfile.TemporaryDirectory() as data:
         s = Service(data, ranks=2, env={"CDPR_RANK_TIMEOUT": "2"})

@@ -6,6 +6,8 @@
 #include <mujoco/mujoco.h>
 
 #include <Eigen/Dense>
+#include <algorithm>
+#include <bit>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -306,6 +308,59 @@ TEST(PlatformWorkspace, TheCapacityMarginAgreesWithAnLpOnAThousandPosesPerPreset
     }
     EXPECT_GT(positive, 100) << p.name;
   }
+}
+
+// The margin found from one factorisation per pose (every facet's normal from the kernel of S W)
+// equals hyperplane shifting done the direct way: for each five-subset, its normal as the kernel of
+// the five generators (full-pivoting LU), and the same support function. Random platforms of 6 to 12
+// cables (the closed forms of 6, 7 and 8 cables, and the QR of more), random boxes.
+TEST(PlatformWorkspace, TheCapacityMarginEqualsDirectHyperplaneShiftingFromSixToTwelveCables) {
+  std::mt19937_64 rng(2512);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const double lo = 10, hi = 500, l = 0.6;
+  for (int n : {6, 7, 8, 9, 10, 12}) {
+    for (int trial = 0; trial < 40; ++trial) {
+      WrenchMatrix W(6, n);
+      for (int k = 0; k < n; ++k) {  // a unit force direction and its moment about the CoM
+        Vec3 dir(u(rng), u(rng), u(rng));
+        dir.normalize();
+        const Vec3 arm = l * Vec3(u(rng), u(rng), u(rng));
+        W.col(k) << dir, arm.cross(dir);
+      }
+      WrenchBox box;
+      for (int a = 0; a < 6; ++a) box.center(a) = 200 * u(rng) * (a < 3 ? 1.0 : l), box.half_widths(a) = 20 * std::abs(u(rng));
+      Vec6 s = Vec6::Ones();
+      s.tail<3>().setConstant(1.0 / l);
+      const WrenchMatrix A = s.asDiagonal() * W;
+      const Vec6 c = s.cwiseProduct(box.center), b = s.cwiseProduct(box.half_widths), sum = A.rowwise().sum();
+      double direct = std::numeric_limits<double>::infinity();
+      for (unsigned subset = 0; subset < (1u << n); ++subset) {
+        if (std::popcount(subset) != 5) continue;
+        Eigen::Matrix<double, 5, 6> M;
+        for (int k = 0, r = 0; k < n; ++k)
+          if ((subset >> k) & 1u) M.row(r++) = A.col(k).transpose();
+        const Eigen::FullPivLU<Eigen::Matrix<double, 5, 6>> lu(M);
+        if (lu.rank() != 5) continue;
+        const Vec6 normal = lu.kernel().col(0).normalized();
+        double positive = 0;
+        for (int k = 0; k < n; ++k) positive += std::max(normal.dot(A.col(k)), 0.0);
+        const double ns = normal.dot(sum), spread = normal.cwiseAbs().dot(b);
+        direct = std::min({direct, lo * ns + (hi - lo) * positive - normal.dot(c) - spread,
+                           -(lo * ns + (hi - lo) * (ns - positive)) + normal.dot(c) - spread});
+      }
+      const WrenchMargin m = wrench_capacity_margin(W, lo, hi, l, box);
+      EXPECT_NEAR(m.margin, direct, 1e-9 * hi) << n << " cables, trial " << trial;
+      // The reported normal is the binding facet's: the box's reported vertex lies m.margin inside it.
+      const Vec6 vertex = s.cwiseProduct(m.wrench);
+      double h = 0;
+      for (int k = 0; k < n; ++k) h += std::max(lo * m.normal.dot(A.col(k)), hi * m.normal.dot(A.col(k)));
+      EXPECT_NEAR(h - m.normal.dot(vertex), m.margin, 1e-9 * hi) << n << " cables, trial " << trial;
+    }
+  }
+  // Fewer than six independent generators: no wrench closure, −∞.
+  WrenchMatrix flat = WrenchMatrix::Zero(6, 8);
+  for (int k = 0; k < 8; ++k) flat(k % 3, k) = 1.0;
+  EXPECT_EQ(wrench_capacity_margin(flat, lo, hi, l, WrenchBox{}).margin, -std::numeric_limits<double>::infinity());
 }
 
 // ---- MuJoCo (model.md §9, An independent engine): the same robot as MJCF, the same held tensions.

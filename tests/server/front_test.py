@@ -55,16 +55,28 @@ def start_service(work):
 
 
 def start_front(work, upstream):
-    port = free_port()
-    env = dict(os.environ, CDPR_FRONT_LISTEN=f"127.0.0.1:{port}", CDPR_UPSTREAM=f"127.0.0.1:{upstream}",
-               CDPR_FRONT_DIR=os.path.join(work, "front"))
-    front = subprocess.Popen(["bash", FRONT], env=env, stdout=subprocess.DEVNULL)
-    for _ in range(100):  # up to 10 s for the certificate and the start
-        try:
-            socket.create_connection(("127.0.0.1", port), timeout=1).close()
-            return front, port
-        except OSError:
-            time.sleep(0.1)
+    """nginx on a free port, up to 5 tries: a port found free can be taken before nginx binds it
+    (Open MPI's daemons in the tests before this one bind ports at random), and then nginx exits."""
+    for _ in range(5):
+        port = free_port()
+        env = dict(os.environ, CDPR_FRONT_LISTEN=f"127.0.0.1:{port}", CDPR_UPSTREAM=f"127.0.0.1:{upstream}",
+                   CDPR_FRONT_DIR=os.path.join(work, "front"))
+        front = subprocess.Popen(["bash", FRONT], env=env, stdout=subprocess.DEVNULL)
+        for _ in range(100):  # up to 10 s for the certificate and the start
+            if front.poll() is not None:
+                break  # nginx did not start (the port was taken): another port
+            try:
+                socket.create_connection(("127.0.0.1", port), timeout=1).close()
+            except OSError:
+                time.sleep(0.1)
+                continue
+            time.sleep(0.2)  # whoever answered must be our nginx, still running
+            if front.poll() is None:
+                return front, port
+            break
+        if front.poll() is None:
+            front.kill()
+        front.wait()
     raise RuntimeError("the front did not start")
 
 

@@ -1,0 +1,1 @@
+// The source of tests/CMakeLists.txt's cdpr_test_pch: the target exists for its precompiled header.
