@@ -59,7 +59,8 @@ option(CDPR_BUILD_FUZZERS "Build the libFuzzer targets (needs clang)" OFF)
 if(CDPR_BUILD_FUZZERS)
   set_source_files_properties(job/json_reader.cpp job/job_document.cpp job/presets.cpp job/checkpoint.cpp job/work.cpp
     job/workspace_check.cpp job/report.cpp job/tuning_problem.cpp rollout/trajectory.cpp
-    server/http_support.cpp server/routes.cpp server/service.cpp server/job_request.cpp
+    server/http_support.cpp server/routes.cpp server/service.cpp server/job_request.cpp server/handlers/jobs.cpp
+    server/handlers/simulate.cpp server/handlers/workspace.cpp
     PROPERTIES COMPILE_OPTIONS -fsanitize=fuzzer-no-link SKIP_PRECOMPILE_HEADERS ON)
 endif()
 
@@ -120,8 +121,9 @@ add_custom_target(cdpr_web_assets ALL COMMAND ${CMAKE_COMMAND} -DDIST=${CDPR_WEB
 
 # The HTTP job service: cpp-httplib + the SQLite job store.
 add_library(cdpr_server server/job_store.cpp server/job_request.cpp server/job_runner.cpp server/events.cpp
-  server/metrics.cpp server/http_support.cpp server/routes.cpp server/service.cpp
-  server/openapi.cpp ${CDPR_WEB_ASSETS})
+  server/metrics.cpp server/http_support.cpp server/routes.cpp server/service.cpp server/openapi.cpp
+  server/handlers/jobs.cpp server/handlers/simulate.cpp server/handlers/workspace.cpp server/handlers/catalog.cpp
+  server/handlers/ranks.cpp server/handlers/dashboard.cpp server/handlers/operations.cpp ${CDPR_WEB_ASSETS})
 add_dependencies(cdpr_server cdpr_web_assets)
 target_link_libraries(cdpr_server PUBLIC cdpr_job SQLite::SQLite3 PkgConfig::HTTPLIB)
 # Eigen before cpp-httplib: <resolv.h> (from httplib.h) defines `_res`, a parameter name in Eigen.

@@ -10,6 +10,7 @@
 
 #include "job/optimize.hpp"
 #include "job/tuning_problem.hpp"
+#include "job/workspace_check.hpp"
 #include "optimizer/dragonfly.hpp"
 #include "rollout/rollout.hpp"
 
@@ -93,6 +94,19 @@ void BM_PlatformRollout(benchmark::State& state, const char* preset) {
 BENCHMARK_CAPTURE(BM_PlatformRollout, cogiro, "cogiro")->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_PlatformRollout, ipanema_2, "ipanema-2")->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_PlatformRollout, ipanema_3, "ipanema-3")->Unit(benchmark::kMillisecond);
+
+// The workspace check a platform job passes before it runs (model.md §9: the 6-D capacity margin at
+// every control period of the reference, 20 000 poses for the default 20 s): what POST /v1/simulate
+// and every submitted job pay before the first rollout.
+void BM_PlatformWorkspaceCheck(benchmark::State& state, const char* preset) {
+  const JobDocument job = parse_job_text(std::string(R"({"plant": {"preset": ")") + preset + R"("}})");
+  for (auto _ : state) benchmark::DoNotOptimize(run_checks(job));
+  state.counters["poses_per_s"] = benchmark::Counter(static_cast<double>(job.model.simulation.steps() + 1),
+                                                     benchmark::Counter::kIsIterationInvariantRate);
+}
+BENCHMARK_CAPTURE(BM_PlatformWorkspaceCheck, cogiro, "cogiro")->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_PlatformWorkspaceCheck, ipanema_2, "ipanema-2")->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_PlatformWorkspaceCheck, ipanema_3, "ipanema-3")->Unit(benchmark::kMillisecond);
 
 // The realistic example (examples/realistic-lab-cdpr.json: noise, quantisation, differencing with a
 // low-pass, 2 ms delay, 5 ms motor lag, a 5 N tension floor), its first scenario at the paper's gains.

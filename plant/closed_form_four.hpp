@@ -62,8 +62,8 @@ namespace cdpr {
     const double inv_n = 1.0 / n[i];
     const double q1 = (lo - T0[i]) * inv_n, q2 = (hi - T0[i]) * inv_n;
     const double lower = q1 < q2 ? q1 : q2, upper = q1 < q2 ? q2 : q1;
-    qa[i] = flat | !(lower > -__builtin_inf()) ? -__builtin_inf() : lower;
-    qb[i] = flat | !(upper < __builtin_inf()) ? __builtin_inf() : upper;
+    qa[i] = (flat | !(lower > -__builtin_inf())) ? -__builtin_inf() : lower;
+    qb[i] = (flat | !(upper < __builtin_inf())) ? __builtin_inf() : upper;
     ok = ok & !(flat & !((T0[i] >= lo) & (T0[i] <= hi)));
   }
   const double lo01 = qa[0] < qa[1] ? qa[1] : qa[0], lo23 = qa[2] < qa[3] ? qa[3] : qa[2];

@@ -23,8 +23,6 @@
 
 #include <string_view>
 
-#include <functional>
-#include <set>
 
 namespace httplib {
 struct Request;
@@ -85,17 +83,41 @@ class Service {
   std::string handle_raw(std::string_view request);
 
  private:
-  using Handler = std::function<void(const httplib::Request&, httplib::Response&)>;
-  using BodyHandler = std::function<void(const httplib::Request&, httplib::Response&, const std::string& body)>;
+  friend const std::vector<Route>& route_table();  // the table names the handlers below
+
   void configure();  // the server's limits, middleware, errors and logger
-  void routes();     // every row of the route table (routes.hpp) with its handler
-  /// A route's handler; on_body's gets the body, read to --max-body. Each checks its table row.
-  void on(const char* method, const char* path, Handler handler);
-  void on_body(const char* method, const char* path, BodyHandler handler);
-  const Route& registered(const char* method, const char* path, bool body);
+  void routes();     // every row of the route table (routes.hpp) registered with its handler
   /// The checks before a body is read or a handler runs; true: answered (a refusal).
   bool admit(const httplib::Request& req, httplib::Response& res);
   void invalidate(const std::string& id);  // the writer re-reads and re-caches: readers never stampede
+
+  // The route table's handlers (RouteHandler), one file per resource.
+  using Req = httplib::Request;
+  using Res = httplib::Response;
+  using Body = std::string;
+  // server/handlers/jobs.cpp
+  void submit_job(const Req& req, Res& res, const Body& body);
+  void list_jobs(const Req& req, Res& res, const Body& body);
+  void get_job(const Req& req, Res& res, const Body& body);
+  void delete_job(const Req& req, Res& res, const Body& body);
+  void cancel_job(const Req& req, Res& res, const Body& body);
+  void job_convergence(const Req& req, Res& res, const Body& body);
+  void job_events(const Req& req, Res& res, const Body& body);
+  // server/handlers/simulate.cpp
+  void simulate(const Req& req, Res& res, const Body& body);
+  // server/handlers/workspace.cpp
+  void workspace(const Req& req, Res& res, const Body& body);
+  // server/handlers/catalog.cpp
+  void presets(const Req& req, Res& res, const Body& body);
+  // server/handlers/ranks.cpp
+  void ranks(const Req& req, Res& res, const Body& body);
+  // server/handlers/dashboard.cpp
+  void dashboard_page(const Req& req, Res& res, const Body& body);
+  void dashboard_file(const Req& req, Res& res, const Body& body);
+  // server/handlers/operations.cpp
+  void healthz(const Req& req, Res& res, const Body& body);
+  void metrics(const Req& req, Res& res, const Body& body);
+  void openapi(const Req& req, Res& res, const Body& body);
 
   ServiceOptions options_;
   JobStore store_;
@@ -115,7 +137,6 @@ class Service {
   };
   std::map<std::string, Cached> resources_;
   int listen_socket_ = -1;
-  std::set<const Route*> registered_;  // the table's rows given a handler (routes())
   RequestCounter requests_;
 };
 

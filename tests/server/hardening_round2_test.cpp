@@ -239,12 +239,24 @@ TEST(Hardening, EveryRouteOfTheTableAnswersAndOtherMethodsGet405) {
   for (const auto& row : {"GET /healthz", "GET /metrics", "GET /openapi.json", "GET /v1/jobs", "POST /v1/jobs",
                           "GET /v1/jobs/{id}", "DELETE /v1/jobs/{id}", "POST /v1/jobs/{id}:cancel",
                           "GET /v1/jobs/{id}/convergence", "GET /v1/jobs/{id}/events", "POST /v1/simulate",
-                          "POST /v1/workspace", "GET /v1/presets", "GET /v1/ranks"})
+                          "POST /v1/workspace", "GET /v1/presets", "GET /v1/ranks", "GET /", "GET /assets/{file}"})
     EXPECT_TRUE(documented.count(row)) << row << " is served but not in openapi.json";
+  // Each operation's security and refusals come from its row: open routes need no token, the others
+  // answer 401 without one, and a route that reads a body answers 413 past --max-body.
+  EXPECT_TRUE(spec["paths"]["/healthz"]["get"]["security"].empty());
+  EXPECT_FALSE(spec["paths"]["/healthz"]["get"]["responses"].contains("401"));
+  EXPECT_TRUE(spec["paths"]["/assets/{file}"]["get"]["security"].empty());
+  EXPECT_FALSE(spec["paths"]["/v1/jobs"]["get"].contains("security"));
+  EXPECT_TRUE(spec["paths"]["/v1/jobs"]["get"]["responses"].contains("401"));
+  EXPECT_TRUE(spec["paths"]["/v1/jobs"]["post"]["responses"].contains("413"));
+  EXPECT_FALSE(spec["paths"]["/v1/jobs"]["get"]["responses"].contains("413"));
+  EXPECT_EQ(spec["paths"]["/v1/jobs/{id}"]["parameters"][0]["$ref"], "#/components/parameters/Id");
+  EXPECT_EQ(spec["paths"]["/assets/{file}"]["parameters"][0]["name"], "file");
   for (const std::string& row : documented) {
     const std::string method = row.substr(0, row.find(' '));
     std::string path = row.substr(row.find(' ') + 1);
     if (const auto at = path.find("{id}"); at != std::string::npos) path.replace(at, 4, example_id);
+    if (const auto at = path.find("{file}"); at != std::string::npos) path.replace(at, 6, "app.js");
     for (const char* other : {"GET", "POST", "DELETE", "PUT", "PATCH"}) {
       httplib::Request req;
       req.method = other;

@@ -476,7 +476,7 @@ TEST(Service, OpenApiDescribesEveryRouteAndEveryDescribedRouteAnswers) {
       {"get", "/healthz"}, {"get", "/metrics"}, {"get", "/openapi.json"}, {"post", "/v1/jobs"}, {"get", "/v1/jobs"},
       {"get", "/v1/jobs/{id}"}, {"delete", "/v1/jobs/{id}"}, {"post", "/v1/jobs/{id}:cancel"},
       {"get", "/v1/jobs/{id}/convergence"}, {"get", "/v1/jobs/{id}/events"}, {"post", "/v1/simulate"},
-      {"get", "/v1/presets"}, {"post", "/v1/workspace"}, {"get", "/v1/ranks"}};
+      {"get", "/v1/presets"}, {"post", "/v1/workspace"}, {"get", "/v1/ranks"}, {"get", "/"}, {"get", "/assets/{file}"}};
   for (const auto& [method, path] : served) EXPECT_TRUE(doc["paths"][path].contains(method)) << method << " " << path;
   std::size_t described = 0;
   for (const auto& [path, item] : doc["paths"].items())
