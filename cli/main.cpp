@@ -166,6 +166,11 @@ int compare(const std::vector<std::string>& args) {
     }
   }
   if (file.empty()) throw UsageError("compare: which job document? (FILE or -)");
+  // The rules are CompareOptions::validate's, named as the request's fields: here, as the flags.
+  if (const auto e = options.validate())
+    throw cdpr::JobError("--" + e->field.substr(0, e->field.find('[')),
+                         "expected " + e->expected + ", found " +
+                             (e->found_text.empty() ? std::to_string(static_cast<long long>(e->found.at(0))) : e->found_text));
   const cdpr::JobDocument job = cdpr::parse_job_text(read_input(file));
   std::vector<cdpr::CompareRun> runs;
   const bool tty = ::isatty(STDERR_FILENO);

@@ -102,18 +102,22 @@ json run_compare(const JobDocument& job, const CompareOptions& options, std::vec
   return out;
 }
 
+std::optional<FieldError> CompareOptions::validate() const {
+  if (algorithms.empty()) return FieldError{"algorithms", "at least one algorithm (" + opt::algorithm_list() + ")", {}, "none"};
+  const auto& names = opt::algorithm_names();
+  for (std::size_t i = 0; i < algorithms.size(); ++i)
+    if (std::find(names.begin(), names.end(), algorithms[i]) == names.end())
+      return FieldError{"algorithms[" + std::to_string(i) + "]", "an algorithm name (" + opt::algorithm_list() + ")", {},
+                        "\"" + algorithms[i] + "\""};
+  if (seeds < 1) return FieldError{"seeds", "an integer >= 1", {static_cast<double>(seeds)}, {}};
+  if (concurrency < 0) return FieldError{"concurrency", "an integer >= 0 (0: fill the lanes)", {static_cast<double>(concurrency)}, {}};
+  return std::nullopt;
+}
+
 json compare_on(const opt::Problem& problem, const opt::AlgorithmOptions& base_options, opt::EvaluationBroker& broker,
                 const json& description, const CompareOptions& options, std::vector<CompareRun>* runs_out,
                 const std::function<void(const CompareRun&)>& progress) {
-  if (options.seeds < 1) throw JobError("--seeds", "expected an integer >= 1, found " + std::to_string(options.seeds));
-  if (options.algorithms.empty()) throw JobError("--algorithms", "expected at least one algorithm, found none");
-  if (options.concurrency < 0)
-    throw JobError("--concurrency", "expected an integer >= 0 (0: fill the lanes), found " + std::to_string(options.concurrency));
-  const auto& names = opt::algorithm_names();
-  for (const auto& a : options.algorithms)
-    if (std::find(names.begin(), names.end(), a) == names.end()) {
-      throw JobError("--algorithms", "expected names from " + opt::algorithm_list() + ", found \"" + a + "\"");
-    }
+  check_field(options.validate());
   const auto started = std::chrono::steady_clock::now();
   opt::AlgorithmOptions base = base_options;
   const auto target = base.dragonfly.stop.target_cost;

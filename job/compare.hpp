@@ -4,6 +4,7 @@
 #include <atomic>
 #include <functional>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -26,6 +27,12 @@ struct CompareOptions {
   /// run_compare throws opt::StopRun{cancelled} once every run's thread has joined (nothing is
   /// summarised).
   const std::atomic<bool>* cancel = nullptr;
+
+  /// The first broken rule, named as a compare job's request fields are (`algorithms`,
+  /// `algorithms[i]`, `seeds`, `concurrency`; the CLI says them as its flags): at least one
+  /// algorithm, each a name of the registry; seeds ≥ 1; concurrency ≥ 0. The service's bounds on a
+  /// request (seeds ≤ 1000, concurrency ≤ 256) are its caps, not these rules.
+  std::optional<FieldError> validate() const;
 };
 
 /// One algorithm × seed. A run that threw (or met a NaN) has ok = false and the reason.
@@ -42,8 +49,8 @@ struct CompareRun {
 /// bit-identical to the same run alone. Runs are not stopped at optimizer.target_cost: it only
 /// defines success_rate and median_evaluations_to_target, so that final costs stay comparable.
 /// `progress` is called in the caller's thread after each run, in the order they finish; if it
-/// throws, every run is cancelled and joined and the exception goes on. Throws JobError for an
-/// unknown algorithm, seeds < 1 or concurrency < 0.
+/// throws, every run is cancelled and joined and the exception goes on. Throws JobError where
+/// options.validate() finds a broken rule.
 nlohmann::json run_compare(const JobDocument& job, const CompareOptions& options, std::vector<CompareRun>* runs = nullptr,
                            const std::function<void(const CompareRun&)>& progress = {},
                            opt::EvaluationBroker* broker = nullptr, opt::RemoteEvaluator* remote = nullptr);

@@ -14,16 +14,15 @@ namespace cdpr {
 
 using nlohmann::json;
 
-namespace {
-
-// The model's own validate() (Ceres' IsValid): each rule is written once, in the struct it belongs
-// to; the document only says where the field was.
-void check(const std::optional<FieldError>& error, const std::string& base) {
+// The document only says where the field was; the rule is the struct's.
+void check_field(const std::optional<FieldError>& error, const std::string& base) {
   if (!error) return;
   const FieldError e = error->within(base);
   if (!e.found_text.empty()) throw JobError(e.field, "expected " + e.expected + ", found " + e.found_text);
   fail(e.field, e.expected, e.found.size() == 1 ? json(e.found[0]) : json(e.found));
 }
+
+namespace {
 
 // model.md §8.1–§8.2 (`sensing`); its rules are SensingOptions::validate's, which needs Ts.
 void parse_sensing(ObjectReader r, SensingOptions& s) {
@@ -86,7 +85,7 @@ const FramePreset* parse_plant(ObjectReader r, Frame& f, std::optional<Platform>
     mr.finish();
   }
   r.finish();
-  check(f.validate(), r.path());
+  check_field(f.validate(), r.path());
   return preset;
 }
 
@@ -167,7 +166,7 @@ void parse_simulation(ObjectReader r, SimulationOptions& s) {
   s.divergence_limit = r.number("divergence_limit", s.divergence_limit);
   s.delay_steps = r.integer("delay_steps", s.delay_steps, 0, kMaxDelaySteps);  // model.md §8.4
   r.finish();
-  check(s.validate(), r.path());
+  check_field(s.validate(), r.path());
 }
 
 std::array<double, kMembership> five(ObjectReader& r, std::string_view key, const std::array<double, kMembership>& d) {
@@ -250,7 +249,7 @@ void parse_controller(ObjectReader r, ControllerModel& c, ControllerModel* rotat
     }
   }
   r.finish();
-  check(c.validate(), r.path());
+  check_field(c.validate(), r.path());
 }
 
 Scenario parse_scenario(ObjectReader r, bool platform) {
@@ -360,7 +359,7 @@ void parse_cost(ObjectReader& root, JobDocument& job) {
       limit("max_infeasible_fraction", c.max_infeasible_fraction);
       limit("max_tension_rate", c.max_tension_rate);
       kr.finish();
-      check(c.validate(job.model.frame.actuation == Actuation::cables), kr.path());
+      check_field(c.validate(job.model.frame.actuation == Actuation::cables), kr.path());
     }
     cr.finish();
   }
@@ -536,7 +535,7 @@ JobDocument parse_job_document(const json& document) {
     parse_trajectory(ObjectReader(*t, "trajectory"), job.model.trajectory, platform);
   if (const json* s = root.get("simulation")) parse_simulation(ObjectReader(*s, "simulation"), job.model.simulation);
   if (const json* s = root.get("sensing")) parse_sensing(ObjectReader(*s, "sensing"), job.model.sensing);
-  check(job.model.sensing.validate(job.model.simulation.control_period), "sensing");
+  check_field(job.model.sensing.validate(job.model.simulation.control_period), "sensing");
   if (platform && job.model.sensing.active()) {
     const SensingOptions& s = job.model.sensing;
     const char* field = s.position_noise > 0 ? "position_noise" : s.position_resolution > 0 ? "position_resolution"
@@ -547,7 +546,7 @@ JobDocument parse_job_document(const json& document) {
 
   // model.md §5: the default start is on the reference, at rest (§9: at R_d(0), not turning).
   parse_initial_state(root, job);
-  if (platform) check(platform_model(job).validate(), "");
+  if (platform) check_field(platform_model(job).validate(), "");
   else check_start_pose(job, "initial_state.position");  // defaults to P_d(0) when absent
 
   if (platform) platform->rotation = job.controller;  // §9: the default gains repeated on the rotational axes

@@ -2,7 +2,9 @@
 // The job document (shared/spec/job-document.md): parsed and validated in one place for the CLI and
 // the HTTP service. Every field is optional and defaults to the paper's setup (scenario one).
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <span>
+#include <string>
 #include <string_view>
 #include <vector>
 
@@ -91,6 +93,10 @@ PlatformModel platform_model(const JobDocument& job);
 /// §9: six entries per gain slot, the translational axes from `controller`, the rotational from
 /// `rotation`'s per-axis slots.
 PlatformGains platform_gains(const ControllerModel& controller, const ControllerModel& rotation);
+
+/// An options struct's own validate() result (Ceres' IsValid: each rule written once, in the struct it
+/// belongs to) as a JobError at `base` + its field; nothing if there is none.
+void check_field(const std::optional<FieldError>& error, const std::string& base = "");
 
 /// Parses and validates a job document. Throws JobError naming the JSON path of the first problem.
 JobDocument parse_job_text(std::string_view text);

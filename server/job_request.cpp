@@ -30,10 +30,8 @@ Request read_request(const json& body) {
       const json& a = body["algorithms"];
       if (!a.is_array() || a.empty()) fail("algorithms", "a non-empty array of algorithm names", a);
       r.compare.algorithms.clear();
-      const auto& names = opt::algorithm_names();
       for (std::size_t i = 0; i < a.size(); ++i) {
-        if (!a[i].is_string() || std::find(names.begin(), names.end(), a[i].get<std::string>()) == names.end())
-          fail(index_path("algorithms", i), "an algorithm name (" + opt::algorithm_list() + ")", a[i]);
+        if (!a[i].is_string()) fail(index_path("algorithms", i), "an algorithm name (" + opt::algorithm_list() + ")", a[i]);
         r.compare.algorithms.push_back(a[i].get<std::string>());
       }
     }
@@ -49,6 +47,7 @@ Request read_request(const json& body) {
         fail("concurrency", "an integer from 0 (fill the lanes) to 256 (threads a job may start)", c);
       r.compare.concurrency = c.get<int>();
     }
+    check_field(r.compare.validate());  // the rules (known names, …) are CompareOptions'; the bounds above the service's
   }
   return r;
 }

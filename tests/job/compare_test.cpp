@@ -34,6 +34,34 @@ class Faulty : public opt::Problem {
   bool nan_;
 };
 
+// The compare options' rules are written once (CompareOptions::validate), naming a compare request's
+// fields; run_compare, the service and the CLI all go through them.
+TEST(Compare, TheOptionsRulesNameTheRequestsFields) {
+  CompareOptions o;
+  EXPECT_FALSE(o.validate());
+  const auto field_of = [](CompareOptions c) { return c.validate() ? c.validate()->field : std::string("(none)"); };
+  CompareOptions none = o;
+  none.algorithms.clear();
+  EXPECT_EQ(field_of(none), "algorithms");
+  CompareOptions unknown = o;
+  unknown.algorithms = {"da", "pso9"};
+  EXPECT_EQ(field_of(unknown), "algorithms[1]");
+  EXPECT_EQ(unknown.validate()->found_text, "\"pso9\"");
+  CompareOptions seeds = o;
+  seeds.seeds = 0;
+  EXPECT_EQ(field_of(seeds), "seeds");
+  CompareOptions concurrency = o;
+  concurrency.concurrency = -1;
+  EXPECT_EQ(field_of(concurrency), "concurrency");
+  try {
+    run_compare(parse_job_document(nlohmann::json::object()), seeds);
+    FAIL() << "seeds = 0 was run";
+  } catch (const JobError& e) {
+    EXPECT_EQ(e.path(), "seeds");
+    EXPECT_NE(std::string(e.what()).find("expected an integer >= 1, found 0"), std::string::npos) << e.what();
+  }
+}
+
 TEST(Compare, AFailingRunIsReportedAndTheOthersFinish) {
   for (bool nan : {false, true}) {
     Faulty p(nan);
