@@ -65,9 +65,10 @@ if(CDPR_BUILD_FUZZERS)
 endif()
 
 # Precompiled headers (CI time, issue 29): each library and test target parses Eigen, nlohmann/json,
-# cpp-httplib and GoogleTest once instead of in every source (they are most of a small source's
-# compile time). Only headers that need no configuring macro; a source compiled with its own options
-# (COMPILE_OPTIONS below) skips them, since a precompiled header must see the same options.
+# cpp-httplib and GoogleTest once instead of in every source (1.5–2 s a source; 6 % of a Release
+# build, results/reliability.md: instantiation, not parsing, is most of it). Only headers that need
+# no configuring macro; a source compiled with its own options (COMPILE_OPTIONS below) skips them,
+# since a precompiled header must see the same options.
 option(CDPR_PRECOMPILED_HEADERS "Precompile the third-party headers of each target" ON)
 function(cdpr_precompile target)
   if(CDPR_PRECOMPILED_HEADERS)
