@@ -153,12 +153,15 @@ WrenchMargin wrench_capacity_margin(const WrenchMatrix& W, double lo, double hi,
   // y = Aᵀ ν is 0 on F, so y ⊥ Z leaves y's other d + 1 entries (the complement C) orthogonal to the
   // d columns of Z's rows C: one direction, a cross product for 8 cables.
   using Transposed = Eigen::Matrix<double, Eigen::Dynamic, 6, 0, kMaxCables, 6>;
+  // No wrench closure (rank W < 6, or NaN): −∞, at the box's centre.
+  const auto no_closure = [&box] {
+    WrenchMargin none;
+    none.margin = -std::numeric_limits<double>::infinity();
+    none.wrench = box.center;
+    return none;
+  };
   const Eigen::ColPivHouseholderQR<Transposed> qr(A.transpose());
-  if (qr.rank() < 6 || !std::isfinite(qr.maxPivot())) {  // no wrench-closure: rank W < 6 (or NaN)
-    best.margin = -std::numeric_limits<double>::infinity();
-    best.wrench = box.center;
-    return best;
-  }
+  if (qr.rank() < 6 || !std::isfinite(qr.maxPivot())) return no_closure();
   const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxCables, kMaxCables> Q = qr.householderQ();
   const Eigen::Matrix<double, 6, 6> R1 = qr.matrixR().topLeftCorner<6, 6>().triangularView<Eigen::Upper>();
   // P = Π R₁⁻¹ Q₁ᵀ (6 × N): ν = P y.
@@ -178,12 +181,7 @@ WrenchMargin wrench_capacity_margin(const WrenchMatrix& W, double lo, double hi,
     if (!(norm > 0)) continue;
     consider(normal / norm);
   }
-  if (!std::isfinite(best.margin)) {
-    best = WrenchMargin{};
-    best.margin = -std::numeric_limits<double>::infinity();
-    best.wrench = box.center;
-    return best;
-  }
+  if (!std::isfinite(best.margin)) return no_closure();
   best.wrench = box.center;
   for (int a = 0; a < 6; ++a) best.wrench(a) += best.normal(a) >= 0 ? box.half_widths(a) : -box.half_widths(a);
   return best;

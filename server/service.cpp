@@ -1,28 +1,13 @@
 #include "server/service.hpp"
 
-#include <malloc.h>
 #include <sys/resource.h>
 #include <sys/syscall.h>
 #include <unistd.h>
 
-#include <chrono>
-#include <climits>
-#include <random>
-#include <sstream>
-#include <thread>
-
-#include "job/optimize.hpp"
-#include "job/presets.hpp"
-#include "job/report.hpp"
-#include "job/work.hpp"
-#include "job/workspace_map.hpp"
-#include "server/events.hpp"
 #include "server/job_request.hpp"
-#include "server/metrics.hpp"
 #include "server/routes.hpp"
 // Last: httplib.h pulls in <resolv.h>, whose `_res` macro would break Eigen headers included after it.
 #include "server/http_support.hpp"
-#include "server/web_assets.hpp"
 
 namespace cdpr::server {
 
