@@ -24,14 +24,12 @@ source scripts/stages.sh
 stage "install dependencies (again)" bash scripts/install-deps.sh
 jobs="$(nproc)"
 
-stage "ASan+UBSan (suite and fuzz targets): configure and build" bash scripts/asan-build.sh
+sanitizer_tree asan "ASan+UBSan (suite and fuzz targets)"
 ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:detect_stack_use_after_return=1" \
 LSAN_OPTIONS="suppressions=$PWD/tests/lsan-suppressions.txt" \
 UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1" CDPR_CRASH_ROUNDS=8 \
   stage "ASan+UBSan: ctest" ctest --test-dir build-asan --output-on-failure -j "$jobs" -E '^(Soak|Dashboard|Front)\.'
 
-stage "TSan: configure and build" bash -c "CC=clang CXX=clang++ cmake -S . -B build-tsan -DCMAKE_BUILD_TYPE=None \
-  -DCMAKE_CXX_FLAGS=-O1 -DCDPR_SANITIZE=thread -DCDPR_BUILD_TESTS=ON -DCDPR_BUILD_BENCHMARKS=OFF -DCDPR_WITH_MPI=ON >/dev/null &&
-  cmake --build build-tsan -j $jobs --target cdpr-tune server_tests optimizer_tests tuning_tests mpi_ranks_tests >/dev/null"
+sanitizer_tree tsan "TSan"
 OMP_TOOL_LIBRARIES=/usr/lib/llvm-14/lib/libarcher.so TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:ignore_noninstrumented_modules=1" CDPR_CRASH_ROUNDS=8 \
   stage "TSan: ctest" ctest --test-dir build-tsan --output-on-failure -j "$jobs" -R '^(Service|Hardening|Crash|BatchEvaluator|EvaluationBroker|Compare)\.|^MPI\.(Ranks|LostRank)$'

@@ -1,6 +1,7 @@
 # Sourced by scripts/test.sh, sanitize.sh and fuzz.sh: `stage NAME COMMAND...` runs a command and
 # notes its wall time; the script that started the run (the first to source this) prints every
-# stage's time and the total at its end, pass or fail.
+# stage's time and the total at its end, pass or fail (a build done in the background overlaps the
+# stages beside it, so the times add up to more than the total).
 if [ -z "${CDPR_STAGE_LOG:-}" ]; then
   CDPR_STAGE_LOG="$(mktemp)"
   export CDPR_STAGE_LOG
@@ -12,6 +13,10 @@ if [ -z "${CDPR_STAGE_LOG:-}" ]; then
     awk -F'\t' '{ printf "  %-44s %5d s\n", $1, $2 }' "$CDPR_STAGE_LOG"
     printf '  %-44s %5d s\n' "total" $((SECONDS - cdpr_stages_started))
     rm -f "$CDPR_STAGE_LOG"
+    if [ -n "${cdpr_background_pid:-}" ]; then  # a run that stops early stops its background builds too
+      kill -- "-$cdpr_background_pid" 2>/dev/null || kill "$cdpr_background_pid" 2>/dev/null || true
+      rm -rf "$CDPR_SANITIZER_BUILDS"
+    fi
     return $rc
   }
   trap stage_report EXIT
@@ -21,4 +26,36 @@ stage() {
   shift
   "$@"
   printf '%s\t%d\n' "$name" $((SECONDS - t0)) >>"$CDPR_STAGE_LOG"
+}
+
+# `start_sanitizer_builds` (scripts/test.sh): builds both sanitizer trees in the background
+# (scripts/sanitizer-builds.sh), in its own process group, at idle priority: SCHED_IDLE runs it only
+# on CPU time that nothing else wants and gives way to any other process the moment it wakes (nice 19
+# where SCHED_IDLE is refused). The Release suite's servers, browser, MPI ranks and slow clients
+# leave most of a core idle (results/reliability.md, "CI time"); the builds take that time instead of
+# their own stage. CDPR_SANITIZER_BUILDS names the directory scripts/sanitize.sh waits on.
+start_sanitizer_builds() {
+  CDPR_SANITIZER_BUILDS="$(mktemp -d)"
+  export CDPR_SANITIZER_BUILDS
+  local idle=(nice -n 19)
+  chrt --idle 0 true 2>/dev/null && idle=(chrt --idle 0)
+  setsid "${idle[@]}" bash scripts/sanitizer-builds.sh "$CDPR_SANITIZER_BUILDS" </dev/null &
+  cdpr_background_pid=$!
+}
+# `sanitizer_tree asan|tsan LABEL`: the tree ready to test. Built here, or, where the run started the
+# background builds, waited for (its build time and the wait are each noted as a stage).
+sanitizer_tree() {
+  local tree=$1 label=$2 dir=${CDPR_SANITIZER_BUILDS:-} t0=$SECONDS
+  if [ -z "$dir" ]; then
+    stage "$label: configure and build" bash "scripts/$tree-build.sh"
+    return
+  fi
+  while [ ! -e "$dir/$tree.rc" ]; do sleep 1; done
+  printf '%s\t%d\n' "$label: configure and build (background)" "$(cat "$dir/$tree.seconds")" >>"$CDPR_STAGE_LOG"
+  printf '%s\t%d\n' "$label: waiting for that build" $((SECONDS - t0)) >>"$CDPR_STAGE_LOG"
+  if [ "$(cat "$dir/$tree.rc")" != 0 ]; then
+    tail -n 80 "$dir/$tree.log"
+    echo "$label: the build failed (scripts/$tree-build.sh)" >&2
+    return 1
+  fi
 }
