@@ -1,12 +1,15 @@
 #!/usr/bin/env bash
-# Both sanitizer trees, one after the other (scripts/asan-build.sh, then scripts/tsan-build.sh), for
-# scripts/test.sh to run in the background at idle priority while the Release suite runs. For each
-# tree, in DIR: NAME.log (its output), NAME.seconds (its wall time) and, last, NAME.rc (its exit
-# status), which scripts/sanitize.sh waits for.
+# Usage: sanitizer-builds.sh DIR TREE... — the named sanitizer trees (asan: scripts/asan-build.sh,
+# tsan: scripts/tsan-build.sh), one after the other, for scripts/test.sh to run in the background at
+# idle priority while the Release suite runs. For each tree, in DIR: NAME.queued at once, then
+# NAME.log (its output), NAME.seconds (its wall time) and, last, NAME.rc (its exit status), which
+# scripts/sanitize.sh waits for.
 set -uo pipefail
 cd "$(dirname "$0")/.."
 dir=$1
-for tree in asan tsan; do
+shift
+for tree in "$@"; do touch "$dir/$tree.queued"; done
+for tree in "$@"; do
   t0=$SECONDS
   bash "scripts/$tree-build.sh" >"$dir/$tree.log" 2>&1
   rc=$?

@@ -28,25 +28,26 @@ stage() {
   printf '%s\t%d\n' "$name" $((SECONDS - t0)) >>"$CDPR_STAGE_LOG"
 }
 
-# `start_sanitizer_builds` (scripts/test.sh): builds both sanitizer trees in the background
+# `start_sanitizer_builds TREE...` (scripts/test.sh): builds those sanitizer trees in the background
 # (scripts/sanitizer-builds.sh), in its own process group, at idle priority: SCHED_IDLE runs it only
 # on CPU time that nothing else wants and gives way to any other process the moment it wakes (nice 19
 # where SCHED_IDLE is refused). The Release suite's servers, browser, MPI ranks and slow clients
-# leave most of a core idle (results/reliability.md, "CI time"); the builds take that time instead of
-# their own stage. CDPR_SANITIZER_BUILDS names the directory scripts/sanitize.sh waits on.
+# leave most of a core idle (results/reliability.md, "CI time"); a build takes that time instead of
+# its own stage. CDPR_SANITIZER_BUILDS names the directory scripts/sanitize.sh waits on.
 start_sanitizer_builds() {
   CDPR_SANITIZER_BUILDS="$(mktemp -d)"
   export CDPR_SANITIZER_BUILDS
   local idle=(nice -n 19)
   chrt --idle 0 true 2>/dev/null && idle=(chrt --idle 0)
-  setsid "${idle[@]}" bash scripts/sanitizer-builds.sh "$CDPR_SANITIZER_BUILDS" </dev/null &
+  setsid "${idle[@]}" bash scripts/sanitizer-builds.sh "$CDPR_SANITIZER_BUILDS" "$@" </dev/null &
   cdpr_background_pid=$!
+  while [ ! -e "$CDPR_SANITIZER_BUILDS/$1.queued" ]; do sleep 0.1; done  # sanitizer_tree must see the queue
 }
-# `sanitizer_tree asan|tsan LABEL`: the tree ready to test. Built here, or, where the run started the
-# background builds, waited for (its build time and the wait are each noted as a stage).
+# `sanitizer_tree asan|tsan LABEL`: the tree ready to test. Built here, or, where the run queued it
+# in the background, waited for (its build time and the wait are each noted as a stage).
 sanitizer_tree() {
   local tree=$1 label=$2 dir=${CDPR_SANITIZER_BUILDS:-} t0=$SECONDS
-  if [ -z "$dir" ]; then
+  if [ -z "$dir" ] || [ ! -e "$dir/$tree.queued" ]; then
     stage "$label: configure and build" bash "scripts/$tree-build.sh"
     return
   fi

@@ -14,8 +14,10 @@ stage "install dependencies" bash scripts/install-deps.sh
 stage "dashboard (npm run build)" bash -c 'cd web && npm run --silent build'  # web/dist, which the binary embeds
 stage "Release: configure" cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DCDPR_BUILD_TESTS=ON -DCDPR_BUILD_BENCHMARKS=ON
 stage "Release: build" cmake --build build -j "$(nproc)"
-# The sanitizer trees build in the background while the Release suite runs (scripts/stages.sh).
-start_sanitizer_builds
+# The ASan tree builds in the background while the Release suite runs (scripts/stages.sh). Not the
+# TSan tree as well: built beside the CPU-bound ASan suite it slowed that suite as much as it gained
+# (results/reliability.md, "CI time").
+start_sanitizer_builds asan
 stage "Release: ctest" ctest --test-dir build --output-on-failure -j "$(nproc)"
 bash scripts/sanitize.sh
 bash scripts/fuzz.sh
