@@ -104,7 +104,7 @@ set_source_files_properties(plant/tension_distribution.cpp PROPERTIES COMPILE_OP
 cdpr_precompile(cdpr_model <Eigen/Dense> ${CDPR_STD_HEADERS})
 
 # Optimizers: a box-bounded problem and batch evaluation; nothing about robots, no I/O.
-add_library(cdpr_optimizer optimizer/problem.cpp optimizer/broker.cpp optimizer/dragonfly.cpp optimizer/test_functions.cpp
+add_library(cdpr_optimizer optimizer/problem.cpp optimizer/broker.cpp optimizer/dragonfly.cpp optimizer/test_functions.cpp optimizer/bbob.cpp
   optimizer/tracker.cpp optimizer/algorithms.cpp optimizer/nlopt_baselines.cpp optimizer/pagmo_baselines.cpp
   optimizer/statistics.cpp)
 target_include_directories(cdpr_optimizer PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
@@ -113,7 +113,7 @@ cdpr_precompile(cdpr_optimizer ${CDPR_STD_HEADERS})
 
 # The job document, the adapter that binds it to an optimizer problem, and the JSON/CSV renderings,
 # shared by the CLI and the service.
-add_library(cdpr_job job/json_reader.cpp job/job_document.cpp job/presets.cpp job/workspace_check.cpp job/workspace_map.cpp job/tuning_problem.cpp job/report.cpp job/optimize.cpp
+add_library(cdpr_job job/json_reader.cpp job/job_document.cpp job/presets.cpp job/workspace_check.cpp job/workspace_map.cpp job/tuning_problem.cpp job/report.cpp job/optimize.cpp job/evaluate.cpp
   job/compare.cpp job/svg_plot.cpp job/checkpoint.cpp job/work.cpp)
 target_link_libraries(cdpr_job PUBLIC cdpr_model cdpr_optimizer nlohmann_json::nlohmann_json)
 cdpr_precompile(cdpr_job <nlohmann/json.hpp> <Eigen/Dense> ${CDPR_STD_HEADERS})

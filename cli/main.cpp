@@ -25,6 +25,7 @@
 #include <thread>
 
 #include "job/compare.hpp"
+#include "job/evaluate.hpp"
 #include "server/service.hpp"
 #include "job/optimize.hpp"
 #include "job/presets.hpp"
@@ -47,6 +48,8 @@ constexpr const char* kUsage =
     "  optimize [FILE|-] [--curve out.csv]    tune the gains (or minimise the test function)\n"
     "  compare FILE --algorithms a,b,... --seeds K [--concurrency C] [--out DIR]\n"
     "                                         every algorithm x seed on one budget, with statistics\n"
+    "  evaluate FILE --point v1,v2,... [--point ...] [--points F.csv]\n"
+    "                                         the cost of given candidates (tuning: optimizer.parameters' order)\n"
     "  algorithms [--details]                 the optimizers compare and optimizer.algorithm accept\n"
     "  presets                                the frames plant.preset accepts, with their default trajectories\n"
     "  workspace [FILE|-] [--grid STEP] [--slices z1,z2,...] [--json F] [--csv F] [--svg F]\n"
@@ -184,6 +187,33 @@ int compare(const std::vector<std::string>& args) {
       nullptr, other_ranks);
   if (!out_dir.empty()) cdpr::write_compare_outputs(out_dir, result, runs);
   std::cout << result.dump(2) << '\n';
+  return 0;
+}
+
+int evaluate(const std::vector<std::string>& args) {
+  std::string file;
+  std::vector<std::vector<double>> points;
+  std::vector<std::string> fields;  // each point's name in messages
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    if (args[i] == "--point" && i + 1 < args.size()) {
+      const std::string field = "--point[" + std::to_string(points.size()) + "]";
+      std::vector<double> x;
+      std::stringstream list(args[++i]);
+      for (std::string v; std::getline(list, v, ',');) x.push_back(number_flag(field, v, "a finite number"));
+      points.push_back(std::move(x)), fields.push_back(field);
+    } else if (args[i] == "--points" && i + 1 < args.size()) {
+      const std::string path = args[++i];
+      for (auto& x : cdpr::read_points_csv(read_input(path), path, &fields)) points.push_back(std::move(x));
+    } else if (file.empty() && (args[i] == "-" || args[i].rfind("--", 0) != 0)) {
+      file = args[i];
+    } else {
+      throw UsageError("evaluate: unexpected argument " + args[i]);
+    }
+  }
+  if (file.empty()) throw UsageError("evaluate: which job document? (FILE or -)");
+  if (points.empty()) throw UsageError("evaluate: no points (--point v1,v2,... or --points F.csv)");
+  const cdpr::JobDocument job = cdpr::parse_job_text(read_input(file));
+  std::cout << cdpr::evaluate_points(job, points, fields).dump(2) << '\n';
   return 0;
 }
 
@@ -356,6 +386,7 @@ int run(std::vector<std::string> args) {
     if (command == "simulate") return simulate(args);
     if (command == "optimize") return optimize(args);
     if (command == "compare") return compare(args);
+    if (command == "evaluate") return evaluate(args);
     if (command == "serve") return serve(args);
     if (command == "workspace") return workspace(args);
     if (command == "algorithms") {  // the registry, one name a line: scripts and docs read it from here

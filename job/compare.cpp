@@ -32,7 +32,23 @@ namespace {
 // no evidence for either (the README says so; the fast and reference paths now agree to the bit).
 constexpr double kTieRelative = 1e-9;
 
+json number_or_null(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+
+// First evaluation count at which the run's best cost reached the target (−1: never).
+long long evaluations_to(const opt::Summary& s, double target) {
+  for (const auto& p : s.convergence)
+    if (p.best_cost <= target) return p.evaluations;
+  return -1;
+}
+
+}  // namespace
+
 json describe_problem(const JobDocument& job) {
+  if (const auto& b = job.problem.bbob) {
+    const opt::BbobFunction f(b->function, b->instance, job.problem.dim);
+    return {{"type", "bbob"}, {"function", b->function}, {"name", opt::bbob_function_names()[b->function - 1]},
+            {"instance", b->instance}, {"dim", job.problem.dim}, {"bounds", {-5.0, 5.0}}, {"f_opt", f.optimum_value()}};
+  }
   if (job.problem.function) {
     std::string name;
     for (const auto& [n, f] : opt::test_function_names())
@@ -47,17 +63,6 @@ json describe_problem(const JobDocument& job) {
           {"metric", to_string(job.cost.metric)},
           {"aggregate", job.cost.aggregate == Aggregate::mean ? "mean" : "max"}};
 }
-
-json number_or_null(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
-
-// First evaluation count at which the run's best cost reached the target (−1: never).
-long long evaluations_to(const opt::Summary& s, double target) {
-  for (const auto& p : s.convergence)
-    if (p.best_cost <= target) return p.evaluations;
-  return -1;
-}
-
-}  // namespace
 
 namespace {
 

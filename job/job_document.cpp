@@ -486,9 +486,20 @@ void parse_optimizer(ObjectReader r, JobDocument& job) {
 }
 
 void parse_problem(ObjectReader r, ProblemSpec& p) {
-  enum class Kind { tuning, function };
-  p.function = r.choice("type", Kind::tuning, {{"tuning", Kind::tuning}, {"function", Kind::function}}) == Kind::function;
+  enum class Kind { tuning, function, bbob };
+  const Kind kind = r.choice("type", Kind::tuning, {{"tuning", Kind::tuning}, {"function", Kind::function}, {"bbob", Kind::bbob}});
+  p.function = kind != Kind::tuning;
   if (!p.function) {
+    r.finish();
+    return;
+  }
+  if (kind == Kind::bbob) {  // COCO's suite: its functions, instances and dimensions (optimizer/bbob.hpp)
+    BbobSpec& b = p.bbob.emplace();
+    b.function = r.integer("function", 1, 1, opt::kBbobFunctions);
+    b.instance = r.integer("instance", 1, 1, 1'000'000);
+    p.dim = r.integer("dim", 10, 2, opt::kBbobMaxDimension);
+    p.lower = -5, p.upper = 5;
+    p.shift.assign(p.dim, 0.0);
     r.finish();
     return;
   }

@@ -10,6 +10,7 @@
 
 #include "job/json_reader.hpp"
 #include "optimizer/dragonfly.hpp"
+#include "optimizer/bbob.hpp"
 #include "optimizer/test_functions.hpp"
 #include "rollout/platform_rollout.hpp"
 #include "rollout/rollout.hpp"
@@ -38,13 +39,20 @@ struct OptimizerSpec {
   std::vector<Objective> objectives;     // multi-objective algorithms (nsga2) only; empty: the cost
 };
 
-/// `problem`: the tuning problem (default) or a standard test function.
+/// `{"type": "bbob", "function": 1..24, "instance": i, "dim": d}`: an instance of COCO's bbob suite
+/// (optimizer/bbob.hpp), on [−5, 5]^d.
+struct BbobSpec {
+  int function = 1, instance = 1;
+};
+
+/// `problem`: the tuning problem (default), a test function of the DA paper or a bbob function.
 struct ProblemSpec {
-  bool function = false;
+  bool function = false;  // a benchmark function (TF1–TF13 or bbob) instead of the tuning problem
   opt::TestFunction name = opt::TestFunction::sphere;
   int dim = 10;
-  std::vector<double> shift;  // dim values
+  std::vector<double> shift;  // dim values (TF1–TF13)
   double lower = -100, upper = 100;
+  std::optional<BbobSpec> bbob;  // set: the bbob function (dim is its dimension, the bounds ±5)
 };
 
 /// checks.workspace: what a trajectory that leaves the wrench-feasible workspace does (issue 14,

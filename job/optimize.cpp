@@ -118,6 +118,11 @@ json optimize_json(const JobDocument& job, const opt::Summary& s, const Executio
     out["lanes"] = {{"evaluations", l->evaluations}, {"chunks", l->chunks}, {"occupancy", l->occupancy()}};
   if (job.problem.function) {
     out["best_x"] = s.best_x;
+    if (const auto& b = job.problem.bbob) {  // COCO's precision Δf = f − f_opt, what its targets are on
+      const double fopt = opt::BbobFunction(b->function, b->instance, job.problem.dim).optimum_value();
+      out["f_opt"] = fopt;
+      out["best_precision"] = s.evaluations > 0 ? json(s.best_cost - fopt) : json(nullptr);
+    }
   } else if (!job.optimizer.objectives.empty()) {
     // Multi-objective: the Pareto front (every non-dominated point evaluated) instead of one best
     // point, each with its gains and objective values, in order of the first objective.

@@ -48,7 +48,10 @@ target_compile_definitions(cli_tests PRIVATE CDPR_TUNE_BINARY="$<TARGET_FILE:cdp
   CDPR_EXAMPLES_DIR="${PROJECT_SOURCE_DIR}/examples")
 add_dependencies(cli_tests cdpr-tune)
 cdpr_test(optimizer_tests optimizer/dragonfly_test.cpp optimizer/test_functions_test.cpp optimizer/algorithms_test.cpp
-  optimizer/statistics_test.cpp optimizer/batch_evaluator_test.cpp optimizer/broker_test.cpp)
+  optimizer/statistics_test.cpp optimizer/batch_evaluator_test.cpp optimizer/broker_test.cpp optimizer/bbob_test.cpp)
+# COCO's published bbob values (tests/optimizer/data/bbob_coco_values.csv names their source).
+target_compile_definitions(optimizer_tests PRIVATE
+  CDPR_BBOB_COCO_VALUES="${CMAKE_CURRENT_SOURCE_DIR}/optimizer/data/bbob_coco_values.csv")
 cdpr_test(tuning_tests job/tuning_problem_test.cpp job/compare_test.cpp)
 cdpr_test(allocation_tests rollout/allocation_test.cpp)
 cdpr_test(server_tests server/service_test.cpp server/hardening_test.cpp server/hardening_round2_test.cpp server/crash_test.cpp)

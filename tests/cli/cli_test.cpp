@@ -3,6 +3,10 @@
 #include <nlohmann/json.hpp>
 #include <sys/wait.h>
 
+#include "job/job_document.hpp"
+#include "job/tuning_problem.hpp"
+#include "optimizer/bbob.hpp"
+
 #include <cctype>
 #include <cstdio>
 #include <filesystem>
@@ -114,6 +118,9 @@ INSTANTIATE_TEST_SUITE_P(
                       std::pair{R"({"checks": {"workspace": "warm"}})", "checks.workspace"},
                       std::pair{R"({"plant": {"preset": "cogiro"}, "controller": {"v": [1, 2, 3]}})", "controller.v"},
                       std::pair{R"({"plant": {"platform": {"attachments": [[0,0,0],[0,0,0],[0,0,0],[0,0,0]]}}})", "plant.platform"},
+                      std::pair{R"({"problem": {"type": "bbob", "function": 25}})", "problem.function"},
+                      std::pair{R"({"problem": {"type": "bbob", "function": 3, "dim": 41}})", "problem.dim"},
+                      std::pair{R"({"problem": {"type": "bbob", "instance": 0}})", "problem.instance"},
                       std::pair{R"({"plant": )", "malformed JSON"}),
     [](const auto& info) {
       std::string name = "case" + std::to_string(info.index) + "_";
@@ -280,6 +287,49 @@ TEST(Cli, TheRealisticExampleSimulates) {
     EXPECT_GE(s["metrics"]["min_tension"].get<double>(), 5.0);
     EXPECT_GT(s["metrics"]["max_tension_rate"].get<double>(), 0.0);
   }
+}
+
+// issue 27, item 2: what given candidates cost, with the bits the problem itself gives them.
+TEST(Cli, EvaluateGivesEachPointsCostAsTheProblemComputesIt) {
+  const Outcome b = run("evaluate - --point 0,0,0 --point 1.5,-2,4.25",
+                        R"({"problem": {"type": "bbob", "function": 3, "instance": 2, "dim": 3}})");
+  ASSERT_EQ(b.code, 0) << b.err;
+  const auto j = nlohmann::json::parse(b.out);
+  const cdpr::opt::BbobFunction f(3, 2, 3);
+  EXPECT_EQ(j["problem"]["type"], "bbob");
+  EXPECT_EQ(j["f_opt"].get<double>(), f.optimum_value());
+  ASSERT_EQ(j["points"].size(), 2u);
+  const std::vector<double> x1 = {1.5, -2, 4.25};
+  EXPECT_EQ(j["points"][1]["cost"].get<double>(), f(x1));
+  EXPECT_EQ(j["points"][1]["precision"].get<double>(), f(x1) - f.optimum_value());
+  EXPECT_TRUE(j["points"][1]["in_bounds"].get<bool>());
+
+  // The tuning problem: the parameters in optimizer.parameters' order, the document's cost.
+  const std::string doc = R"({"simulation": {"duration": 1}, "optimizer": {"parameters": ["v1", "w1"]}})";
+  const auto csv = std::filesystem::temp_directory_path() / ("cdpr-points-" + std::to_string(::getpid()) + ".csv");
+  std::ofstream(csv) << "v1,w1\n# a comment\n2.5,40\n\n9,80\n";
+  const Outcome t = run("evaluate - --points " + csv.string(), doc);
+  ASSERT_EQ(t.code, 0) << t.err;
+  const auto k = nlohmann::json::parse(t.out);
+  EXPECT_EQ(k["parameters"], nlohmann::json({"v1", "w1"}));
+  ASSERT_EQ(k["points"].size(), 2u);
+  const auto problem = cdpr::make_problem(cdpr::parse_job_text(doc));
+  const std::vector<double> x = {9, 80};
+  std::vector<double> terms;
+  for (int term = 0; term < problem->terms(); ++term) terms.push_back(problem->evaluate_term(x, term));
+  EXPECT_EQ(k["points"][1]["cost"].get<double>(), problem->combine(terms));
+
+  // A point of the wrong length or a bad CSV line: exit 2, one line naming it.
+  const Outcome w = run("evaluate - --point 1,2,3", doc);
+  EXPECT_EQ(w.code, 2);
+  EXPECT_NE(w.err.find("--point[0]: expected 2 values"), std::string::npos) << w.err;
+  EXPECT_EQ(w.err.find('\n'), w.err.size() - 1) << w.err;
+  std::ofstream(csv) << "v1,w1\n2.5,40\n3,abc\n";
+  const Outcome c = run("evaluate - --points " + csv.string(), doc);
+  EXPECT_EQ(c.code, 2);
+  EXPECT_NE(c.err.find(csv.string() + ":3"), std::string::npos) << c.err;
+  std::filesystem::remove(csv);
+  EXPECT_EQ(run("evaluate -", doc).code, 2);  // no points
 }
 
 TEST(Cli, UnknownCommandAndMissingFileAreUsageErrors) {
