@@ -24,6 +24,7 @@
 #include <chrono>
 #include <thread>
 
+#include "job/benchmark.hpp"
 #include "job/compare.hpp"
 #include "job/evaluate.hpp"
 #include "server/service.hpp"
@@ -50,6 +51,9 @@ constexpr const char* kUsage =
     "                                         every algorithm x seed on one budget, with statistics\n"
     "  evaluate FILE --point v1,v2,... [--point ...] [--points F.csv]\n"
     "                                         the cost of given candidates (tuning: optimizer.parameters' order)\n"
+    "  benchmark --suite bbob --algorithms a,b,... [--dims 2,3,5,10,20] [--instances 1-15] [--functions 1-24]\n"
+    "            [--budget-per-dim B] [--population P] [--threads N] [--out DIR]\n"
+    "                                         COCO's bbob suite: runtimes to 51 targets, ERT and ECDFs\n"
     "  algorithms [--details]                 the optimizers compare and optimizer.algorithm accept\n"
     "  presets                                the frames plant.preset accepts, with their default trajectories\n"
     "  workspace [FILE|-] [--grid STEP] [--slices z1,z2,...] [--json F] [--csv F] [--svg F]\n"
@@ -214,6 +218,59 @@ int evaluate(const std::vector<std::string>& args) {
   if (points.empty()) throw UsageError("evaluate: no points (--point v1,v2,... or --points F.csv)");
   const cdpr::JobDocument job = cdpr::parse_job_text(read_input(file));
   std::cout << cdpr::evaluate_points(job, points, fields).dump(2) << '\n';
+  return 0;
+}
+
+// "1-15", "1,3,5-7": the integers listed, in order; a JobError at `flag` otherwise.
+std::vector<int> integer_list(const std::string& flag, const std::string& text) {
+  std::vector<int> out;
+  std::stringstream list(text);
+  for (std::string item; std::getline(list, item, ',');) {
+    const auto dash = item.find('-', 1);
+    const int first = integer_flag(flag, item.substr(0, dash), 0, "integers or ranges such as 1-15");
+    const int last = dash == std::string::npos ? first : integer_flag(flag, item.substr(dash + 1), first, "a range first-last");
+    for (int v = first; v <= last && out.size() < 1'000'000; ++v) out.push_back(v);
+  }
+  if (out.empty()) throw cdpr::JobError(flag, "expected integers or ranges such as 1-15, found \"" + text + "\"");
+  return out;
+}
+
+int benchmark(const std::vector<std::string>& args) {
+  cdpr::BenchmarkOptions o;
+  std::string suite, out_dir;
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    if (i + 1 >= args.size()) throw UsageError("benchmark: unexpected argument " + a);
+    const std::string v = args[++i];
+    if (a == "--suite") suite = v;
+    else if (a == "--algorithms") {
+      o.algorithms.clear();
+      std::stringstream list(v);
+      for (std::string name; std::getline(list, name, ',');)
+        if (!name.empty()) o.algorithms.push_back(name);
+    } else if (a == "--dims") o.dims = integer_list(a, v);
+    else if (a == "--instances") o.instances = integer_list(a, v);
+    else if (a == "--functions") o.functions = integer_list(a, v);
+    else if (a == "--budget-per-dim") o.budget_per_dim = integer_flag(a, v, 1, "an integer >= 1");
+    else if (a == "--population") o.population = integer_flag(a, v, 2, "an integer >= 2");
+    else if (a == "--threads") o.threads = integer_flag(a, v, 0, "an integer >= 0 (0: all cores)");
+    else if (a == "--out") out_dir = v;
+    else throw UsageError("benchmark: unexpected argument " + a);
+  }
+  if (suite != "bbob") throw cdpr::JobError("--suite", "expected \"bbob\", found \"" + suite + "\"");
+  if (const auto e = o.validate()) throw cdpr::JobError(e->field, "expected " + e->message);
+  const bool tty = ::isatty(STDERR_FILENO);
+  const auto runs = cdpr::run_benchmark(o, [tty](const cdpr::BenchmarkRun& r, int done, int total) {
+    if (tty)
+      std::fprintf(stderr, "\r%d/%d runs (%s f%d %d-D instance %d)   ", done, total, r.algorithm.c_str(), r.function, r.dim,
+                   r.instance);
+    if (tty && done == total) std::fputc('\n', stderr);
+  });
+  const nlohmann::json summary = cdpr::benchmark_json(o, runs);
+  if (!out_dir.empty()) cdpr::write_benchmark_outputs(out_dir, summary, runs);
+  nlohmann::json brief = summary;
+  brief.erase("ecdf");  // the curves: --out's summary.json and SVGs
+  std::cout << brief.dump(2) << '\n';
   return 0;
 }
 
@@ -387,6 +444,7 @@ int run(std::vector<std::string> args) {
     if (command == "optimize") return optimize(args);
     if (command == "compare") return compare(args);
     if (command == "evaluate") return evaluate(args);
+    if (command == "benchmark") return benchmark(args);
     if (command == "serve") return serve(args);
     if (command == "workspace") return workspace(args);
     if (command == "algorithms") {  // the registry, one name a line: scripts and docs read it from here

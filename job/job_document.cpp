@@ -520,6 +520,8 @@ void parse_problem(ObjectReader r, ProblemSpec& p) {
       p.shift = v;
     }
   }
+  if (const auto e = opt::shift_error(p.name, p.shift, p.lower, p.upper))
+    throw JobError(r.path(e->field.substr(0, 5)) + e->field.substr(5), "expected " + e->message);
   r.finish();
 }
 

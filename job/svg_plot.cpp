@@ -27,7 +27,7 @@ std::string svg_escape(const std::string& s) {
 }
 
 std::string svg_line_plot(const std::vector<PlotSeries>& series, const std::string& title, const std::string& xlabel,
-                          const std::string& ylabel, bool log_y) {
+                          const std::string& ylabel, bool log_y, std::optional<std::pair<double, double>> y_range) {
   const double W = 1000, H = 560, left = 90, right = 230, top = 40, bottom = 60;
   const double pw = W - left - right, ph = H - top - bottom;
   double x0 = INFINITY, x1 = -INFINITY, y0 = INFINITY, y1 = -INFINITY;
@@ -47,6 +47,7 @@ std::string svg_line_plot(const std::vector<PlotSeries>& series, const std::stri
     const double pad = 0.05 * std::max(std::log10(y1 / y0), 1e-6);
     y0 = std::pow(10, std::log10(y0) - pad), y1 = std::pow(10, std::log10(y1) + pad);
   }
+  if (y_range) std::tie(y0, y1) = *y_range;
   if (y1 <= y0) y1 = y0 + 1;
   if (x1 <= x0) x1 = x0 + 1;
   auto X = [&](double v) { return left + (v - x0) / (x1 - x0) * pw; };

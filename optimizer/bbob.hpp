@@ -55,6 +55,15 @@ class BbobFunction {
   std::vector<double> M_;          // a composed d × d matrix (e.g. R Λ Q), row-major
   std::vector<double> lambda_;     // per-coordinate constants (a diagonal Λ^α, weights, signs, exponents)
   std::vector<double> aux_;        // further constants (a second per-coordinate vector; Gallagher's peaks)
+
+  // bbob.cpp: f_F is Definition<F>, its set-up of the constants above and its evaluation side by side;
+  // entry(F) is its row (name, set-up, evaluate) of the one table that the constructor, operator() and
+  // bbob_function_names() read.
+  template <int F>
+  struct Definition;
+  struct Entry;
+  static const Entry& entry(int function);  // function 1..kBbobFunctions
+  friend const std::array<const char*, kBbobFunctions>& bbob_function_names();
 };
 
 /// A bbob instance as an optimizer's problem: the box [−5, 5]^d and f itself as the cost.

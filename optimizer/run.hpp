@@ -33,6 +33,15 @@ struct RunControl {
   const std::atomic<bool>* cancel = nullptr;
   /// Called after every iteration with the new convergence point.
   std::function<void(const ConvergencePoint&)> on_iteration;
+  /// Keep every improvement of the best cost with its evaluation number (Summary::improvements):
+  /// exact runtimes to any target, as COCO counts them (`cdpr-tune benchmark`).
+  bool record_improvements = false;
+};
+
+/// The best cost became `cost` at evaluation number `evaluation` (1-based, in the run's own order).
+struct Improvement {
+  long long evaluation = 0;
+  double cost = 0;
 };
 
 /// A point of a multi-objective run's Pareto front: the candidate and its objectives.
@@ -52,6 +61,7 @@ struct Summary {
   Termination termination = Termination::iterations;
   std::string message;  // one line for people
   std::vector<ConvergencePoint> convergence;
+  std::vector<Improvement> improvements;  // RunControl::record_improvements only
 };
 
 /// An options field that failed validation: `field` names it ("population"), `message` says why.

@@ -3,7 +3,9 @@
 #include <algorithm>
 #include <bit>
 #include <cmath>
+#include <functional>
 #include <stdexcept>
+#include <string>
 
 namespace cdpr::opt {
 
@@ -36,6 +38,38 @@ std::pair<double, double> default_bounds(TestFunction f) {
 }
 
 double optimum_value(TestFunction f, int dim) { return f == TestFunction::schwefel ? -418.9828872724338 * dim : 0.0; }
+
+double optimum_coordinate(TestFunction f) {
+  switch (f) {
+    case TestFunction::rosenbrock: case TestFunction::penalized_2: return 1.0;
+    case TestFunction::penalized_1: return -1.0;
+    case TestFunction::schwefel: return 420.9687462275036;
+    default: return 0.0;
+  }
+}
+
+std::optional<OptionError> shift_error(TestFunction f, std::span<const double> shift, double lb, double ub) {
+  // (Messages appended piece by piece: GCC 12 misreads "…" + std::to_string as an overflow.)
+  const auto text = [](double v) { return std::to_string(v); };
+  const bool one = std::adjacent_find(shift.begin(), shift.end(), std::not_equal_to<>()) == shift.end();
+  for (std::size_t i = 0; i < shift.size(); ++i) {
+    std::string field = "shift";
+    if (!one) field.append("[").append(std::to_string(i)).append("]");
+    const double at = optimum_coordinate(f) + shift[i];
+    if (!(at >= lb && at <= ub)) {
+      std::string m = "a shift that keeps the optimum (";
+      m.append(text(optimum_coordinate(f))).append(" + shift) inside the bounds [").append(text(lb)).append(", ");
+      return OptionError{field, m.append(text(ub)).append("], found ").append(text(shift[i]))};
+    }
+    if (f == TestFunction::schwefel && (lb - shift[i] < -500.0 || ub - shift[i] > 500.0)) {
+      std::string m = "a shift with x - shift inside schwefel's domain [-500, 500] for every x in the bounds (beyond "
+                      "it the function falls below its optimum, -418.98 per dimension): with shift ";
+      m.append(text(shift[i])).append(", bounds within [").append(text(-500.0 + shift[i])).append(", ");
+      return OptionError{field, m.append(text(500.0 + shift[i])).append("]")};
+    }
+  }
+  return std::nullopt;
+}
 
 namespace {
 

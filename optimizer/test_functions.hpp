@@ -3,10 +3,12 @@
 // shifted: f is evaluated at x − shift, so the optimum moves by `shift`.
 #include <cstdint>
 #include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
 #include "optimizer/problem.hpp"
+#include "optimizer/run.hpp"
 
 namespace cdpr::opt {
 
@@ -23,6 +25,16 @@ std::pair<double, double> default_bounds(TestFunction f);
 
 /// The value at the (shifted) optimum: 0 for all but schwefel (−418.9829·dim).
 double optimum_value(TestFunction f, int dim);
+
+/// Each coordinate of the unshifted optimum z*: 0, but 1 (rosenbrock, penalized_2), −1 (penalized_1)
+/// and 420.9687 (schwefel). The shifted optimum is z* + shift.
+double optimum_coordinate(TestFunction f);
+
+/// Whether `shift` keeps the function what optimum_value says on the box [lb, ub]^dim: the shifted
+/// optimum z* + shift_i inside [lb, ub] for every i, and, for schwefel, x − shift inside its domain
+/// [−500, 500] wherever x is in the box (beyond it Σ −z sin √|z| keeps falling, below the stated
+/// optimum). The first coordinate that breaks it, as field "shift" or "shift[i]" and a message.
+std::optional<OptionError> shift_error(TestFunction f, std::span<const double> shift, double lb, double ub);
 
 class FunctionProblem : public Problem {
  public:

@@ -38,6 +38,7 @@ void Tracker::count(std::span<const double> xs, std::span<const double> costs) {
     if (costs[i] < best_cost_) {
       best_cost_ = costs[i];
       best_x_.assign(xs.begin() + static_cast<std::ptrdiff_t>(i * d), xs.begin() + static_cast<std::ptrdiff_t>((i + 1) * d));
+      if (control_.record_improvements) improvements_.push_back({evaluations_ + static_cast<long long>(i) + 1, costs[i]});
     }
   evaluations_ += static_cast<long long>(costs.size());
 }
@@ -114,7 +115,10 @@ void Tracker::count_objectives(std::span<const double> x, std::span<double> f, i
   for (long long i = 0; i < n; ++i) {
     const auto fi = f.subspan(static_cast<std::size_t>(i * M), static_cast<std::size_t>(M));
     const auto xi = x.subspan(static_cast<std::size_t>(i * d), static_cast<std::size_t>(d));
-    if (fi[0] < best_cost_) best_cost_ = fi[0], best_x_.assign(xi.begin(), xi.end());
+    if (fi[0] < best_cost_) {
+      best_cost_ = fi[0], best_x_.assign(xi.begin(), xi.end());
+      if (control_.record_improvements) improvements_.push_back({evaluations_ + i + 1, fi[0]});
+    }
     archive(xi, fi);
   }
   evaluations_ += n;
@@ -139,6 +143,7 @@ Summary Tracker::summary(Termination termination, const std::string& algorithm) 
   s.wall_s = elapsed();
   s.termination = termination;
   s.convergence = curve_;
+  s.improvements = improvements_;
   s.message = algorithm + " stopped (" + to_string(termination) + ") after " + std::to_string(evaluations_) + " evaluations";
   return s;
 }

@@ -86,6 +86,7 @@ class Tracker {
   std::vector<double> best_x_;
   double best_cost_;
   std::vector<ConvergencePoint> curve_;
+  std::vector<Improvement> improvements_;  // control_.record_improvements only
   std::vector<ParetoPoint> pareto_;  // non-dominated points so far (multi-objective runs)
   std::chrono::steady_clock::time_point start_;
   double elapsed_before_ = 0;

@@ -119,6 +119,10 @@ INSTANTIATE_TEST_SUITE_P(
                       std::pair{R"({"plant": {"preset": "cogiro"}, "controller": {"v": [1, 2, 3]}})", "controller.v"},
                       std::pair{R"({"plant": {"platform": {"attachments": [[0,0,0],[0,0,0],[0,0,0],[0,0,0]]}}})", "plant.platform"},
                       std::pair{R"({"problem": {"type": "bbob", "function": 25}})", "problem.function"},
+                      std::pair{R"({"problem": {"type": "function", "name": "schwefel", "dim": 10, "shift": -300}})",
+                                "problem.shift: expected a shift with x - shift inside schwefel's domain"},
+                      std::pair{R"({"problem": {"type": "function", "name": "sphere", "dim": 2, "shift": [0, 150]}})",
+                                "problem.shift[1]"},
                       std::pair{R"({"problem": {"type": "bbob", "function": 3, "dim": 41}})", "problem.dim"},
                       std::pair{R"({"problem": {"type": "bbob", "instance": 0}})", "problem.instance"},
                       std::pair{R"({"plant": )", "malformed JSON"}),
@@ -330,6 +334,26 @@ TEST(Cli, EvaluateGivesEachPointsCostAsTheProblemComputesIt) {
   EXPECT_NE(c.err.find(csv.string() + ":3"), std::string::npos) << c.err;
   std::filesystem::remove(csv);
   EXPECT_EQ(run("evaluate -", doc).code, 2);  // no points
+}
+
+// issue 27, item 3: the bbob suite's runs and their ERT and ECDFs, written where asked.
+TEST(Cli, BenchmarkWritesItsSummaryTablesAndPlots) {
+  const auto dir = std::filesystem::temp_directory_path() / ("cdpr-bbob-" + std::to_string(::getpid()));
+  const Outcome r = run("benchmark --suite bbob --algorithms da,random --dims 2,3 --instances 1-3 --functions 1,3-4 "
+                        "--budget-per-dim 50 --population 10 --out " + dir.string(), "");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["functions"], nlohmann::json({1, 3, 4}));
+  EXPECT_EQ(j["ert"].size(), 2u * 3 * 2);  // algorithms × functions × dims
+  for (const char* f : {"summary.json", "ert.md", "runs.csv", "ecdf_d2.svg", "ecdf_d3.svg"})
+    EXPECT_TRUE(std::filesystem::exists(dir / f)) << f;
+  EXPECT_NE(slurp(dir / "ert.md").find("| 3 | 2 |"), std::string::npos);
+  EXPECT_EQ(slurp(dir / "runs.csv").rfind("algorithm,function,dim,instance,evaluation,precision\n", 0), 0u);
+  std::filesystem::remove_all(dir);
+  const Outcome bad = run("benchmark --suite bbob --algorithms da --dims 2,50", "");
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.err.find("--dims: expected values from 2 to 40, found 50"), std::string::npos) << bad.err;
+  EXPECT_EQ(run("benchmark --suite cec --algorithms da", "").code, 2);
 }
 
 TEST(Cli, UnknownCommandAndMissingFileAreUsageErrors) {

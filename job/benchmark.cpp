@@ -1,0 +1,281 @@
+#include "job/benchmark.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <limits>
+#include <mutex>
+#include <sstream>
+#include <thread>
+
+#include "job/svg_plot.hpp"
+#include "optimizer/algorithms.hpp"
+#include "optimizer/bbob.hpp"
+
+namespace cdpr {
+
+using nlohmann::json;
+
+std::array<double, kBbobTargets> bbob_targets() {
+  std::array<double, kBbobTargets> t{};
+  for (int k = 0; k < kBbobTargets; ++k) t[k] = std::pow(10.0, 2.0 - 0.2 * k);
+  return t;
+}
+
+const std::array<BbobGroup, 5>& bbob_groups() {
+  static const std::array<BbobGroup, 5> groups = {{{"separable", 1, 5},
+                                                   {"moderate", 6, 9},
+                                                   {"ill-conditioned", 10, 14},
+                                                   {"multi-modal", 15, 19},
+                                                   {"weakly-structured", 20, 24}}};
+  return groups;
+}
+
+namespace {
+
+std::optional<opt::OptionError> list_error(const char* flag, const std::vector<int>& values, int lo, int hi) {
+  for (int v : values)
+    if (v < lo || v > hi) {
+      std::string m = "values from ";
+      m.append(std::to_string(lo)).append(" to ").append(hi == std::numeric_limits<int>::max() ? "any" : std::to_string(hi));
+      return opt::OptionError{flag, m.append(", found ").append(std::to_string(v))};
+    }
+  return std::nullopt;
+}
+
+std::vector<int> range(int first, int last) {
+  std::vector<int> v;
+  for (int i = first; i <= last; ++i) v.push_back(i);
+  return v;
+}
+
+std::uint64_t seed_of(int function, int dim, int instance) {
+  return static_cast<std::uint64_t>(instance) + 100u * static_cast<std::uint64_t>(function) + 10000u * static_cast<std::uint64_t>(dim);
+}
+
+// One run of `r.algorithm` on its bbob instance; its improvements turned into precisions.
+void run_one(const BenchmarkOptions& o, BenchmarkRun& r, const std::atomic<bool>* cancel) {
+  const opt::BbobProblem problem(r.function, r.instance, r.dim);
+  const long long budget = o.budget_per_dim * r.dim;
+  opt::AlgorithmOptions a;
+  a.algorithm = r.algorithm;
+  a.dragonfly.population = o.population;
+  a.dragonfly.iterations = static_cast<int>(std::min<long long>((budget + o.population - 1) / o.population, 1'000'000'000));
+  a.dragonfly.seed = r.seed;
+  a.dragonfly.stop.max_evaluations = budget;
+  opt::RunControl control;
+  control.cancel = cancel;
+  control.record_improvements = true;
+  opt::BatchEvaluator evaluator(1);  // the runs are the parallelism
+  try {
+    const opt::Summary s = opt::run_algorithm(problem, evaluator, a, control);
+    r.evaluations = s.evaluations;
+    const double fopt = problem.function().optimum_value();
+    for (opt::Improvement i : s.improvements) r.improvements.push_back({i.evaluation, i.cost - fopt});
+  } catch (const std::exception& e) {
+    r.failure = e.what();
+  }
+}
+
+}  // namespace
+
+std::optional<opt::OptionError> BenchmarkOptions::validate() {
+  if (algorithms.empty()) return opt::OptionError{"--algorithms", "at least one algorithm"};
+  for (const std::string& a : algorithms) {
+    const opt::AlgorithmInfo* info = opt::find_algorithm(a);
+    if (!info) return opt::OptionError{"--algorithms", "one of " + opt::algorithm_list() + ", found \"" + a + "\""};
+    if (info->multi_objective) return opt::OptionError{"--algorithms", "single-objective algorithms, found \"" + a + "\""};
+  }
+  if (functions.empty()) functions = range(1, opt::kBbobFunctions);
+  if (instances.empty()) instances = range(1, 15);
+  if (dims.empty()) return opt::OptionError{"--dims", "at least one dimension"};
+  if (auto e = list_error("--functions", functions, 1, opt::kBbobFunctions)) return e;
+  if (auto e = list_error("--dims", dims, 2, opt::kBbobMaxDimension)) return e;
+  if (auto e = list_error("--instances", instances, 1, std::numeric_limits<int>::max())) return e;
+  if (budget_per_dim < 1 || budget_per_dim > 10'000'000)
+    return opt::OptionError{"--budget-per-dim", "an integer from 1 to 10000000, found " + std::to_string(budget_per_dim)};
+  if (population < 2 || population > 100'000)
+    return opt::OptionError{"--population", "an integer from 2 to 100000, found " + std::to_string(population)};
+  if (threads < 0) return opt::OptionError{"--threads", "an integer >= 0 (0: all cores)"};
+  const double runs = static_cast<double>(algorithms.size()) * functions.size() * dims.size() * instances.size();
+  double evaluations = 0;
+  for (int d : dims) evaluations += static_cast<double>(algorithms.size()) * functions.size() * instances.size() * budget_per_dim * d;
+  if (runs > 1e5) return opt::OptionError{"--instances", "at most 100000 runs in all, found " + std::to_string(static_cast<long long>(runs))};
+  if (evaluations > 1e10)
+    return opt::OptionError{"--budget-per-dim", "at most 1e10 evaluations in all (runs x budget), found " +
+                                                    std::to_string(static_cast<long long>(evaluations))};
+  return std::nullopt;
+}
+
+long long runtime_to(const BenchmarkRun& run, double target) {
+  for (const opt::Improvement& i : run.improvements)
+    if (i.cost <= target) return i.evaluation;
+  return -1;
+}
+
+double expected_running_time(const std::vector<const BenchmarkRun*>& runs, double target) {
+  double spent = 0;
+  int successes = 0;
+  for (const BenchmarkRun* r : runs) {
+    const long long t = runtime_to(*r, target);
+    spent += static_cast<double>(t >= 0 ? t : r->evaluations);
+    successes += t >= 0 ? 1 : 0;
+  }
+  return successes > 0 ? spent / successes : std::numeric_limits<double>::infinity();
+}
+
+std::vector<BenchmarkRun> run_benchmark(const BenchmarkOptions& o,
+                                        const std::function<void(const BenchmarkRun&, int, int)>& progress,
+                                        const std::atomic<bool>* cancel) {
+  std::vector<BenchmarkRun> runs;
+  for (const std::string& a : o.algorithms)
+    for (int f : o.functions)
+      for (int d : o.dims)
+        for (int i : o.instances) runs.push_back(BenchmarkRun{a, f, d, i, seed_of(f, d, i), 0, {}, {}});
+  const int total = static_cast<int>(runs.size());
+  const int threads = std::max(1, std::min(total, o.threads > 0 ? o.threads : static_cast<int>(std::thread::hardware_concurrency())));
+  std::atomic<int> next{0};
+  std::mutex report;
+  int done = 0;
+  auto worker = [&] {
+    for (int k; (k = next++) < total;) {
+      if (cancel && cancel->load()) break;
+      run_one(o, runs[static_cast<std::size_t>(k)], cancel);
+      const std::lock_guard lock(report);
+      ++done;
+      if (progress) progress(runs[static_cast<std::size_t>(k)], done, total);
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < threads; ++t) pool.emplace_back(worker);
+  worker();
+  for (std::thread& t : pool) t.join();
+  if (cancel && cancel->load()) std::erase_if(runs, [](const BenchmarkRun& r) { return r.evaluations == 0 && r.failure.empty(); });
+  return runs;
+}
+
+namespace {
+
+// The runs of one algorithm on (function, dim), in instance order.
+std::vector<const BenchmarkRun*> select(const std::vector<BenchmarkRun>& runs, const std::string& algorithm, int f, int d) {
+  std::vector<const BenchmarkRun*> out;
+  for (const BenchmarkRun& r : runs)
+    if (r.algorithm == algorithm && r.function == f && r.dim == d && r.failure.empty()) out.push_back(&r);
+  return out;
+}
+
+// The ECDF of runtimes / d over every (function in [first, last], instance, target) of one algorithm in
+// dimension d, on x = log10(evaluations / d) from 0 to log10(budget_per_dim) in steps of 0.1.
+json ecdf(const std::vector<BenchmarkRun>& runs, const std::string& algorithm, int d, int first, int last, long long budget_per_dim) {
+  std::vector<double> scaled;  // log10(runtime / d), +∞ where not reached
+  int pairs = 0;
+  for (const BenchmarkRun& r : runs) {
+    if (r.algorithm != algorithm || r.dim != d || r.function < first || r.function > last || !r.failure.empty()) continue;
+    for (double t : bbob_targets()) {
+      const long long e = runtime_to(r, t);
+      scaled.push_back(e >= 0 ? std::log10(static_cast<double>(e) / d) : std::numeric_limits<double>::infinity());
+      ++pairs;
+    }
+  }
+  std::sort(scaled.begin(), scaled.end());
+  json xs = json::array(), ys = json::array();
+  const double top = std::log10(static_cast<double>(budget_per_dim));
+  for (int k = 0;; ++k) {
+    const double x = std::min(top, 0.1 * k);  // from d evaluations, as COCO's plots
+    const auto reached = std::upper_bound(scaled.begin(), scaled.end(), x + 1e-12) - scaled.begin();
+    xs.push_back(x);
+    ys.push_back(pairs > 0 ? static_cast<double>(reached) / pairs : 0.0);
+    if (x >= top) break;
+  }
+  return {{"x", xs}, {"y", ys}, {"pairs", pairs}};
+}
+
+std::string format_ert(double ert, int d) {
+  if (!std::isfinite(ert)) return "∞";
+  std::ostringstream s;
+  s << std::setprecision(3) << ert / d;
+  return s.str();
+}
+
+}  // namespace
+
+json benchmark_json(const BenchmarkOptions& o, const std::vector<BenchmarkRun>& runs) {
+  const auto targets = bbob_targets();
+  json ert = json::array(), curves = json::array(), failures = json::array();
+  for (const BenchmarkRun& r : runs)
+    if (!r.failure.empty())
+      failures.push_back({{"algorithm", r.algorithm}, {"function", r.function}, {"dim", r.dim}, {"instance", r.instance}, {"reason", r.failure}});
+  for (const std::string& a : o.algorithms)
+    for (int d : o.dims) {
+      for (int f : o.functions) {
+        const auto sel = select(runs, a, f, d);
+        json values = json::array();
+        for (double t : targets) {
+          const double e = expected_running_time(sel, t);
+          values.push_back(std::isfinite(e) ? json(e) : json(nullptr));
+        }
+        int successes = 0;
+        for (const BenchmarkRun* r : sel) successes += runtime_to(*r, targets.back()) >= 0 ? 1 : 0;
+        ert.push_back({{"algorithm", a}, {"function", f}, {"dim", d}, {"runs", sel.size()}, {"successes", successes}, {"ert", values}});
+      }
+      json all = ecdf(runs, a, d, 1, opt::kBbobFunctions, o.budget_per_dim);
+      all["algorithm"] = a, all["dim"] = d, all["group"] = "all";
+      curves.push_back(all);
+      for (const BbobGroup& g : bbob_groups()) {
+        json c = ecdf(runs, a, d, g.first, g.last, o.budget_per_dim);
+        c["algorithm"] = a, c["dim"] = d, c["group"] = g.name;
+        curves.push_back(c);
+      }
+    }
+  return {{"suite", "bbob"}, {"budget_per_dim", o.budget_per_dim}, {"population", o.population},
+          {"targets", targets}, {"algorithms", o.algorithms}, {"functions", o.functions}, {"dims", o.dims},
+          {"instances", o.instances}, {"ert", ert}, {"ecdf", curves}, {"failures", failures}};
+}
+
+void write_benchmark_outputs(const std::string& dir, const json& summary, const std::vector<BenchmarkRun>& runs) {
+  std::filesystem::create_directories(dir);
+  std::ofstream(dir + "/summary.json") << summary.dump(1) << '\n';
+  std::ofstream csv(dir + "/runs.csv");
+  csv << "algorithm,function,dim,instance,evaluation,precision\n" << std::setprecision(17);
+  for (const BenchmarkRun& r : runs)
+    for (const opt::Improvement& i : r.improvements)
+      csv << r.algorithm << ',' << r.function << ',' << r.dim << ',' << r.instance << ',' << i.evaluation << ',' << i.cost << '\n';
+  // ERT / d at five targets, one row per (function, dim), one column group per algorithm.
+  const std::array<int, 5> shown = {5, 15, 25, 35, 50};  // 10¹, 10⁻¹, 10⁻³, 10⁻⁵, 10⁻⁸
+  std::ofstream md(dir + "/ert.md");
+  md << "ERT / dimension (evaluations) to reach Δf ≤ 1e1 | 1e-1 | 1e-3 | 1e-5 | 1e-8; ∞: no run reached it. Budget "
+     << summary["budget_per_dim"].get<long long>() << " × dim per run.\n\n| f | dim |";
+  for (const auto& a : summary["algorithms"]) md << ' ' << a.get<std::string>() << " |";
+  md << "\n|---|---|";
+  for (std::size_t k = 0; k < summary["algorithms"].size(); ++k) md << "---|";
+  md << '\n';
+  for (int f : summary["functions"].get<std::vector<int>>())
+    for (int d : summary["dims"].get<std::vector<int>>()) {
+      md << "| " << f << " | " << d << " |";
+      for (const auto& a : summary["algorithms"])
+        for (const auto& row : summary["ert"])
+          if (row["algorithm"] == a && row["function"] == f && row["dim"] == d) {
+            md << ' ';
+            for (std::size_t k = 0; k < shown.size(); ++k) {
+              const json& e = row["ert"][shown[k]];
+              md << (k ? " / " : "") << format_ert(e.is_null() ? std::numeric_limits<double>::infinity() : e.get<double>(), d);
+            }
+            md << " |";
+          }
+      md << '\n';
+    }
+  for (int d : summary["dims"].get<std::vector<int>>()) {
+    std::vector<PlotSeries> series;
+    for (const auto& c : summary["ecdf"])
+      if (c["dim"] == d && c["group"] == "all")
+        series.push_back({c["algorithm"].get<std::string>(), c["x"].get<std::vector<double>>(), c["y"].get<std::vector<double>>(), {}, {}});
+    std::ofstream(dir + "/ecdf_d" + std::to_string(d) + ".svg")
+        << svg_line_plot(series, "bbob, " + std::to_string(d) + "-D: runtimes to 51 targets, all functions and instances",
+                         "log10(evaluations / dimension)", "fraction of (function, instance, target)", false,
+                         std::pair{0.0, 1.0});
+  }
+}
+
+}  // namespace cdpr
