@@ -198,9 +198,10 @@ int evaluate(const std::vector<std::string>& args) {
   std::string file;
   std::vector<std::vector<double>> points;
   std::vector<std::string> fields;  // each point's name in messages
+  int flags = 0;                    // --point flags so far
   for (std::size_t i = 0; i < args.size(); ++i) {
     if (args[i] == "--point" && i + 1 < args.size()) {
-      const std::string field = "--point[" + std::to_string(points.size()) + "]";
+      const std::string field = "--point[" + std::to_string(flags++) + "]";
       std::vector<double> x;
       std::stringstream list(args[++i]);
       for (std::string v; std::getline(list, v, ',');) x.push_back(number_flag(field, v, "a finite number"));
@@ -229,7 +230,7 @@ std::vector<int> integer_list(const std::string& flag, const std::string& text) 
     const auto dash = item.find('-', 1);
     const int first = integer_flag(flag, item.substr(0, dash), 0, "integers or ranges such as 1-15");
     const int last = dash == std::string::npos ? first : integer_flag(flag, item.substr(dash + 1), first, "a range first-last");
-    for (int v = first; v <= last && out.size() < 1'000'000; ++v) out.push_back(v);
+    for (long long v = first; v <= last && out.size() < 1'000'000; ++v) out.push_back(static_cast<int>(v));
   }
   if (out.empty()) throw cdpr::JobError(flag, "expected integers or ranges such as 1-15, found \"" + text + "\"");
   return out;

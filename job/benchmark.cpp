@@ -6,10 +6,12 @@
 #include <fstream>
 #include <iomanip>
 #include <limits>
+#include <exception>
 #include <mutex>
 #include <sstream>
 #include <thread>
 
+#include "job/json_reader.hpp"
 #include "job/svg_plot.hpp"
 #include "optimizer/algorithms.hpp"
 #include "optimizer/bbob.hpp"
@@ -71,6 +73,10 @@ void run_one(const BenchmarkOptions& o, BenchmarkRun& r, const std::atomic<bool>
   opt::BatchEvaluator evaluator(1);  // the runs are the parallelism
   try {
     const opt::Summary s = opt::run_algorithm(problem, evaluator, a, control);
+    if (s.termination == opt::Termination::cancelled) {  // not a run to its end: no runtime to count
+      r.failure = "cancelled";
+      return;
+    }
     r.evaluations = s.evaluations;
     const double fopt = problem.function().optimum_value();
     for (opt::Improvement i : s.improvements) r.improvements.push_back({i.evaluation, i.cost - fopt});
@@ -98,14 +104,26 @@ std::optional<opt::OptionError> BenchmarkOptions::validate() {
     return opt::OptionError{"--budget-per-dim", "an integer from 1 to 10000000, found " + std::to_string(budget_per_dim)};
   if (population < 2 || population > 100'000)
     return opt::OptionError{"--population", "an integer from 2 to 100000, found " + std::to_string(population)};
-  if (threads < 0) return opt::OptionError{"--threads", "an integer >= 0 (0: all cores)"};
+  if (threads < 0 || threads > 1024) return opt::OptionError{"--threads", "an integer from 0 to 1024 (0: all cores)"};
+  for (auto [flag, values] : {std::pair{"--functions", &functions}, std::pair{"--dims", &dims}, std::pair{"--instances", &instances}}) {
+    std::vector<int> sorted = *values;
+    std::sort(sorted.begin(), sorted.end());
+    if (std::adjacent_find(sorted.begin(), sorted.end()) != sorted.end())
+      return opt::OptionError{flag, "each value once, found " + std::to_string(*std::adjacent_find(sorted.begin(), sorted.end())) + " twice"};
+  }
+  for (std::size_t i = 0; i < algorithms.size(); ++i)
+    for (std::size_t j = 0; j < i; ++j)
+      if (algorithms[i] == algorithms[j]) return opt::OptionError{"--algorithms", "each algorithm once, found \"" + algorithms[i] + "\" twice"};
   const double runs = static_cast<double>(algorithms.size()) * functions.size() * dims.size() * instances.size();
   double evaluations = 0;
   for (int d : dims) evaluations += static_cast<double>(algorithms.size()) * functions.size() * instances.size() * budget_per_dim * d;
-  if (runs > 1e5) return opt::OptionError{"--instances", "at most 100000 runs in all, found " + std::to_string(static_cast<long long>(runs))};
+  // Named by the lists and budget together: any of them may be what to shrink.
+  if (runs > 1e5)
+    return opt::OptionError{"--algorithms, --functions, --dims, --instances",
+                            "at most 100000 runs in all, found " + std::to_string(static_cast<long long>(runs))};
   if (evaluations > 1e10)
-    return opt::OptionError{"--budget-per-dim", "at most 1e10 evaluations in all (runs x budget), found " +
-                                                    std::to_string(static_cast<long long>(evaluations))};
+    return opt::OptionError{"--budget-per-dim, --dims", "at most 1e10 evaluations in all (runs x budget), found " +
+                                                            std::to_string(static_cast<long long>(evaluations))};
   return std::nullopt;
 }
 
@@ -137,22 +155,33 @@ std::vector<BenchmarkRun> run_benchmark(const BenchmarkOptions& o,
   const int total = static_cast<int>(runs.size());
   const int threads = std::max(1, std::min(total, o.threads > 0 ? o.threads : static_cast<int>(std::thread::hardware_concurrency())));
   std::atomic<int> next{0};
+  std::atomic<bool> stop{false};
   std::mutex report;
+  std::exception_ptr failed;  // the first progress callback that threw: rethrown after every thread joined
   int done = 0;
   auto worker = [&] {
-    for (int k; (k = next++) < total;) {
+    for (int k; !stop && (k = next++) < total;) {
       if (cancel && cancel->load()) break;
       run_one(o, runs[static_cast<std::size_t>(k)], cancel);
       const std::lock_guard lock(report);
       ++done;
-      if (progress) progress(runs[static_cast<std::size_t>(k)], done, total);
+      try {
+        if (progress) progress(runs[static_cast<std::size_t>(k)], done, total);
+      } catch (...) {
+        if (!failed) failed = std::current_exception();
+        stop = true;
+      }
     }
   };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < threads; ++t) pool.emplace_back(worker);
-  worker();
-  for (std::thread& t : pool) t.join();
-  if (cancel && cancel->load()) std::erase_if(runs, [](const BenchmarkRun& r) { return r.evaluations == 0 && r.failure.empty(); });
+  {
+    std::vector<std::jthread> pool;  // joined on the way out, also when starting one more throws
+    for (int t = 1; t < threads; ++t) pool.emplace_back(worker);
+    worker();
+  }
+  if (failed) std::rethrow_exception(failed);
+  // Cancelled: the runs that did not start, and those stopped on the way, are not results.
+  if (cancel && cancel->load())
+    std::erase_if(runs, [](const BenchmarkRun& r) { return r.failure == "cancelled" || (r.evaluations == 0 && r.failure.empty()); });
   return runs;
 }
 
@@ -234,14 +263,28 @@ json benchmark_json(const BenchmarkOptions& o, const std::vector<BenchmarkRun>& 
           {"instances", o.instances}, {"ert", ert}, {"ecdf", curves}, {"failures", failures}};
 }
 
+namespace {
+
+// Each output file whole or a JobError naming --out.
+void check_written(const std::ofstream& out, const std::string& path) {
+  if (!out) throw JobError("--out", "expected a directory where " + path + " can be written");
+}
+
+}  // namespace
+
 void write_benchmark_outputs(const std::string& dir, const json& summary, const std::vector<BenchmarkRun>& runs) {
-  std::filesystem::create_directories(dir);
-  std::ofstream(dir + "/summary.json") << summary.dump(1) << '\n';
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) throw JobError("--out", "expected a directory that can be made, found \"" + dir + "\" (" + ec.message() + ")");
+  std::ofstream js(dir + "/summary.json");
+  js << summary.dump(1) << '\n';
+  check_written(js, dir + "/summary.json");
   std::ofstream csv(dir + "/runs.csv");
   csv << "algorithm,function,dim,instance,evaluation,precision\n" << std::setprecision(17);
   for (const BenchmarkRun& r : runs)
     for (const opt::Improvement& i : r.improvements)
       csv << r.algorithm << ',' << r.function << ',' << r.dim << ',' << r.instance << ',' << i.evaluation << ',' << i.cost << '\n';
+  check_written(csv, dir + "/runs.csv");
   // ERT / d at five targets, one row per (function, dim), one column group per algorithm.
   const std::array<int, 5> shown = {5, 15, 25, 35, 50};  // 10¹, 10⁻¹, 10⁻³, 10⁻⁵, 10⁻⁸
   std::ofstream md(dir + "/ert.md");
@@ -266,15 +309,18 @@ void write_benchmark_outputs(const std::string& dir, const json& summary, const 
           }
       md << '\n';
     }
+  check_written(md, dir + "/ert.md");
   for (int d : summary["dims"].get<std::vector<int>>()) {
     std::vector<PlotSeries> series;
     for (const auto& c : summary["ecdf"])
       if (c["dim"] == d && c["group"] == "all")
         series.push_back({c["algorithm"].get<std::string>(), c["x"].get<std::vector<double>>(), c["y"].get<std::vector<double>>(), {}, {}});
-    std::ofstream(dir + "/ecdf_d" + std::to_string(d) + ".svg")
-        << svg_line_plot(series, "bbob, " + std::to_string(d) + "-D: runtimes to 51 targets, all functions and instances",
+    const std::string path = dir + "/ecdf_d" + std::to_string(d) + ".svg";
+    std::ofstream svg(path);
+    svg << svg_line_plot(series, "bbob, " + std::to_string(d) + "-D: runtimes to 51 targets, all functions and instances",
                          "log10(evaluations / dimension)", "fraction of (function, instance, target)", false,
                          std::pair{0.0, 1.0});
+    check_written(svg, path);
   }
 }
 

@@ -44,6 +44,11 @@ struct CompareRun {
   opt::Summary summary;
 };
 
+/// The problem as results describe it: {"type": "tuning", parameters, scenarios, metric, aggregate},
+/// {"type": "function", name, dim, shift, bounds} or {"type": "bbob", function, name, instance, dim,
+/// bounds, f_opt}.
+nlohmann::json describe_problem(const JobDocument& job);
+
 /// Runs everything, `concurrency` runs at a time on one evaluation broker: `broker` if given (the
 /// service's, shared by its jobs), else one of optimizer.threads threads. Each run's result is
 /// bit-identical to the same run alone. Runs are not stopped at optimizer.target_cost: it only
@@ -51,11 +56,6 @@ struct CompareRun {
 /// `progress` is called in the caller's thread after each run, in the order they finish; if it
 /// throws, every run is cancelled and joined and the exception goes on. Throws JobError where
 /// options.validate() finds a broken rule.
-/// The problem as results describe it: {"type": "tuning", parameters, scenarios, metric, aggregate},
-/// {"type": "function", name, dim, shift, bounds} or {"type": "bbob", function, name, instance, dim,
-/// bounds, f_opt}.
-nlohmann::json describe_problem(const JobDocument& job);
-
 nlohmann::json run_compare(const JobDocument& job, const CompareOptions& options, std::vector<CompareRun>* runs = nullptr,
                            const std::function<void(const CompareRun&)>& progress = {},
                            opt::EvaluationBroker* broker = nullptr, opt::RemoteEvaluator* remote = nullptr);

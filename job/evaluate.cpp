@@ -43,7 +43,7 @@ std::vector<std::vector<double>> read_points_csv(const std::string& text, const 
       if (const auto v = number_of(cell)) x.push_back(*v);
       else numbers = false, bad = bad.empty() ? cell : bad;
     }
-    const bool header = first && !numbers;
+    const bool header = first && x.empty();  // a header has no number at all: "1.0,2.x" is a bad point
     first = false;
     if (header) continue;
     const std::string at = std::string(file).append(":").append(std::to_string(number));

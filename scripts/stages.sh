@@ -14,7 +14,12 @@ if [ -z "${CDPR_STAGE_LOG:-}" ]; then
     printf '  %-44s %5d s\n' "total" $((SECONDS - cdpr_stages_started))
     rm -f "$CDPR_STAGE_LOG"
     if [ -n "${cdpr_background_pid:-}" ]; then  # a run that stops early stops its background builds too
-      kill -- "-$cdpr_background_pid" 2>/dev/null || kill "$cdpr_background_pid" 2>/dev/null || true
+      local queued                                # (only while one is unfinished: its pid is still ours)
+      for queued in "$CDPR_SANITIZER_BUILDS"/*.queued; do
+        [ -e "${queued%.queued}.rc" ] && continue
+        kill -- "-$cdpr_background_pid" 2>/dev/null || kill "$cdpr_background_pid" 2>/dev/null || true
+        break
+      done
       rm -rf "$CDPR_SANITIZER_BUILDS"
     fi
     return $rc
@@ -37,11 +42,12 @@ stage() {
 start_sanitizer_builds() {
   CDPR_SANITIZER_BUILDS="$(mktemp -d)"
   export CDPR_SANITIZER_BUILDS
-  local idle=(nice -n 19)
+  local idle=(nice -n 19) tree
   chrt --idle 0 true 2>/dev/null && idle=(chrt --idle 0)
+  for tree in "$@"; do touch "$CDPR_SANITIZER_BUILDS/$tree.queued"; done  # before sanitize.sh can look
   setsid "${idle[@]}" bash scripts/sanitizer-builds.sh "$CDPR_SANITIZER_BUILDS" "$@" </dev/null &
   cdpr_background_pid=$!
-  while [ ! -e "$CDPR_SANITIZER_BUILDS/$1.queued" ]; do sleep 0.1; done  # sanitizer_tree must see the queue
+  export CDPR_SANITIZER_BUILDS_PID=$cdpr_background_pid
 }
 # `sanitizer_tree asan|tsan LABEL`: the tree ready to test. Built here, or, where the run queued it
 # in the background, waited for (its build time and the wait are each noted as a stage).
@@ -51,8 +57,15 @@ sanitizer_tree() {
     stage "$label: configure and build" bash "scripts/$tree-build.sh"
     return
   fi
-  while [ ! -e "$dir/$tree.rc" ]; do sleep 1; done
-  printf '%s\t%d\n' "$label: configure and build (background)" "$(cat "$dir/$tree.seconds")" >>"$CDPR_STAGE_LOG"
+  while [ ! -e "$dir/$tree.rc" ]; do
+    if ! kill -0 "${CDPR_SANITIZER_BUILDS_PID:-0}" 2>/dev/null && [ ! -e "$dir/$tree.rc" ]; then
+      tail -n 80 "$dir/$tree.log" 2>/dev/null || true
+      echo "$label: the background build stopped before it finished (scripts/sanitizer-builds.sh)" >&2
+      return 1
+    fi
+    sleep 1
+  done
+  printf '%s\t%d\n' "$label: configure and build (background)" "$(cat "$dir/$tree.seconds" 2>/dev/null || echo 0)" >>"$CDPR_STAGE_LOG"
   printf '%s\t%d\n' "$label: waiting for that build" $((SECONDS - t0)) >>"$CDPR_STAGE_LOG"
   if [ "$(cat "$dir/$tree.rc")" != 0 ]; then
     tail -n 80 "$dir/$tree.log"

@@ -328,6 +328,10 @@ TEST(Cli, EvaluateGivesEachPointsCostAsTheProblemComputesIt) {
   EXPECT_EQ(w.code, 2);
   EXPECT_NE(w.err.find("--point[0]: expected 2 values"), std::string::npos) << w.err;
   EXPECT_EQ(w.err.find('\n'), w.err.size() - 1) << w.err;
+  std::ofstream(csv) << "1.0,2.x\n2.5,40\n";  // a mistyped first point is no header
+  const Outcome h = run("evaluate - --points " + csv.string(), doc);
+  EXPECT_EQ(h.code, 2);
+  EXPECT_NE(h.err.find(csv.string() + ":1"), std::string::npos) << h.err;
   std::ofstream(csv) << "v1,w1\n2.5,40\n3,abc\n";
   const Outcome c = run("evaluate - --points " + csv.string(), doc);
   EXPECT_EQ(c.code, 2);

@@ -130,11 +130,17 @@ TEST(Benchmark, OptionsNameTheFlagThatIsWrong) {
   o.functions = {0};
   EXPECT_EQ(field(o), "--functions");
   o = BenchmarkOptions{};
+  o.dims = {2, 5, 2};  // a repeated value would count its runs twice in every ERT and ECDF
+  EXPECT_EQ(field(o), "--dims");
+  o = BenchmarkOptions{};
+  o.algorithms = {"da", "de", "da"};
+  EXPECT_EQ(field(o), "--algorithms");
+  o = BenchmarkOptions{};
   o.budget_per_dim = 0;
   EXPECT_EQ(field(o), "--budget-per-dim");
   o = BenchmarkOptions{};
   o.budget_per_dim = 10'000'000;  // 24 × 5 dims × 15 × 1e7 × d: far beyond 1e10 evaluations
-  EXPECT_EQ(field(o), "--budget-per-dim");
+  EXPECT_EQ(field(o), "--budget-per-dim, --dims");
 }
 
 }  // namespace
