@@ -10,11 +10,16 @@ namespace cdpr::opt {
 Summary run_nlopt(const Problem& problem, Evaluator& evaluator, const AlgorithmOptions& options,
                   const RunControl& control);
 
-/// pagmo2: population P = DA's population (at most the budget), generations from the budget (each
-/// algorithm's evaluations per generation: P; abc 2P), the initial population and pso's swarm evaluated
-/// as batches through our parallel evaluator (pagmo's member_bfe), the others one point at a time.
-Summary run_pagmo(const Problem& problem, Evaluator& evaluator, const AlgorithmOptions& options,
-                  const RunControl& control);
+/// pagmo2, one runner an algorithm (each builds its own pagmo object): population P = DA's population
+/// (at most the budget), generations from the budget (evaluations per generation: P; abc 2P), the
+/// initial population and pso's swarm evaluated as batches through our parallel evaluator (pagmo's
+/// member_bfe), the others one point at a time.
+Summary run_pso(const Problem& problem, Evaluator& evaluator, const AlgorithmOptions& options, const RunControl& control);
+Summary run_cmaes(const Problem& problem, Evaluator& evaluator, const AlgorithmOptions& options, const RunControl& control);
+Summary run_de(const Problem& problem, Evaluator& evaluator, const AlgorithmOptions& options, const RunControl& control);
+Summary run_sade(const Problem& problem, Evaluator& evaluator, const AlgorithmOptions& options, const RunControl& control);
+Summary run_abc(const Problem& problem, Evaluator& evaluator, const AlgorithmOptions& options, const RunControl& control);
+Summary run_gwo(const Problem& problem, Evaluator& evaluator, const AlgorithmOptions& options, const RunControl& control);
 
 /// pagmo2's NSGA-II on a problem with objectives() ≥ 2: population P (a multiple of 4, ≥ 8),
 /// generations from the budget, every generation's offspring batch-evaluated (member_bfe). The

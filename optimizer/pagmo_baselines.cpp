@@ -82,43 +82,67 @@ Summary run_nsga2(const Problem& problem, Evaluator& evaluator, const AlgorithmO
   return tracker.summary(t, "nsga2");
 }
 
-Summary run_pagmo(const Problem& problem, Evaluator& evaluator, const AlgorithmOptions& o, const RunControl& control) {
+namespace {
+
+// One pagmo2 algorithm as a run of it needs it: the object for `generations` and `seed`, the
+// evaluations a generation costs (in populations), and whether it stops on its own tolerances.
+struct PagmoRecipe {
+  pagmo::algorithm (*build)(unsigned generations, unsigned seed);
+  unsigned populations_per_generation = 1;
+  bool stops_on_tolerance = false;
+};
+
+// P = DA's population (at most the budget), generations so that the initial population and the
+// generations use the budget (the tracker caps it anyway).
+Summary evolve(const PagmoRecipe& recipe, const Problem& problem, Evaluator& evaluator, const AlgorithmOptions& o,
+               const RunControl& control) {
   const long long budget = budget_of(o);
   const unsigned P = static_cast<unsigned>(std::min<long long>(o.dragonfly.population, budget));
   const unsigned seed = static_cast<unsigned>(o.dragonfly.seed);
   Tracker tracker(problem, evaluator, budget, o.dragonfly.stop, control, P);
-  // Generations so that initial population + generations use the budget (the tracker caps it anyway).
-  const unsigned per_gen = o.algorithm == "abc" ? 2 * P : P;
+  const unsigned per_gen = recipe.populations_per_generation * P;
   const unsigned gens = static_cast<unsigned>(std::clamp<long long>((budget - P) / per_gen, 0, UINT_MAX));
-  pagmo::algorithm algo;
-  if (o.algorithm == "pso") {
-    pagmo::pso_gen pso(gens, 0.7298, 2.05, 2.05, 0.5, 5u, 2u, 4u, false, seed);
-    pso.set_bfe(pagmo::bfe(pagmo::member_bfe{}));
-    algo = pagmo::algorithm(pso);
-  } else if (o.algorithm == "cmaes") {
-    algo = pagmo::algorithm(pagmo::cmaes(gens, -1, -1, -1, -1, 0.5, 1e-12, 1e-12, false, true, seed));
-  } else if (o.algorithm == "de") {
-    algo = pagmo::algorithm(pagmo::de(gens, 0.8, 0.9, 2u, 1e-12, 1e-12, seed));
-  } else if (o.algorithm == "sade") {
-    algo = pagmo::algorithm(pagmo::sade(gens, 2u, 1u, 1e-12, 1e-12, false, seed));
-  } else if (o.algorithm == "abc") {
-    algo = pagmo::algorithm(pagmo::bee_colony(gens, 20u, seed));
-  } else if (o.algorithm == "gwo") {
-    algo = pagmo::algorithm(pagmo::gwo(gens, seed));
-  } else {
-    throw std::invalid_argument("algorithm: unknown \"" + o.algorithm + "\"");
-  }
+  const pagmo::algorithm algo = recipe.build(gens, seed);
   const pagmo::problem prob(TrackedProblem{&tracker, problem.lower_bounds(), problem.upper_bounds()});
   Termination t = Termination::iterations;
   try {
     pagmo::population pop(prob, pagmo::bfe(pagmo::member_bfe{}), P, seed);
     pop = algo.evolve(pop);
-    if (tracker.remaining() > 0 && o.algorithm != "pso" && o.algorithm != "gwo" && o.algorithm != "abc")
-      t = Termination::converged;  // de, sade, cmaes stop on their own tolerances
+    if (tracker.remaining() > 0 && recipe.stops_on_tolerance) t = Termination::converged;
   } catch (const StopRun& stop) {
     t = stop.reason;
   }
   return tracker.summary(t, o.algorithm);
 }
+
+// The parameters: pagmo's defaults but the generations and the seed (pso: Clerc's constriction).
+pagmo::algorithm build_pso(unsigned gens, unsigned seed) {
+  pagmo::pso_gen pso(gens, 0.7298, 2.05, 2.05, 0.5, 5u, 2u, 4u, false, seed);
+  pso.set_bfe(pagmo::bfe(pagmo::member_bfe{}));  // the swarm as batches: the kernel's lanes
+  return pagmo::algorithm(pso);
+}
+pagmo::algorithm build_cmaes(unsigned gens, unsigned seed) {
+  return pagmo::algorithm(pagmo::cmaes(gens, -1, -1, -1, -1, 0.5, 1e-12, 1e-12, false, true, seed));
+}
+pagmo::algorithm build_de(unsigned gens, unsigned seed) { return pagmo::algorithm(pagmo::de(gens, 0.8, 0.9, 2u, 1e-12, 1e-12, seed)); }
+pagmo::algorithm build_sade(unsigned gens, unsigned seed) {
+  return pagmo::algorithm(pagmo::sade(gens, 2u, 1u, 1e-12, 1e-12, false, seed));
+}
+pagmo::algorithm build_abc(unsigned gens, unsigned seed) { return pagmo::algorithm(pagmo::bee_colony(gens, 20u, seed)); }
+pagmo::algorithm build_gwo(unsigned gens, unsigned seed) { return pagmo::algorithm(pagmo::gwo(gens, seed)); }
+
+}  // namespace
+
+// de, sade and cmaes stop on their own tolerances; abc evaluates 2P a generation (employed and onlooker bees).
+Summary run_pso(const Problem& p, Evaluator& e, const AlgorithmOptions& o, const RunControl& c) { return evolve({build_pso}, p, e, o, c); }
+Summary run_cmaes(const Problem& p, Evaluator& e, const AlgorithmOptions& o, const RunControl& c) {
+  return evolve({build_cmaes, 1, true}, p, e, o, c);
+}
+Summary run_de(const Problem& p, Evaluator& e, const AlgorithmOptions& o, const RunControl& c) { return evolve({build_de, 1, true}, p, e, o, c); }
+Summary run_sade(const Problem& p, Evaluator& e, const AlgorithmOptions& o, const RunControl& c) {
+  return evolve({build_sade, 1, true}, p, e, o, c);
+}
+Summary run_abc(const Problem& p, Evaluator& e, const AlgorithmOptions& o, const RunControl& c) { return evolve({build_abc, 2}, p, e, o, c); }
+Summary run_gwo(const Problem& p, Evaluator& e, const AlgorithmOptions& o, const RunControl& c) { return evolve({build_gwo}, p, e, o, c); }
 
 }  // namespace cdpr::opt
