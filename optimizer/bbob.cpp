@@ -568,11 +568,13 @@ struct BbobFunction::Definition<14> {
 // f15 rotated Rastrigin: z = R Λ^10 Q T_asy^0.2(T_osz(R(x − x_opt))) (R twice, as the document)
 template <>
 struct BbobFunction::Definition<15> {
-  static void set_up(BbobFunction& f, std::int64_t rseed) {
+  static void set_up(BbobFunction& f, std::int64_t rseed) { set_up_rotated(f, rseed, std::sqrt(10.0)); }
+  // x_opt, R and M = R Λ Q with Λ_ii = base^(i/(d−1)): f15's, f16's (base 1/10) and f23's (base 10) set-up.
+  static void set_up_rotated(BbobFunction& f, std::int64_t rseed, double base) {
     const int d = f.dim_;
     f.xopt_ = compute_xopt(d, rseed);
     f.R_ = rotation(d, rseed + 1000000);
-    f.M_ = compose(f.R_, std::sqrt(10.0), rotation(d, rseed), d);
+    f.M_ = compose(f.R_, base, rotation(d, rseed), d);
   }
   static double evaluate(const BbobFunction& f, std::span<const double> x) {
     const int d = f.dim_;
@@ -589,10 +591,7 @@ struct BbobFunction::Definition<15> {
 template <>
 struct BbobFunction::Definition<16> {
   static void set_up(BbobFunction& f, std::int64_t rseed) {
-    const int d = f.dim_;
-    f.xopt_ = compute_xopt(d, rseed);
-    f.R_ = rotation(d, rseed + 1000000);
-    f.M_ = compose(f.R_, 1.0 / std::sqrt(100.0), rotation(d, rseed), d);
+    Definition<15>::set_up_rotated(f, rseed, 1.0 / std::sqrt(100.0));
     f.lambda_.resize(12);  // a_k = ½^k, b_k = 3^k, k = 0..11
     f.aux_.resize(12);
     for (int k = 0; k < 12; ++k) f.lambda_[k] = std::pow(0.5, k), f.aux_[k] = std::pow(3.0, k);
@@ -742,12 +741,7 @@ struct BbobFunction::Definition<22> {
 // f23 Katsuura: 10/d² Π_i (1 + i Σ_{j=1}^{32} |2^j z_i − [2^j z_i]|/2^j)^(10/d^1.2) − 10/d², z = R Λ^100 Q (x − x_opt); + f_pen
 template <>
 struct BbobFunction::Definition<23> {
-  static void set_up(BbobFunction& f, std::int64_t rseed) {
-    const int d = f.dim_;
-    f.xopt_ = compute_xopt(d, rseed);
-    f.R_ = rotation(d, rseed + 1000000);
-    f.M_ = compose(f.R_, std::sqrt(100.0), rotation(d, rseed), d);
-  }
+  static void set_up(BbobFunction& f, std::int64_t rseed) { Definition<15>::set_up_rotated(f, rseed, std::sqrt(100.0)); }
   static double evaluate(const BbobFunction& f, std::span<const double> x) {
     const int d = f.dim_;
     Vec a{}, b{};
