@@ -88,14 +88,14 @@ target_link_libraries(cdpr_model PUBLIC Eigen3::Eigen)
 # `#pragma omp simd` in the closed loop's lanes (no OpenMP runtime needed for that);
 # -fno-math-errno: sqrt becomes an instruction; -fno-trapping-math: branches on lanes become blends.
 # Neither changes an IEEE result.
-set_source_files_properties(rollout/closed_loop.cpp PROPERTIES COMPILE_OPTIONS "-fopenmp-simd;-fno-math-errno;-fno-trapping-math"
-  SKIP_PRECOMPILE_HEADERS ON)
+set_source_files_properties(rollout/closed_loop.cpp rollout/platform_rollout.cpp PROPERTIES
+  COMPILE_OPTIONS "-fopenmp-simd;-fno-math-errno;-fno-trapping-math" SKIP_PRECOMPILE_HEADERS ON)
 if(CDPR_SANITIZE MATCHES "undefined")
   # UBSan's pointer-overflow check on the kernel's unrolled lane loops is 33 of the 46 s this one
   # source takes to compile under ASan + UBSan (CI time, issue 29, results/reliability.md). Its array
   # accesses stay checked by ASan and every other UB check stays on; the reference path the suite
   # compares it with (tests/oracle/) keeps this one too.
-  set_property(SOURCE rollout/closed_loop.cpp APPEND PROPERTY COMPILE_OPTIONS -fno-sanitize=pointer-overflow)
+  set_property(SOURCE rollout/closed_loop.cpp rollout/platform_rollout.cpp APPEND PROPERTY COMPILE_OPTIONS -fno-sanitize=pointer-overflow)
 endif()
 # The one-lane instance of the closed loop's dual Newton method (plant/dual_newton.hpp) reads its
 # `omp simd` lane loops too.

@@ -12,6 +12,7 @@
 #include "job/tuning_problem.hpp"
 #include "job/workspace_check.hpp"
 #include "optimizer/dragonfly.hpp"
+#include "rollout/platform_rollout.hpp"
 #include "rollout/rollout.hpp"
 
 namespace {
@@ -79,21 +80,40 @@ BENCHMARK_CAPTURE(BM_BatchedRollout, afsc_four_infeasible, R"({"trajectory": {"a
 BENCHMARK_CAPTURE(BM_BatchedRollout, afsc_six_infeasible, R"({"plant": {"preset": "rectangle-6"}, "trajectory": {"angular_rate": 4.0}})")
     ->Arg(kLanes)->Unit(benchmark::kMillisecond);
 
-// Issue 25: a rigid platform's rollout (model.md §9), one candidate through the tuning problem's
-// path (rollout/platform_rollout.cpp, not yet in the batched kernel), each preset's default reference,
-// 20 s at 1 kHz. steps_per_s against BM_BatchedRollout/afsc_cables/8's per lane is the speed target's
+// Issue 25: a rigid platform's rollout (model.md §9) through the tuning problem's path, each preset's
+// default reference, 20 s at 1 kHz: one candidate (the one-lane kernel, what simulate runs) and a batch
+// of state.range(0) in lockstep (what a tuning job's evaluator runs, rollout/platform_rollout.cpp).
+// steps_per_s of the batch against BM_BatchedRollout/afsc_cables/8's, per lane, is the speed target's
 // ratio (an 8-cable platform at most 3× the 4-cable point mass per lane).
+const std::vector<double> kPlatformGains = {12.4861, 5.8431, 11.6797, 12.4861, 5.8431, 11.6797,
+                                            14.6230, 100.0,   100.0,   14.6230, 100.0,  100.0};
 void BM_PlatformRollout(benchmark::State& state, const char* preset) {
   const JobDocument job = parse_job_text(std::string(R"({"plant": {"preset": ")") + preset + R"("}})");
   const TuningProblem problem(job);
-  const std::vector<double> x = {12.4861, 5.8431, 11.6797, 12.4861, 5.8431, 11.6797,
-                                 14.6230, 100.0,   100.0,   14.6230, 100.0,  100.0};
-  for (auto _ : state) benchmark::DoNotOptimize(problem.evaluate_term(x, 0));
+  for (auto _ : state) benchmark::DoNotOptimize(problem.evaluate_term(kPlatformGains, 0));
   steps_counter(state, 1, job.model.simulation.steps());
 }
 BENCHMARK_CAPTURE(BM_PlatformRollout, cogiro, "cogiro")->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_PlatformRollout, ipanema_2, "ipanema-2")->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_PlatformRollout, ipanema_3, "ipanema-3")->Unit(benchmark::kMillisecond);
+
+void BM_PlatformBatchedRollout(benchmark::State& state, const char* preset) {
+  const JobDocument job = parse_job_text(std::string(R"({"plant": {"preset": ")") + preset + R"("}})");
+  const TuningProblem problem(job);
+  const int n = static_cast<int>(state.range(0));
+  std::vector<double> xs, costs(static_cast<std::size_t>(n));
+  for (int l = 0; l < n; ++l)  // the same gains in every lane: each lane does the same work
+    xs.insert(xs.end(), kPlatformGains.begin(), kPlatformGains.end());
+  for (auto _ : state) {
+    problem.evaluate_term_batch(xs, n, 0, costs);
+    benchmark::DoNotOptimize(costs[0]);
+  }
+  steps_counter(state, n, job.model.simulation.steps());
+  state.counters["state_bytes"] = static_cast<double>(platform_batch_state_bytes());
+}
+BENCHMARK_CAPTURE(BM_PlatformBatchedRollout, cogiro, "cogiro")->Arg(kLanes)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_PlatformBatchedRollout, ipanema_2, "ipanema-2")->Arg(kLanes)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_PlatformBatchedRollout, ipanema_3, "ipanema-3")->Arg(kLanes)->Unit(benchmark::kMillisecond);
 
 // The workspace check a platform job passes before it runs (model.md §9: the 6-D capacity margin at
 // every control period of the reference, 20 000 poses for the default 20 s): what POST /v1/simulate

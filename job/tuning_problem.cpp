@@ -85,8 +85,19 @@ double TuningProblem::evaluate_term(std::span<const double> x, int term) const {
 
 void TuningProblem::evaluate_term_batch(std::span<const double> xs, int count, int term, std::span<double> out) const {
   const int d = dimension();
-  if (platform_) {  // §9's one-lane loop per candidate (not yet in the batched kernel)
-    for (int i = 0; i < count; ++i) out[i] = evaluate_term(xs.subspan(static_cast<std::size_t>(i) * d, d), term);
+  if (platform_) {  // §9's closed loop, the candidates in lockstep
+    std::array<ControllerModel, kLanes> controllers;
+    std::array<PlatformGains, kLanes> gains;
+    std::array<PlatformMetrics, kLanes> metrics;
+    for (int i = 0; i < count; ++i) {
+      ControllerModel r = rotation_;
+      controllers[i] = controller_;
+      apply_parameters(parameters_, xs.subspan(static_cast<std::size_t>(i) * d, d), controllers[i], &r);
+      gains[i] = platform_gains(controllers[i], r);
+    }
+    platform_rollout_batch(*platform_, std::span(controllers).first(count), std::span(gains).first(count),
+                           scenarios_[static_cast<std::size_t>(term)], std::span(metrics).first(count));
+    for (int i = 0; i < count; ++i) out[i] = term_cost(metrics[i]);
     return;
   }
   std::array<ControllerModel, kLanes> controllers;

@@ -2,6 +2,7 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Geometry>
+#include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
 
@@ -80,11 +81,11 @@ void wrench_matrix(const Frame& frame, const Platform& platform, const Vec3& P, 
   const int n = frame.cables();
   W.resize(6, n);
   for (int i = 0; i < n; ++i) {
-    const Vec3 r = R * platform.attachments[static_cast<std::size_t>(i)];  // R b_i
-    const Vec3 c = frame.anchors[static_cast<std::size_t>(i)] - (P + r);     // c_i = A_i − B_i
-    const Vec3 u = c / c.norm();
+    const Vec3 r = rotate(R, platform.attachments[static_cast<std::size_t>(i)]);  // R b_i
+    const Vec3 c = frame.anchors[static_cast<std::size_t>(i)] - (P + r);          // c_i = A_i − B_i
+    const Vec3 u = c / norm3(c);
     W.col(i).head<3>() = u;
-    W.col(i).tail<3>() = r.cross(u);
+    W.col(i).tail<3>() = cross(r, u);
   }
 }
 
@@ -97,24 +98,25 @@ struct Rates {
 };
 
 // §9's right-hand side at one RK4 stage: the stage's R from its quaternion normalised, the wrench
-// W(P, R) T of the held tensions, Newton–Euler in the world frame, q̇ = ½ (0, ω) ⊗ q as q is.
-Rates rates(const Frame& frame, const Platform& platform, const RigidBody& body, const double* T, const Vec3& D,
-            const Vec3& Dn, const PlatformState& x) {
-  const Mat3 R = rotation_matrix(x.orientation / x.orientation.norm());
+// W(P, R) T of the held tensions, Newton–Euler in the world frame, q̇ = ½ (0, ω) ⊗ q as q is. With
+// I_w = R I_b Rᵀ: I_w ω = R (I_b (Rᵀ ω)) and I_w⁻¹ x = R (I_b⁻¹ (Rᵀ x)), I_b⁻¹ once per step.
+Rates rates(const Frame& frame, const Platform& platform, const RigidBody& body, const Mat3& inverse_inertia,
+            const double* T, const Vec3& D, const Vec3& Dn, const PlatformState& x) {
+  const Mat3 R = rotation_matrix(x.orientation / norm4(x.orientation));
   WrenchMatrix W;
   wrench_matrix(frame, platform, x.position, R, W);
   Vec6 w = Vec6::Zero();
   for (int i = 0; i < W.cols(); ++i) w += W.col(i) * T[i];  // summed over the cables in index order
   const Vec3 f = w.head<3>(), n = w.tail<3>(), om = x.angular_velocity;
-  const Mat3 Iw = R * body.inertia * R.transpose();
+  const Vec3 momentum = rotate(R, rotate(body.inertia, rotate_back(R, om)));  // I_w ω
   Rates k;
   k.dP = x.velocity;
   k.dV = (f + D) / body.mass - Vec3(0, 0, body.gravity);
-  k.dw = Iw.ldlt().solve(n + Dn - om.cross(Iw * om));
+  k.dw = rotate(R, rotate(inverse_inertia, rotate_back(R, (n + Dn) - cross(om, momentum))));
   const Vec3 v = x.orientation.tail<3>();
   const double qw = x.orientation(0);
-  k.dq(0) = -0.5 * om.dot(v);
-  k.dq.tail<3>() = 0.5 * (qw * om + om.cross(v));
+  k.dq(0) = -0.5 * dot3(om, v);
+  k.dq.tail<3>() = 0.5 * (qw * om + cross(om, v));
   return k;
 }
 
@@ -131,16 +133,17 @@ PlatformState advanced(const PlatformState& x, const Rates& k, double dt) {
 
 void platform_rk4_step(const Frame& frame, const Platform& platform, const RigidBody& body, const double* T,
                        const StepLoads& loads, double h, PlatformState& x) {
-  const Rates k1 = rates(frame, platform, body, T, loads.force[0], loads.moment[0], x);
-  const Rates k2 = rates(frame, platform, body, T, loads.force[1], loads.moment[1], advanced(x, k1, 0.5 * h));
-  const Rates k3 = rates(frame, platform, body, T, loads.force[1], loads.moment[1], advanced(x, k2, 0.5 * h));
-  const Rates k4 = rates(frame, platform, body, T, loads.force[2], loads.moment[2], advanced(x, k3, h));
+  const Mat3 Ii = body.inertia.inverse();
+  const Rates k1 = rates(frame, platform, body, Ii, T, loads.force[0], loads.moment[0], x);
+  const Rates k2 = rates(frame, platform, body, Ii, T, loads.force[1], loads.moment[1], advanced(x, k1, 0.5 * h));
+  const Rates k3 = rates(frame, platform, body, Ii, T, loads.force[1], loads.moment[1], advanced(x, k2, 0.5 * h));
+  const Rates k4 = rates(frame, platform, body, Ii, T, loads.force[2], loads.moment[2], advanced(x, k3, h));
   const double s = h / 6.0;
   x.position += s * (((k1.dP + 2.0 * k2.dP) + 2.0 * k3.dP) + k4.dP);
   x.orientation += s * (((k1.dq + 2.0 * k2.dq) + 2.0 * k3.dq) + k4.dq);
   x.velocity += s * (((k1.dV + 2.0 * k2.dV) + 2.0 * k3.dV) + k4.dV);
   x.angular_velocity += s * (((k1.dw + 2.0 * k2.dw) + 2.0 * k3.dw) + k4.dw);
-  x.orientation /= x.orientation.norm();  // §9: q ← q/‖q‖ after each (sub)step
+  x.orientation /= norm4(x.orientation);  // §9: q ← q/‖q‖ after each (sub)step
 }
 
 }  // namespace cdpr

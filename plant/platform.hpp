@@ -8,6 +8,7 @@
 //
 // Model data (Platform) is immutable; PlatformState is the rollout's. Nothing here allocates.
 #include <Eigen/Core>
+#include <cmath>
 #include <optional>
 #include <vector>
 
@@ -45,6 +46,23 @@ struct PlatformState {
   Vec3 velocity = Vec3::Zero();         // Ṗ [m/s]
   Vec3 angular_velocity = Vec3::Zero(); // ω [rad/s], world frame
 };
+
+/// The small products of §9 with every sum left to right, as the batched kernel's lanes compute them
+/// (rollout/platform_rollout.cpp), so that the one-lane plant and the kernel give the same bits.
+inline Vec3 rotate(const Mat3& R, const Vec3& v) {  // R v
+  return Vec3((R(0, 0) * v(0) + R(0, 1) * v(1)) + R(0, 2) * v(2), (R(1, 0) * v(0) + R(1, 1) * v(1)) + R(1, 2) * v(2),
+              (R(2, 0) * v(0) + R(2, 1) * v(1)) + R(2, 2) * v(2));
+}
+inline Vec3 rotate_back(const Mat3& R, const Vec3& v) {  // Rᵀ v
+  return Vec3((R(0, 0) * v(0) + R(1, 0) * v(1)) + R(2, 0) * v(2), (R(0, 1) * v(0) + R(1, 1) * v(1)) + R(2, 1) * v(2),
+              (R(0, 2) * v(0) + R(1, 2) * v(1)) + R(2, 2) * v(2));
+}
+inline Vec3 cross(const Vec3& a, const Vec3& b) {
+  return Vec3(a(1) * b(2) - a(2) * b(1), a(2) * b(0) - a(0) * b(2), a(0) * b(1) - a(1) * b(0));
+}
+inline double dot3(const Vec3& a, const Vec3& b) { return (a(0) * b(0) + a(1) * b(1)) + a(2) * b(2); }
+inline double norm3(const Vec3& a) { return std::sqrt(dot3(a, a)); }
+inline double norm4(const Quat& q) { return std::sqrt(((q(0) * q(0) + q(1) * q(1)) + q(2) * q(2)) + q(3) * q(3)); }
 
 /// R(q) for a unit quaternion q = (w, x, y, z).
 Mat3 rotation_matrix(const Quat& q);

@@ -2,6 +2,7 @@
 
 #include "plant/closed_form_four.hpp"
 #include "plant/dual_newton.hpp"
+#include "plant/wrench_newton.hpp"
 
 #include <Eigen/Dense>
 #include <Eigen/QR>
@@ -105,13 +106,6 @@ bool dual_newton(const Rows<R>& W, const VecR<R>& tau, double lo, double hi, Ten
     const TensionVector s = W.transpose() * y;
     for (int i = 0; i < n; ++i)
       if (s(i) > lo && s(i) < hi) J += W.col(i) * W.col(i).transpose();
-    // Six rows (a platform, §9): fewer than six free cables make J singular, which is common on a
-    // fully constrained frame with cables at the floor; a small ridge keeps the step defined there and
-    // the line search keeps it an ascent, so the method still ends at the box QP's answer (g = 0)
-    // instead of handing the step to the slower general method. On every step: a J barely above the
-    // singular threshold gives huge steps the line search cuts down for long (CoGiRo: 1.7× slower
-    // when the ridge was added only to singular J). (Three rows: unchanged bits.)
-    if constexpr (R == 6) J.diagonal().array() += 1e-9 * WWt.trace();
     const Eigen::LDLT<SquareR<R>> ldlt(J);
     if (ldlt.info() != Eigen::Success || !(ldlt.vectorD().array() > 1e-12 * WWt.trace()).all()) return false;
     const VecR<R> step = ldlt.solve(g);
@@ -278,15 +272,31 @@ void wrench_distribution(const WrenchMatrix& W, const Vec6& tau, double lo, doub
                          WrenchDistribution& out, WrenchStart* start) {
   const int n = static_cast<int>(W.cols());
   out.tensions.resize(n);
-  // Warm from the previous step's y (one or two Newton steps where it moved little); where that does
-  // not converge, cold, so that the start never decides feasibility.
-  Vec6 y = Vec6::Zero();
-  bool solved = start && start->valid && dual_newton<6>(W, tau, lo, hi, out.tensions, &start->y, &y);
-  if (!solved) solved = dual_newton<6>(W, tau, lo, hi, out.tensions, nullptr, &y);
-  if (start) start->y = y, start->valid = solved;
-  if (solved) {
-    out.feasible = true;
-  } else {
+  // The batched platform rollout's method, on one lane (plant/wrench_newton.hpp): the same bits. Warm
+  // from the previous step's y (one or two Newton steps where it moved little); where that does not
+  // converge, cold, so that the start never decides feasibility.
+  WrenchNewtonLanes<1> d;
+  for (int i = 0; i < n; ++i)
+    for (int r = 0; r < 6; ++r) d.w[i][r][0] = W(r, i);
+  for (int r = 0; r < 6; ++r) d.tau[r][0] = tau(r), d.y[r][0] = start ? start->y(r) : 0.0;
+  d.warm[0] = start && start->valid ? 1.0 : 0.0;
+  d.run[0] = 1.0;
+  wrench_newton_lanes<1>(d, n, lo, hi);
+  const bool solved = d.ok[0] != 0.0;
+  if (start) {
+    for (int r = 0; r < 6; ++r) start->y(r) = solved ? d.y[r][0] : 0.0;
+    start->valid = solved;
+  }
+  if (!solved) return nearest_wrench(W, tau, lo, hi, radius, out);
+  for (int i = 0; i < n; ++i) out.tensions(i) = d.T[i][0];
+  out.feasible = true;
+  out.wrench = W * out.tensions;
+}
+
+void nearest_wrench(const WrenchMatrix& W, const Vec6& tau, double lo, double hi, double radius,
+                    WrenchDistribution& out) {
+  out.tensions.resize(W.cols());
+  {
     // §9: the nearest wrench in ‖S (W T − τ)‖, S = diag(1, 1, 1, 1/ℓ, 1/ℓ, 1/ℓ), then the least-norm
     // tensions that give it ({T : W T = w} is the same set whichever rows are scaled).
     Vec6 s = Vec6::Ones();

@@ -58,5 +58,10 @@ struct WrenchStart {
 };
 void wrench_distribution(const WrenchMatrix& W, const Vec6& tau, double t_min, double t_max, double radius,
                          WrenchDistribution& out, WrenchStart* start = nullptr);
+/// The step's answer where the dual Newton method (plant/wrench_newton.hpp) finds none: the nearest
+/// wrench in ‖S (W T − τ)‖₂ (BVLS), the minimum-norm tensions that give it (active set); feasible when
+/// that wrench is τ to rounding.
+void nearest_wrench(const WrenchMatrix& W, const Vec6& tau, double t_min, double t_max, double radius,
+                    WrenchDistribution& out);
 
 }  // namespace cdpr

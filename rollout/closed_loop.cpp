@@ -593,8 +593,6 @@ CDPR_TARGET_CLONES("arch=x86-64-v4", "arch=x86-64-v3", "default") void kernel(
 
 std::size_t batch_state_bytes() { return sizeof(LaneState<kLanes>); }
 
-namespace {
-
 // The kernel reads these from lane 0 for every lane; only gains (and Γ) may differ between lanes.
 const char* lane_mismatch(const ControllerModel& a, const ControllerModel& b) {
   if (a.type != b.type) return "type";
@@ -607,8 +605,6 @@ const char* lane_mismatch(const ControllerModel& a, const ControllerModel& b) {
     return "fuzzy membership functions";
   return nullptr;
 }
-
-}  // namespace
 
 void rollout_batch(const RolloutModel& model, const ScenarioTables& tables, std::span<const ControllerModel> controllers,
                    std::span<Metrics> out) {

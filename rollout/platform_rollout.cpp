@@ -1,15 +1,18 @@
-// model.md §9's closed loop, one lane (see platform_rollout.hpp).
+// model.md §9's closed loop on lanes (see platform_rollout.hpp).
 #include "rollout/platform_rollout.hpp"
 
-#include <Eigen/Cholesky>
 #include <Eigen/Geometry>
 #include <Eigen/LU>
+#include <algorithm>
 #include <cmath>
 #include <limits>
+#include <stdexcept>
+#include <string>
 
 #include "controller/fuzzy_axis.hpp"
 #include "plant/target_clones.hpp"
 #include "plant/tension_distribution.hpp"
+#include "plant/wrench_newton.hpp"
 
 namespace cdpr {
 
@@ -60,198 +63,544 @@ std::optional<FieldError> PlatformModel::validate() const {
 
 namespace {
 
-// The per-step state of the loop beyond the plant's: φ on six axes and the metrics' running sums.
-struct LoopState {
-  double phi[6][kRules];
-  double itae = 0, iae = 0, ise = 0, sumsq = 0, mae = 0, prev_eps = 0;
-  double itae_o = 0, iae_o = 0, sumsq_o = 0, mae_o = 0, prev_theta = 0;
-  double tmin = std::numeric_limits<double>::infinity(), tmax = -std::numeric_limits<double>::infinity();
-  double max_dT = 0;
-  int infeasible = 0, steps = 0, samples = 0;
+#define CDPR_LANES _Pragma("omp simd") for (int l = 0; l < L; ++l)
+
+// Every lane's state: §9's 13-vector, the fuzzy weights on six axes, the gains, the metrics' running
+// sums, and the per-step scratch of the stages. Structure of arrays, as the point mass's LaneState.
+template <int L>
+struct alignas(64) PlatformLanes {
+  double P[3][L], q[4][L], V[3][L], w[3][L];  // P, q (unit), Ṗ, ω (world)
+  double phi[6][kRules][L];
+  double gains[2][kLawGainSlots][3][L];  // translation, rotation, each in the law's three-axis layout
+  double adaptation[L];                  // Ts·Γ (eq. 26)
+  double itae[L], iae[L], ise[L], sumsq[L], mae[L], prev_eps[L];
+  double itae_o[L], iae_o[L], sumsq_o[L], mae_o[L], prev_theta[L];
+  double tmin[L], tmax[L], max_dT[L], diverged_at[L];
+  double live[L], samples[L], steps[L], infeasible[L];  // counts as doubles, so they vectorise
+  double T[kMaxCables][L];  // T_k, held over [t_k, t_{k+1}); until the command stage, T_{k−1}
+  double Tnew[kMaxCables][L];
+  // per-step scratch
+  double e[6][L], ed[6][L], tau[6][L], sig[6][L], eps[L], theta[L], stepinf[L];
+  double R[3][3][L];  // R(q_k)
+  double yvalid[L];   // the dual Newton method's warm start (in dual.y) is valid
+  WrenchNewtonLanes<L> dual;
+  // RK4: the stage state and the four rates
+  double xs[13][L], k[4][13][L];
+  double Rk[3][3][L], Pk[3][L], f[6][L];  // the stage's R, P and W T
 };
 
-// §9, Errors: e = [P_d − P ; Log(R_d Rᵀ)], ė = [Ṗ_d − Ṗ ; ω_d − ω].
-struct Errors {
-  double e[6], e_dot[6];
-  double eps, theta;
+// What every stage reads and none changes.
+struct PlatformLoop {
+  const PlatformModel& model;
+  const Scenario& scenario;
+  int n, N, K, S;  // real lanes (n..L−1 repeat lane n − 1), cables, control steps, RK4 substeps
+  double Ts, h, lo, hi, limit, radius;
+  double m, g, mhat, gc;       // true mass and gravity, the controller's m̂ and g
+  Mat3 Ib, It, Ii;             // Î_b (the controller's); the true body's I_b = mass_scale Î_b and I_b⁻¹
+  double A[kMaxCables][3], b[kMaxCables][3];
+  LawConstants unit;           // §9: each law with m̂ = 1, so τ_n is an acceleration command
+  MembershipConstants basis;
+  bool disturbed;
+
+  PlatformLoop(const PlatformModel& model_, const ControllerModel& c0, const Scenario& scenario_, int n_)
+      : model(model_), scenario(scenario_), n(n_), N(model_.frame.cables()), K(model_.simulation.steps()),
+        S(model_.simulation.substeps), Ts(model_.simulation.control_period), h(Ts / S),
+        lo(model_.frame.tension_min), hi(model_.frame.tension_max), limit(model_.simulation.divergence_limit),
+        radius(model_.platform.radius()), m(scenario_.mass_scale * model_.frame.mass), g(model_.frame.gravity),
+        mhat(c0.nominal_mass), gc(c0.gravity), Ib(model_.platform.inertia),
+        It(scenario_.mass_scale * model_.platform.inertia), Ii(It.inverse()),
+        unit{1.0, c0.gain_convention == GainConvention::rate}, basis(membership_constants(c0.fuzzy)),
+        disturbed(scenario_.disturbed) {
+    for (int i = 0; i < N; ++i)
+      for (int c = 0; c < 3; ++c)
+        A[i][c] = model_.frame.anchors[static_cast<std::size_t>(i)](c),
+        b[i][c] = model_.platform.attachments[static_cast<std::size_t>(i)](c);
+  }
 };
 
-Errors errors_of(const Reference& ref, const Mat3& Rd, const Vec3& omega_d, const PlatformState& x) {
-  Errors r;
-  const Vec3 eR = rotation_log(Rd * rotation_matrix(x.orientation).transpose());
+// Small values the lane loops pass by value: no lane's private value has its address taken, so the
+// loops vectorise (GCC 12 leaves an `omp simd` loop scalar when a temporary is bound to a reference).
+struct V3 {
+  double x, y, z;
+};
+struct M3 {
+  V3 r0, r1, r2;  // rows
+};
+struct Column {
+  V3 u, m;  // u_i and (R b_i) × u_i
+};
+
+template <int L>
+[[gnu::always_inline]] inline V3 load(const double (&a)[3][L], int l) {
+  return {a[0][l], a[1][l], a[2][l]};
+}
+template <int L>
+[[gnu::always_inline]] inline M3 load(const double (&a)[3][3][L], int l) {
+  return {{a[0][0][l], a[0][1][l], a[0][2][l]}, {a[1][0][l], a[1][1][l], a[1][2][l]}, {a[2][0][l], a[2][1][l], a[2][2][l]}};
+}
+template <int L>
+[[gnu::always_inline]] inline void store(double (&a)[3][3][L], int l, M3 R) {
+  a[0][0][l] = R.r0.x, a[0][1][l] = R.r0.y, a[0][2][l] = R.r0.z;
+  a[1][0][l] = R.r1.x, a[1][1][l] = R.r1.y, a[1][2][l] = R.r1.z;
+  a[2][0][l] = R.r2.x, a[2][1][l] = R.r2.y, a[2][2][l] = R.r2.z;
+}
+inline M3 to_m3(const Mat3& M) {
+  return {{M(0, 0), M(0, 1), M(0, 2)}, {M(1, 0), M(1, 1), M(1, 2)}, {M(2, 0), M(2, 1), M(2, 2)}};
+}
+
+// R(q) for q as it is, the expression of rotation_matrix() (plant/platform.cpp), entry by entry.
+[[gnu::always_inline]] inline M3 rotation_of(double w, double x, double y, double z) {
+  return {{1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)},
+          {2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)},
+          {2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)}};
+}
+
+// M v and Mᵀ v, each sum left to right (plant/platform.hpp's rotate, rotate_back), and a × b.
+[[gnu::always_inline]] inline double dot(V3 a, V3 b) { return (a.x * b.x + a.y * b.y) + a.z * b.z; }
+[[gnu::always_inline]] inline V3 times(M3 M, V3 v) { return {dot(M.r0, v), dot(M.r1, v), dot(M.r2, v)}; }
+[[gnu::always_inline]] inline V3 times_transposed(M3 M, V3 v) {
+  return {(M.r0.x * v.x + M.r1.x * v.y) + M.r2.x * v.z, (M.r0.y * v.x + M.r1.y * v.y) + M.r2.y * v.z,
+          (M.r0.z * v.x + M.r1.z * v.y) + M.r2.z * v.z};
+}
+[[gnu::always_inline]] inline V3 cross_of(V3 a, V3 b) {
+  return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
+}
+[[gnu::always_inline]] inline V3 plus(V3 a, V3 b) { return {a.x + b.x, a.y + b.y, a.z + b.z}; }
+
+// Column i of W(P, R) (§9, Cables): u_i = (A_i − (P + R b_i))/‖·‖ and (R b_i) × u_i.
+[[gnu::always_inline]] inline Column wrench_column(V3 A, V3 b, V3 P, M3 R) {
+  const V3 r = times(R, b);
+  const V3 B = plus(P, r);
+  const V3 c{A.x - B.x, A.y - B.y, A.z - B.z};
+  const double norm = std::sqrt(dot(c, c));
+  const V3 u{c.x / norm, c.y / norm, c.z / norm};
+  return {u, cross_of(r, u)};
+}
+
+// Î x = R (I (Rᵀ x)) for an inertia I in the body frame.
+[[gnu::always_inline]] inline V3 in_world(M3 R, M3 I, V3 x) {
+  return times(R, times(I, times_transposed(R, x)));
+}
+
+// ---- The stages of one control step, in the order the kernel runs them.
+
+template <int L>
+void start_lanes(const PlatformLoop& c, const ControllerModel* ctrl, const PlatformGains* gains, PlatformLanes<L>& s) {
+  const RuleVector phi0 = initial_weights(ctrl[0].fuzzy);
+  const PlatformState& x0 = c.model.initial_state;
+  const Quat q0 = x0.orientation / norm4(x0.orientation);
+  for (int l = 0; l < L; ++l) {
+    const int from = std::min(l, c.n - 1);  // padding lanes repeat the last candidate
+    for (int slot = 0; slot < kLawGainSlots; ++slot)
+      for (int a = 0; a < 6; ++a) s.gains[a / 3][slot][a % 3][l] = gains[from].slots[slot][a];
+    s.adaptation[l] = ctrl[from].control_period * ctrl[from].fuzzy.adaptation_rate;
+    for (int a = 0; a < 3; ++a)
+      s.P[a][l] = x0.position(a), s.V[a][l] = x0.velocity(a), s.w[a][l] = x0.angular_velocity(a);
+    for (int a = 0; a < 4; ++a) s.q[a][l] = q0(a);
+    for (int a = 0; a < 6; ++a)
+      for (int r = 0; r < kRules; ++r) s.phi[a][r][l] = phi0[r];
+    s.itae[l] = s.iae[l] = s.ise[l] = s.sumsq[l] = s.mae[l] = s.prev_eps[l] = 0.0;
+    s.itae_o[l] = s.iae_o[l] = s.sumsq_o[l] = s.mae_o[l] = s.prev_theta[l] = 0.0;
+    s.tmin[l] = std::numeric_limits<double>::infinity();
+    s.tmax[l] = -std::numeric_limits<double>::infinity();
+    s.max_dT[l] = s.diverged_at[l] = 0.0;
+    s.live[l] = 1.0;
+    s.samples[l] = s.steps[l] = s.infeasible[l] = 0.0;
+    for (int i = 0; i < kMaxCables; ++i) s.T[i][l] = 0.0;
+    for (int r = 0; r < 6; ++r) s.dual.y[r][l] = 0.0;
+    s.yvalid[l] = 0.0;  // the first step starts cold
+  }
+}
+
+// §9, Errors, and §6 with the orientation's metrics at t_k: e = [P_d − P ; Log(R_d Rᵀ)],
+// ė = [Ṗ_d − Ṗ ; ω_d − ω], ε_k, θ_k, divergence, the trapezoid sums. False when every lane has diverged.
+template <int L>
+bool score(const PlatformLoop& c, PlatformLanes<L>& s, const Reference& ref, const Mat3& Rd, const Vec3& omega_d,
+           int k, double t, double prev_t) {
+  for (int l = 0; l < L; ++l) {  // Log on each lane (Shepperd's method and atan2: not worth lanes)
+    const Vec3 eR = s.live[l] != 0.0
+                        ? rotation_log(Rd * rotation_matrix(Quat(s.q[0][l], s.q[1][l], s.q[2][l], s.q[3][l])).transpose())
+                        : Vec3::Zero();
+    for (int a = 0; a < 3; ++a) s.e[3 + a][l] = eR(a);
+  }
   for (int a = 0; a < 3; ++a) {
-    r.e[a] = ref.position(a) - x.position(a);
-    r.e[3 + a] = eR(a);
-    r.e_dot[a] = ref.velocity(a) - x.velocity(a);
-    r.e_dot[3 + a] = omega_d(a) - x.angular_velocity(a);
-  }
-  r.eps = Vec3(r.e[0], r.e[1], r.e[2]).norm();
-  r.theta = eR.norm();
-  return r;
-}
-
-// F̂ on the six axes (eq. 18, 21, 26), axes 0–2 then 3–5 through the kernel's three-axis compensator
-// (controller/fuzzy_axis.hpp). Compiled for each ISA like the kernel, so that its std::fma is an
-// instruction rather than a libm call; plain doubles, the same bits on each.
-CDPR_TARGET_CLONES("arch=x86-64-v4", "arch=x86-64-v3", "default")
-void fuzzy_six(const MembershipConstants& basis, const Errors& err, const double (&sigma)[6], double gain,
-               double (&phi_all)[6][kRules], double (&f)[6]) {
-  for (int half = 0; half < 2; ++half) {
-    const double e[3] = {err.e[3 * half], err.e[3 * half + 1], err.e[3 * half + 2]};
-    const double ed[3] = {err.e_dot[3 * half], err.e_dot[3 * half + 1], err.e_dot[3 * half + 2]};
-    const double sg[3] = {sigma[3 * half], sigma[3 * half + 1], sigma[3 * half + 2]};
-    double* const phi[3] = {phi_all[3 * half], phi_all[3 * half + 1], phi_all[3 * half + 2]};
-    double out[3];
-    if (basis.recurrence) fuzzy_axes<1, true>(basis, e, ed, sg, gain, phi, out);
-    else fuzzy_axes<1, false>(basis, e, ed, sg, gain, phi, out);
-    for (int n = 0; n < 3; ++n) f[3 * half + n] = out[n];
-  }
-}
-
-// §9, Controllers: the wrench command. Each law of §3 per axis (controller/laws.hpp) with m̂ = 1 and
-// no gravity gives the acceleration command a_n (a force law, PD, gives a force or moment); then
-// τ = [m̂ (a_{1:3} + g e_z) ; Î_w a_{4:6} + ω × (Î_w ω)] + F̂, the fuzzy F̂ adapting on σ_n.
-template <class Law>
-Vec6 wrench_command(const ControllerModel& c, const PlatformGains& k, const Errors& err, const double (&acc)[6],
-                    const Mat3& Iw, const Vec3& omega, const MembershipConstants& basis, LoopState& s) {
-  const LawConstants unit{1.0, c.gain_convention == GainConvention::rate};  // m̂ = 1: τ_n is a_n
-  double a[6], sigma[6] = {};
-  for (int half = 0; half < 2; ++half) {  // the law's three-axis gain layout, translation then rotation
-    double g[kLawGainSlots][3][1] = {};
-    for (int slot = 0; slot < Law::slots; ++slot)
-      for (int ax = 0; ax < 3; ++ax) g[slot][ax][0] = k.slots[slot][3 * half + ax];
-    for (int ax = 0; ax < 3; ++ax) {
-      const int n = 3 * half + ax;
-      a[n] = Law::template tau<1>(g, ax, 0, unit, err.e[n], err.e_dot[n], acc[n], 0.0, sigma[n]);
+    const double pd = ref.position(a), vd = ref.velocity(a), wd = omega_d(a);
+    CDPR_LANES {
+      s.e[a][l] = pd - s.P[a][l];
+      s.ed[a][l] = vd - s.V[a][l];
+      s.ed[3 + a][l] = wd - s.w[a][l];
     }
   }
-  const double mhat = c.nominal_mass;
-  const Vec3 gyro = omega.cross(Iw * omega);
-  Vec6 tau;
-  if constexpr (Law::force_law) {  // §9: PD's translational part as §3, its rotational part kp e_R + kd ė_R + ω × Î_w ω
-    tau << a[0], a[1], a[2] + mhat * c.gravity, Vec3(a[3], a[4], a[5]) + gyro;
-  } else {
-    tau.head<3>() = mhat * Vec3(a[0], a[1], a[2] + c.gravity);
-    tau.tail<3>() = Iw * Vec3(a[3], a[4], a[5]) + gyro;
+  const double limit = c.limit;
+  CDPR_LANES {
+    s.eps[l] = std::sqrt((s.e[0][l] * s.e[0][l] + s.e[1][l] * s.e[1][l]) + s.e[2][l] * s.e[2][l]);
+    s.theta[l] = std::sqrt((s.e[3][l] * s.e[3][l] + s.e[4][l] * s.e[4][l]) + s.e[5][l] * s.e[5][l]);
+    bool finite = true;  // x − x ≠ 0 exactly when x is ±∞ or NaN
+#pragma GCC unroll 3
+    for (int a = 0; a < 3; ++a)
+      finite &= (s.P[a][l] - s.P[a][l] == 0.0) & (s.V[a][l] - s.V[a][l] == 0.0) & (s.w[a][l] - s.w[a][l] == 0.0);
+#pragma GCC unroll 4
+    for (int a = 0; a < 4; ++a) finite &= s.q[a][l] - s.q[a][l] == 0.0;
+    const bool bad = !(finite & (s.eps[l] <= limit));
+    const bool was = s.live[l] != 0.0;
+    s.diverged_at[l] = was & bad ? t : s.diverged_at[l];
+    s.live[l] = was & !bad ? 1.0 : 0.0;
+  }
+  double alive = 0.0;
+  for (int l = 0; l < L; ++l) alive += s.live[l];
+  if (alive == 0.0) return false;
+  const double Ts = c.Ts, w_prev = k > 0 ? 1.0 : 0.0;
+  CDPR_LANES {
+    const bool on = s.live[l] != 0.0, sum = on & (w_prev != 0.0);
+    const double ep = s.eps[l], pe = s.prev_eps[l], th = s.theta[l], pt = s.prev_theta[l];
+    s.itae[l] = sum ? s.itae[l] + 0.5 * Ts * (prev_t * pe + t * ep) : s.itae[l];
+    s.iae[l] = sum ? s.iae[l] + 0.5 * Ts * (pe + ep) : s.iae[l];
+    s.ise[l] = sum ? s.ise[l] + 0.5 * Ts * (pe * pe + ep * ep) : s.ise[l];
+    s.itae_o[l] = sum ? s.itae_o[l] + 0.5 * Ts * (prev_t * pt + t * th) : s.itae_o[l];
+    s.iae_o[l] = sum ? s.iae_o[l] + 0.5 * Ts * (pt + th) : s.iae_o[l];
+    s.sumsq[l] = on ? s.sumsq[l] + ep * ep : s.sumsq[l];
+    s.sumsq_o[l] = on ? s.sumsq_o[l] + th * th : s.sumsq_o[l];
+    s.mae[l] = on & (ep > s.mae[l]) ? ep : s.mae[l];
+    s.mae_o[l] = on & (th > s.mae_o[l]) ? th : s.mae_o[l];
+    s.prev_eps[l] = on ? ep : pe;
+    s.prev_theta[l] = on ? th : pt;
+    s.samples[l] += s.live[l];
+  }
+  return true;
+}
+
+// §9, Controllers: each law of §3 per axis with m̂ = 1 gives a_n; then
+// τ = [m̂ (a_{1:3} + g e_z) ; Î_w a_{4:6} + ω × (Î_w ω)] + F̂ (a force law, PD: [a_{1:3} + m̂ g e_z ;
+// a_{4:6} + ω × Î_w ω]), Î_w x = R (Î_b (Rᵀ x)); the fuzzy F̂ on all six axes, adapting on σ_n.
+template <class Law, int L>
+[[gnu::always_inline]] inline void control(const PlatformLoop& c, PlatformLanes<L>& s, const double (&acc)[6]) {
+  const LawConstants unit = c.unit;
+  double a[6][L];
+  for (int half = 0; half < 2; ++half)
+    for (int ax = 0; ax < 3; ++ax) {
+      const int n = 3 * half + ax;
+      const double an = acc[n];
+      CDPR_LANES {
+        s.sig[n][l] = 0.0;
+        a[n][l] = Law::template tau<L>(s.gains[half], ax, l, unit, s.e[n][l], s.ed[n][l], an, 0.0, s.sig[n][l]);
+      }
+    }
+  const M3 Ib = to_m3(c.Ib);
+  const double mhat = c.mhat, g = c.gc;
+  CDPR_LANES {
+    const M3 R = rotation_of(s.q[0][l], s.q[1][l], s.q[2][l], s.q[3][l]);
+    store(s.R, l, R);
+    const V3 om = load(s.w, l), ar{a[3][l], a[4][l], a[5][l]};
+    const V3 gyro = cross_of(om, in_world(R, Ib, om));
+    const V3 rot = Law::force_law ? ar : in_world(R, Ib, ar);
+    if constexpr (Law::force_law) {
+      s.tau[0][l] = a[0][l], s.tau[1][l] = a[1][l], s.tau[2][l] = a[2][l] + mhat * g;
+    } else {
+      s.tau[0][l] = mhat * a[0][l], s.tau[1][l] = mhat * a[1][l], s.tau[2][l] = mhat * (a[2][l] + g);
+    }
+    s.tau[3][l] = rot.x + gyro.x, s.tau[4][l] = rot.y + gyro.y, s.tau[5][l] = rot.z + gyro.z;
   }
   if constexpr (Law::adaptive) {
-    double f[6];
-    fuzzy_six(basis, err, sigma, c.control_period * c.fuzzy.adaptation_rate, s.phi, f);
-    for (int n = 0; n < 6; ++n) tau(n) += f[n];
+    for (int half = 0; half < 2; ++half) {
+      auto lane = [&]<bool Recurrence>(int l) __attribute__((always_inline)) {
+        const int o = 3 * half;
+        const double e[3] = {s.e[o][l], s.e[o + 1][l], s.e[o + 2][l]};
+        const double ed[3] = {s.ed[o][l], s.ed[o + 1][l], s.ed[o + 2][l]};
+        const double sg[3] = {s.sig[o][l], s.sig[o + 1][l], s.sig[o + 2][l]};
+        double* const phi[3] = {&s.phi[o][0][l], &s.phi[o + 1][0][l], &s.phi[o + 2][0][l]};
+        double f[3];
+        fuzzy_axes<L, Recurrence>(c.basis, e, ed, sg, s.adaptation[l], phi, f);
+#pragma GCC unroll 3
+        for (int ax = 0; ax < 3; ++ax) s.tau[o + ax][l] += f[ax];
+      };
+      if (c.basis.recurrence)
+        CDPR_LANES lane.template operator()<true>(l);
+      else
+        CDPR_LANES lane.template operator()<false>(l);
+    }
   }
-  return tau;
 }
 
-// §6 with §9's orientation metrics: the trapezoid sums at t_k.
-void score(LoopState& s, const Errors& r, int k, double t, double prev_t, double Ts) {
-  if (k > 0) {
-    const double tp = prev_t;  // t_{k−1} as the kernel keeps it
-    s.itae += 0.5 * Ts * (tp * s.prev_eps + t * r.eps), s.iae += 0.5 * Ts * (s.prev_eps + r.eps);
-    s.ise += 0.5 * Ts * (s.prev_eps * s.prev_eps + r.eps * r.eps);
-    s.itae_o += 0.5 * Ts * (tp * s.prev_theta + t * r.theta), s.iae_o += 0.5 * Ts * (s.prev_theta + r.theta);
+// Padding lanes l ≥ n repeat lane n − 1, whose answer they take after a scalar step.
+template <int R, int L>
+inline void copy_to_padding(double (&F)[R][L], int n) {
+  for (int l = std::max(n, 1); l < L; ++l)
+    for (int r = 0; r < R; ++r) F[r][l] = F[r][n - 1];
+}
+template <int L>
+inline void copy_to_padding(double (&x)[L], int n) {
+  for (int l = std::max(n, 1); l < L; ++l) x[l] = x[n - 1];
+}
+
+// §9, Tension distribution: W(P_k, R_k) and every live lane's tensions for τ by the lockstep 6-D dual
+// Newton method (plant/wrench_newton.hpp), warm from the lane's previous step as wrench_distribution()
+// is by its WrenchStart; where it finds none, nearest_wrench() on that lane (the step is infeasible
+// unless that wrench is τ). Then the applied tensions' range and largest change, T_k into s.T.
+template <int L>
+[[gnu::always_inline]] inline void command(const PlatformLoop& c, PlatformLanes<L>& s, int k) {
+  WrenchNewtonLanes<L>& d = s.dual;
+  const int N = c.N;
+  for (int i = 0; i < N; ++i) {
+    const V3 A{c.A[i][0], c.A[i][1], c.A[i][2]}, b{c.b[i][0], c.b[i][1], c.b[i][2]};
+    CDPR_LANES {
+      const Column w = wrench_column(A, b, load(s.P, l), load(s.R, l));
+      d.w[i][0][l] = w.u.x, d.w[i][1][l] = w.u.y, d.w[i][2][l] = w.u.z;
+      d.w[i][3][l] = w.m.x, d.w[i][4][l] = w.m.y, d.w[i][5][l] = w.m.z;
+    }
   }
-  s.sumsq += r.eps * r.eps, s.sumsq_o += r.theta * r.theta;
-  s.mae = std::max(s.mae, r.eps), s.mae_o = std::max(s.mae_o, r.theta);
-  s.prev_eps = r.eps, s.prev_theta = r.theta;
-  ++s.samples;
+  CDPR_LANES {
+#pragma GCC unroll 6
+    for (int r = 0; r < 6; ++r) d.tau[r][l] = s.tau[r][l];
+    d.warm[l] = s.yvalid[l];
+    d.run[l] = s.live[l];
+  }
+  wrench_newton_lanes<L>(d, N, c.lo, c.hi);
+  CDPR_LANES {
+    s.yvalid[l] = d.ok[l];
+    s.stepinf[l] = 0.0;
+  }
+  for (int i = 0; i < N; ++i) CDPR_LANES s.Tnew[i][l] = d.T[i][l];
+  bool scalar = false;
+  for (int l = 0; l < c.n; ++l) {
+    if (s.live[l] == 0.0 || d.ok[l] != 0.0) continue;
+    scalar = true;
+    WrenchMatrix W(6, N);
+    Vec6 tau;
+    for (int i = 0; i < N; ++i)
+      for (int r = 0; r < 6; ++r) W(r, i) = d.w[i][r][l];
+    for (int r = 0; r < 6; ++r) tau(r) = s.tau[r][l], d.y[r][l] = 0.0;  // as wrench_distribution() leaves its start
+    WrenchDistribution out;
+    nearest_wrench(W, tau, c.lo, c.hi, c.radius, out);
+    for (int i = 0; i < N; ++i) s.Tnew[i][l] = out.tensions(i);
+    s.stepinf[l] = out.feasible ? 0.0 : 1.0;
+  }
+  if (scalar) {
+    copy_to_padding(s.Tnew, c.n), copy_to_padding(s.stepinf, c.n), copy_to_padding(d.y, c.n);
+    copy_to_padding(s.yvalid, c.n);
+  }
+  const bool later = k > 0;
+  CDPR_LANES {
+    const bool on = s.live[l] != 0.0;
+    s.infeasible[l] += on & (s.stepinf[l] != 0.0) ? 1.0 : 0.0;
+  }
+  for (int i = 0; i < N; ++i)
+    CDPR_LANES {
+      const double T = s.Tnew[i][l];
+      const bool on = s.live[l] != 0.0;
+      s.tmin[l] = on & (T < s.tmin[l]) ? T : s.tmin[l];
+      s.tmax[l] = on & (T > s.tmax[l]) ? T : s.tmax[l];
+      const double change = std::abs(T - s.T[i][l]);
+      s.max_dT[l] = on & later & (change > s.max_dT[l]) ? change : s.max_dT[l];
+      s.T[i][l] = T;
+    }
 }
 
-bool finite(const PlatformState& x) {
-  return x.position.allFinite() && x.orientation.allFinite() && x.velocity.allFinite() &&
-         x.angular_velocity.allFinite();
+// The state's 13 entries in the RK4 arrays: P 0–2, q 3–6, Ṗ 7–9, ω 10–12.
+enum : int { kP = 0, kQ = 3, kV = 7, kW = 10 };
+
+// §9's right-hand side at one RK4 stage for every lane (plant/platform.cpp's rates(), lane by lane),
+// from s.xs into s.k[stage]:
+// R from the stage quaternion normalised, the wrench of the held tensions, Newton–Euler in the world
+// frame, q̇ = ½ (0, ω) ⊗ q as q is.
+template <int L>
+[[gnu::always_inline]] inline void rates(const PlatformLoop& c, PlatformLanes<L>& s, int stage, const Vec3& D,
+                                         const Vec3& Dn) {
+  const M3 It = to_m3(c.It), Ii = to_m3(c.Ii);
+  const double m = c.m, g = c.g, D0 = D(0), D1 = D(1), D2 = D(2), N0 = Dn(0), N1 = Dn(1), N2 = Dn(2);
+  const int N = c.N;
+  CDPR_LANES {
+    const double w = s.xs[kQ][l], x = s.xs[kQ + 1][l], y = s.xs[kQ + 2][l], z = s.xs[kQ + 3][l];
+    const double qn = std::sqrt(((w * w + x * x) + y * y) + z * z);
+    store(s.Rk, l, rotation_of(w / qn, x / qn, y / qn, z / qn));
+    s.Pk[0][l] = s.xs[kP][l], s.Pk[1][l] = s.xs[kP + 1][l], s.Pk[2][l] = s.xs[kP + 2][l];
+#pragma GCC unroll 6
+    for (int r = 0; r < 6; ++r) s.f[r][l] = 0.0;
+  }
+  for (int i = 0; i < N; ++i) {  // W T, summed over the cables in index order
+    const V3 A{c.A[i][0], c.A[i][1], c.A[i][2]}, b{c.b[i][0], c.b[i][1], c.b[i][2]};
+    CDPR_LANES {
+      const Column col = wrench_column(A, b, load(s.Pk, l), load(s.Rk, l));
+      const double T = s.T[i][l];
+      s.f[0][l] += col.u.x * T, s.f[1][l] += col.u.y * T, s.f[2][l] += col.u.z * T;
+      s.f[3][l] += col.m.x * T, s.f[4][l] += col.m.y * T, s.f[5][l] += col.m.z * T;
+    }
+  }
+  CDPR_LANES {
+    const M3 R = load(s.Rk, l);
+    const V3 om{s.xs[kW][l], s.xs[kW + 1][l], s.xs[kW + 2][l]};
+    const V3 gy = cross_of(om, in_world(R, It, om));  // ω × I_w ω
+    const V3 rhs{(s.f[3][l] + N0) - gy.x, (s.f[4][l] + N1) - gy.y, (s.f[5][l] + N2) - gy.z};
+    const V3 dw = in_world(R, Ii, rhs);  // I_w⁻¹ (n + D_n − ω × I_w ω)
+    double(&k)[13][L] = s.k[stage];
+    k[kP][l] = s.xs[kV][l], k[kP + 1][l] = s.xs[kV + 1][l], k[kP + 2][l] = s.xs[kV + 2][l];
+    k[kW][l] = dw.x, k[kW + 1][l] = dw.y, k[kW + 2][l] = dw.z;
+    k[kV][l] = (s.f[0][l] + D0) / m - 0.0, k[kV + 1][l] = (s.f[1][l] + D1) / m - 0.0;
+    k[kV + 2][l] = (s.f[2][l] + D2) / m - g;
+    const double qw = s.xs[kQ][l];
+    const V3 v{s.xs[kQ + 1][l], s.xs[kQ + 2][l], s.xs[kQ + 3][l]};
+    const V3 ov = cross_of(om, v);
+    k[kQ][l] = -0.5 * dot(om, v);
+    k[kQ + 1][l] = 0.5 * (qw * om.x + ov.x), k[kQ + 2][l] = 0.5 * (qw * om.y + ov.y), k[kQ + 3][l] = 0.5 * (qw * om.z + ov.z);
+  }
 }
 
-}  // namespace
+// §9, Integration: S classical RK4 steps of Ts/S with T_k held and the wrench recomputed at every
+// stage; q ← q/‖q‖ after each; D(t), D_n(t) at each step's stage times t0, t0 + h/2, t0 + h.
+template <int L>
+[[gnu::always_inline]] inline void integrate(const PlatformLoop& c, PlatformLanes<L>& s, double t) {
+  const double h = c.h;
+  for (int sub = 0; sub < c.S; ++sub) {
+    Vec3 D[3] = {Vec3::Zero(), Vec3::Zero(), Vec3::Zero()}, Dn[3] = {Vec3::Zero(), Vec3::Zero(), Vec3::Zero()};
+    if (c.disturbed) {
+      const double t0 = t + sub * h, at[3] = {t0, t0 + 0.5 * h, t0 + h};
+      for (int j = 0; j < 3; ++j) D[j] = c.scenario.disturbance.at(at[j]), Dn[j] = c.scenario.disturbance.moment_at(at[j]);
+    }
+    CDPR_LANES {
+#pragma GCC unroll 3
+      for (int r = 0; r < 3; ++r) s.xs[kP + r][l] = s.P[r][l], s.xs[kV + r][l] = s.V[r][l], s.xs[kW + r][l] = s.w[r][l];
+#pragma GCC unroll 4
+      for (int r = 0; r < 4; ++r) s.xs[kQ + r][l] = s.q[r][l];
+    }
+    const double dt[3] = {0.5 * h, 0.5 * h, h};
+    const int load[4] = {0, 1, 1, 2};
+    for (int stage = 0; stage < 4; ++stage) {
+      rates(c, s, stage, D[load[stage]], Dn[load[stage]]);
+      if (stage == 3) break;
+      const double step = dt[stage];
+      CDPR_LANES {  // the next stage's state x + dt k
+        s.xs[kP][l] = s.P[0][l] + step * s.k[stage][kP][l];
+        s.xs[kP + 1][l] = s.P[1][l] + step * s.k[stage][kP + 1][l];
+        s.xs[kP + 2][l] = s.P[2][l] + step * s.k[stage][kP + 2][l];
+#pragma GCC unroll 4
+        for (int r = 0; r < 4; ++r) s.xs[kQ + r][l] = s.q[r][l] + step * s.k[stage][kQ + r][l];
+#pragma GCC unroll 3
+        for (int r = 0; r < 3; ++r)
+          s.xs[kV + r][l] = s.V[r][l] + step * s.k[stage][kV + r][l],
+          s.xs[kW + r][l] = s.w[r][l] + step * s.k[stage][kW + r][l];
+      }
+    }
+    const double sixth = h / 6.0;
+    CDPR_LANES {
+      double y[13];
+#pragma GCC unroll 13
+      for (int r = 0; r < 13; ++r)
+        y[r] = sixth * (((s.k[0][r][l] + 2.0 * s.k[1][r][l]) + 2.0 * s.k[2][r][l]) + s.k[3][r][l]);
+#pragma GCC unroll 3
+      for (int r = 0; r < 3; ++r) s.P[r][l] += y[kP + r], s.V[r][l] += y[kV + r], s.w[r][l] += y[kW + r];
+#pragma GCC unroll 4
+      for (int r = 0; r < 4; ++r) s.q[r][l] += y[kQ + r];
+      const double qn = std::sqrt(((s.q[0][l] * s.q[0][l] + s.q[1][l] * s.q[1][l]) + s.q[2][l] * s.q[2][l]) +
+                                  s.q[3][l] * s.q[3][l]);
+#pragma GCC unroll 4
+      for (int r = 0; r < 4; ++r) s.q[r][l] /= qn;
+    }
+  }
+  CDPR_LANES s.steps[l] += s.live[l];
+}
 
-PlatformMetrics platform_rollout(const PlatformModel& model, const ControllerModel& controller,
-                                 const PlatformGains& gains, const Scenario& scenario,
-                                 std::vector<PlatformSample>* series) {
-  const double mass_scale = scenario.mass_scale;
-  const Frame& frame = model.frame;
-  const SimulationOptions& sim = model.simulation;
-  const int K = sim.steps(), S = sim.substeps, N = frame.cables();
-  const double Ts = sim.control_period, h = Ts / S;
-  const RigidBody body{mass_scale * frame.mass, mass_scale * model.platform.inertia, frame.gravity};
-  const double radius = model.platform.radius();
-  const MembershipConstants basis = membership_constants(controller.fuzzy);
-  const RuleVector phi0 = initial_weights(controller.fuzzy);
-  LoopState s;
-  for (auto& axis : s.phi)
-    for (int r = 0; r < kRules; ++r) axis[r] = phi0[r];
-  PlatformState x = model.initial_state;
-  x.orientation /= x.orientation.norm();
+template <int L>
+void write_metrics(const PlatformLoop& c, const PlatformLanes<L>& s, PlatformMetrics* out) {
+  for (int l = 0; l < c.n; ++l) {
+    PlatformMetrics& o = out[l];
+    o = PlatformMetrics{};
+    Metrics& m = o.position;
+    m.itae = s.itae[l], m.iae = s.iae[l], m.ise = s.ise[l], m.mae = s.mae[l];
+    m.samples = static_cast<int>(s.samples[l]);
+    m.rmse = m.samples > 0 ? std::sqrt(s.sumsq[l] / m.samples) : 0.0;
+    m.diverged = s.live[l] == 0.0;
+    m.diverged_at = s.diverged_at[l];
+    m.max_tension_rate = s.max_dT[l] / c.Ts;
+    if (s.steps[l] > 0) {
+      m.min_tension = s.tmin[l], m.max_tension = s.tmax[l];
+      m.infeasible_fraction = s.infeasible[l] / s.steps[l];
+    }
+    o.itae_orientation = s.itae_o[l], o.iae_orientation = s.iae_o[l], o.mae_orientation = s.mae_o[l];
+    o.rmse_orientation = m.samples > 0 ? std::sqrt(s.sumsq_o[l] / m.samples) : 0.0;
+  }
+}
+
+// One sample per k of lane 0 (the one-lane rollout with a series); the batch passes nullptr.
+template <int L>
+void observe(const PlatformLoop& c, const PlatformLanes<L>& s, std::vector<PlatformSample>* series, double t,
+             const Reference& ref, const Mat3& Rd, bool last) {
+  PlatformSample p;
+  p.t = t;
+  p.position = Vec3(s.P[0][0], s.P[1][0], s.P[2][0]);
+  p.reference_position = ref.position;
+  p.orientation = Quat(s.q[0][0], s.q[1][0], s.q[2][0], s.q[3][0]);
+  p.reference_orientation = quaternion_of(Rd);
+  p.theta = s.theta[0];
+  if (!last) {
+    p.tensions.resize(c.N);
+    for (int i = 0; i < c.N; ++i) p.tensions(i) = s.T[i][0];
+    p.infeasible = s.stepinf[0] != 0.0;
+  }
+  series->push_back(p);
+}
+
+// The closed loop on L lanes, stage by stage; the law found once per step among ControlLaws
+// (controller/laws.hpp). Compiled for three ISAs like the point mass's kernel; all give the same bits.
+template <int L>
+CDPR_TARGET_CLONES("arch=x86-64-v4", "arch=x86-64-v3", "default") void platform_kernel(
+    const PlatformModel& model, const ControllerModel* ctrl, const PlatformGains* gains, const Scenario& scenario, int n,
+    PlatformMetrics* out, PlatformLanes<L>& s, std::vector<PlatformSample>* series) {
+  const PlatformLoop c(model, ctrl[0], scenario, n);
+  start_lanes(c, ctrl, gains, s);
   double prev_t = 0.0;
-  WrenchMatrix W;
-  WrenchDistribution dist;
-  WrenchStart start;  // the 6-D dual Newton method's warm start, step to step
-  double Tprev[kMaxCables] = {};
-  PlatformMetrics out;
-  for (int k = 0; k <= K; ++k) {
-    const double t = k * Ts;
+  for (int k = 0; k <= c.K; ++k) {
+    const double t = k * c.Ts;
     const Reference ref = model.trajectory.at(t);
     Mat3 Rd;
     Vec3 omega_d, omega_dot_d;
     model.orientation.at(t, Rd, omega_d, omega_dot_d);
-    const Errors err = errors_of(ref, Rd, omega_d, x);
-    if (!finite(x) || !(err.eps <= sim.divergence_limit)) {
-      out.position.diverged = true;
-      out.position.diverged_at = t;
-      break;
-    }
-    score(s, err, k, t, prev_t, Ts);
+    if (!score(c, s, ref, Rd, omega_d, k, t, prev_t)) break;
     prev_t = t;
-    auto record = [&](bool last) {
-      if (!series) return;
-      PlatformSample p{t, x.position, ref.position, x.orientation, quaternion_of(Rd), err.theta,
-                       last ? TensionVector() : dist.tensions, !last && !dist.feasible};
-      series->push_back(p);
-    };
-    if (k == K) {
-      record(true);
+    if (k == c.K) {
+      if (series) observe(c, s, series, t, ref, Rd, true);
       break;
     }
-    // §9: the wrench command on the measured (here: true) pose, then its tensions.
-    const Mat3 R = rotation_matrix(x.orientation);
-    const Mat3 Iw_hat = R * model.platform.inertia * R.transpose();
     const double acc[6] = {ref.acceleration(0), ref.acceleration(1), ref.acceleration(2),
                            omega_dot_d(0),      omega_dot_d(1),      omega_dot_d(2)};
-    Vec6 tau;
-    with_control_law(controller.type, [&]<class Law>() {
-      tau = wrench_command<Law>(controller, gains, err, acc, Iw_hat, x.angular_velocity, basis, s);
-    });
-    wrench_matrix(frame, model.platform, x.position, R, W);
-    wrench_distribution(W, tau, frame.tension_min, frame.tension_max, radius, dist, &start);
-    s.infeasible += dist.feasible ? 0 : 1;
-    for (int i = 0; i < N; ++i) {
-      const double T = dist.tensions(i);
-      s.tmin = std::min(s.tmin, T), s.tmax = std::max(s.tmax, T);
-      if (k > 0) s.max_dT = std::max(s.max_dT, std::abs(T - Tprev[i]));
-      Tprev[i] = T;
-    }
-    record(false);
-    // §9, Integration: the tensions held, the wrench recomputed at every stage.
-    for (int sub = 0; sub < S; ++sub) {
-      StepLoads loads;  // §9: D(t) and D_n(t) at the substep's RK4 stage times t0, t0 + h/2, t0 + h
-      if (scenario.disturbed) {
-        const double t0 = t + sub * h, at[3] = {t0, t0 + 0.5 * h, t0 + h};
-        for (int j = 0; j < 3; ++j)
-          loads.force[j] = scenario.disturbance.at(at[j]), loads.moment[j] = scenario.disturbance.moment_at(at[j]);
-      }
-      platform_rk4_step(frame, model.platform, body, Tprev, loads, h, x);
-    }
-    ++s.steps;
+    with_control_law(ctrl[0].type, [&]<class Law>() __attribute__((always_inline)) { control<Law>(c, s, acc); });
+    command(c, s, k);
+    if (series) observe(c, s, series, t, ref, Rd, false);
+    integrate(c, s, t);
   }
-  Metrics& m = out.position;
-  m.itae = s.itae, m.iae = s.iae, m.ise = s.ise, m.mae = s.mae, m.samples = s.samples;
-  m.rmse = s.samples > 0 ? std::sqrt(s.sumsq / s.samples) : 0.0;
-  m.max_tension_rate = s.max_dT / Ts;
-  if (s.steps > 0) {
-    m.min_tension = s.tmin, m.max_tension = s.tmax;
-    m.infeasible_fraction = static_cast<double>(s.infeasible) / s.steps;
+  write_metrics(c, s, out);
+}
+
+}  // namespace
+
+std::size_t platform_batch_state_bytes() { return sizeof(PlatformLanes<kLanes>); }
+
+void platform_rollout_batch(const PlatformModel& model, std::span<const ControllerModel> controllers,
+                            std::span<const PlatformGains> gains, const Scenario& scenario,
+                            std::span<PlatformMetrics> out) {
+  const int n = static_cast<int>(controllers.size());
+  if (n == 0) return;
+  if (n > kLanes || gains.size() != controllers.size() || out.size() < controllers.size())
+    throw std::invalid_argument("platform_rollout_batch: 1..kLanes controllers, one gain set and one result each");
+  for (int l = 1; l < n; ++l)
+    if (const char* field = lane_mismatch(controllers[0], controllers[l]))
+      throw std::invalid_argument(std::string("platform_rollout_batch: lane ") + std::to_string(l) +
+                                  " differs from lane 0 in " + field + " (only gains may differ between lanes)");
+  if (n <= kLanes / 2) {  // a half-width kernel for small tails: same operations per lane, half the work
+    PlatformLanes<kLanes / 2> state;
+    platform_kernel<kLanes / 2>(model, controllers.data(), gains.data(), scenario, n, out.data(), state, nullptr);
+  } else {
+    PlatformLanes<kLanes> state;
+    platform_kernel<kLanes>(model, controllers.data(), gains.data(), scenario, n, out.data(), state, nullptr);
   }
-  out.itae_orientation = s.itae_o, out.iae_orientation = s.iae_o, out.mae_orientation = s.mae_o;
-  out.rmse_orientation = s.samples > 0 ? std::sqrt(s.sumsq_o / s.samples) : 0.0;
-  return out;
+}
+
+PlatformMetrics platform_rollout(const PlatformModel& model, const ControllerModel& controller,
+                                 const PlatformGains& gains, const Scenario& scenario,
+                                 std::vector<PlatformSample>* series) {
+  PlatformMetrics m;
+  if (series) series->reserve(series->size() + static_cast<std::size_t>(model.simulation.steps()) + 1);
+  PlatformLanes<1> state;
+  platform_kernel<1>(model, &controller, &gains, scenario, 1, &m, state, series);
+  return m;
 }
 
 }  // namespace cdpr

@@ -5,11 +5,16 @@
 // axis, the 6-D tension distribution (plant/tension_distribution.hpp), the tensions held over the
 // period while the wrench follows the pose (plant/platform.hpp), and §6's metrics plus the orientation's.
 //
-// Issue 25: this is the one-lane path on Eigen, what a platform job document runs (simulate, optimize,
-// compare); not yet in the batched kernel. Ideal actuation and §8's effects are not yet modelled for a
-// platform (validate() refuses them; the job document refuses sensing).
+// Written once, as the point mass's closed loop is (rollout/closed_loop.cpp): up to kLanes candidates in
+// lockstep, structure of arrays, each stage a short loop over the lanes (score, control, command,
+// integrate), the law a policy (controller/laws.hpp), the 6-D tension method on the lanes
+// (plant/wrench_newton.hpp). A single rollout is the one-lane case. The independent slow path that
+// tests hold it to, to the bit, is tests/oracle/platform_reference.hpp. Ideal actuation and §8's
+// effects are not yet modelled for a platform (validate() refuses them; the job document refuses
+// sensing).
 #include <array>
 #include <optional>
+#include <span>
 #include <vector>
 
 #include "controller/controller.hpp"
@@ -67,5 +72,15 @@ struct PlatformSample {
 PlatformMetrics platform_rollout(const PlatformModel& model, const ControllerModel& controller,
                                  const PlatformGains& gains, const Scenario& scenario = Scenario{},
                                  std::vector<PlatformSample>* series = nullptr);
+
+/// The rollouts of controllers[0..n) with gains[0..n) (n ≤ kLanes) in one scenario, in lockstep: each
+/// lane's metrics are those platform_rollout() gives it alone, to the bit. Only gains (and Γ) may differ
+/// between the controllers (std::invalid_argument naming the field otherwise). Allocates nothing.
+void platform_rollout_batch(const PlatformModel& model, std::span<const ControllerModel> controllers,
+                            std::span<const PlatformGains> gains, const Scenario& scenario,
+                            std::span<PlatformMetrics> out);
+
+/// sizeof the batch's lane state (on the stack of the calling thread).
+std::size_t platform_batch_state_bytes();
 
 }  // namespace cdpr

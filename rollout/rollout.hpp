@@ -95,6 +95,10 @@ ScenarioTables make_tables(const RolloutModel& model, const Scenario& scenario);
 /// Bytes of lane state one batch keeps on its thread's stack, beyond the shared tables.
 std::size_t batch_state_bytes();
 
+/// The first field other than the gains (and Γ) in which two lanes' controllers differ, or null: a
+/// batch reads these from lane 0 for every lane.
+const char* lane_mismatch(const ControllerModel& a, const ControllerModel& b);
+
 /// Rollouts of controllers[0..n) (n ≤ kLanes, bound to the model; only gains may differ between
 /// them, else std::invalid_argument) under `tables`, metrics into out[0..n). Allocates nothing.
 /// Lanes are independent: a lane's result does not depend on the other lanes or on n. Never throws

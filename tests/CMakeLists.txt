@@ -2,7 +2,7 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 
 # The test oracle (tests/oracle/): the independent slow rollout the closed loop is held to.
-add_library(cdpr_test_support STATIC oracle/reference_rollout.cpp)
+add_library(cdpr_test_support STATIC oracle/reference_rollout.cpp oracle/platform_reference.cpp)
 target_include_directories(cdpr_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(cdpr_test_support PUBLIC cdpr_model)
 
@@ -40,7 +40,8 @@ cdpr_test(platform_tests plant/platform_test.cpp)
 target_include_directories(platform_tests PRIVATE ${GLPK_INCLUDE_DIR} ${MUJOCO_INCLUDE_DIR})
 target_link_libraries(platform_tests PRIVATE ${GLPK_LIBRARY} ${MUJOCO_LIBRARY})
 cdpr_test(controller_tests controller/fuzzy_compensator_test.cpp controller/controller_test.cpp controller/exp_series_test.cpp)
-cdpr_test(rollout_tests rollout/trajectory_test.cpp rollout/rollout_test.cpp rollout/closed_loop_test.cpp rollout/validation_test.cpp)
+cdpr_test(rollout_tests rollout/trajectory_test.cpp rollout/rollout_test.cpp rollout/closed_loop_test.cpp rollout/validation_test.cpp
+  rollout/platform_kernel_test.cpp)
 cdpr_test(job_tests job/job_document_test.cpp job/json_reader_test.cpp job/work_test.cpp job/checkpoint_test.cpp
   job/workspace_check_test.cpp job/presets_test.cpp job/workspace_map_test.cpp job/platform_job_test.cpp)
 cdpr_test(cli_tests cli/cli_test.cpp)

@@ -23,6 +23,7 @@
 #include "plant/tension_distribution.hpp"
 #include "plant/workspace.hpp"
 #include "rollout/platform_rollout.hpp"
+#include "platform_support.hpp"
 
 namespace cdpr {
 namespace {
@@ -533,21 +534,7 @@ TEST(PlatformMuJoCo, ThePointMassAgreesWithAnExternalForceReplay) {
 
 // ---- §9's closed loop (rollout/platform_rollout.hpp), one lane.
 
-PlatformModel loop_model(const PlatformPreset& p, double radius, double rotation, double duration) {
-  PlatformModel m;
-  m.frame = p.frame;
-  m.platform = p.platform;
-  CircleTrajectory circle;
-  circle.center = p.start - Vec3(radius, 0, 0);
-  circle.radius = radius;
-  m.trajectory.shape = circle;
-  m.orientation.axis = Vec3(0.3, -0.2, 1.0).normalized();
-  m.orientation.amplitude = rotation;
-  m.orientation.frequency = 0.1;
-  m.initial_state.position = p.start;  // P_d(0), R_d(0) = I
-  m.simulation.duration = duration;
-  return m;
-}
+using test::loop_model;
 
 // At rest on a constant reference the command is the hover wrench exactly, the tensions hold it, and
 // the platform stays. (Gravity's sign shows here; the moments' and the rotation error's in the finite

@@ -1,0 +1,276 @@
+#pragma once
+// model.md §9: a platform's tensions for the 6-D wrench command τ — the minimum 2-norm T with W T = τ,
+// T_min ≤ T ≤ T_max — by Newton's method on the dual, for L problems in lockstep (structure of arrays,
+// one lane each). Written once: the batched platform rollout runs it on its lanes
+// (rollout/platform_rollout.cpp) and wrench_distribution() on one (L = 1), so both give the same bits.
+//
+// As plant/dual_newton.hpp for three rows: T(y) = clamp(Wᵀy, lo, hi) for the y ∈ R⁶ with W T(y) = τ;
+// a Newton step on the free set F (J = Σ_{i∈F} w_i w_iᵀ). Six rows need two more things:
+//   - a ridge 1e-9 tr(W Wᵀ) on J: fewer than six free cables are common on a fully constrained frame
+//     with cables on the floor, and make J singular;
+//   - a backtracking line search on the concave dual ψ(y) = yᵀτ − Σ (s_i t_i − ½ t_i²), s = Wᵀy, which
+//     keeps the ridged step an ascent, so the method still ends at the box QP's answer (g = 0).
+// A lane starts from its previous step's y where it has one; where that does not converge it starts
+// again from the unconstrained y0 = (W Wᵀ)⁻¹ τ, so the start never decides feasibility. A lane that
+// still does not converge in kWrenchNewtonIterations steps (τ outside the wrench-feasible set: ψ is
+// unbounded) is reported as failed, for the caller's nearest-wrench method (tension_distribution.cpp).
+#include <cmath>
+
+#include "plant/frame.hpp"
+
+namespace cdpr {
+
+inline constexpr int kWrenchNewtonIterations = 30;
+inline constexpr int kWrenchLineSearchSteps = 30;
+
+template <int L>
+struct WrenchNewtonLanes {
+  double w[kMaxCables][6][L];  // in: the columns w_i = [u_i ; (R b_i) × u_i] of W (§9, Cables)
+  double tau[6][L];            // in: τ
+  double y[6][L];              // in: the start (where warm[l] = 1); out: the dual solution
+  double warm[L];              // in: 1 = start from y, 0 = from y0
+  double run[L];               // in: 1 = solve this lane; out: 0
+  double ok[L];                // out: 1 = converged (T holds the answer), 0 = failed
+  double T[kMaxCables][L];     // out: T = clamp(Wᵀy)
+  double s[kMaxCables][L];     // scratch: Wᵀy
+};
+
+/// The packed lower triangle of a symmetric 6 × 6 matrix: entry (i, j), i ≥ j, at i(i+1)/2 + j.
+constexpr int packed6(int i, int j) { return i * (i + 1) / 2 + j; }
+
+/// x = A⁻¹ b for symmetric A (packed lower triangle) by LDLᵀ without pivoting; false when a pivot is not
+/// > tiny (A is positive semi-definite here: a small pivot means a singular J).
+[[gnu::always_inline]] inline bool solve_symmetric6(const double (&a)[21], const double (&b)[6], double tiny,
+                                                     double (&x)[6]) {
+  double Lw[21], d[6], z[6];
+  bool ok = true;
+#pragma GCC unroll 6
+  for (int j = 0; j < 6; ++j) {
+    double dj = a[packed6(j, j)];
+#pragma GCC unroll 6
+    for (int k = 0; k < j; ++k) dj -= Lw[packed6(j, k)] * Lw[packed6(j, k)] * d[k];
+    d[j] = dj;
+    ok &= dj > tiny;
+#pragma GCC unroll 6
+    for (int i = j + 1; i < 6; ++i) {
+      double v = a[packed6(i, j)];
+#pragma GCC unroll 6
+      for (int k = 0; k < j; ++k) v -= Lw[packed6(i, k)] * Lw[packed6(j, k)] * d[k];
+      Lw[packed6(i, j)] = v / dj;
+    }
+  }
+#pragma GCC unroll 6
+  for (int i = 0; i < 6; ++i) {  // L z = b
+    double v = b[i];
+#pragma GCC unroll 6
+    for (int k = 0; k < i; ++k) v -= Lw[packed6(i, k)] * z[k];
+    z[i] = v;
+  }
+#pragma GCC unroll 6
+  for (int i = 5; i >= 0; --i) {  // D Lᵀ x = z
+    double v = z[i] / d[i];
+#pragma GCC unroll 6
+    for (int k = i + 1; k < 6; ++k) v -= Lw[packed6(k, i)] * x[k];
+    x[i] = v;
+  }
+  return ok;
+}
+
+#define CDPR_WRENCH_LANES _Pragma("omp simd") for (int l = 0; l < L; ++l)
+
+namespace wrench_newton_detail {
+
+// s = Wᵀy, t = clamp(s), and ψ's sum Σ (s_i t_i − ½ t_i²) for the y in `y`.
+template <int L>
+[[gnu::always_inline]] inline void primal(const WrenchNewtonLanes<L>& d, int n, double lo, double hi,
+                                          const double (&y)[6][L], double (&s)[kMaxCables][L],
+                                          double (&t)[kMaxCables][L], double (&h)[L]) {
+  CDPR_WRENCH_LANES h[l] = 0.0;
+  for (int i = 0; i < n; ++i)
+    CDPR_WRENCH_LANES {
+      double v = d.w[i][0][l] * y[0][l];
+#pragma GCC unroll 5
+      for (int r = 1; r < 6; ++r) v += d.w[i][r][l] * y[r][l];
+      const double c = v < lo ? lo : (v > hi ? hi : v);
+      s[i][l] = v, t[i][l] = c;
+      h[l] += v * c - 0.5 * (c * c);
+    }
+}
+
+// Σ_i f_i w_i w_iᵀ, packed: f_i = 1 for every cable (W Wᵀ), or, FreeOnly, for the cables strictly
+// inside the box at s = Wᵀy (J). (1 · x is x: both are one formula.)
+template <int L, bool FreeOnly>
+[[gnu::always_inline]] inline void gram(const WrenchNewtonLanes<L>& d, int n, double lo, double hi, double (&m)[21][L]) {
+  CDPR_WRENCH_LANES {
+#pragma GCC unroll 21
+    for (int e = 0; e < 21; ++e) m[e][l] = 0.0;
+  }
+  for (int i = 0; i < n; ++i)
+    CDPR_WRENCH_LANES {
+      double f = 1.0;
+      if constexpr (FreeOnly) f = (d.s[i][l] > lo) & (d.s[i][l] < hi) ? 1.0 : 0.0;
+#pragma GCC unroll 6
+      for (int r = 0; r < 6; ++r)
+#pragma GCC unroll 6
+        for (int c = 0; c <= r; ++c) m[packed6(r, c)][l] += f * (d.w[i][r][l] * d.w[i][c][l]);
+    }
+}
+
+// One pass over the lanes with run[l] = 1, each from its warm y or from y0.
+template <int L>
+[[gnu::always_inline]] inline void pass(WrenchNewtonLanes<L>& d, int n, double lo, double hi) {
+  double tr[L];  // tr(W Wᵀ) = Σ ‖w_i‖²: the scale of J's pivots
+  double m[21][L];
+  CDPR_WRENCH_LANES tr[l] = 0.0;
+  for (int i = 0; i < n; ++i)
+    CDPR_WRENCH_LANES {
+#pragma GCC unroll 6
+      for (int r = 0; r < 6; ++r) tr[l] += d.w[i][r][l] * d.w[i][r][l];
+    }
+  double cold = 0.0;
+  for (int l = 0; l < L; ++l) cold += d.run[l] != 0.0 && d.warm[l] == 0.0 ? 1.0 : 0.0;
+  if (cold != 0.0) {  // y0 = (W Wᵀ)⁻¹ τ where some lane needs it
+    gram<L, false>(d, n, lo, hi, m);
+    CDPR_WRENCH_LANES {
+      double a[21], b[6], y0[6];
+#pragma GCC unroll 21
+      for (int e = 0; e < 21; ++e) a[e] = m[e][l];
+#pragma GCC unroll 6
+      for (int r = 0; r < 6; ++r) b[r] = d.tau[r][l];
+      const bool ok = solve_symmetric6(a, b, 1e-12 * tr[l], y0);
+      const bool cold_lane = (d.run[l] != 0.0) & (d.warm[l] == 0.0);
+#pragma GCC unroll 6
+      for (int r = 0; r < 6; ++r) d.y[r][l] = cold_lane ? y0[r] : d.y[r][l];
+      d.run[l] = (d.run[l] != 0.0) & (ok | !cold_lane) ? 1.0 : 0.0;  // W of rank < 6: no cold start
+    }
+  }
+  CDPR_WRENCH_LANES d.ok[l] = 0.0;
+  double tol[L];  // 1e-12 max(1, ‖τ‖), the scalar method's
+  CDPR_WRENCH_LANES {
+    double q = d.tau[0][l] * d.tau[0][l];
+#pragma GCC unroll 5
+    for (int r = 1; r < 6; ++r) q += d.tau[r][l] * d.tau[r][l];
+    const double nt = std::sqrt(q);
+    tol[l] = 1e-12 * (nt > 1.0 ? nt : 1.0);
+  }
+  double h[L], g[6][L], step[6][L], y2[6][L], h2[L], t2[kMaxCables][L], s2[kMaxCables][L], took[L];
+  primal(d, n, lo, hi, d.y, s2, t2, h);
+  for (int i = 0; i < n; ++i)
+    CDPR_WRENCH_LANES {  // lanes that are not solved keep their answer
+      const bool run = d.run[l] != 0.0;
+      d.s[i][l] = run ? s2[i][l] : d.s[i][l];
+      d.T[i][l] = run ? t2[i][l] : d.T[i][l];
+    }
+  for (int iteration = 0; iteration < kWrenchNewtonIterations; ++iteration) {
+    // g = τ − W T(y) = ∇ψ: is y the solution?
+    CDPR_WRENCH_LANES {
+#pragma GCC unroll 6
+      for (int r = 0; r < 6; ++r) g[r][l] = 0.0;
+    }
+    for (int i = 0; i < n; ++i)
+      CDPR_WRENCH_LANES {
+#pragma GCC unroll 6
+        for (int r = 0; r < 6; ++r) g[r][l] += d.w[i][r][l] * d.T[i][l];
+      }
+    double unsolved = 0.0;
+    CDPR_WRENCH_LANES {
+      double q = 0.0;
+#pragma GCC unroll 6
+      for (int r = 0; r < 6; ++r) {
+        g[r][l] = d.tau[r][l] - g[r][l];
+        q += g[r][l] * g[r][l];
+      }
+      const bool run = d.run[l] != 0.0;
+      const bool done = run & (std::sqrt(q) <= tol[l]);
+      d.ok[l] = done ? 1.0 : d.ok[l];
+      d.run[l] = run & !done ? 1.0 : 0.0;
+    }
+    for (int l = 0; l < L; ++l) unsolved += d.run[l];  // a plain reduction after the lane loop, which has none
+    if (unsolved == 0.0) return;
+    // The ridged Newton step on the free set at y: (J + 1e-9 tr I) Δ = g.
+    gram<L, true>(d, n, lo, hi, m);
+    double gs[L];
+    CDPR_WRENCH_LANES {
+      double a[21], b[6], x[6];
+#pragma GCC unroll 21
+      for (int e = 0; e < 21; ++e) a[e] = m[e][l];
+#pragma GCC unroll 6
+      for (int r = 0; r < 6; ++r) a[packed6(r, r)] += 1e-9 * tr[l], b[r] = g[r][l];
+      const bool solved = solve_symmetric6(a, b, 1e-12 * tr[l], x);
+      double dot = 0.0;
+#pragma GCC unroll 6
+      for (int r = 0; r < 6; ++r) step[r][l] = x[r], dot += g[r][l] * x[r];
+      gs[l] = dot;
+      d.run[l] = (d.run[l] != 0.0) & solved ? 1.0 : 0.0;  // a singular J: this lane has failed
+    }
+    // ψ(y) and the backtracking line search: α = 1, ½, ¼, … until ψ(y + αΔ) ≥ ψ(y) + 1e-4 α gᵀΔ.
+    double psi[L], pending[L], moved[L];
+    CDPR_WRENCH_LANES {
+      moved[l] = 0.0;
+      double yt = d.y[0][l] * d.tau[0][l];
+#pragma GCC unroll 5
+      for (int r = 1; r < 6; ++r) yt += d.y[r][l] * d.tau[r][l];
+      psi[l] = yt - h[l];
+      pending[l] = d.run[l];
+    }
+    double alpha = 1.0;
+    for (int ls = 0; ls < kWrenchLineSearchSteps; ++ls, alpha *= 0.5) {
+      CDPR_WRENCH_LANES {
+#pragma GCC unroll 6
+        for (int r = 0; r < 6; ++r) y2[r][l] = d.y[r][l] + alpha * step[r][l];
+      }
+      primal(d, n, lo, hi, y2, s2, t2, h2);
+      double waiting = 0.0;
+      CDPR_WRENCH_LANES {
+        double yt = y2[0][l] * d.tau[0][l];
+#pragma GCC unroll 5
+        for (int r = 1; r < 6; ++r) yt += y2[r][l] * d.tau[r][l];
+        const bool accept = (pending[l] != 0.0) & (yt - h2[l] >= psi[l] + 1e-4 * alpha * gs[l]);
+#pragma GCC unroll 6
+        for (int r = 0; r < 6; ++r) d.y[r][l] = accept ? y2[r][l] : d.y[r][l];
+        h[l] = accept ? h2[l] : h[l];
+        pending[l] = accept ? 0.0 : pending[l];
+        took[l] = accept ? 1.0 : 0.0;
+        moved[l] = accept ? 1.0 : moved[l];
+      }
+      for (int i = 0; i < n; ++i)
+        CDPR_WRENCH_LANES {
+          const bool accept = took[l] != 0.0;
+          d.s[i][l] = accept ? s2[i][l] : d.s[i][l];
+          d.T[i][l] = accept ? t2[i][l] : d.T[i][l];
+        }
+      for (int l = 0; l < L; ++l) waiting += pending[l];
+      if (waiting == 0.0) break;
+    }
+    // A lane whose line search found no ascent has failed.
+    CDPR_WRENCH_LANES d.run[l] = (d.run[l] != 0.0) & (moved[l] != 0.0) ? 1.0 : 0.0;
+  }
+  CDPR_WRENCH_LANES d.run[l] = 0.0;  // not converged: failed (ok stays 0)
+}
+
+}  // namespace wrench_newton_detail
+
+/// Solves every lane with run[l] = 1 (n cables, limits [lo, hi]): from its warm y where warm[l] = 1
+/// and, where that does not converge, once more from y0. Leaves run[l] = 0 for all. Allocates nothing.
+template <int L>
+[[gnu::always_inline]] inline void wrench_newton_lanes(WrenchNewtonLanes<L>& d, int n, double lo, double hi) {
+  double asked[L] = {};
+  CDPR_WRENCH_LANES asked[l] = d.run[l];
+  wrench_newton_detail::pass(d, n, lo, hi);
+  double again = 0.0;
+  CDPR_WRENCH_LANES {
+    const bool retry = (asked[l] != 0.0) & (d.ok[l] == 0.0) & (d.warm[l] != 0.0);
+    d.run[l] = retry ? 1.0 : 0.0;
+    d.warm[l] = retry ? 0.0 : d.warm[l];
+  }
+  for (int l = 0; l < L; ++l) again += d.run[l];
+  if (again == 0.0) return;
+  double had[L];  // lanes that converged warm keep their answer through the cold pass
+  CDPR_WRENCH_LANES had[l] = d.ok[l];
+  wrench_newton_detail::pass(d, n, lo, hi);
+  CDPR_WRENCH_LANES d.ok[l] = had[l] != 0.0 ? 1.0 : d.ok[l];
+}
+
+#undef CDPR_WRENCH_LANES
+
+}  // namespace cdpr

@@ -1,0 +1,144 @@
+// model.md §9's batched closed loop (rollout/platform_rollout.cpp) against the independent one-lane
+// reference path (tests/oracle/platform_reference.hpp), to the bit: every lane of a batch, the
+// half-width kernel with padding lanes, and the one-lane rollout with its series.
+#include "rollout/platform_rollout.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <random>
+#include <string>
+
+#include "oracle/platform_reference.hpp"
+#include "platform_support.hpp"
+
+namespace cdpr {
+namespace {
+
+using test::loop_model;
+
+// Every field, exactly (a NaN would fail, as it should: none is expected).
+void expect_same(const PlatformMetrics& a, const PlatformMetrics& b, const std::string& what) {
+  const Metrics &x = a.position, &y = b.position;
+  EXPECT_EQ(x.itae, y.itae) << what;
+  EXPECT_EQ(x.iae, y.iae) << what;
+  EXPECT_EQ(x.ise, y.ise) << what;
+  EXPECT_EQ(x.rmse, y.rmse) << what;
+  EXPECT_EQ(x.mae, y.mae) << what;
+  EXPECT_EQ(x.samples, y.samples) << what;
+  EXPECT_EQ(x.diverged, y.diverged) << what;
+  EXPECT_EQ(x.diverged_at, y.diverged_at) << what;
+  EXPECT_EQ(x.infeasible_fraction, y.infeasible_fraction) << what;
+  EXPECT_EQ(x.max_tension_rate, y.max_tension_rate) << what;
+  EXPECT_EQ(x.min_tension, y.min_tension) << what;
+  EXPECT_EQ(x.max_tension, y.max_tension) << what;
+  EXPECT_EQ(a.itae_orientation, b.itae_orientation) << what;
+  EXPECT_EQ(a.iae_orientation, b.iae_orientation) << what;
+  EXPECT_EQ(a.rmse_orientation, b.rmse_orientation) << what;
+  EXPECT_EQ(a.mae_orientation, b.mae_orientation) << what;
+}
+
+// Lane l's gains: the law's defaults times a random factor per slot and axis, from 0.3× to 3×; every
+// third lane 5–40× on translation, so that its commands leave the wrench-feasible set (the nearest-wrench
+// path) or it diverges.
+PlatformGains random_gains(const ControllerModel& c, std::mt19937_64& rng, int lane) {
+  PlatformGains g = PlatformGains::repeated(c);
+  std::uniform_real_distribution<double> factor(0.3, 3.0), wild(5.0, 40.0);
+  for (int slot = 0; slot < 3; ++slot)
+    for (int a = 0; a < 6; ++a) g.slots[slot][a] *= (lane % 3 == 2 && a < 3) ? wild(rng) : factor(rng);
+  return g;
+}
+
+struct Tally {
+  int lanes = 0, diverged = 0, infeasible = 0;
+};
+
+void check_batch(const PlatformModel& m, const ControllerModel& c, const Scenario& scenario, int n,
+                 std::mt19937_64& rng, const std::string& what, Tally& tally) {
+  std::vector<ControllerModel> controllers(static_cast<std::size_t>(n), c);
+  std::vector<PlatformGains> gains;
+  for (int l = 0; l < n; ++l) {
+    gains.push_back(random_gains(c, rng, l));
+    controllers[static_cast<std::size_t>(l)].fuzzy.adaptation_rate *= 0.5 + 0.25 * l;  // Γ may differ per lane
+  }
+  std::vector<PlatformMetrics> batch(static_cast<std::size_t>(n));
+  platform_rollout_batch(m, controllers, gains, scenario, batch);
+  for (int l = 0; l < n; ++l) {
+    const std::size_t i = static_cast<std::size_t>(l);
+    const PlatformMetrics ref = oracle::platform_reference_rollout(m, controllers[i], gains[i], scenario);
+    expect_same(batch[i], ref, what + " lane " + std::to_string(l) + " of " + std::to_string(n));
+    ++tally.lanes;
+    tally.diverged += ref.position.diverged;
+    tally.infeasible += ref.position.infeasible_fraction > 0;
+  }
+}
+
+// Every preset, every law, a nominal and a disturbed scenario with a mass error (and a divergence limit
+// some lanes reach): each of 8 lanes and
+// each of 3 (the half-width kernel, 1 padding lane) gives the reference path's metrics to the bit.
+TEST(PlatformKernel, EveryLaneEqualsTheReferencePathToTheBit) {
+  std::mt19937_64 rng(25);
+  Tally tally;
+  Scenario disturbed;
+  disturbed.name = "disturbed", disturbed.mass_scale = 1.15, disturbed.disturbed = true;
+  disturbed.disturbance.amplitude = Vec3(20, -10, 15);
+  disturbed.disturbance.moment_amplitude = Vec3(2, 1, -1.5);
+  for (const PlatformPreset& p : platform_presets()) {
+    const PlatformModel m = loop_model(p, 0.15, 0.08, 1.0);
+    ASSERT_FALSE(m.validate()) << p.name;
+    PlatformModel tight = m;  // ε above 1 cm diverges: some lanes stop early, the others go on
+    tight.simulation.divergence_limit = 0.01;
+    for (ControllerType type :
+         {ControllerType::synergetic, ControllerType::afsc, ControllerType::afsmc, ControllerType::pd}) {
+      ControllerModel c;
+      c.type = type, c.nominal_mass = p.frame.mass;
+      for (const Scenario& s : {Scenario{}, disturbed}) {
+        const std::string what = p.name + " " + controller_info(type).name + " " + s.name;
+        const PlatformModel& model = s.disturbed ? tight : m;
+        check_batch(model, c, s, kLanes, rng, what, tally);
+        check_batch(model, c, s, 3, rng, what, tally);
+      }
+    }
+  }
+  std::printf("%d lanes compared, %d diverged, %d with infeasible steps\n", tally.lanes, tally.diverged,
+              tally.infeasible);
+  EXPECT_GT(tally.infeasible, 10);  // the nearest-wrench path was held to the oracle too
+  EXPECT_GT(tally.diverged, 0);     // and divergence
+}
+
+// The one-lane rollout with a series is the reference path's sample for sample: pose, reference, θ,
+// the tensions held over each period and their infeasibility, with substeps and a rotation.
+TEST(PlatformKernel, TheOneLaneSeriesEqualsTheReferencePathsToTheBit) {
+  for (const PlatformPreset& p : platform_presets()) {
+    PlatformModel m = loop_model(p, 0.2, 0.1, 1.0);
+    m.simulation.substeps = 3;
+    ControllerModel c;
+    c.nominal_mass = p.frame.mass;
+    std::vector<PlatformSample> fast, ref;
+    expect_same(platform_rollout(m, c, PlatformGains::repeated(c), Scenario{}, &fast),
+                oracle::platform_reference_rollout(m, c, PlatformGains::repeated(c), Scenario{}, &ref), p.name);
+    ASSERT_EQ(fast.size(), ref.size()) << p.name;
+    for (std::size_t k = 0; k < ref.size(); ++k) {
+      const PlatformSample &a = fast[k], &b = ref[k];
+      ASSERT_TRUE(a.t == b.t && a.position == b.position && a.reference_position == b.reference_position &&
+                  a.orientation == b.orientation && a.reference_orientation == b.reference_orientation &&
+                  a.theta == b.theta && a.tensions.size() == b.tensions.size() && a.tensions == b.tensions &&
+                  a.infeasible == b.infeasible)
+          << p.name << " k = " << k;
+    }
+  }
+}
+
+TEST(PlatformKernel, RefusesLanesThatDifferInMoreThanGains) {
+  const PlatformPreset& p = platform_presets().front();
+  const PlatformModel m = loop_model(p, 0.1, 0.0, 0.01);
+  ControllerModel a, b;
+  b.nominal_mass = 2 * a.nominal_mass;
+  const std::vector<ControllerModel> controllers{a, b};
+  const std::vector<PlatformGains> gains{PlatformGains::repeated(a), PlatformGains::repeated(b)};
+  std::vector<PlatformMetrics> out(2);
+  EXPECT_THROW(platform_rollout_batch(m, controllers, gains, Scenario{}, out), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace cdpr
