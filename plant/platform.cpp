@@ -67,6 +67,17 @@ Vec3 rotation_log(const Mat3& R) {
   return (2.0 * std::atan2(s, q(0)) / s) * v;
 }
 
+Vec3 orientation_error(const Quat& qd, const Quat& q) {
+  const double aw = qd(0), ax = qd(1), ay = qd(2), az = qd(3), w = q(0), x = q(1), y = q(2), z = q(3);
+  double ew = ((aw * w + ax * x) + ay * y) + az * z;  // q_d ⊗ (w, −x, −y, −z)
+  Vec3 v((-(aw * x) + w * ax) - (ay * z - az * y), (-(aw * y) + w * ay) - (az * x - ax * z),
+         (-(aw * z) + w * az) - (ax * y - ay * x));
+  if (ew < 0) ew = -ew, v = -v;
+  const double s = norm3(v);
+  if (s < 1e-12) return (2.0 / ew) * v;
+  return (2.0 * std::atan2(s, ew) / s) * v;
+}
+
 Mat3 rotation_exp(const Vec3& r) {
   const double theta = r.norm();
   if (theta < 1e-12) {
@@ -83,7 +94,7 @@ void wrench_matrix(const Frame& frame, const Platform& platform, const Vec3& P, 
   for (int i = 0; i < n; ++i) {
     const Vec3 r = rotate(R, platform.attachments[static_cast<std::size_t>(i)]);  // R b_i
     const Vec3 c = frame.anchors[static_cast<std::size_t>(i)] - (P + r);          // c_i = A_i − B_i
-    const Vec3 u = c / norm3(c);
+    const Vec3 u = c * (1.0 / norm3(c));  // (the batched kernel's order: one division)
     W.col(i).head<3>() = u;
     W.col(i).tail<3>() = cross(r, u);
   }

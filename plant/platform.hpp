@@ -71,6 +71,10 @@ Vec3 rotation_log(const Mat3& R);
 Mat3 rotation_exp(const Vec3& r);
 /// The unit quaternion of R (Shepperd's method), with w ≥ 0.
 Quat quaternion_of(const Mat3& R);
+/// §9's orientation error Log(R_d Rᵀ) from the unit quaternions of R_d and R: the error quaternion
+/// q_e = q_d ⊗ q̄ (taken with w ≥ 0), θ = 2 atan2(‖v‖, w), Log = θ v/‖v‖ (2v/w as v → 0). Equal to
+/// rotation_log(R_d Rᵀ) up to rounding, without the matrix product and Shepperd's method.
+Vec3 orientation_error(const Quat& qd, const Quat& q);
 
 /// W(P, R) of `frame`'s anchors and `platform`'s attachments (§9, Cables).
 void wrench_matrix(const Frame& frame, const Platform& platform, const Vec3& P, const Mat3& R, WrenchMatrix& W);

@@ -8,7 +8,7 @@
 // a Newton step on the free set F (J = Σ_{i∈F} w_i w_iᵀ). Six rows need two more things:
 //   - a ridge 1e-9 tr(W Wᵀ) on J: fewer than six free cables are common on a fully constrained frame
 //     with cables on the floor, and make J singular;
-//   - a backtracking line search on the concave dual ψ(y) = yᵀτ − Σ (s_i t_i − ½ t_i²), s = Wᵀy, which
+//   - an exact line search on the concave dual ψ(y) = yᵀτ − Σ (s_i t_i − ½ t_i²), s = Wᵀy, which
 //     keeps the ridged step an ascent, so the method still ends at the box QP's answer (g = 0).
 // A lane starts from its previous step's y where it has one; where that does not converge it starts
 // again from the unconstrained y0 = (W Wᵀ)⁻¹ τ, so the start never decides feasibility. A lane that
@@ -80,12 +80,11 @@ constexpr int packed6(int i, int j) { return i * (i + 1) / 2 + j; }
 
 namespace wrench_newton_detail {
 
-// s = Wᵀy, t = clamp(s), and ψ's sum Σ (s_i t_i − ½ t_i²) for the y in `y`.
+// s = Wᵀy and t = clamp(s) for the y in `y`.
 template <int L>
 [[gnu::always_inline]] inline void primal(const WrenchNewtonLanes<L>& d, int n, double lo, double hi,
                                           const double (&y)[6][L], double (&s)[kMaxCables][L],
-                                          double (&t)[kMaxCables][L], double (&h)[L]) {
-  CDPR_WRENCH_LANES h[l] = 0.0;
+                                          double (&t)[kMaxCables][L]) {
   for (int i = 0; i < n; ++i)
     CDPR_WRENCH_LANES {
       double v = d.w[i][0][l] * y[0][l];
@@ -93,7 +92,6 @@ template <int L>
       for (int r = 1; r < 6; ++r) v += d.w[i][r][l] * y[r][l];
       const double c = v < lo ? lo : (v > hi ? hi : v);
       s[i][l] = v, t[i][l] = c;
-      h[l] += v * c - 0.5 * (c * c);
     }
 }
 
@@ -153,8 +151,8 @@ template <int L>
     const double nt = std::sqrt(q);
     tol[l] = 1e-12 * (nt > 1.0 ? nt : 1.0);
   }
-  double h[L], g[6][L], step[6][L], y2[6][L], h2[L], t2[kMaxCables][L], s2[kMaxCables][L], took[L];
-  primal(d, n, lo, hi, d.y, s2, t2, h);
+  double g[6][L], step[6][L], y2[6][L], t2[kMaxCables][L], s2[kMaxCables][L];
+  primal(d, n, lo, hi, d.y, s2, t2);
   for (int i = 0; i < n; ++i)
     CDPR_WRENCH_LANES {  // lanes that are not solved keep their answer
       const bool run = d.run[l] != 0.0;
@@ -203,47 +201,78 @@ template <int L>
       gs[l] = dot;
       d.run[l] = (d.run[l] != 0.0) & solved ? 1.0 : 0.0;  // a singular J: this lane has failed
     }
-    // ψ(y) and the backtracking line search: α = 1, ½, ¼, … until ψ(y + αΔ) ≥ ψ(y) + 1e-4 α gᵀΔ.
-    double psi[L], pending[L], moved[L];
+    // The exact line search: along Δ, φ(α) = ψ(y + αΔ) is concave and piecewise quadratic, with
+    // φ'(α) = Δᵀτ − Σ_i δ_i clamp(s_i + α δ_i), δ = WᵀΔ, piecewise linear and non-increasing. α = 1
+    // where φ'(1) ≥ 0 (the full step stops short of the maximum); else the root of φ' in (0, 1), by
+    // Newton's method on φ' kept inside a bracket [a, b] with φ'(a) > 0 > φ'(b) (bisection where a step
+    // leaves it). On its last linear piece Newton lands on the root. A ridged step on a face of fewer
+    // than six free cables is long in J's null space; a backtracking search halves it ten times
+    // there (IPAnema), this one costs a few clamps per trial.
+    for (int i = 0; i < n; ++i)
+      CDPR_WRENCH_LANES {
+        double v = d.w[i][0][l] * step[0][l];
+#pragma GCC unroll 5
+        for (int r = 1; r < 6; ++r) v += d.w[i][r][l] * step[r][l];
+        s2[i][l] = v;  // δ_i
+      }
+    double dtau[L], a[L], b[L], alpha[L], searching[L], scale[L];
     CDPR_WRENCH_LANES {
-      moved[l] = 0.0;
-      double yt = d.y[0][l] * d.tau[0][l];
+      double v = step[0][l] * d.tau[0][l];
 #pragma GCC unroll 5
-      for (int r = 1; r < 6; ++r) yt += d.y[r][l] * d.tau[r][l];
-      psi[l] = yt - h[l];
-      pending[l] = d.run[l];
+      for (int r = 1; r < 6; ++r) v += step[r][l] * d.tau[r][l];
+      dtau[l] = v;
+      a[l] = 0.0, b[l] = 1.0, alpha[l] = 1.0;
+      searching[l] = d.run[l] != 0.0 && gs[l] > 0.0 ? 1.0 : 0.0;  // gᵀΔ = φ'(0): an ascent direction
+      d.run[l] = searching[l];
     }
-    double alpha = 1.0;
-    for (int ls = 0; ls < kWrenchLineSearchSteps; ++ls, alpha *= 0.5) {
-      CDPR_WRENCH_LANES {
-#pragma GCC unroll 6
-        for (int r = 0; r < 6; ++r) y2[r][l] = d.y[r][l] + alpha * step[r][l];
-      }
-      primal(d, n, lo, hi, y2, s2, t2, h2);
-      double waiting = 0.0;
-      CDPR_WRENCH_LANES {
-        double yt = y2[0][l] * d.tau[0][l];
-#pragma GCC unroll 5
-        for (int r = 1; r < 6; ++r) yt += y2[r][l] * d.tau[r][l];
-        const bool accept = (pending[l] != 0.0) & (yt - h2[l] >= psi[l] + 1e-4 * alpha * gs[l]);
-#pragma GCC unroll 6
-        for (int r = 0; r < 6; ++r) d.y[r][l] = accept ? y2[r][l] : d.y[r][l];
-        h[l] = accept ? h2[l] : h[l];
-        pending[l] = accept ? 0.0 : pending[l];
-        took[l] = accept ? 1.0 : 0.0;
-        moved[l] = accept ? 1.0 : moved[l];
-      }
+    for (int trial = 0; trial < kWrenchLineSearchSteps; ++trial) {
+      double slope[L], curve[L];  // φ'(α) and −φ''(α⁺) = Σ_{free at α} δ_i², at each lane's α
+      CDPR_WRENCH_LANES slope[l] = dtau[l], curve[l] = 0.0, scale[l] = std::abs(dtau[l]);
       for (int i = 0; i < n; ++i)
         CDPR_WRENCH_LANES {
-          const bool accept = took[l] != 0.0;
-          d.s[i][l] = accept ? s2[i][l] : d.s[i][l];
-          d.T[i][l] = accept ? t2[i][l] : d.T[i][l];
+          const double di = s2[i][l], v = d.s[i][l] + alpha[l] * di;
+          const double c = v < lo ? lo : (v > hi ? hi : v);
+          const bool free = (v > lo) & (v < hi);
+          slope[l] -= di * c;
+          scale[l] += std::abs(di * c);
+          curve[l] += free ? di * di : 0.0;
         }
-      for (int l = 0; l < L; ++l) waiting += pending[l];
+      double waiting = 0.0;
+      CDPR_WRENCH_LANES {
+        const bool on = searching[l] != 0.0;
+        const double p = slope[l], al = alpha[l];
+        const bool first = trial == 0;
+        const bool done = on & ((first & (p >= 0.0)) | (std::abs(p) <= 1e-12 * scale[l]));
+        a[l] = on & !done & (p > 0.0) ? al : a[l];
+        b[l] = on & !done & (p < 0.0) ? al : b[l];
+        const double newton = curve[l] > 0.0 ? al + p / curve[l] : -1.0;
+        const bool inside = (newton > a[l]) & (newton < b[l]);
+        const double next = inside ? newton : 0.5 * (a[l] + b[l]);
+        alpha[l] = on & !done ? next : al;
+        searching[l] = on & !done ? 1.0 : 0.0;
+      }
+      for (int l = 0; l < L; ++l) waiting += searching[l];  // a plain reduction after the lane loop
       if (waiting == 0.0) break;
     }
-    // A lane whose line search found no ascent has failed.
-    CDPR_WRENCH_LANES d.run[l] = (d.run[l] != 0.0) & (moved[l] != 0.0) ? 1.0 : 0.0;
+    CDPR_WRENCH_LANES {  // out of trials: the bracket's left end, still an ascent (a > 0) or a failure
+      const bool cut = searching[l] != 0.0;
+      alpha[l] = cut ? a[l] : alpha[l];
+      d.run[l] = (d.run[l] != 0.0) & !(cut & (a[l] == 0.0)) ? 1.0 : 0.0;
+#pragma GCC unroll 6
+      for (int r = 0; r < 6; ++r) y2[r][l] = d.y[r][l] + alpha[l] * step[r][l];
+    }
+    primal(d, n, lo, hi, y2, s2, t2);
+    CDPR_WRENCH_LANES {
+      const bool take = d.run[l] != 0.0;
+#pragma GCC unroll 6
+      for (int r = 0; r < 6; ++r) d.y[r][l] = take ? y2[r][l] : d.y[r][l];
+    }
+    for (int i = 0; i < n; ++i)
+      CDPR_WRENCH_LANES {
+        const bool take = d.run[l] != 0.0;
+        d.s[i][l] = take ? s2[i][l] : d.s[i][l];
+        d.T[i][l] = take ? t2[i][l] : d.T[i][l];
+      }
   }
   CDPR_WRENCH_LANES d.run[l] = 0.0;  // not converged: failed (ok stays 0)
 }

@@ -63,7 +63,7 @@ std::optional<FieldError> PlatformModel::validate() const {
 
 namespace {
 
-#define CDPR_LANES _Pragma("omp simd") for (int l = 0; l < L; ++l)
+#define CDPR_LANES _Pragma("GCC ivdep") for (int l = 0; l < L; ++l)
 
 // Every lane's state: §9's 13-vector, the fuzzy weights on six axes, the gains, the metrics' running
 // sums, and the per-step scratch of the stages. Structure of arrays, as the point mass's LaneState.
@@ -167,13 +167,13 @@ inline M3 to_m3(const Mat3& M) {
 }
 [[gnu::always_inline]] inline V3 plus(V3 a, V3 b) { return {a.x + b.x, a.y + b.y, a.z + b.z}; }
 
-// Column i of W(P, R) (§9, Cables): u_i = (A_i − (P + R b_i))/‖·‖ and (R b_i) × u_i.
+// Column i of W(P, R) (§9, Cables): u_i = (A_i − (P + R b_i))/‖·‖ and (R b_i) × u_i, as wrench_matrix().
 [[gnu::always_inline]] inline Column wrench_column(V3 A, V3 b, V3 P, M3 R) {
   const V3 r = times(R, b);
   const V3 B = plus(P, r);
   const V3 c{A.x - B.x, A.y - B.y, A.z - B.z};
-  const double norm = std::sqrt(dot(c, c));
-  const V3 u{c.x / norm, c.y / norm, c.z / norm};
+  const double inv = 1.0 / std::sqrt(dot(c, c));  // one division, not three
+  const V3 u{c.x * inv, c.y * inv, c.z * inv};
   return {u, cross_of(r, u)};
 }
 
@@ -215,13 +215,25 @@ void start_lanes(const PlatformLoop& c, const ControllerModel* ctrl, const Platf
 // §9, Errors, and §6 with the orientation's metrics at t_k: e = [P_d − P ; Log(R_d Rᵀ)],
 // ė = [Ṗ_d − Ṗ ; ω_d − ω], ε_k, θ_k, divergence, the trapezoid sums. False when every lane has diverged.
 template <int L>
-bool score(const PlatformLoop& c, PlatformLanes<L>& s, const Reference& ref, const Mat3& Rd, const Vec3& omega_d,
+bool score(const PlatformLoop& c, PlatformLanes<L>& s, const Reference& ref, const Quat& qd, const Vec3& omega_d,
            int k, double t, double prev_t) {
-  for (int l = 0; l < L; ++l) {  // Log on each lane (Shepperd's method and atan2: not worth lanes)
-    const Vec3 eR = s.live[l] != 0.0
-                        ? rotation_log(Rd * rotation_matrix(Quat(s.q[0][l], s.q[1][l], s.q[2][l], s.q[3][l])).transpose())
-                        : Vec3::Zero();
-    for (int a = 0; a < 3; ++a) s.e[3 + a][l] = eR(a);
+  // Log(R_d Rᵀ) from q_e = q_d ⊗ q̄ (orientation_error(), plant/platform.cpp): the product on the lanes,
+  // the factor θ/‖v‖ = 2 atan2(‖v‖, w)/‖v‖ lane by lane (libm's atan2 has no lane form here).
+  const double aw = qd(0), ax = qd(1), ay = qd(2), az = qd(3);
+  double ew[L], sv[L], factor[L];
+  CDPR_LANES {
+    const double w = s.q[0][l], x = s.q[1][l], y = s.q[2][l], z = s.q[3][l];
+    const double e0 = ((aw * w + ax * x) + ay * y) + az * z;
+    const double vx = (-(aw * x) + w * ax) - (ay * z - az * y), vy = (-(aw * y) + w * ay) - (az * x - ax * z),
+                 vz = (-(aw * z) + w * az) - (ax * y - ay * x);
+    const bool flip = e0 < 0;
+    ew[l] = flip ? -e0 : e0;
+    s.e[3][l] = flip ? -vx : vx, s.e[4][l] = flip ? -vy : vy, s.e[5][l] = flip ? -vz : vz;
+    sv[l] = std::sqrt((s.e[3][l] * s.e[3][l] + s.e[4][l] * s.e[4][l]) + s.e[5][l] * s.e[5][l]);
+  }
+  for (int l = 0; l < L; ++l) factor[l] = sv[l] < 1e-12 ? 2.0 / ew[l] : 2.0 * std::atan2(sv[l], ew[l]) / sv[l];
+  CDPR_LANES {
+    s.e[3][l] = factor[l] * s.e[3][l], s.e[4][l] = factor[l] * s.e[4][l], s.e[5][l] = factor[l] * s.e[5][l];
   }
   for (int a = 0; a < 3; ++a) {
     const double pd = ref.position(a), vd = ref.velocity(a), wd = omega_d(a);
@@ -431,16 +443,15 @@ template <int L>
     const V3 gy = cross_of(om, in_world(R, It, om));  // ω × I_w ω
     const V3 rhs{(s.f[3][l] + N0) - gy.x, (s.f[4][l] + N1) - gy.y, (s.f[5][l] + N2) - gy.z};
     const V3 dw = in_world(R, Ii, rhs);  // I_w⁻¹ (n + D_n − ω × I_w ω)
-    double(&k)[13][L] = s.k[stage];
-    k[kP][l] = s.xs[kV][l], k[kP + 1][l] = s.xs[kV + 1][l], k[kP + 2][l] = s.xs[kV + 2][l];
-    k[kW][l] = dw.x, k[kW + 1][l] = dw.y, k[kW + 2][l] = dw.z;
-    k[kV][l] = (s.f[0][l] + D0) / m - 0.0, k[kV + 1][l] = (s.f[1][l] + D1) / m - 0.0;
-    k[kV + 2][l] = (s.f[2][l] + D2) / m - g;
+    s.k[stage][kP][l] = s.xs[kV][l], s.k[stage][kP + 1][l] = s.xs[kV + 1][l], s.k[stage][kP + 2][l] = s.xs[kV + 2][l];
+    s.k[stage][kW][l] = dw.x, s.k[stage][kW + 1][l] = dw.y, s.k[stage][kW + 2][l] = dw.z;
+    s.k[stage][kV][l] = (s.f[0][l] + D0) / m - 0.0, s.k[stage][kV + 1][l] = (s.f[1][l] + D1) / m - 0.0;
+    s.k[stage][kV + 2][l] = (s.f[2][l] + D2) / m - g;
     const double qw = s.xs[kQ][l];
     const V3 v{s.xs[kQ + 1][l], s.xs[kQ + 2][l], s.xs[kQ + 3][l]};
     const V3 ov = cross_of(om, v);
-    k[kQ][l] = -0.5 * dot(om, v);
-    k[kQ + 1][l] = 0.5 * (qw * om.x + ov.x), k[kQ + 2][l] = 0.5 * (qw * om.y + ov.y), k[kQ + 3][l] = 0.5 * (qw * om.z + ov.z);
+    s.k[stage][kQ][l] = -0.5 * dot(om, v);
+    s.k[stage][kQ + 1][l] = 0.5 * (qw * om.x + ov.x), s.k[stage][kQ + 2][l] = 0.5 * (qw * om.y + ov.y), s.k[stage][kQ + 3][l] = 0.5 * (qw * om.z + ov.z);
   }
 }
 
@@ -522,13 +533,13 @@ void write_metrics(const PlatformLoop& c, const PlatformLanes<L>& s, PlatformMet
 // One sample per k of lane 0 (the one-lane rollout with a series); the batch passes nullptr.
 template <int L>
 void observe(const PlatformLoop& c, const PlatformLanes<L>& s, std::vector<PlatformSample>* series, double t,
-             const Reference& ref, const Mat3& Rd, bool last) {
+             const Reference& ref, const Quat& qd, bool last) {
   PlatformSample p;
   p.t = t;
   p.position = Vec3(s.P[0][0], s.P[1][0], s.P[2][0]);
   p.reference_position = ref.position;
   p.orientation = Quat(s.q[0][0], s.q[1][0], s.q[2][0], s.q[3][0]);
-  p.reference_orientation = quaternion_of(Rd);
+  p.reference_orientation = qd;
   p.theta = s.theta[0];
   if (!last) {
     p.tensions.resize(c.N);
@@ -553,17 +564,18 @@ CDPR_TARGET_CLONES("arch=x86-64-v4", "arch=x86-64-v3", "default") void platform_
     Mat3 Rd;
     Vec3 omega_d, omega_dot_d;
     model.orientation.at(t, Rd, omega_d, omega_dot_d);
-    if (!score(c, s, ref, Rd, omega_d, k, t, prev_t)) break;
+    const Quat qd = quaternion_of(Rd);
+    if (!score(c, s, ref, qd, omega_d, k, t, prev_t)) break;
     prev_t = t;
     if (k == c.K) {
-      if (series) observe(c, s, series, t, ref, Rd, true);
+      if (series) observe(c, s, series, t, ref, qd, true);
       break;
     }
     const double acc[6] = {ref.acceleration(0), ref.acceleration(1), ref.acceleration(2),
                            omega_dot_d(0),      omega_dot_d(1),      omega_dot_d(2)};
     with_control_law(ctrl[0].type, [&]<class Law>() __attribute__((always_inline)) { control<Law>(c, s, acc); });
     command(c, s, k);
-    if (series) observe(c, s, series, t, ref, Rd, false);
+    if (series) observe(c, s, series, t, ref, qd, false);
     integrate(c, s, t);
   }
   write_metrics(c, s, out);

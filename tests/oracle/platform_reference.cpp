@@ -29,9 +29,9 @@ struct Errors {
   double eps, theta;
 };
 
-Errors errors_of(const Reference& ref, const Mat3& Rd, const Vec3& omega_d, const PlatformState& x) {
+Errors errors_of(const Reference& ref, const Quat& qd, const Vec3& omega_d, const PlatformState& x) {
   Errors r;
-  const Vec3 eR = rotation_log(Rd * rotation_matrix(x.orientation).transpose());
+  const Vec3 eR = orientation_error(qd, x.orientation);
   for (int a = 0; a < 3; ++a) {
     r.e[a] = ref.position(a) - x.position(a);
     r.e[3 + a] = eR(a);
@@ -145,7 +145,7 @@ PlatformMetrics platform_reference_rollout(const PlatformModel& model, const Con
     Mat3 Rd;
     Vec3 omega_d, omega_dot_d;
     model.orientation.at(t, Rd, omega_d, omega_dot_d);
-    const Errors err = errors_of(ref, Rd, omega_d, x);
+    const Errors err = errors_of(ref, quaternion_of(Rd), omega_d, x);
     if (!finite(x) || !(err.eps <= sim.divergence_limit)) {
       out.position.diverged = true;
       out.position.diverged_at = t;

@@ -49,6 +49,25 @@ TEST(Platform, RotationHelpersInvertEachOther) {
   EXPECT_NEAR(rotation_log(rotation_exp(Vec3(0, M_PI - 1e-9, 0))).norm(), M_PI - 1e-9, 1e-8);
 }
 
+// The loop's orientation error from quaternions is Log(R_d Rᵀ) from matrices (Shepperd's method), on
+// random pairs, near identity, near π, and with either sign of either quaternion.
+TEST(Platform, OrientationErrorFromQuaternionsIsTheLogOfTheRelativeRotation) {
+  std::mt19937_64 rng(9);
+  std::normal_distribution<double> n(0.0, 1.0);
+  std::vector<std::pair<Vec3, Vec3>> pairs = {{Vec3(0, 0, 0), Vec3(1e-13, 0, 0)}, {Vec3(0, M_PI - 1e-6, 0), Vec3(0, 0, 0)},
+                                              {Vec3(0.3, -0.2, 0.1), Vec3(0.3, -0.2, 0.1)}};
+  for (int k = 0; k < 200; ++k) pairs.push_back({Vec3(n(rng), n(rng), n(rng)), 0.3 * Vec3(n(rng), n(rng), n(rng))});
+  for (const auto& [a, b] : pairs) {
+    const Mat3 Rd = rotation_exp(a), R = rotation_exp(b);
+    const Vec3 expected = rotation_log(Rd * R.transpose());
+    for (double sd : {1.0, -1.0})
+      for (double sq : {1.0, -1.0}) {
+        const Vec3 got = orientation_error(Quat(sd * quaternion_of(Rd)), Quat(sq * quaternion_of(R)));
+        EXPECT_NEAR((got - expected).norm(), 0.0, 1e-12 * (1.0 + expected.norm())) << a.transpose() << " / " << b.transpose();
+      }
+  }
+}
+
 // Virtual work: a tension T_i does −T_i dl_i, so column i of W is −∂l_i/∂(P, rotation) (§9: pulling
 // along u_i shortens the cable). The rotation is a small world-frame rotation vector δ: R → Exp(δ) R.
 TEST(Platform, StructureMatrixIsMinusTheGradientOfTheCableLengths) {
