@@ -109,7 +109,6 @@ void BM_PlatformBatchedRollout(benchmark::State& state, const char* preset) {
     benchmark::DoNotOptimize(costs[0]);
   }
   steps_counter(state, n, job.model.simulation.steps());
-  state.counters["state_bytes"] = static_cast<double>(platform_batch_state_bytes());
 }
 BENCHMARK_CAPTURE(BM_PlatformBatchedRollout, cogiro, "cogiro")->Arg(kLanes)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_PlatformBatchedRollout, ipanema_2, "ipanema-2")->Arg(kLanes)->Unit(benchmark::kMillisecond);

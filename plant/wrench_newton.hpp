@@ -76,7 +76,7 @@ constexpr int packed6(int i, int j) { return i * (i + 1) / 2 + j; }
   return ok;
 }
 
-#define CDPR_WRENCH_LANES _Pragma("omp simd") for (int l = 0; l < L; ++l)
+#define CDPR_WRENCH_LANES _Pragma("GCC ivdep") for (int l = 0; l < L; ++l)
 
 namespace wrench_newton_detail {
 
