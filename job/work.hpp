@@ -11,8 +11,9 @@
 namespace cdpr {
 
 /// What one control step of a rigid platform (model.md §9) counts against the step caps, in point-mass
-/// lane steps: its one-lane rollout costs 38–80 of them (results/platforms.md, "Speed").
-inline constexpr long long kPlatformStepCost = 64;
+/// lane steps: in the batched kernel, which jobs run, it costs 13–15 of them (results/platforms.md,
+/// "Speed").
+inline constexpr long long kPlatformStepCost = 16;
 /// A synchronous POST /v1/simulate: its workspace check samples the 6-D margin at every step (≈ 40 µs
 /// each, 10–20× the rollout's step), so a platform's step counts this against --max-simulate-steps
 /// (a default 20 s platform simulation: 320 000 of the 1 000 000).

@@ -7,6 +7,7 @@
 #include "plant/closed_form_four.hpp"
 #include "plant/dual_newton.hpp"
 #include "plant/target_clones.hpp"
+#include "rollout/actuation.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -234,24 +235,6 @@ void scalar_command(const Loop& c, const double (*Pc)[L], LaneState<L>& s, int l
   }
 }
 
-// The delay line of model.md §8.4: d + 1 commands per lane. Up to kKeptDelayDoubles it is the
-// thread's own buffer, grown once and kept (no allocation after the first rollout); a longer one (long
-// delays on many cables) is the caller's `own`, so no thread keeps megabytes after it.
-constexpr std::size_t kKeptDelayDoubles = 32768;  // 256 KB: d = 255 on 16 cables × 8 lanes
-thread_local std::vector<double> t_delay_line;
-
-template <int L>
-double* delay_line(const Loop& c, std::vector<double>& own) {
-  const std::size_t doubles = c.effects && c.d > 0 ? static_cast<std::size_t>(c.d + 1) * c.NT * L : 0;
-  if (doubles > kKeptDelayDoubles) {
-    own.resize(doubles);
-    return own.data();
-  }
-  if (doubles == 0) return nullptr;
-  if (t_delay_line.size() < doubles) t_delay_line.resize(kKeptDelayDoubles);
-  return t_delay_line.data();
-}
-
 // ---- The stages of one control step, in the order the kernel runs them.
 
 // Every lane at t = 0 (model.md §3, §5, §8): the initial state, the law's gains, the fuzzy weights'
@@ -414,28 +397,6 @@ template <int L, bool Dual>
   CDPR_LANES s.infeasible[l] += s.live[l] != 0.0 && s.stepinf[l] != 0.0 ? 1 : 0;
 }
 
-// model.md §8.4: the command that reaches the motors is T^c_{k−d}; before the first, the hover command.
-template <int L>
-[[gnu::always_inline]] inline void delay(const Loop& c, LaneState<L>& s, int k, double* line) {
-  const int d = c.d;
-  double* slot = &line[static_cast<std::size_t>(k % (d + 1)) * c.NT * L];
-  const double* due = &line[static_cast<std::size_t>((k + 1) % (d + 1)) * c.NT * L];  // = (k − d) mod (d + 1)
-  for (int i = 0; i < c.NT; ++i) {
-    const double hover = c.tab.hover[static_cast<std::size_t>(i)];
-    CDPR_LANES {
-      slot[i * L + l] = s.Tap[i][l];
-      s.Tap[i][l] = k >= d ? due[i * L + l] : hover;
-    }
-  }
-}
-
-// model.md §8.5: T^a_k = T^a_{k−1} + β (T^c_{k−d} − T^a_{k−1}).
-template <int L>
-[[gnu::always_inline]] inline void motor_lag(const Loop& c, LaneState<L>& s) {
-  const double beta = c.beta;
-  for (int i = 0; i < c.NT; ++i) CDPR_LANES s.Tap[i][l] = first_order_step(s.Tprev[i][l], s.Tap[i][l], beta);
-}
-
 // model.md §6, §8: the applied tensions' range, their largest change per step (max_tension_rate),
 // and T^a_{k−1} for the next step.
 template <int L>
@@ -557,8 +518,9 @@ CDPR_TARGET_CLONES("arch=x86-64-v4", "arch=x86-64-v3", "default") void kernel(
     const RolloutModel& model, const ScenarioTables& tab, const ControllerModel* ctrl, int n, Metrics* out,
     LaneState<L>& s, Observer& observer) {
   const Loop c(model, tab, ctrl[0], n);
-  std::vector<double> own_delay_line;
-  double* const line = delay_line<L>(c, own_delay_line);
+  std::vector<double> own_delay_line;  // §8.4: d + 1 commands per lane
+  double* const line =
+      delay_line(c.effects && c.d > 0 ? static_cast<std::size_t>(c.d + 1) * c.NT * L : 0, own_delay_line);
   ScalarTensions scalar;
   start_lanes(c, ctrl, s);
   const double (*const Pc)[L] = c.sensing ? s.Pm : s.P;  // what the controller believes P is
@@ -579,8 +541,8 @@ CDPR_TARGET_CLONES("arch=x86-64-v4", "arch=x86-64-v3", "default") void kernel(
     if (c.four) four_unit_vectors(c.frame, Pc, s);
     with_control_law(c.type, [&]<class Law>() __attribute__((always_inline)) { control<Law>(c, s, ref, Vc); });
     command<L, Dual>(c, s, Pc, scalar);
-    if (c.effects && c.d > 0) delay(c, s, k, line);
-    if (c.effects && c.lag) motor_lag(c, s);
+    if (c.effects && c.d > 0) delay_lanes(s.Tap, c.NT, c.tab.hover.data(), c.d, k, line);  // rollout/actuation.hpp
+    if (c.effects && c.lag) motor_lag_lanes(s.Tap, s.Tprev, c.NT, c.beta);
     apply(c, s, scalar);
     record_tensions(c, s, k);
     observe(c, s, observer, t, ref, false);

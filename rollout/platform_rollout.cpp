@@ -13,6 +13,7 @@
 #include "plant/target_clones.hpp"
 #include "plant/tension_distribution.hpp"
 #include "plant/wrench_newton.hpp"
+#include "rollout/actuation.hpp"
 
 namespace cdpr {
 
@@ -33,13 +34,7 @@ std::optional<FieldError> PlatformModel::validate() const {
   if (auto e = platform.validate(frame.cables())) return e->within("plant.platform");
   if (frame.actuation != Actuation::cables)
     return FieldError{"plant.actuation", "\"cables\" for a platform (ideal actuation is not yet modelled)", {}, "\"ideal\""};
-  if (frame.motor.time_constant != 0)
-    return FieldError{"plant.motor.time_constant", "0 for a platform (model.md §8's motor lag is not yet modelled there)",
-                      {frame.motor.time_constant}, {}};
   if (auto e = simulation.validate()) return e->within("simulation");
-  if (simulation.delay_steps != 0)
-    return FieldError{"simulation.delay_steps", "0 for a platform (model.md §8's delay is not yet modelled there)",
-                      {static_cast<double>(simulation.delay_steps)}, {}};
   const Quat& q0 = initial_state.orientation;
   if (!q0.allFinite() || !(q0.norm() > 0))
     return FieldError{"initial_state.orientation", "a non-zero quaternion [w, x, y, z]", {q0(0), q0(1), q0(2), q0(3)}, {}};
@@ -101,6 +96,10 @@ struct PlatformLoop {
   LawConstants unit;           // §9: each law with m̂ = 1, so τ_n is an acceleration command
   MembershipConstants basis;
   bool disturbed;
+  int d;                       // model.md §8.4: the delay in control periods
+  bool lag;                    // §8.5: a motor lag, T^a_k = T^a_{k−1} + β (T^c_{k−d} − T^a_{k−1})
+  double beta;
+  double hover[kMaxCables];    // T_h: the tensions of m̂ g e_z at P(0), R(0) (§8.4, §8.5)
 
   PlatformLoop(const PlatformModel& model_, const ControllerModel& c0, const Scenario& scenario_, int n_)
       : model(model_), scenario(scenario_), n(n_), N(model_.frame.cables()), K(model_.simulation.steps()),
@@ -110,7 +109,16 @@ struct PlatformLoop {
         mhat(c0.nominal_mass), gc(c0.gravity), Ib(model_.platform.inertia),
         It(scenario_.mass_scale * model_.platform.inertia), Ii(It.inverse()),
         unit{1.0, c0.gain_convention == GainConvention::rate}, basis(membership_constants(c0.fuzzy)),
-        disturbed(scenario_.disturbed) {
+        disturbed(scenario_.disturbed), d(model_.simulation.delay_steps), lag(model_.frame.motor.time_constant > 0),
+        beta(lag ? 1.0 - std::exp(-Ts / model_.frame.motor.time_constant) : 0.0) {
+    const Quat& q0 = model_.initial_state.orientation;
+    WrenchMatrix W;
+    wrench_matrix(model_.frame, model_.platform, model_.initial_state.position, rotation_matrix(q0 / norm4(q0)), W);
+    Vec6 hover_wrench = Vec6::Zero();
+    hover_wrench(2) = model_.frame.mass * model_.frame.gravity;
+    WrenchDistribution h;
+    wrench_distribution(W, hover_wrench, lo, hi, radius, h);
+    for (int i = 0; i < N; ++i) hover[i] = h.tensions(i);
     for (int i = 0; i < N; ++i)
       for (int c = 0; c < 3; ++c)
         A[i][c] = model_.frame.anchors[static_cast<std::size_t>(i)](c),
@@ -206,7 +214,7 @@ void start_lanes(const PlatformLoop& c, const ControllerModel* ctrl, const Platf
     s.max_dT[l] = s.diverged_at[l] = 0.0;
     s.live[l] = 1.0;
     s.samples[l] = s.steps[l] = s.infeasible[l] = 0.0;
-    for (int i = 0; i < kMaxCables; ++i) s.T[i][l] = 0.0;
+    for (int i = 0; i < kMaxCables; ++i) s.T[i][l] = i < c.N ? c.hover[i] : 0.0;  // T^a_{−1} = T_h
     for (int r = 0; r < 6; ++r) s.dual.y[r][l] = 0.0;
     s.yvalid[l] = 0.0;  // the first step starts cold
   }
@@ -347,9 +355,9 @@ inline void copy_to_padding(double (&x)[L], int n) {
 // §9, Tension distribution: W(P_k, R_k) and every live lane's tensions for τ by the lockstep 6-D dual
 // Newton method (plant/wrench_newton.hpp), warm from the lane's previous step as wrench_distribution()
 // is by its WrenchStart; where it finds none, nearest_wrench() on that lane (the step is infeasible
-// unless that wrench is τ). Then the applied tensions' range and largest change, T_k into s.T.
+// unless that wrench is τ), into s.Tnew; the step's infeasibility counted.
 template <int L>
-[[gnu::always_inline]] inline void command(const PlatformLoop& c, PlatformLanes<L>& s, int k) {
+[[gnu::always_inline]] inline void command(const PlatformLoop& c, PlatformLanes<L>& s) {
   WrenchNewtonLanes<L>& d = s.dual;
   const int N = c.N;
   for (int i = 0; i < N; ++i) {
@@ -390,12 +398,18 @@ template <int L>
     copy_to_padding(s.Tnew, c.n), copy_to_padding(s.stepinf, c.n), copy_to_padding(d.y, c.n);
     copy_to_padding(s.yvalid, c.n);
   }
-  const bool later = k > 0;
   CDPR_LANES {
     const bool on = s.live[l] != 0.0;
     s.infeasible[l] += on & (s.stepinf[l] != 0.0) ? 1.0 : 0.0;
   }
-  for (int i = 0; i < N; ++i)
+}
+
+// model.md §6, §8: the applied tensions' range and largest change per step; T^a_k into s.T, held over
+// [t_k, t_{k+1}).
+template <int L>
+[[gnu::always_inline]] inline void record_tensions(const PlatformLoop& c, PlatformLanes<L>& s, int k) {
+  const bool later = k > 0;
+  for (int i = 0; i < c.N; ++i)
     CDPR_LANES {
       const double T = s.Tnew[i][l];
       const bool on = s.live[l] != 0.0;
@@ -556,6 +570,8 @@ CDPR_TARGET_CLONES("arch=x86-64-v4", "arch=x86-64-v3", "default") void platform_
     const PlatformModel& model, const ControllerModel* ctrl, const PlatformGains* gains, const Scenario& scenario, int n,
     PlatformMetrics* out, PlatformLanes<L>& s, std::vector<PlatformSample>* series) {
   const PlatformLoop c(model, ctrl[0], scenario, n);
+  std::vector<double> own_line;
+  double* const line = delay_line(static_cast<std::size_t>(c.d > 0 ? c.d + 1 : 0) * c.N * L, own_line);
   start_lanes(c, ctrl, gains, s);
   double prev_t = 0.0;
   for (int k = 0; k <= c.K; ++k) {
@@ -574,7 +590,10 @@ CDPR_TARGET_CLONES("arch=x86-64-v4", "arch=x86-64-v3", "default") void platform_
     const double acc[6] = {ref.acceleration(0), ref.acceleration(1), ref.acceleration(2),
                            omega_dot_d(0),      omega_dot_d(1),      omega_dot_d(2)};
     with_control_law(ctrl[0].type, [&]<class Law>() __attribute__((always_inline)) { control<Law>(c, s, acc); });
-    command(c, s, k);
+    command(c, s);
+    if (c.d > 0) delay_lanes(s.Tnew, c.N, c.hover, c.d, k, line);  // §8.4 (rollout/actuation.hpp)
+    if (c.lag) motor_lag_lanes(s.Tnew, s.T, c.N, c.beta);           // §8.5
+    record_tensions(c, s, k);
     if (series) observe(c, s, series, t, ref, qd, false);
     integrate(c, s, t);
   }

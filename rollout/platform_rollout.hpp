@@ -9,9 +9,9 @@
 // lockstep, structure of arrays, each stage a short loop over the lanes (score, control, command,
 // integrate), the law a policy (controller/laws.hpp), the 6-D tension method on the lanes
 // (plant/wrench_newton.hpp). A single rollout is the one-lane case. The independent slow path that
-// tests hold it to, to the bit, is tests/oracle/platform_reference.hpp. Ideal actuation and §8's
-// effects are not yet modelled for a platform (validate() refuses them; the job document refuses
-// sensing).
+// tests hold it to, to the bit, is tests/oracle/platform_reference.hpp. §8's delay and motor lag act
+// on the 8 tensions as on a point mass's; ideal actuation and §8's sensing are not yet modelled for a
+// platform (validate() refuses the first, the job document the second).
 #include <array>
 #include <optional>
 #include <span>
@@ -45,7 +45,7 @@ struct PlatformModel {
 
   /// The first broken rule, named by its job-document path: the frame's and the platform's
   /// ("plant.…"); N ≥ 6; rank W = 6 and a feasible hover at the initial pose ("plant.platform"); a non-zero initial and reference quaternion and rotation axis;
-  /// cables actuation, no delay, no motor lag (not yet modelled). initial_state.orientation is the
+  /// cables actuation (ideal is not yet modelled). initial_state.orientation is the
   /// caller's to set (R_d(0) is §9's default).
   std::optional<FieldError> validate() const;
 };

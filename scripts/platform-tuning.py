@@ -25,8 +25,8 @@ import result_args  # noqa: E402
 from result_args import diag  # noqa: E402
 from svgplot import line_plot  # noqa: E402
 
-args = result_args.parse(__doc__, population=20, iterations=30,
-                         extra=[("--duration", float, 10.0), ("--seeds", int, 5)])
+args = result_args.parse(__doc__, population=40, iterations=50,
+                         extra=[("--duration", float, 20.0), ("--seeds", int, 5)])
 
 folder = os.path.join(args.out, "platform-tuning")
 os.makedirs(folder, exist_ok=True)
@@ -57,16 +57,16 @@ md = ["# Rigid platforms tuned from job documents (model.md §9)", "",
       f"--duration {args.duration:g} --seeds {args.seeds}` (after `bash scripts/build.sh`; machine: {platform.machine()}, "
       f"{os.cpu_count()} cores). Every number below is read from the files the script writes in `results/platform-tuning/`.", "",
       f"**Budget**: DA {args.population} × {args.iterations} = {budget} evaluations of {args.duration:g} s rollouts "
-      f"(half a lap of the preset's circle), seed 1. Why not the paper's 100 × 250 over 20 s: a platform's rollout "
-      "runs §9's one-lane loop (rollout/platform_rollout.cpp: Eigen, a 6-D tension distribution per step), not yet "
-      "the batched kernel; at 2–5 µs per step (results/platforms.md, \"Speed\") 25 000 evaluations of 20 s are 9–20 min of both "
-      "cores per job, and this page runs six jobs and a 20-run comparison.", "",
+      f"({args.duration / 20:g} × one lap of the preset's circle), seed 1. Why not the paper's 100 × 250: a platform "
+      "rollout runs in the batched kernel at 13–15× the point mass's cost per candidate (results/platforms.md, "
+      "\"Speed\"; rollouts/s per job in \"Tuning time\" below), so 25 000 evaluations are minutes per job, and this "
+      "page runs six jobs and a 20-run comparison; at this budget it takes a few minutes on two cores.", "",
       "Gains: AFSC, the 12 parameters `v1..v6`, `w1..w6` (translation x, y, z, then rotation about x, y, z) in the "
       "paper's box [0.1, 100]; the cost is §9's `itae + λ·itae_orientation` with λ = ℓ, the attachments' radius. "
       "Scenario `pushed`: mass and inertia × 1.1, a force [20, 10, 20] N and a moment [4, 4, 2] N·m at 10 rad/s. "
-      "§8's realistic effects (examples/realistic-lab-cdpr.json) are not yet modelled for a platform "
-      "(a platform document with `sensing`, `delay_steps` or a motor lag is refused naming the field), so there "
-      "is no realistic row yet.", ""]
+      "§8's delay and motor lag are modelled for a platform, its sensing not yet (a platform document with "
+      "`sensing` is refused naming the field), so the realistic example (examples/realistic-lab-cdpr.json) "
+      "has no row yet.", ""]
 says_at = len(md)  # "What the runs say", written below once the runs are in
 summary = []
 for preset in presets:

@@ -4,9 +4,11 @@
 
 #include <Eigen/Geometry>
 #include <cmath>
+#include <deque>
 #include <limits>
 
 #include "controller/fuzzy_axis.hpp"
+#include "plant/sensing.hpp"
 #include "plant/tension_distribution.hpp"
 
 namespace cdpr::oracle {
@@ -137,6 +139,16 @@ PlatformMetrics platform_reference_rollout(const PlatformModel& model, const Con
   WrenchMatrix W;
   WrenchDistribution dist;
   WrenchStart start;  // the 6-D dual Newton method's warm start, step to step
+  // §8.4–§8.5: the commands on their way (T^c_{k−d} … T^c_k), the hover command before the first, and
+  // the applied tensions T^a, T^a_{−1} = T_h.
+  wrench_matrix(frame, model.platform, x.position, rotation_matrix(x.orientation), W);
+  Vec6 hover_wrench = Vec6::Zero();
+  hover_wrench(2) = frame.mass * frame.gravity;
+  wrench_distribution(W, hover_wrench, frame.tension_min, frame.tension_max, radius, dist);
+  const TensionVector hover = dist.tensions;
+  std::deque<TensionVector> on_the_way;
+  TensionVector applied = hover;
+  const double tm = frame.motor.time_constant, beta = tm > 0 ? 1.0 - std::exp(-Ts / tm) : 0.0;
   double Tprev[kMaxCables] = {};
   PlatformMetrics out;
   for (int k = 0; k <= K; ++k) {
@@ -156,7 +168,7 @@ PlatformMetrics platform_reference_rollout(const PlatformModel& model, const Con
     auto record = [&](bool last) {
       if (!series) return;
       PlatformSample p{t, x.position, ref.position, x.orientation, quaternion_of(Rd), err.theta,
-                       last ? TensionVector() : dist.tensions, !last && !dist.feasible};
+                       last ? TensionVector() : applied, !last && !dist.feasible};
       series->push_back(p);
     };
     if (k == K) {
@@ -174,8 +186,12 @@ PlatformMetrics platform_reference_rollout(const PlatformModel& model, const Con
     wrench_matrix(frame, model.platform, x.position, R, W);
     wrench_distribution(W, tau, frame.tension_min, frame.tension_max, radius, dist, &start);
     s.infeasible += dist.feasible ? 0 : 1;
+    on_the_way.push_back(dist.tensions);
+    TensionVector reaching = hover;
+    if (static_cast<int>(on_the_way.size()) > sim.delay_steps) reaching = on_the_way.front(), on_the_way.pop_front();
+    for (int i = 0; i < N; ++i) applied(i) = tm > 0 ? first_order_step(applied(i), reaching(i), beta) : reaching(i);
     for (int i = 0; i < N; ++i) {
-      const double T = dist.tensions(i);
+      const double T = applied(i);
       s.tmin = std::min(s.tmin, T), s.tmax = std::max(s.tmax, T);
       if (k > 0) s.max_dT = std::max(s.max_dT, std::abs(T - Tprev[i]));
       Tprev[i] = T;

@@ -642,7 +642,10 @@ TEST(PlatformLoop, AModelThatIsNoPlatformIsRefusedNamingTheField) {
   m.frame.actuation = Actuation::ideal;
   EXPECT_EQ(m.validate()->field, "plant.actuation");
   m = loop_model(platform_presets().front(), 0.0, 0.0, 1.0);
-  m.frame.motor.time_constant = 0.01;
+  m.frame.motor.time_constant = 0.01;  // §8.5's motor lag is modelled for a platform
+  m.simulation.delay_steps = 2;        // and §8.4's delay
+  EXPECT_FALSE(m.validate());
+  m.frame.motor.time_constant = -0.01;
   EXPECT_EQ(m.validate()->field, "plant.motor.time_constant");
   m = loop_model(platform_presets().front(), 0.0, 0.0, 1.0);
   m.initial_state.orientation.setZero();

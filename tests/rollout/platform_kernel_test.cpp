@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
 #include <random>
 #include <string>
@@ -126,6 +127,47 @@ TEST(PlatformKernel, TheOneLaneSeriesEqualsTheReferencePathsToTheBit) {
                   a.infeasible == b.infeasible)
           << p.name << " k = " << k;
     }
+  }
+}
+
+// model.md §8.4–§8.5 on a platform: a delay and a motor lag, each lane and the one-lane series held to
+// the reference path to the bit; the first d steps apply the hover command T_h and step d the first
+// command; the lag's first step is T_h + β (T^c_0 − T_h), β = 1 − exp(−Ts/τ_m).
+TEST(PlatformKernel, DelayAndMotorLagActOnTheTensionsAsOnAPointMass) {
+  std::mt19937_64 rng(84);
+  Tally tally;
+  for (const PlatformPreset& p : platform_presets()) {
+    PlatformModel m = loop_model(p, 0.15, 0.08, 1.0);
+    ControllerModel c;
+    c.nominal_mass = p.frame.mass;
+    const PlatformGains g = PlatformGains::repeated(c);
+    m.simulation.delay_steps = 3;
+    m.frame.motor.time_constant = 0.01;
+    ASSERT_FALSE(m.validate()) << p.name;
+    check_batch(m, c, Scenario{}, kLanes, rng, p.name + " delayed and lagged", tally);
+    std::vector<PlatformSample> fast, ref;
+    expect_same(platform_rollout(m, c, g, Scenario{}, &fast),
+                oracle::platform_reference_rollout(m, c, g, Scenario{}, &ref), p.name);
+    ASSERT_EQ(fast.size(), ref.size());
+    for (std::size_t k = 0; k < ref.size(); ++k)
+      ASSERT_TRUE(fast[k].tensions == ref[k].tensions && fast[k].position == ref[k].position) << p.name << " k = " << k;
+
+    PlatformModel delayed = m, lagged = m, plain = m;
+    delayed.frame.motor.time_constant = 0.0;
+    lagged.simulation.delay_steps = 0;
+    plain.simulation.delay_steps = 0, plain.frame.motor.time_constant = 0.0;
+    std::vector<PlatformSample> d, l, none;
+    platform_rollout(delayed, c, g, Scenario{}, &d);
+    platform_rollout(lagged, c, g, Scenario{}, &l);
+    platform_rollout(plain, c, g, Scenario{}, &none);
+    const TensionVector& hover = d[0].tensions;
+    EXPECT_EQ(d[1].tensions, hover) << p.name;
+    EXPECT_EQ(d[2].tensions, hover) << p.name;
+    EXPECT_EQ(d[3].tensions, none[0].tensions) << p.name;  // T^c_0, on the same pose
+    EXPECT_NE(none[0].tensions, hover) << p.name;          // (so that the checks above tell them apart)
+    const double beta = 1.0 - std::exp(-m.simulation.control_period / 0.01);
+    for (int i = 0; i < p.frame.cables(); ++i)
+      EXPECT_EQ(l[0].tensions(i), hover(i) + beta * (none[0].tensions(i) - hover(i))) << p.name << " cable " << i;
   }
 }
 
