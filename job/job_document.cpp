@@ -430,6 +430,8 @@ void parse_optimizer(ObjectReader r, JobDocument& job) {
       if (!found) fail(index_path(path, i), names, v);
       if (std::find(o.objectives.begin(), o.objectives.end(), *found) != o.objectives.end())
         fail(index_path(path, i), "each objective once", v);
+      if (*found == Objective::ise && job.platform)  // §9: the orientation has no ISE to add, as for cost.metric
+        fail(index_path(path, i), "an objective other than \"ise\" on a platform (itae, iae, rmse, mae add the orientation's)", v);
       const bool tension = *found == Objective::max_tension || *found == Objective::infeasible_fraction;
       if (tension && job.model.frame.actuation != Actuation::cables)
         fail(index_path(path, i), "an objective that exists under ideal actuation (no cables, no tensions)", v);
@@ -438,8 +440,6 @@ void parse_optimizer(ObjectReader r, JobDocument& job) {
   } else if (algorithm->multi_objective) {
     throw JobError(r.path("objectives"), "expected 2 or more objectives for \"" + o.algorithm + "\" (e.g. [\"itae\", \"max_tension_rate\"]), found nothing");
   }
-  if (algorithm->multi_objective && job.platform)
-    throw JobError(r.path("algorithm"), "expected a single-objective algorithm for a platform (its multi-objective runs are not built yet), found \"" + o.algorithm + "\"");
   if (algorithm->multi_objective) {
     if (job.problem.function) throw JobError(r.path("algorithm"), "expected a single-objective algorithm for a test function, found \"" + o.algorithm + "\"");
     if (job.cost.constraints.any())

@@ -65,12 +65,30 @@ double TuningProblem::term_cost(const Metrics& m) const {
   return constrained_cost(m, cost_.metric, limit_, model_.simulation.duration, cost_.constraints);
 }
 
-double TuningProblem::term_cost(const PlatformMetrics& m) const {
-  Metrics c = m.position;  // §9: metric + λ·metric_orientation (ise is refused for a platform)
+// §9: each tracking metric + λ·its orientation counterpart (ise has none: refused for a platform).
+Metrics TuningProblem::combined(const PlatformMetrics& m) const {
+  Metrics c = m.position;
   const double l = orientation_weight_;
   c.itae += l * m.itae_orientation, c.iae += l * m.iae_orientation;
   c.rmse += l * m.rmse_orientation, c.mae += l * m.mae_orientation;
-  return term_cost(c);
+  return c;
+}
+
+double TuningProblem::term_cost(const PlatformMetrics& m) const { return term_cost(combined(m)); }
+
+void TuningProblem::platform_batch(std::span<const double> xs, int count, int term,
+                                   std::span<PlatformMetrics> metrics) const {
+  const int d = dimension();
+  std::array<ControllerModel, kLanes> controllers;
+  std::array<PlatformGains, kLanes> gains;
+  for (int i = 0; i < count; ++i) {
+    ControllerModel r = rotation_;
+    controllers[i] = controller_;
+    apply_parameters(parameters_, xs.subspan(static_cast<std::size_t>(i) * d, d), controllers[i], &r);
+    gains[i] = platform_gains(controllers[i], r);
+  }
+  platform_rollout_batch(*platform_, std::span(controllers).first(count), std::span(gains).first(count),
+                         scenarios_[static_cast<std::size_t>(term)], metrics.first(count));
 }
 
 double TuningProblem::combine(std::span<const double> costs) const {
@@ -86,17 +104,8 @@ double TuningProblem::evaluate_term(std::span<const double> x, int term) const {
 void TuningProblem::evaluate_term_batch(std::span<const double> xs, int count, int term, std::span<double> out) const {
   const int d = dimension();
   if (platform_) {  // §9's closed loop, the candidates in lockstep
-    std::array<ControllerModel, kLanes> controllers;
-    std::array<PlatformGains, kLanes> gains;
     std::array<PlatformMetrics, kLanes> metrics;
-    for (int i = 0; i < count; ++i) {
-      ControllerModel r = rotation_;
-      controllers[i] = controller_;
-      apply_parameters(parameters_, xs.subspan(static_cast<std::size_t>(i) * d, d), controllers[i], &r);
-      gains[i] = platform_gains(controllers[i], r);
-    }
-    platform_rollout_batch(*platform_, std::span(controllers).first(count), std::span(gains).first(count),
-                           scenarios_[static_cast<std::size_t>(term)], std::span(metrics).first(count));
+    platform_batch(xs, count, term, metrics);
     for (int i = 0; i < count; ++i) out[i] = term_cost(metrics[i]);
     return;
   }
@@ -111,18 +120,24 @@ void TuningProblem::evaluate_term_batch(std::span<const double> xs, int count, i
 void TuningProblem::evaluate_term_objectives_batch(std::span<const double> xs, int count, int term,
                                                    std::span<double> out) const {
   if (objectives_.empty()) return evaluate_term_batch(xs, count, term, out);
-  std::array<ControllerModel, kLanes> controllers;
   std::array<Metrics, kLanes> metrics;
   const int d = dimension(), M = objectives();
-  for (int i = 0; i < count; ++i) controllers[i] = controller_at(xs.subspan(static_cast<std::size_t>(i) * d, d));
-  rollout_batch(model_, tables_[static_cast<std::size_t>(term)], std::span(controllers).first(count),
-                std::span(metrics).first(count));
+  if (platform_) {  // §9: each tracking objective with λ × its orientation counterpart, as the cost
+    std::array<PlatformMetrics, kLanes> platform;
+    platform_batch(xs, count, term, platform);
+    for (int i = 0; i < count; ++i) metrics[i] = combined(platform[i]);
+  } else {
+    std::array<ControllerModel, kLanes> controllers;
+    for (int i = 0; i < count; ++i) controllers[i] = controller_at(xs.subspan(static_cast<std::size_t>(i) * d, d));
+    rollout_batch(model_, tables_[static_cast<std::size_t>(term)], std::span(controllers).first(count),
+                  std::span(metrics).first(count));
+  }
   const SimulationOptions& sim = model_.simulation;
   const Frame& f = model_.frame;
   for (int i = 0; i < count; ++i)
     for (int j = 0; j < M; ++j)
       out[static_cast<std::size_t>(i * M + j)] =
-          objective_value(metrics[i], objectives_[static_cast<std::size_t>(j)], sim.divergence_limit, sim.duration,
+          objective_value(metrics[i], objectives_[static_cast<std::size_t>(j)], limit_, sim.duration,
                           sim.control_period, f.tension_min, f.tension_max, f.actuation == Actuation::cables);
 }
 

@@ -49,8 +49,14 @@ class TuningProblem : public opt::Problem {
   double term_cost(const Metrics& m) const;
   /// A platform's: the position metrics with λ × the orientation's added, then term_cost's rule.
   double term_cost(const PlatformMetrics& m) const;
+  /// A platform's metrics as its cost and objectives read them: each tracking metric + λ × its
+  /// orientation counterpart (model.md §9, Metrics and cost).
+  Metrics combined(const PlatformMetrics& m) const;
 
  private:
+  // §9: the platform metrics of count ≤ kLanes candidates of xs in scenario `term`, in lockstep.
+  void platform_batch(std::span<const double> xs, int count, int term, std::span<PlatformMetrics> metrics) const;
+
   RolloutModel model_;
   ControllerModel controller_;
   std::vector<Scenario> scenarios_;

@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "job/job_document.hpp"
+#include "job/optimize.hpp"
 #include "job/presets.hpp"
 #include "job/report.hpp"
 #include "job/tuning_problem.hpp"
@@ -117,8 +118,40 @@ TEST(PlatformJob, AFourCablePlatformAndAnUnholdableStartAreRefusedNamingPlantPla
   ise["cost"] = {{"metric", "ise"}};
   EXPECT_EQ(path_of(ise), "cost.metric");
   json nsga = preset("cogiro");
-  nsga["optimizer"] = {{"algorithm", "nsga2"}, {"objectives", {"itae", "max_tension"}}, {"population", 8}};
-  EXPECT_EQ(path_of(nsga), "optimizer.algorithm");
+  nsga["optimizer"] = {{"algorithm", "nsga2"}, {"objectives", {"max_tension", "ise"}}, {"population", 8}};
+  EXPECT_EQ(path_of(nsga), "optimizer.objectives[1]") << "a platform's orientation has no ISE, as for cost.metric";
+}
+
+// nsga2 on a platform: each candidate's objectives are §9's loop on its gains, the tracking one with
+// λ × the orientation's (as the cost), the tension one on the applied tensions; a short run gives a
+// Pareto front whose every point is that candidate's values.
+TEST(PlatformJob, MultiObjectiveRunsReadTheOrientationAsTheCostDoes) {
+  json doc = preset("ipanema-3", 0.5);
+  doc["cost"] = {{"orientation_weight", 0.5}};
+  doc["optimizer"] = {{"algorithm", "nsga2"}, {"objectives", {"iae", "max_tension_rate"}}, {"population", 8},
+                      {"iterations", 3}, {"threads", 1}};
+  const JobDocument job = parse_job_document(doc);
+  const TuningProblem p(job);
+  ASSERT_EQ(p.objectives(), 2);
+  std::vector<double> xs;
+  for (int c = 0; c < 3; ++c)
+    for (int i = 0; i < 12; ++i) xs.push_back((5.0 + i) * (1.0 + 0.2 * c));
+  std::vector<double> out(6);
+  p.evaluate_term_objectives_batch(xs, 3, 0, out);
+  for (int c = 0; c < 3; ++c) {
+    const PlatformMetrics m = p.platform_metrics(std::span(xs).subspan(12 * c, 12), 0);
+    EXPECT_EQ(out[2 * c], m.position.iae + 0.5 * m.iae_orientation) << "candidate " << c;
+    EXPECT_EQ(out[2 * c + 1], m.position.max_tension_rate) << "candidate " << c;
+  }
+  const json result = run_optimize(job);
+  ASSERT_GT(result["pareto_front"].size(), 0u);
+  for (const json& point : result["pareto_front"]) {
+    std::vector<double> x;
+    for (const TunedParameter& t : job.optimizer.parameters) x.push_back(point["parameters"][t.name].get<double>());
+    const PlatformMetrics m = p.platform_metrics(x, 0);
+    EXPECT_EQ(point["objectives"]["iae"].get<double>(), m.position.iae + 0.5 * m.iae_orientation);
+    EXPECT_EQ(point["objectives"]["max_tension_rate"].get<double>(), m.position.max_tension_rate);
+  }
 }
 
 TEST(PlatformJob, PerAxisGainsHaveSixEntriesOnAPlatformAndThreeOnAPointMass) {
