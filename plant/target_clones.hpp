@@ -11,3 +11,12 @@
 #else
 #define CDPR_TARGET_CLONES(...) [[gnu::target_clones(__VA_ARGS__)]]
 #endif
+
+// CDPR_IVDEP before a lane loop: its iterations are independent (GCC's ivdep; clang's assume_safety).
+// The platform's lane loops use it rather than `omp simd`: GCC 12 leaves an `omp simd` loop scalar when
+// a struct temporary is bound to a reference in it (rollout/platform_rollout.cpp).
+#if defined(__clang__)
+#define CDPR_IVDEP _Pragma("clang loop vectorize(assume_safety)")
+#else
+#define CDPR_IVDEP _Pragma("GCC ivdep")
+#endif

@@ -17,6 +17,7 @@
 #include <cmath>
 
 #include "plant/frame.hpp"
+#include "plant/target_clones.hpp"
 
 namespace cdpr {
 
@@ -28,7 +29,7 @@ struct WrenchNewtonLanes {
   double w[kMaxCables][6][L];  // in: the columns w_i = [u_i ; (R b_i) × u_i] of W (§9, Cables)
   double tau[6][L];            // in: τ
   double y[6][L];              // in: the start (where warm[l] = 1); out: the dual solution
-  double warm[L];              // in: 1 = start from y, 0 = from y0
+  double warm[L];              // in: 1 = start from y, 0 = from y0; out: 0 where the cold retry ran
   double run[L];               // in: 1 = solve this lane; out: 0
   double ok[L];                // out: 1 = converged (T holds the answer), 0 = failed
   double T[kMaxCables][L];     // out: T = clamp(Wᵀy)
@@ -76,7 +77,7 @@ constexpr int packed6(int i, int j) { return i * (i + 1) / 2 + j; }
   return ok;
 }
 
-#define CDPR_WRENCH_LANES _Pragma("GCC ivdep") for (int l = 0; l < L; ++l)
+#define CDPR_WRENCH_LANES CDPR_IVDEP for (int l = 0; l < L; ++l)
 
 namespace wrench_newton_detail {
 
@@ -159,8 +160,8 @@ template <int L>
       d.s[i][l] = run ? s2[i][l] : d.s[i][l];
       d.T[i][l] = run ? t2[i][l] : d.T[i][l];
     }
-  for (int iteration = 0; iteration < kWrenchNewtonIterations; ++iteration) {
-    // g = τ − W T(y) = ∇ψ: is y the solution?
+  for (int iteration = 0;; ++iteration) {
+    // g = τ − W T(y) = ∇ψ: is y the solution? (Checked once more after the last step.)
     CDPR_WRENCH_LANES {
 #pragma GCC unroll 6
       for (int r = 0; r < 6; ++r) g[r][l] = 0.0;
@@ -185,6 +186,7 @@ template <int L>
     }
     for (int l = 0; l < L; ++l) unsolved += d.run[l];  // a plain reduction after the lane loop, which has none
     if (unsolved == 0.0) return;
+    if (iteration == kWrenchNewtonIterations) break;  // not converged: failed (ok stays 0)
     // The ridged Newton step on the free set at y: (J + 1e-9 tr I) Δ = g.
     gram<L, true>(d, n, lo, hi, m);
     double gs[L];

@@ -45,7 +45,7 @@ std::optional<FieldError> PlatformModel::validate() const {
     return FieldError{"trajectory.rotation.axis", "a non-zero axis", {orientation.axis(0), orientation.axis(1), orientation.axis(2)}, {}};
   // §9: rank W = 6 and a feasible hover (m̂ g e_z, no moment) at the initial pose.
   WrenchMatrix W;
-  wrench_matrix(frame, platform, initial_state.position, rotation_matrix(q0 / q0.norm()), W);
+  wrench_matrix(frame, platform, initial_state.position, rotation_matrix(q0 / norm4(q0)), W);
   Vec6 hover = Vec6::Zero();
   hover(2) = frame.mass * frame.gravity;
   WrenchDistribution d;
@@ -58,7 +58,7 @@ std::optional<FieldError> PlatformModel::validate() const {
 
 namespace {
 
-#define CDPR_LANES _Pragma("GCC ivdep") for (int l = 0; l < L; ++l)
+#define CDPR_LANES CDPR_IVDEP for (int l = 0; l < L; ++l)  // (plant/target_clones.hpp)
 
 // Every lane's state: §9's 13-vector, the fuzzy weights on six axes, the gains, the metrics' running
 // sums, and the per-step scratch of the stages. Structure of arrays, as the point mass's LaneState.
@@ -72,7 +72,7 @@ struct alignas(64) PlatformLanes {
   double itae_o[L], iae_o[L], sumsq_o[L], mae_o[L], prev_theta[L];
   double tmin[L], tmax[L], max_dT[L], diverged_at[L];
   double live[L], samples[L], steps[L], infeasible[L];  // counts as doubles, so they vectorise
-  double T[kMaxCables][L];  // T_k, held over [t_k, t_{k+1}); until the command stage, T_{k−1}
+  double T[kMaxCables][L];  // T^a_k, held over [t_k, t_{k+1}); until record_tensions, T^a_{k−1}
   double Tnew[kMaxCables][L];
   // per-step scratch
   double e[6][L], ed[6][L], tau[6][L], sig[6][L], eps[L], theta[L], stepinf[L];
@@ -214,7 +214,10 @@ void start_lanes(const PlatformLoop& c, const ControllerModel* ctrl, const Platf
     s.max_dT[l] = s.diverged_at[l] = 0.0;
     s.live[l] = 1.0;
     s.samples[l] = s.steps[l] = s.infeasible[l] = 0.0;
-    for (int i = 0; i < kMaxCables; ++i) s.T[i][l] = i < c.N ? c.hover[i] : 0.0;  // T^a_{−1} = T_h
+    for (int i = 0; i < kMaxCables; ++i) {  // T^a_{−1} = T_h; every array a padding copy or a dead lane reads
+      s.T[i][l] = i < c.N ? c.hover[i] : 0.0;
+      s.Tnew[i][l] = s.dual.T[i][l] = s.dual.s[i][l] = 0.0;
+    }
     for (int r = 0; r < 6; ++r) s.dual.y[r][l] = 0.0;
     s.yvalid[l] = 0.0;  // the first step starts cold
   }

@@ -1,16 +1,16 @@
 #pragma once
-// model.md §9: the closed loop of a rigid platform, one candidate at a time. The stages are §3's:
-// the error on six axes (translation first), each law of controller.hpp per axis giving an acceleration
-// command, the wrench command with gravity and gyroscopic compensation, the fuzzy compensator on every
-// axis, the 6-D tension distribution (plant/tension_distribution.hpp), the tensions held over the
-// period while the wrench follows the pose (plant/platform.hpp), and §6's metrics plus the orientation's.
+// model.md §9: the closed loop of a rigid platform. The stages are §3's: the error on six axes
+// (translation first), each law of controller.hpp per axis giving an acceleration command, the wrench
+// command with gravity and gyroscopic compensation, the fuzzy compensator on every axis, the 6-D
+// tension distribution, §8.4's delay and §8.5's motor lag, the tensions held over the period while the
+// wrench follows the pose (plant/platform.hpp), and §6's metrics plus the orientation's.
 //
 // Written once, as the point mass's closed loop is (rollout/closed_loop.cpp): up to kLanes candidates in
 // lockstep, structure of arrays, each stage a short loop over the lanes (score, control, command,
-// integrate), the law a policy (controller/laws.hpp), the 6-D tension method on the lanes
-// (plant/wrench_newton.hpp). A single rollout is the one-lane case. The independent slow path that
-// tests hold it to, to the bit, is tests/oracle/platform_reference.hpp. §8's delay and motor lag act
-// on the 8 tensions as on a point mass's; ideal actuation and §8's sensing are not yet modelled for a
+// delay and motor lag from rollout/actuation.hpp, record_tensions, integrate), the law a policy
+// (controller/laws.hpp), the 6-D tension method on the lanes (plant/wrench_newton.hpp). A single
+// rollout is the one-lane case. The independent slow path that tests hold it to, to the bit, is
+// tests/oracle/platform_reference.hpp. Ideal actuation and §8's sensing are not yet modelled for a
 // platform (validate() refuses the first, the job document the second).
 #include <array>
 #include <optional>
@@ -75,7 +75,8 @@ PlatformMetrics platform_rollout(const PlatformModel& model, const ControllerMod
 
 /// The rollouts of controllers[0..n) with gains[0..n) (n ≤ kLanes) in one scenario, in lockstep: each
 /// lane's metrics are those platform_rollout() gives it alone, to the bit. Only gains (and Γ) may differ
-/// between the controllers (std::invalid_argument naming the field otherwise). Allocates nothing.
+/// between the controllers (std::invalid_argument naming the field otherwise). Allocates nothing but a
+/// thread's delay line, once (rollout/actuation.hpp).
 void platform_rollout_batch(const PlatformModel& model, std::span<const ControllerModel> controllers,
                             std::span<const PlatformGains> gains, const Scenario& scenario,
                             std::span<PlatformMetrics> out);

@@ -75,8 +75,8 @@ void check_batch(const PlatformModel& m, const ControllerModel& c, const Scenari
 }
 
 // Every preset, every law, a nominal and a disturbed scenario with a mass error (and a divergence limit
-// some lanes reach): each of 8 lanes and
-// each of 3 (the half-width kernel, 1 padding lane) gives the reference path's metrics to the bit.
+// some lanes reach): every lane of batches of 8, 6 (2 padding lanes), 3 (the half-width kernel, 1
+// padding lane) and 1 gives the reference path's metrics to the bit.
 TEST(PlatformKernel, EveryLaneEqualsTheReferencePathToTheBit) {
   std::mt19937_64 rng(25);
   Tally tally;
@@ -96,8 +96,7 @@ TEST(PlatformKernel, EveryLaneEqualsTheReferencePathToTheBit) {
       for (const Scenario& s : {Scenario{}, disturbed}) {
         const std::string what = p.name + " " + controller_info(type).name + " " + s.name;
         const PlatformModel& model = s.disturbed ? tight : m;
-        check_batch(model, c, s, kLanes, rng, what, tally);
-        check_batch(model, c, s, 3, rng, what, tally);
+        for (int n : {kLanes, 6, 3, 1}) check_batch(model, c, s, n, rng, what, tally);  // padding in both widths
       }
     }
   }
