@@ -116,9 +116,9 @@ struct PlatformLoop {
     wrench_matrix(model_.frame, model_.platform, model_.initial_state.position, rotation_matrix(q0 / norm4(q0)), W);
     Vec6 hover_wrench = Vec6::Zero();
     hover_wrench(2) = model_.frame.mass * model_.frame.gravity;
-    WrenchDistribution h;
-    wrench_distribution(W, hover_wrench, lo, hi, radius, h);
-    for (int i = 0; i < N; ++i) hover[i] = h.tensions(i);
+    WrenchDistribution held;  // (not `h`: that is the RK4 step)
+    wrench_distribution(W, hover_wrench, lo, hi, radius, held);
+    for (int i = 0; i < N; ++i) hover[i] = held.tensions(i);
     for (int i = 0; i < N; ++i)
       for (int c = 0; c < 3; ++c)
         A[i][c] = model_.frame.anchors[static_cast<std::size_t>(i)](c),
