@@ -97,8 +97,8 @@ BENCHMARK_CAPTURE(BM_PlatformRollout, cogiro, "cogiro")->Unit(benchmark::kMillis
 BENCHMARK_CAPTURE(BM_PlatformRollout, ipanema_2, "ipanema-2")->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_PlatformRollout, ipanema_3, "ipanema-3")->Unit(benchmark::kMillisecond);
 
-void BM_PlatformBatchedRollout(benchmark::State& state, const char* preset) {
-  const JobDocument job = parse_job_text(std::string(R"({"plant": {"preset": ")") + preset + R"("}})");
+void BM_PlatformBatchedRollout(benchmark::State& state, const char* document) {
+  const JobDocument job = parse_job_text(document);
   const TuningProblem problem(job);
   const int n = static_cast<int>(state.range(0));
   std::vector<double> xs, costs(static_cast<std::size_t>(n));
@@ -110,9 +110,19 @@ void BM_PlatformBatchedRollout(benchmark::State& state, const char* preset) {
   }
   steps_counter(state, n, job.model.simulation.steps());
 }
-BENCHMARK_CAPTURE(BM_PlatformBatchedRollout, cogiro, "cogiro")->Arg(kLanes)->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(BM_PlatformBatchedRollout, ipanema_2, "ipanema-2")->Arg(kLanes)->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(BM_PlatformBatchedRollout, ipanema_3, "ipanema-3")->Arg(kLanes)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_PlatformBatchedRollout, cogiro, R"({"plant": {"preset": "cogiro"}})")
+    ->Arg(kLanes)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_PlatformBatchedRollout, ipanema_2, R"({"plant": {"preset": "ipanema-2"}})")
+    ->Arg(kLanes)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_PlatformBatchedRollout, ipanema_3, R"({"plant": {"preset": "ipanema-3"}})")
+    ->Arg(kLanes)->Unit(benchmark::kMillisecond);
+// CoGiRo measured as examples/realistic-lab-cdpr.json measures (§8: noise, quantisation, a differenced
+// and low-passed velocity, a delay, a motor lag) plus §9's orientation noise: the measure stage's cost.
+BENCHMARK_CAPTURE(BM_PlatformBatchedRollout, cogiro_realistic,
+                  R"({"plant": {"preset": "cogiro", "motor": {"time_constant": 0.005}}, "simulation": {"delay_steps": 2},
+                      "sensing": {"position_noise": 2e-05, "position_resolution": 1e-05, "velocity": "difference",
+                                  "velocity_cutoff": 50, "orientation_noise": 1e-4}})")
+    ->Arg(kLanes)->Unit(benchmark::kMillisecond);
 
 // The workspace check a platform job passes before it runs (model.md §9: the 6-D capacity margin at
 // every control period of the reference, 20 000 poses for the default 20 s): what POST /v1/simulate

@@ -32,6 +32,7 @@ void parse_sensing(ObjectReader r, SensingOptions& s) {
                         {{"exact", VelocityEstimate::exact}, {"difference", VelocityEstimate::difference}});
   s.velocity_noise = r.number("velocity_noise", s.velocity_noise);
   if (const json* c = r.get_nullable("velocity_cutoff")) s.velocity_cutoff = read_number(*c, r.path("velocity_cutoff"));
+  s.orientation_noise = r.number("orientation_noise", s.orientation_noise);
   r.finish();
 }
 
@@ -549,13 +550,9 @@ JobDocument parse_job_document(const json& document) {
   if (const json* s = root.get("simulation")) parse_simulation(ObjectReader(*s, "simulation"), job.model.simulation);
   if (const json* s = root.get("sensing")) parse_sensing(ObjectReader(*s, "sensing"), job.model.sensing);
   check_field(job.model.sensing.validate(job.model.simulation.control_period), "sensing");
-  if (platform && job.model.sensing.active()) {
-    const SensingOptions& s = job.model.sensing;
-    const char* field = s.position_noise > 0 ? "position_noise" : s.position_resolution > 0 ? "position_resolution"
-                        : s.velocity_noise > 0 ? "velocity_noise" : s.velocity_cutoff ? "velocity_cutoff" : "velocity";
-    throw JobError(std::string("sensing.") + field, "expected no sensing effects on a platform (model.md §8 on a platform "
-                                                    "is not built yet: its loop measures the true pose)");
-  }
+  if (!platform && job.model.sensing.orientation_noise > 0)
+    fail("sensing.orientation_noise", "0 without plant.platform (a point has no orientation to measure, model.md §9)",
+         json(job.model.sensing.orientation_noise));
 
   // model.md §5: the default start is on the reference, at rest (§9: at R_d(0), not turning).
   parse_initial_state(root, job);
@@ -618,6 +615,7 @@ PlatformModel platform_model(const JobDocument& job) {
   m.initial_state.orientation = p.initial_orientation;
   m.initial_state.angular_velocity = p.initial_angular_velocity;
   m.simulation = job.model.simulation;
+  m.sensing = job.model.sensing;
   return m;
 }
 

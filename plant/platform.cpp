@@ -78,6 +78,13 @@ Vec3 orientation_error(const Quat& qd, const Quat& q) {
   return (2.0 * std::atan2(s, ew) / s) * v;
 }
 
+Quat quaternion_exp(const Vec3& r) {
+  const double theta = norm3(r);
+  if (theta < 1e-12) return Quat(1.0, 0.5 * r(0), 0.5 * r(1), 0.5 * r(2));
+  const double s = std::sin(0.5 * theta) / theta;
+  return Quat(std::cos(0.5 * theta), s * r(0), s * r(1), s * r(2));
+}
+
 Mat3 rotation_exp(const Vec3& r) {
   const double theta = r.norm();
   if (theta < 1e-12) {

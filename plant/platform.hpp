@@ -75,6 +75,15 @@ Quat quaternion_of(const Mat3& R);
 /// q_e = q_d ⊗ q̄ (taken with w ≥ 0), θ = 2 atan2(‖v‖, w), Log = θ v/‖v‖ (2v/w as v → 0). Equal to
 /// rotation_log(R_d Rᵀ) up to rounding, without the matrix product and Shepperd's method.
 Vec3 orientation_error(const Quat& qd, const Quat& q);
+/// a ⊗ b (Hamilton), each sum left to right: R(a ⊗ b) = R(a) R(b).
+inline Quat quaternion_product(const Quat& a, const Quat& b) {
+  return Quat(((a(0) * b(0) - a(1) * b(1)) - a(2) * b(2)) - a(3) * b(3),
+              ((a(0) * b(1) + a(1) * b(0)) + a(2) * b(3)) - a(3) * b(2),
+              ((a(0) * b(2) - a(1) * b(3)) + a(2) * b(0)) + a(3) * b(1),
+              ((a(0) * b(3) + a(1) * b(2)) - a(2) * b(1)) + a(3) * b(0));
+}
+/// The unit quaternion of Exp(r): (cos(θ/2), sin(θ/2) r/θ), θ = ‖r‖ ((1, r/2) as θ → 0).
+Quat quaternion_exp(const Vec3& r);
 
 /// W(P, R) of `frame`'s anchors and `platform`'s attachments (§9, Cables).
 void wrench_matrix(const Frame& frame, const Platform& platform, const Vec3& P, const Mat3& R, WrenchMatrix& W);

@@ -35,6 +35,7 @@ std::optional<FieldError> PlatformModel::validate() const {
   if (frame.actuation != Actuation::cables)
     return FieldError{"plant.actuation", "\"cables\" for a platform (ideal actuation is not yet modelled)", {}, "\"ideal\""};
   if (auto e = simulation.validate()) return e->within("simulation");
+  if (auto e = sensing.validate(simulation.control_period)) return e->within("sensing");
   const Quat& q0 = initial_state.orientation;
   if (!q0.allFinite() || !(q0.norm() > 0))
     return FieldError{"initial_state.orientation", "a non-zero quaternion [w, x, y, z]", {q0(0), q0(1), q0(2), q0(3)}, {}};
@@ -76,7 +77,9 @@ struct alignas(64) PlatformLanes {
   double Tnew[kMaxCables][L];
   // per-step scratch
   double e[6][L], ed[6][L], tau[6][L], sig[6][L], eps[L], theta[L], stepinf[L];
-  double R[3][3][L];  // R(q_k)
+  double R[3][3][L];  // R(q̃_k), the controller's
+  // model.md §8.1–§8.2 with §9's sensing: P̃_k, q̃_k, their previous values, V̂_k (Ṗ then ω)
+  double Pm[3][L], Pm_prev[3][L], qm[4][L], qm_prev[4][L], Vh[6][L];
   double yvalid[L];   // the dual Newton method's warm start (in dual.y) is valid
   WrenchNewtonLanes<L> dual;
   // RK4: the stage state and the four rates
@@ -100,6 +103,10 @@ struct PlatformLoop {
   bool lag;                    // §8.5: a motor lag, T^a_k = T^a_{k−1} + β (T^c_{k−d} − T^a_{k−1})
   double beta;
   double hover[kMaxCables];    // T_h: the tensions of m̂ g e_z at P(0), R(0) (§8.4, §8.5)
+  // §8.1–§8.2 and §9, Sensing
+  bool sensing, noisy, differencing, filtered;
+  double resolution, alpha, sp, sv, so;  // q; the low-pass's α; σ_p, σ_v ("exact" only), σ_θ
+  std::uint64_t seed;
 
   PlatformLoop(const PlatformModel& model_, const ControllerModel& c0, const Scenario& scenario_, int n_)
       : model(model_), scenario(scenario_), n(n_), N(model_.frame.cables()), K(model_.simulation.steps()),
@@ -110,7 +117,13 @@ struct PlatformLoop {
         It(scenario_.mass_scale * model_.platform.inertia), Ii(It.inverse()),
         unit{1.0, c0.gain_convention == GainConvention::rate}, basis(membership_constants(c0.fuzzy)),
         disturbed(scenario_.disturbed), d(model_.simulation.delay_steps), lag(model_.frame.motor.time_constant > 0),
-        beta(lag ? 1.0 - std::exp(-Ts / model_.frame.motor.time_constant) : 0.0) {
+        beta(lag ? 1.0 - std::exp(-Ts / model_.frame.motor.time_constant) : 0.0),
+        sensing(model_.sensing.active()), noisy(model_.sensing.noisy()),
+        differencing(model_.sensing.velocity == VelocityEstimate::difference),
+        filtered(model_.sensing.velocity_cutoff.has_value()), resolution(model_.sensing.position_resolution),
+        alpha(filtered ? lowpass_alpha(*model_.sensing.velocity_cutoff, Ts) : 0.0), sp(model_.sensing.position_noise),
+        sv(differencing ? 0.0 : model_.sensing.velocity_noise), so(model_.sensing.orientation_noise),
+        seed(scenario_.noise_seed) {
     const Quat& q0 = model_.initial_state.orientation;
     WrenchMatrix W;
     wrench_matrix(model_.frame, model_.platform, model_.initial_state.position, rotation_matrix(q0 / norm4(q0)), W);
@@ -139,7 +152,7 @@ struct Column {
 };
 
 template <int L>
-[[gnu::always_inline]] inline V3 load(const double (&a)[3][L], int l) {
+[[gnu::always_inline]] inline V3 load(const double (*a)[L], int l) {  // rows a[0..2]
   return {a[0][l], a[1][l], a[2][l]};
 }
 template <int L>
@@ -220,32 +233,44 @@ void start_lanes(const PlatformLoop& c, const ControllerModel* ctrl, const Platf
     }
     for (int r = 0; r < 6; ++r) s.dual.y[r][l] = 0.0;
     s.yvalid[l] = 0.0;  // the first step starts cold
+    for (int r = 0; r < 3; ++r) s.Pm[r][l] = s.Pm_prev[r][l] = 0.0;
+    for (int r = 0; r < 4; ++r) s.qm[r][l] = s.qm_prev[r][l] = 0.0;
+    for (int r = 0; r < 6; ++r) s.Vh[r][l] = 0.0;
   }
 }
 
 // §9, Errors, and §6 with the orientation's metrics at t_k: e = [P_d − P ; Log(R_d Rᵀ)],
 // ė = [Ṗ_d − Ṗ ; ω_d − ω], ε_k, θ_k, divergence, the trapezoid sums. False when every lane has diverged.
+// Log(R_a R_bᵀ) from q_a ⊗ q̄_b on every lane into out[0..2] (orientation_error(), plant/platform.cpp):
+// the product on the lanes, the factor θ/‖v‖ = 2 atan2(‖v‖, w)/‖v‖ lane by lane (libm's atan2 has no
+// lane form here).
 template <int L>
-bool score(const PlatformLoop& c, PlatformLanes<L>& s, const Reference& ref, const Quat& qd, const Vec3& omega_d,
-           int k, double t, double prev_t) {
-  // Log(R_d Rᵀ) from q_e = q_d ⊗ q̄ (orientation_error(), plant/platform.cpp): the product on the lanes,
-  // the factor θ/‖v‖ = 2 atan2(‖v‖, w)/‖v‖ lane by lane (libm's atan2 has no lane form here).
-  const double aw = qd(0), ax = qd(1), ay = qd(2), az = qd(3);
+[[gnu::always_inline]] inline void log_error(const double (&qa)[4][L], const double (&qb)[4][L], double (*out)[L]) {
   double ew[L], sv[L], factor[L];
   CDPR_LANES {
-    const double w = s.q[0][l], x = s.q[1][l], y = s.q[2][l], z = s.q[3][l];
+    const double aw = qa[0][l], ax = qa[1][l], ay = qa[2][l], az = qa[3][l];
+    const double w = qb[0][l], x = qb[1][l], y = qb[2][l], z = qb[3][l];
     const double e0 = ((aw * w + ax * x) + ay * y) + az * z;
     const double vx = (-(aw * x) + w * ax) - (ay * z - az * y), vy = (-(aw * y) + w * ay) - (az * x - ax * z),
                  vz = (-(aw * z) + w * az) - (ax * y - ay * x);
     const bool flip = e0 < 0;
     ew[l] = flip ? -e0 : e0;
-    s.e[3][l] = flip ? -vx : vx, s.e[4][l] = flip ? -vy : vy, s.e[5][l] = flip ? -vz : vz;
-    sv[l] = std::sqrt((s.e[3][l] * s.e[3][l] + s.e[4][l] * s.e[4][l]) + s.e[5][l] * s.e[5][l]);
+    out[0][l] = flip ? -vx : vx, out[1][l] = flip ? -vy : vy, out[2][l] = flip ? -vz : vz;
+    sv[l] = std::sqrt((out[0][l] * out[0][l] + out[1][l] * out[1][l]) + out[2][l] * out[2][l]);
   }
   for (int l = 0; l < L; ++l) factor[l] = sv[l] < 1e-12 ? 2.0 / ew[l] : 2.0 * std::atan2(sv[l], ew[l]) / sv[l];
   CDPR_LANES {
-    s.e[3][l] = factor[l] * s.e[3][l], s.e[4][l] = factor[l] * s.e[4][l], s.e[5][l] = factor[l] * s.e[5][l];
+    out[0][l] = factor[l] * out[0][l], out[1][l] = factor[l] * out[1][l], out[2][l] = factor[l] * out[2][l];
   }
+}
+
+// §9, Errors, and §6 with the orientation's metrics at t_k, on the true state: e = [P_d − P ; Log(R_d Rᵀ)],
+// ė = [Ṗ_d − Ṗ ; ω_d − ω], ε_k, θ_k, divergence, the trapezoid sums. False when every lane has diverged.
+// qd is q_d on every lane.
+template <int L>
+bool score(const PlatformLoop& c, PlatformLanes<L>& s, const Reference& ref, const double (&qd)[4][L],
+           const Vec3& omega_d, int k, double t, double prev_t) {
+  log_error(qd, s.q, &s.e[3]);
   for (int a = 0; a < 3; ++a) {
     const double pd = ref.position(a), vd = ref.velocity(a), wd = omega_d(a);
     CDPR_LANES {
@@ -292,11 +317,62 @@ bool score(const PlatformLoop& c, PlatformLanes<L>& s, const Reference& ref, con
   return true;
 }
 
+// model.md §8.1–§8.2 with §9, Sensing: what the controller measures, and its errors on six axes.
+// P̃_k = Q(P_k + n_k), q̃_k = Exp(n_θ) ⊗ q_k; Ṽ_k = Ṗ_k + n'_k and ω̃_k = ω_k ("exact": the spec gives ω no
+// noise), or (P̃_k − P̃_{k−1})/Ts and Log(R̃_k R̃_{k−1}ᵀ)/Ts ("difference", P̃_{−1} = P̃_0, R̃_{−1} = R̃_0);
+// then the low-pass on all six. e = [P_d − P̃ ; Log(R_d R̃ᵀ)], ė = [Ṗ_d − V̂ ; ω_d − ω̂] replace score's.
+template <int L>
+[[gnu::always_inline]] inline void measure(const PlatformLoop& c, PlatformLanes<L>& s, const Reference& ref,
+                                           const double (&qd)[4][L], const Vec3& omega_d, int k) {
+  double n[9] = {};  // σ_p n_k, σ_θ n_θ, σ_v n'_k (plant/sensing.hpp's platform stream)
+  if (c.noisy) {
+    platform_sensor_noise(c.seed, k, n);
+    for (int a = 0; a < 3; ++a) n[a] *= c.sp, n[3 + a] *= c.so, n[6 + a] *= c.sv;
+  }
+  const Quat nq = quaternion_exp(Vec3(n[3], n[4], n[5]));  // Exp(n_θ): the same on every lane
+  const double nw = nq(0), nx = nq(1), ny = nq(2), nz = nq(3);
+  const bool noisy = c.noisy, differencing = c.differencing, filtered = c.filtered, later = k > 0;
+  const double q = c.resolution, Ts = c.Ts, alpha = c.alpha;
+  CDPR_LANES {  // q̃ = Exp(n_θ) ⊗ q, quaternion_product()'s order (plant/platform.hpp)
+    const double w = s.q[0][l], x = s.q[1][l], y = s.q[2][l], z = s.q[3][l];
+    s.qm[0][l] = ((nw * w - nx * x) - ny * y) - nz * z;
+    s.qm[1][l] = ((nw * x + nx * w) + ny * z) - nz * y;
+    s.qm[2][l] = ((nw * y - nx * z) + ny * w) + nz * x;
+    s.qm[3][l] = ((nw * z + nx * y) - ny * x) + nz * w;
+  }
+  double wm[3][L];  // ω̃_k
+  if (differencing) {  // Log(R̃_k R̃_{k−1}ᵀ)/Ts, 0 at k = 0
+    if (!later)
+      for (int r = 0; r < 4; ++r) CDPR_LANES s.qm_prev[r][l] = s.qm[r][l];
+    log_error(s.qm, s.qm_prev, wm);
+    for (int a = 0; a < 3; ++a) CDPR_LANES wm[a][l] = wm[a][l] / Ts;
+  } else {
+    for (int a = 0; a < 3; ++a) CDPR_LANES wm[a][l] = s.w[a][l];
+  }
+  for (int a = 0; a < 3; ++a) {
+    const double np = n[a], nv = n[6 + a], pd = ref.position(a), vd = ref.velocity(a), wd = omega_d(a);
+    CDPR_LANES {
+      const double pm = quantise(noisy ? s.P[a][l] + np : s.P[a][l], q);  // P̃_k = Q(P_k + n_k)
+      const double prev = later ? s.Pm_prev[a][l] : pm;                   // P̃_{−1} = P̃_0
+      const double vm = differencing ? (pm - prev) / Ts : (noisy ? s.V[a][l] + nv : s.V[a][l]);
+      const double vh = filtered ? first_order_step(later ? s.Vh[a][l] : vm, vm, alpha) : vm;
+      const double wh = filtered ? first_order_step(later ? s.Vh[3 + a][l] : wm[a][l], wm[a][l], alpha) : wm[a][l];
+      s.Pm[a][l] = pm, s.Pm_prev[a][l] = pm, s.Vh[a][l] = vh, s.Vh[3 + a][l] = wh;
+      s.e[a][l] = pd - pm;
+      s.ed[a][l] = vd - vh;
+      s.ed[3 + a][l] = wd - wh;
+    }
+  }
+  log_error(qd, s.qm, &s.e[3]);
+  for (int r = 0; r < 4; ++r) CDPR_LANES s.qm_prev[r][l] = s.qm[r][l];
+}
+
 // §9, Controllers: each law of §3 per axis with m̂ = 1 gives a_n; then
 // τ = [m̂ (a_{1:3} + g e_z) ; Î_w a_{4:6} + ω × (Î_w ω)] + F̂ (a force law, PD: [a_{1:3} + m̂ g e_z ;
 // a_{4:6} + ω × Î_w ω]), Î_w x = R (Î_b (Rᵀ x)); the fuzzy F̂ on all six axes, adapting on σ_n.
 template <class Law, int L>
-[[gnu::always_inline]] inline void control(const PlatformLoop& c, PlatformLanes<L>& s, const double (&acc)[6]) {
+[[gnu::always_inline]] inline void control(const PlatformLoop& c, PlatformLanes<L>& s, const double (&acc)[6],
+                                           const double (*Q)[L], const double (*Om)[L]) {
   const LawConstants unit = c.unit;
   double a[6][L];
   for (int half = 0; half < 2; ++half)
@@ -311,9 +387,9 @@ template <class Law, int L>
   const M3 Ib = to_m3(c.Ib);
   const double mhat = c.mhat, g = c.gc;
   CDPR_LANES {
-    const M3 R = rotation_of(s.q[0][l], s.q[1][l], s.q[2][l], s.q[3][l]);
+    const M3 R = rotation_of(Q[0][l], Q[1][l], Q[2][l], Q[3][l]);
     store(s.R, l, R);
-    const V3 om = load(s.w, l), ar{a[3][l], a[4][l], a[5][l]};
+    const V3 om = load(Om, l), ar{a[3][l], a[4][l], a[5][l]};
     const V3 gyro = cross_of(om, in_world(R, Ib, om));
     const V3 rot = Law::force_law ? ar : in_world(R, Ib, ar);
     if constexpr (Law::force_law) {
@@ -355,18 +431,18 @@ inline void copy_to_padding(double (&x)[L], int n) {
   for (int l = std::max(n, 1); l < L; ++l) x[l] = x[n - 1];
 }
 
-// §9, Tension distribution: W(P_k, R_k) and every live lane's tensions for τ by the lockstep 6-D dual
+// §9, Tension distribution: W(P̃_k, R̃_k) (§8.3: the measured geometry) and every live lane's tensions for τ by the lockstep 6-D dual
 // Newton method (plant/wrench_newton.hpp), warm from the lane's previous step as wrench_distribution()
 // is by its WrenchStart; where it finds none, nearest_wrench() on that lane (the step is infeasible
 // unless that wrench is τ), into s.Tnew; the step's infeasibility counted.
 template <int L>
-[[gnu::always_inline]] inline void command(const PlatformLoop& c, PlatformLanes<L>& s) {
+[[gnu::always_inline]] inline void command(const PlatformLoop& c, PlatformLanes<L>& s, const double (*Pc)[L]) {
   WrenchNewtonLanes<L>& d = s.dual;
   const int N = c.N;
   for (int i = 0; i < N; ++i) {
     const V3 A{c.A[i][0], c.A[i][1], c.A[i][2]}, b{c.b[i][0], c.b[i][1], c.b[i][2]};
     CDPR_LANES {
-      const Column w = wrench_column(A, b, load(s.P, l), load(s.R, l));
+      const Column w = wrench_column(A, b, load(Pc, l), load(s.R, l));
       d.w[i][0][l] = w.u.x, d.w[i][1][l] = w.u.y, d.w[i][2][l] = w.u.z;
       d.w[i][3][l] = w.m.x, d.w[i][4][l] = w.m.y, d.w[i][5][l] = w.m.z;
     }
@@ -584,7 +660,9 @@ CDPR_TARGET_CLONES("arch=x86-64-v4", "arch=x86-64-v3", "default") void platform_
     Vec3 omega_d, omega_dot_d;
     model.orientation.at(t, Rd, omega_d, omega_dot_d);
     const Quat qd = quaternion_of(Rd);
-    if (!score(c, s, ref, qd, omega_d, k, t, prev_t)) break;
+    double qd_lanes[4][L];
+    for (int r = 0; r < 4; ++r) CDPR_LANES qd_lanes[r][l] = qd(r);
+    if (!score(c, s, ref, qd_lanes, omega_d, k, t, prev_t)) break;
     prev_t = t;
     if (k == c.K) {
       if (series) observe(c, s, series, t, ref, qd, true);
@@ -592,8 +670,13 @@ CDPR_TARGET_CLONES("arch=x86-64-v4", "arch=x86-64-v3", "default") void platform_
     }
     const double acc[6] = {ref.acceleration(0), ref.acceleration(1), ref.acceleration(2),
                            omega_dot_d(0),      omega_dot_d(1),      omega_dot_d(2)};
-    with_control_law(ctrl[0].type, [&]<class Law>() __attribute__((always_inline)) { control<Law>(c, s, acc); });
-    command(c, s);
+    if (c.sensing) measure(c, s, ref, qd_lanes, omega_d, k);
+    const double(*const Pc)[L] = c.sensing ? s.Pm : s.P;  // the pose and rates the controller believes
+    const double(*const Qc)[L] = c.sensing ? s.qm : s.q;
+    const double(*const Wc)[L] = c.sensing ? &s.Vh[3] : s.w;
+    with_control_law(ctrl[0].type,
+                     [&]<class Law>() __attribute__((always_inline)) { control<Law>(c, s, acc, Qc, Wc); });
+    command(c, s, Pc);
     if (c.d > 0) delay_lanes(s.Tnew, c.N, c.hover, c.d, k, line);  // §8.4 (rollout/actuation.hpp)
     if (c.lag) motor_lag_lanes(s.Tnew, s.T, c.N, c.beta);           // §8.5
     record_tensions(c, s, k);
@@ -604,8 +687,6 @@ CDPR_TARGET_CLONES("arch=x86-64-v4", "arch=x86-64-v3", "default") void platform_
 }
 
 }  // namespace
-
-std::size_t platform_batch_state_bytes() { return sizeof(PlatformLanes<kLanes>); }
 
 void platform_rollout_batch(const PlatformModel& model, std::span<const ControllerModel> controllers,
                             std::span<const PlatformGains> gains, const Scenario& scenario,

@@ -6,12 +6,12 @@
 // wrench follows the pose (plant/platform.hpp), and §6's metrics plus the orientation's.
 //
 // Written once, as the point mass's closed loop is (rollout/closed_loop.cpp): up to kLanes candidates in
-// lockstep, structure of arrays, each stage a short loop over the lanes (score, control, command,
+// lockstep, structure of arrays, each stage a short loop over the lanes (score, measure, control, command,
 // delay and motor lag from rollout/actuation.hpp, record_tensions, integrate), the law a policy
 // (controller/laws.hpp), the 6-D tension method on the lanes (plant/wrench_newton.hpp). A single
 // rollout is the one-lane case. The independent slow path that tests hold it to, to the bit, is
-// tests/oracle/platform_reference.hpp. Ideal actuation and §8's sensing are not yet modelled for a
-// platform (validate() refuses the first, the job document the second).
+// tests/oracle/platform_reference.hpp. §8's sensing with §9's orientation noise is the `measure` stage;
+// ideal actuation is not yet modelled for a platform (validate() refuses it).
 #include <array>
 #include <optional>
 #include <span>
@@ -42,10 +42,11 @@ struct PlatformModel {
   OrientationReference orientation;     // R_d(t)
   PlatformState initial_state;          // P(0), q(0), Ṗ(0), ω(0)
   SimulationOptions simulation;
+  SensingOptions sensing;               // §8.1–§8.2 with §9's orientation noise and differenced ω; off by default
 
   /// The first broken rule, named by its job-document path: the frame's and the platform's
   /// ("plant.…"); N ≥ 6; rank W = 6 and a feasible hover at the initial pose ("plant.platform"); a non-zero initial and reference quaternion and rotation axis;
-  /// cables actuation (ideal is not yet modelled). initial_state.orientation is the
+  /// the sensing options ("sensing.…"); cables actuation (ideal is not yet modelled). initial_state.orientation is the
   /// caller's to set (R_d(0) is §9's default).
   std::optional<FieldError> validate() const;
 };
@@ -80,8 +81,5 @@ PlatformMetrics platform_rollout(const PlatformModel& model, const ControllerMod
 void platform_rollout_batch(const PlatformModel& model, std::span<const ControllerModel> controllers,
                             std::span<const PlatformGains> gains, const Scenario& scenario,
                             std::span<PlatformMetrics> out);
-
-/// sizeof the batch's lane state (on the stack of the calling thread).
-std::size_t platform_batch_state_bytes();
 
 }  // namespace cdpr

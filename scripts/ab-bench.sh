@@ -16,7 +16,7 @@ here=$(cd "$(dirname "$0")/.." && pwd)
 dir=${AB_DIR:-/tmp/cdpr-ab}
 mkdir -p "$dir"
 if [ ! -d "$dir/old" ]; then git -C "$here" worktree add -q --detach "$dir/old" "$old"; fi
-git -C "$dir/old" checkout -q --detach "$old"
+git -C "$dir/old" checkout -q -f --detach "$old"  # -f: the last run left its copy of the benchmark file
 cp "$here/benchmarks/rollout_benchmark.cpp" "$dir/old/benchmarks/rollout_benchmark.cpp"
 cmake -S "$dir/old" -B "$dir/old/build" -DCMAKE_BUILD_TYPE=Release > "$dir/old-cmake.log"
 cmake --build "$dir/old/build" -j2 --target cdpr_benchmarks > "$dir/old-build.log"

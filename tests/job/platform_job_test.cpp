@@ -105,9 +105,12 @@ TEST(PlatformJob, AFourCablePlatformAndAnUnholdableStartAreRefusedNamingPlantPla
   json zero = preset("cogiro");
   zero["initial_state"] = {{"orientation", {0, 0, 0, 0}}};
   EXPECT_EQ(path_of(zero), "initial_state.orientation");
-  json sensed = preset("cogiro");
-  sensed["sensing"] = {{"position_noise", 1e-4}};
-  EXPECT_EQ(path_of(sensed), "sensing.position_noise");
+  json negative = preset("cogiro");
+  negative["sensing"] = {{"orientation_noise", -1e-3}};
+  EXPECT_EQ(path_of(negative), "sensing.orientation_noise");
+  json point = json::parse(R"({"sensing": {"orientation_noise": 1e-3}})");
+  EXPECT_EQ(path_of(point), "sensing.orientation_noise") << "a point mass has no orientation to measure";
+  EXPECT_NE(message_of(point).find("plant.platform"), std::string::npos) << message_of(point);
   json zero_r0 = preset("ipanema-2");
   zero_r0["trajectory"] = {{"orientation", {0, 0, 0, 0}}};
   EXPECT_EQ(path_of(zero_r0), "trajectory.orientation") << "not initial_state.orientation, which defaults to R_d(0)";
@@ -120,6 +123,33 @@ TEST(PlatformJob, AFourCablePlatformAndAnUnholdableStartAreRefusedNamingPlantPla
   json nsga = preset("cogiro");
   nsga["optimizer"] = {{"algorithm", "nsga2"}, {"objectives", {"max_tension", "ise"}}, {"population", 8}};
   EXPECT_EQ(path_of(nsga), "optimizer.objectives[1]") << "a platform's orientation has no ISE, as for cost.metric";
+}
+
+// §8 with §9's sensing from the document: the platform loop measures what `sensing` says, the job's
+// metrics are the kernel's on that model, the noise is the scenario's (noise_seed), and its cost is a
+// deterministic function of the gains.
+TEST(PlatformJob, SensingFromTheDocumentReachesThePlatformLoop) {
+  json doc = preset("cogiro", 1.0);
+  doc["sensing"] = {{"position_noise", 2e-4}, {"orientation_noise", 1e-3}, {"velocity", "difference"},
+                    {"velocity_cutoff", 40}, {"position_resolution", 1e-5}};
+  doc["scenarios"] = {{{"name", "a"}, {"noise_seed", 1}}, {{"name", "b"}, {"noise_seed", 2}}};
+  const JobDocument job = parse_job_document(doc);
+  const PlatformModel m = platform_model(job);
+  EXPECT_EQ(m.sensing.orientation_noise, 1e-3);
+  EXPECT_EQ(m.sensing.velocity, VelocityEstimate::difference);
+  const json out = simulate_json(job);
+  ControllerModel c = job.controller;
+  const PlatformGains g = platform_gains(job.controller, job.platform->rotation);
+  for (int i = 0; i < 2; ++i) {
+    const PlatformMetrics direct = platform_rollout(m, c, g, job.scenarios[static_cast<std::size_t>(i)]);
+    EXPECT_EQ(out["scenarios"][i]["metrics"]["itae"].get<double>(), direct.position.itae) << i;
+    EXPECT_EQ(out["scenarios"][i]["metrics"]["itae_orientation"].get<double>(), direct.itae_orientation) << i;
+  }
+  EXPECT_NE(out["scenarios"][0]["metrics"]["itae"], out["scenarios"][1]["metrics"]["itae"]) << "two noise seeds";
+  EXPECT_EQ(simulate_json(parse_job_document(doc)).dump(), out.dump()) << "common random numbers";
+  json plain = doc;
+  plain.erase("sensing");
+  EXPECT_NE(simulate_json(parse_job_document(plain))["scenarios"][0]["metrics"]["itae"], out["scenarios"][0]["metrics"]["itae"]);
 }
 
 // nsga2 on a platform: each candidate's objectives are §9's loop on its gains, the tracking one with

@@ -111,6 +111,45 @@ void score(LoopState& s, const Errors& r, int k, double t, double prev_t, double
   ++s.samples;
 }
 
+// §8.1–§8.2 with §9, Sensing: the measured pose and rates, kept step to step.
+struct Measured {
+  Vec3 position, previous_position, velocity, angular_velocity;  // P̃, P̃_{k−1}, V̂, ω̂
+  Quat orientation, previous_orientation;                       // q̃, q̃_{k−1}
+};
+
+// P̃_k = Q(P_k + n_k), q̃_k = Exp(n_θ) ⊗ q_k; Ṽ_k, ω̃_k exact (Ṗ + n', ω) or differenced (P̃, Log(R̃_k R̃_{k−1}ᵀ)
+// over Ts), then low-passed; the errors the controller sees.
+Errors measure(const SensingOptions& sense, std::uint64_t seed, int k, double Ts, const Reference& ref, const Quat& qd,
+               const Vec3& omega_d, const PlatformState& x, Measured& m) {
+  double z[9] = {};
+  if (sense.noisy()) platform_sensor_noise(seed, k, z);
+  const bool differencing = sense.velocity == VelocityEstimate::difference;
+  const double sv = differencing ? 0.0 : sense.velocity_noise;
+  const Vec3 np = sense.position_noise * Vec3(z[0], z[1], z[2]), nv = sv * Vec3(z[6], z[7], z[8]);
+  Vec3 P;
+  for (int a = 0; a < 3; ++a)
+    P(a) = quantise(sense.noisy() ? x.position(a) + np(a) : x.position(a), sense.position_resolution);
+  const Quat q = quaternion_product(quaternion_exp(sense.orientation_noise * Vec3(z[3], z[4], z[5])), x.orientation);
+  if (k == 0) m.previous_position = P, m.previous_orientation = q;
+  const Vec3 V = differencing ? Vec3((P - m.previous_position) / Ts)
+                              : Vec3(sense.noisy() ? Vec3(x.velocity + nv) : x.velocity);
+  const Vec3 W = differencing ? Vec3(orientation_error(q, m.previous_orientation) / Ts) : x.angular_velocity;
+  if (sense.velocity_cutoff) {
+    const double alpha = lowpass_alpha(*sense.velocity_cutoff, Ts);
+    for (int a = 0; a < 3; ++a) {
+      m.velocity(a) = first_order_step(k > 0 ? m.velocity(a) : V(a), V(a), alpha);
+      m.angular_velocity(a) = first_order_step(k > 0 ? m.angular_velocity(a) : W(a), W(a), alpha);
+    }
+  } else {
+    m.velocity = V, m.angular_velocity = W;
+  }
+  m.position = m.previous_position = P;
+  m.orientation = m.previous_orientation = q;
+  PlatformState seen = x;
+  seen.position = P, seen.orientation = q, seen.velocity = m.velocity, seen.angular_velocity = m.angular_velocity;
+  return errors_of(ref, qd, omega_d, seen);
+}
+
 bool finite(const PlatformState& x) {
   return x.position.allFinite() && x.orientation.allFinite() && x.velocity.allFinite() &&
          x.angular_velocity.allFinite();
@@ -150,6 +189,8 @@ PlatformMetrics platform_reference_rollout(const PlatformModel& model, const Con
   TensionVector applied = hover;
   const double tm = frame.motor.time_constant, beta = tm > 0 ? 1.0 - std::exp(-Ts / tm) : 0.0;
   double Tprev[kMaxCables] = {};
+  const bool sensing = model.sensing.active();
+  Measured seen_state;
   PlatformMetrics out;
   for (int k = 0; k <= K; ++k) {
     const double t = k * Ts;
@@ -175,15 +216,19 @@ PlatformMetrics platform_reference_rollout(const PlatformModel& model, const Con
       record(true);
       break;
     }
-    // §9: the wrench command on the measured (here: true) pose, then its tensions.
-    const Mat3 R = rotation_matrix(x.orientation);
+    // §9: the wrench command on the measured pose (§8: the true one without sensing), then its tensions.
+    const Errors seen = sensing ? measure(model.sensing, scenario.noise_seed, k, Ts, ref, quaternion_of(Rd), omega_d, x, seen_state)
+                                : err;
+    const Vec3 P = sensing ? seen_state.position : x.position;
+    const Vec3 omega = sensing ? seen_state.angular_velocity : x.angular_velocity;
+    const Mat3 R = rotation_matrix(sensing ? seen_state.orientation : x.orientation);
     const double acc[6] = {ref.acceleration(0), ref.acceleration(1), ref.acceleration(2),
                            omega_dot_d(0),      omega_dot_d(1),      omega_dot_d(2)};
     Vec6 tau;
     with_control_law(controller.type, [&]<class Law>() {
-      tau = wrench_command<Law>(controller, gains, err, acc, R, model.platform.inertia, x.angular_velocity, basis, s);
+      tau = wrench_command<Law>(controller, gains, seen, acc, R, model.platform.inertia, omega, basis, s);
     });
-    wrench_matrix(frame, model.platform, x.position, R, W);
+    wrench_matrix(frame, model.platform, P, R, W);
     wrench_distribution(W, tau, frame.tension_min, frame.tension_max, radius, dist, &start);
     s.infeasible += dist.feasible ? 0 : 1;
     on_the_way.push_back(dist.tensions);

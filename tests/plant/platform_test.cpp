@@ -68,6 +68,33 @@ TEST(Platform, OrientationErrorFromQuaternionsIsTheLogOfTheRelativeRotation) {
   }
 }
 
+// §9's measured orientation R̃ = Exp(n) R in quaternions: quaternion_exp(r) is the rotation matrix
+// Exp(r) (Rodrigues, via Eigen's AngleAxis), the product's matrix is the matrices' product, and the
+// error the loop sees between R̃ and R is n itself; a constant ω over Ts is recovered by differencing,
+// Log(R_k R_{k−1}ᵀ)/Ts = ω (the "difference" estimate's exact case).
+TEST(Platform, MeasuredOrientationIsExpOfTheNoiseTimesTheTrueOne) {
+  std::mt19937_64 rng(10);
+  std::normal_distribution<double> n(0.0, 1.0);
+  for (int k = 0; k < 200; ++k) {
+    const Vec3 r = (k % 2 ? 1e-3 : 1.0) * Vec3(n(rng), n(rng), n(rng)), b(n(rng), n(rng), n(rng));
+    const Quat e = quaternion_exp(r), q = quaternion_of(rotation_exp(b));
+    EXPECT_NEAR(norm4(e), 1.0, 1e-15);
+    EXPECT_NEAR((rotation_matrix(e) - rotation_exp(r)).norm(), 0.0, 1e-14) << r.transpose();
+    const Quat measured = quaternion_product(e, q);
+    EXPECT_NEAR((rotation_matrix(measured) - rotation_exp(r) * rotation_exp(b)).norm(), 0.0, 1e-13);
+    if (r.norm() < M_PI) {
+      EXPECT_NEAR((orientation_error(measured, q) - r).norm(), 0.0, 1e-12 * (1 + r.norm()));
+    }
+    const Vec3 omega = 0.5 * Vec3(n(rng), n(rng), n(rng));
+    const double Ts = 1e-3;
+    const Quat next = quaternion_product(quaternion_exp(Ts * omega), q);
+    EXPECT_NEAR((orientation_error(next, q) / Ts - omega).norm(), 0.0, 1e-9);
+  }
+  EXPECT_EQ(quaternion_exp(Vec3::Zero()), Quat(1, 0, 0, 0));
+  const Quat q(0.5, 0.5, -0.5, 0.5);
+  EXPECT_EQ(quaternion_product(Quat(1, 0, 0, 0), q), q) << "no noise, no change, to the bit";
+}
+
 // Virtual work: a tension T_i does −T_i dl_i, so column i of W is −∂l_i/∂(P, rotation) (§9: pulling
 // along u_i shortens the cable). The rotation is a small world-frame rotation vector δ: R → Exp(δ) R.
 TEST(Platform, StructureMatrixIsMinusTheGradientOfTheCableLengths) {

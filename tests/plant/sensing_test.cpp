@@ -83,5 +83,32 @@ TEST(Sensing, NoiseStreamIsWhiteStandardNormal) {
   }
 }
 
+// A platform's stream (§9: the orientation's noise after the position's, from the same stream): the
+// documented layout, 16 outputs per step — pairs 0–2 are the point mass's step 2k, pair 4 opens its
+// step 2k + 1 — and nine white standard normals.
+TEST(Sensing, PlatformNoiseStreamIsTheDocumentedLayoutAndWhite) {
+  for (std::int64_t k : {0, 1, 7, 123456}) {
+    double p[9], even[6], odd[6];
+    platform_sensor_noise(3, k, p);
+    sensor_noise(3, 2 * k, even);
+    sensor_noise(3, 2 * k + 1, odd);
+    for (int c = 0; c < 6; ++c) EXPECT_EQ(p[c], even[c]) << k << " " << c;
+    EXPECT_EQ(p[8], odd[0]) << k;
+  }
+  constexpr int kSteps = 50000;
+  const double se = 1.0 / std::sqrt(static_cast<double>(kSteps));
+  double mean[9] = {}, sq[9] = {}, cross[9] = {};
+  for (int k = 0; k < kSteps; ++k) {
+    double z[9];
+    platform_sensor_noise(11, k, z);
+    for (int c = 0; c < 9; ++c) mean[c] += z[c], sq[c] += z[c] * z[c], cross[c] += z[c] * z[(c + 1) % 9];
+  }
+  for (int c = 0; c < 9; ++c) {
+    EXPECT_LT(std::abs(mean[c] / kSteps), 5 * se) << c;
+    EXPECT_LT(std::abs(sq[c] / kSteps - 1.0), 5 * std::sqrt(2.0) * se) << c;
+    EXPECT_LT(std::abs(cross[c] / kSteps), 5 * se) << c;
+  }
+}
+
 }  // namespace
 }  // namespace cdpr

@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <random>
@@ -168,6 +169,85 @@ TEST(PlatformKernel, DelayAndMotorLagActOnTheTensionsAsOnAPointMass) {
     for (int i = 0; i < p.frame.cables(); ++i)
       EXPECT_EQ(l[0].tensions(i), hover(i) + beta * (none[0].tensions(i) - hover(i))) << p.name << " cable " << i;
   }
+}
+
+// model.md §8.1–§8.2 with §9's sensing: noise on the position, the orientation (R̃ = Exp(n) R) and the
+// velocity, quantisation, ω differenced from the measured quaternions, the low-pass on six axes — every
+// lane of a batch and the one-lane series equal the reference path to the bit, on every preset.
+TEST(PlatformKernel, SensingEveryLaneAndTheSeriesEqualTheReferencePathToTheBit) {
+  std::mt19937_64 rng(88);
+  Tally tally;
+  SensingOptions exact, differenced, turned;
+  exact.position_noise = 2e-4, exact.velocity_noise = 2e-3, exact.orientation_noise = 1e-3;
+  exact.position_resolution = 1e-5;
+  differenced.position_noise = 1e-4, differenced.orientation_noise = 5e-4, differenced.velocity_cutoff = 40.0;
+  differenced.velocity = VelocityEstimate::difference;
+  turned.orientation_noise = 2e-3, turned.velocity = VelocityEstimate::difference;  // the orientation alone
+  Scenario seeded;
+  seeded.noise_seed = 12345;
+  for (const PlatformPreset& p : platform_presets()) {
+    for (const SensingOptions& sense : {exact, differenced, turned}) {
+      PlatformModel m = loop_model(p, 0.15, 0.08, 1.0);
+      m.sensing = sense;
+      ASSERT_FALSE(m.validate()) << p.name;
+      for (ControllerType type : {ControllerType::afsc, ControllerType::pd}) {
+        ControllerModel c;
+        c.type = type, c.nominal_mass = p.frame.mass;
+        const std::string what = p.name + " " + controller_info(type).name + " sensing";
+        for (int n : {kLanes, 3}) check_batch(m, c, seeded, n, rng, what, tally);
+        std::vector<PlatformSample> fast, ref;
+        const PlatformGains g = PlatformGains::repeated(c);
+        expect_same(platform_rollout(m, c, g, seeded, &fast), oracle::platform_reference_rollout(m, c, g, seeded, &ref), what);
+        ASSERT_EQ(fast.size(), ref.size()) << what;
+        for (std::size_t k = 0; k < ref.size(); ++k)
+          ASSERT_TRUE(fast[k].tensions == ref[k].tensions && fast[k].position == ref[k].position &&
+                      fast[k].orientation == ref[k].orientation && fast[k].theta == ref[k].theta)
+              << what << " k = " << k;
+      }
+    }
+  }
+  EXPECT_EQ(tally.lanes, 3 * 3 * 2 * (kLanes + 3));
+}
+
+// §8's noise streams on a platform: a cost is a function of the gains and the scenario's noise_seed only
+// (the same in every lane of a batch, alone or not), another seed is another realisation, the noise
+// reaches the loop (the orientation's errors grow with σ_θ) and the metrics stay on the true pose.
+TEST(PlatformKernel, SensingNoiseIsTheScenariosAndTheMetricsStayOnTheTruePose) {
+  const PlatformPreset& p = platform_presets().front();
+  PlatformModel m = loop_model(p, 0.1, 0.05, 1.0);
+  ControllerModel c;
+  c.nominal_mass = p.frame.mass;
+  const PlatformGains g = PlatformGains::repeated(c);
+  double previous = 0.0;
+  for (double sigma : {0.0, 1e-3, 1e-2}) {
+    m.sensing.orientation_noise = sigma;
+    const PlatformMetrics alone = platform_rollout(m, c, g, Scenario{});
+    EXPECT_GT(alone.rmse_orientation, previous) << "σ_θ = " << sigma;
+    previous = alone.rmse_orientation;
+  }
+  m.sensing.position_noise = 1e-3;
+  Scenario one, two;
+  two.noise_seed = 2;
+  const std::vector<ControllerModel> cs(kLanes, c);
+  const std::vector<PlatformGains> gs(kLanes, g);
+  std::vector<PlatformMetrics> batch(kLanes);
+  platform_rollout_batch(m, cs, gs, one, batch);
+  const PlatformMetrics alone = platform_rollout(m, c, g, one), other = platform_rollout(m, c, g, two);
+  for (const PlatformMetrics& lane : batch) expect_same(lane, alone, "every lane sees the same noise");
+  EXPECT_NE(alone.position.itae, other.position.itae) << "another noise_seed, another realisation";
+  // The truth the metrics read: a measurement that only quantises the position to 1 m is far from the
+  // pose, yet θ and ε are those of the true pose the loop reaches (here it falls far from the reference,
+  // so ε is large), and the series' pose is the true one.
+  PlatformModel coarse = loop_model(p, 0.1, 0.0, 0.05);
+  coarse.sensing.position_resolution = 1.0;
+  std::vector<PlatformSample> series;
+  const PlatformMetrics q = platform_rollout(coarse, c, g, Scenario{}, &series);
+  EXPECT_EQ(series[0].position, coarse.initial_state.position) << "k = 0: the true start, not Q(P)";
+  EXPECT_EQ(q.position.mae, [&] {
+    double worst = 0;
+    for (const PlatformSample& s : series) worst = std::max(worst, norm3(Vec3(s.reference_position - s.position)));
+    return worst;
+  }()) << "MAE over the true pose";
 }
 
 TEST(PlatformKernel, RefusesLanesThatDifferInMoreThanGains) {
