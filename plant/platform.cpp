@@ -116,15 +116,19 @@ struct Rates {
 };
 
 // §9's right-hand side at one RK4 stage: the stage's R from its quaternion normalised, the wrench
-// W(P, R) T of the held tensions, Newton–Euler in the world frame, q̇ = ½ (0, ω) ⊗ q as q is. With
+// W(P, R) T of the held tensions (or the `held` wrench itself: ideal actuation), Newton–Euler in the world frame, q̇ = ½ (0, ω) ⊗ q as q is. With
 // I_w = R I_b Rᵀ: I_w ω = R (I_b (Rᵀ ω)) and I_w⁻¹ x = R (I_b⁻¹ (Rᵀ x)), I_b⁻¹ once per step.
 Rates rates(const Frame& frame, const Platform& platform, const RigidBody& body, const Mat3& inverse_inertia,
-            const double* T, const Vec3& D, const Vec3& Dn, const PlatformState& x) {
+            const double* T, const Vec6* held, const Vec3& D, const Vec3& Dn, const PlatformState& x) {
   const Mat3 R = rotation_matrix(x.orientation / norm4(x.orientation));
-  WrenchMatrix W;
-  wrench_matrix(frame, platform, x.position, R, W);
   Vec6 w = Vec6::Zero();
-  for (int i = 0; i < W.cols(); ++i) w += W.col(i) * T[i];  // summed over the cables in index order
+  if (held) {
+    w = *held;
+  } else {
+    WrenchMatrix W;
+    wrench_matrix(frame, platform, x.position, R, W);
+    for (int i = 0; i < W.cols(); ++i) w += W.col(i) * T[i];  // summed over the cables in index order
+  }
   const Vec3 f = w.head<3>(), n = w.tail<3>(), om = x.angular_velocity;
   const Vec3 momentum = rotate(R, rotate(body.inertia, rotate_back(R, om)));  // I_w ω
   Rates k;
@@ -147,21 +151,30 @@ PlatformState advanced(const PlatformState& x, const Rates& k, double dt) {
   return y;
 }
 
-}  // namespace
-
-void platform_rk4_step(const Frame& frame, const Platform& platform, const RigidBody& body, const double* T,
-                       const StepLoads& loads, double h, PlatformState& x) {
+void rk4_step(const Frame& frame, const Platform& platform, const RigidBody& body, const double* T, const Vec6* held,
+              const StepLoads& loads, double h, PlatformState& x) {
   const Mat3 Ii = body.inertia.inverse();
-  const Rates k1 = rates(frame, platform, body, Ii, T, loads.force[0], loads.moment[0], x);
-  const Rates k2 = rates(frame, platform, body, Ii, T, loads.force[1], loads.moment[1], advanced(x, k1, 0.5 * h));
-  const Rates k3 = rates(frame, platform, body, Ii, T, loads.force[1], loads.moment[1], advanced(x, k2, 0.5 * h));
-  const Rates k4 = rates(frame, platform, body, Ii, T, loads.force[2], loads.moment[2], advanced(x, k3, h));
+  const Rates k1 = rates(frame, platform, body, Ii, T, held, loads.force[0], loads.moment[0], x);
+  const Rates k2 = rates(frame, platform, body, Ii, T, held, loads.force[1], loads.moment[1], advanced(x, k1, 0.5 * h));
+  const Rates k3 = rates(frame, platform, body, Ii, T, held, loads.force[1], loads.moment[1], advanced(x, k2, 0.5 * h));
+  const Rates k4 = rates(frame, platform, body, Ii, T, held, loads.force[2], loads.moment[2], advanced(x, k3, h));
   const double s = h / 6.0;
   x.position += s * (((k1.dP + 2.0 * k2.dP) + 2.0 * k3.dP) + k4.dP);
   x.orientation += s * (((k1.dq + 2.0 * k2.dq) + 2.0 * k3.dq) + k4.dq);
   x.velocity += s * (((k1.dV + 2.0 * k2.dV) + 2.0 * k3.dV) + k4.dV);
   x.angular_velocity += s * (((k1.dw + 2.0 * k2.dw) + 2.0 * k3.dw) + k4.dw);
   x.orientation /= norm4(x.orientation);  // §9: q ← q/‖q‖ after each (sub)step
+}
+
+}  // namespace
+
+void platform_rk4_step(const Frame& frame, const Platform& platform, const RigidBody& body, const double* T,
+                       const StepLoads& loads, double h, PlatformState& x) {
+  rk4_step(frame, platform, body, T, nullptr, loads, h, x);
+}
+
+void platform_rk4_step(const RigidBody& body, const Vec6& wrench, const StepLoads& loads, double h, PlatformState& x) {
+  rk4_step(Frame{}, Platform{}, body, nullptr, &wrench, loads, h, x);
 }
 
 }  // namespace cdpr

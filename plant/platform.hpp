@@ -107,5 +107,7 @@ struct StepLoads {
 /// it as it is), then q ← q/‖q‖.
 void platform_rk4_step(const Frame& frame, const Platform& platform, const RigidBody& body, const double* T,
                        const StepLoads& loads, double h, PlatformState& x);
+/// The same with the wrench [f ; n] held over the step (ideal actuation, §9: "the wrench command itself").
+void platform_rk4_step(const RigidBody& body, const Vec6& wrench, const StepLoads& loads, double h, PlatformState& x);
 
 }  // namespace cdpr

@@ -32,8 +32,6 @@ std::optional<FieldError> PlatformModel::validate() const {
     return FieldError{"plant.platform", "a platform on at least 6 cables (model.md §9: rank W = 6)",
                       {static_cast<double>(frame.cables())}, {}};
   if (auto e = platform.validate(frame.cables())) return e->within("plant.platform");
-  if (frame.actuation != Actuation::cables)
-    return FieldError{"plant.actuation", "\"cables\" for a platform (ideal actuation is not yet modelled)", {}, "\"ideal\""};
   if (auto e = simulation.validate()) return e->within("simulation");
   if (auto e = sensing.validate(simulation.control_period)) return e->within("sensing");
   const Quat& q0 = initial_state.orientation;
@@ -92,6 +90,8 @@ struct PlatformLoop {
   const PlatformModel& model;
   const Scenario& scenario;
   int n, N, K, S;  // real lanes (n..L−1 repeat lane n − 1), cables, control steps, RK4 substeps
+  bool cables;     // false: ideal actuation (§9: the wrench command acts itself, held over the period)
+  int NT;          // entries of a command: N tensions, or the 6 of the wrench (ideal)
   double Ts, h, lo, hi, limit, radius;
   double m, g, mhat, gc;       // true mass and gravity, the controller's m̂ and g
   Mat3 Ib, It, Ii;             // Î_b (the controller's); the true body's I_b = mass_scale Î_b and I_b⁻¹
@@ -102,7 +102,7 @@ struct PlatformLoop {
   int d;                       // model.md §8.4: the delay in control periods
   bool lag;                    // §8.5: a motor lag, T^a_k = T^a_{k−1} + β (T^c_{k−d} − T^a_{k−1})
   double beta;
-  double hover[kMaxCables];    // T_h: the tensions of m̂ g e_z at P(0), R(0) (§8.4, §8.5)
+  double hover[kMaxCables];    // T_h: the tensions of m̂ g e_z at P(0), R(0) (§8.4, §8.5; ideal: τ_h = [m̂ g e_z ; 0])
   // §8.1–§8.2 and §9, Sensing
   bool sensing, noisy, differencing, filtered;
   double resolution, alpha, sp, sv, so;  // q; the low-pass's α; σ_p, σ_v ("exact" only), σ_θ
@@ -110,7 +110,7 @@ struct PlatformLoop {
 
   PlatformLoop(const PlatformModel& model_, const ControllerModel& c0, const Scenario& scenario_, int n_)
       : model(model_), scenario(scenario_), n(n_), N(model_.frame.cables()), K(model_.simulation.steps()),
-        S(model_.simulation.substeps), Ts(model_.simulation.control_period), h(Ts / S),
+        S(model_.simulation.substeps), cables(model_.frame.actuation == Actuation::cables), NT(cables ? N : 6), Ts(model_.simulation.control_period), h(Ts / S),
         lo(model_.frame.tension_min), hi(model_.frame.tension_max), limit(model_.simulation.divergence_limit),
         radius(model_.platform.radius()), m(scenario_.mass_scale * model_.frame.mass), g(model_.frame.gravity),
         mhat(c0.nominal_mass), gc(c0.gravity), Ib(model_.platform.inertia),
@@ -125,13 +125,17 @@ struct PlatformLoop {
         sv(differencing ? 0.0 : model_.sensing.velocity_noise), so(model_.sensing.orientation_noise),
         seed(scenario_.noise_seed) {
     const Quat& q0 = model_.initial_state.orientation;
-    WrenchMatrix W;
-    wrench_matrix(model_.frame, model_.platform, model_.initial_state.position, rotation_matrix(q0 / norm4(q0)), W);
     Vec6 hover_wrench = Vec6::Zero();
     hover_wrench(2) = model_.frame.mass * model_.frame.gravity;
-    WrenchDistribution held;  // (not `h`: that is the RK4 step)
-    wrench_distribution(W, hover_wrench, lo, hi, radius, held);
-    for (int i = 0; i < N; ++i) hover[i] = held.tensions(i);
+    if (cables) {
+      WrenchMatrix W;
+      wrench_matrix(model_.frame, model_.platform, model_.initial_state.position, rotation_matrix(q0 / norm4(q0)), W);
+      WrenchDistribution held;  // (not `h`: that is the RK4 step)
+      wrench_distribution(W, hover_wrench, lo, hi, radius, held);
+      for (int i = 0; i < N; ++i) hover[i] = held.tensions(i);
+    } else {
+      for (int r = 0; r < 6; ++r) hover[r] = hover_wrench(r);
+    }
     for (int i = 0; i < N; ++i)
       for (int c = 0; c < 3; ++c)
         A[i][c] = model_.frame.anchors[static_cast<std::size_t>(i)](c),
@@ -228,7 +232,7 @@ void start_lanes(const PlatformLoop& c, const ControllerModel* ctrl, const Platf
     s.live[l] = 1.0;
     s.samples[l] = s.steps[l] = s.infeasible[l] = 0.0;
     for (int i = 0; i < kMaxCables; ++i) {  // T^a_{−1} = T_h; every array a padding copy or a dead lane reads
-      s.T[i][l] = i < c.N ? c.hover[i] : 0.0;
+      s.T[i][l] = i < c.NT ? c.hover[i] : 0.0;
       s.Tnew[i][l] = s.dual.T[i][l] = s.dual.s[i][l] = 0.0;
     }
     for (int r = 0; r < 6; ++r) s.dual.y[r][l] = 0.0;
@@ -289,6 +293,7 @@ bool score(const PlatformLoop& c, PlatformLanes<L>& s, const Reference& ref, con
       finite &= (s.P[a][l] - s.P[a][l] == 0.0) & (s.V[a][l] - s.V[a][l] == 0.0) & (s.w[a][l] - s.w[a][l] == 0.0);
 #pragma GCC unroll 4
     for (int a = 0; a < 4; ++a) finite &= s.q[a][l] - s.q[a][l] == 0.0;
+    finite &= s.theta[l] - s.theta[l] == 0.0;  // q overflowed and normalised to 0: θ is NaN
     const bool bad = !(finite & (s.eps[l] <= limit));
     const bool was = s.live[l] != 0.0;
     s.diverged_at[l] = was & bad ? t : s.diverged_at[l];
@@ -437,6 +442,11 @@ inline void copy_to_padding(double (&x)[L], int n) {
 // unless that wrench is τ), into s.Tnew; the step's infeasibility counted.
 template <int L>
 [[gnu::always_inline]] inline void command(const PlatformLoop& c, PlatformLanes<L>& s, const double (*Pc)[L]) {
+  if (!c.cables) {  // ideal actuation: the command is τ itself, always met
+    for (int r = 0; r < 6; ++r) CDPR_LANES s.Tnew[r][l] = s.tau[r][l];
+    CDPR_LANES s.stepinf[l] = 0.0;
+    return;
+  }
   WrenchNewtonLanes<L>& d = s.dual;
   const int N = c.N;
   for (int i = 0; i < N; ++i) {
@@ -483,17 +493,17 @@ template <int L>
   }
 }
 
-// model.md §6, §8: the applied tensions' range and largest change per step; T^a_k into s.T, held over
-// [t_k, t_{k+1}).
+// model.md §6, §8: the applied tensions' range and largest change per step (ideal: the wrench's, no
+// range); T^a_k into s.T, held over [t_k, t_{k+1}).
 template <int L>
 [[gnu::always_inline]] inline void record_tensions(const PlatformLoop& c, PlatformLanes<L>& s, int k) {
-  const bool later = k > 0;
-  for (int i = 0; i < c.N; ++i)
+  const bool later = k > 0, range = c.cables;
+  for (int i = 0; i < c.NT; ++i)
     CDPR_LANES {
       const double T = s.Tnew[i][l];
-      const bool on = s.live[l] != 0.0;
-      s.tmin[l] = on & (T < s.tmin[l]) ? T : s.tmin[l];
-      s.tmax[l] = on & (T > s.tmax[l]) ? T : s.tmax[l];
+      const bool on = s.live[l] != 0.0, ranged = on & range;
+      s.tmin[l] = ranged & (T < s.tmin[l]) ? T : s.tmin[l];
+      s.tmax[l] = ranged & (T > s.tmax[l]) ? T : s.tmax[l];
       const double change = std::abs(T - s.T[i][l]);
       s.max_dT[l] = on & later & (change > s.max_dT[l]) ? change : s.max_dT[l];
       s.T[i][l] = T;
@@ -521,7 +531,9 @@ template <int L>
 #pragma GCC unroll 6
     for (int r = 0; r < 6; ++r) s.f[r][l] = 0.0;
   }
-  for (int i = 0; i < N; ++i) {  // W T, summed over the cables in index order
+  if (!c.cables)  // ideal actuation holds the wrench command (§9)
+    for (int r = 0; r < 6; ++r) CDPR_LANES s.f[r][l] = s.T[r][l];
+  for (int i = 0; i < (c.cables ? N : 0); ++i) {  // W T, summed over the cables in index order
     const V3 A{c.A[i][0], c.A[i][1], c.A[i][2]}, b{c.b[i][0], c.b[i][1], c.b[i][2]};
     CDPR_LANES {
       const Column col = wrench_column(A, b, load(s.Pk, l), load(s.Rk, l));
@@ -614,7 +626,7 @@ void write_metrics(const PlatformLoop& c, const PlatformLanes<L>& s, PlatformMet
     m.diverged = s.live[l] == 0.0;
     m.diverged_at = s.diverged_at[l];
     m.max_tension_rate = s.max_dT[l] / c.Ts;
-    if (s.steps[l] > 0) {
+    if (c.cables && s.steps[l] > 0) {  // (ideal actuation: no tensions, no infeasible step)
       m.min_tension = s.tmin[l], m.max_tension = s.tmax[l];
       m.infeasible_fraction = s.infeasible[l] / s.steps[l];
     }
@@ -635,8 +647,8 @@ void observe(const PlatformLoop& c, const PlatformLanes<L>& s, std::vector<Platf
   p.reference_orientation = qd;
   p.theta = s.theta[0];
   if (!last) {
-    p.tensions.resize(c.N);
-    for (int i = 0; i < c.N; ++i) p.tensions(i) = s.T[i][0];
+    p.tensions.resize(c.NT);  // (ideal actuation: the wrench applied)
+    for (int i = 0; i < c.NT; ++i) p.tensions(i) = s.T[i][0];
     p.infeasible = s.stepinf[0] != 0.0;
   }
   series->push_back(p);
@@ -650,7 +662,7 @@ CDPR_TARGET_CLONES("arch=x86-64-v4", "arch=x86-64-v3", "default") void platform_
     PlatformMetrics* out, PlatformLanes<L>& s, std::vector<PlatformSample>* series) {
   const PlatformLoop c(model, ctrl[0], scenario, n);
   std::vector<double> own_line;
-  double* const line = delay_line(static_cast<std::size_t>(c.d > 0 ? c.d + 1 : 0) * c.N * L, own_line);
+  double* const line = delay_line(static_cast<std::size_t>(c.d > 0 ? c.d + 1 : 0) * c.NT * L, own_line);
   start_lanes(c, ctrl, gains, s);
   double prev_t = 0.0;
   for (int k = 0; k <= c.K; ++k) {
@@ -677,8 +689,8 @@ CDPR_TARGET_CLONES("arch=x86-64-v4", "arch=x86-64-v3", "default") void platform_
     with_control_law(ctrl[0].type,
                      [&]<class Law>() __attribute__((always_inline)) { control<Law>(c, s, acc, Qc, Wc); });
     command(c, s, Pc);
-    if (c.d > 0) delay_lanes(s.Tnew, c.N, c.hover, c.d, k, line);  // §8.4 (rollout/actuation.hpp)
-    if (c.lag) motor_lag_lanes(s.Tnew, s.T, c.N, c.beta);           // §8.5
+    if (c.d > 0) delay_lanes(s.Tnew, c.NT, c.hover, c.d, k, line);  // §8.4 (rollout/actuation.hpp)
+    if (c.lag) motor_lag_lanes(s.Tnew, s.T, c.NT, c.beta);           // §8.5
     record_tensions(c, s, k);
     if (series) observe(c, s, series, t, ref, qd, false);
     integrate(c, s, t);

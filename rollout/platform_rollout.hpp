@@ -11,7 +11,7 @@
 // (controller/laws.hpp), the 6-D tension method on the lanes (plant/wrench_newton.hpp). A single
 // rollout is the one-lane case. The independent slow path that tests hold it to, to the bit, is
 // tests/oracle/platform_reference.hpp. §8's sensing with §9's orientation noise is the `measure` stage;
-// ideal actuation is not yet modelled for a platform (validate() refuses it).
+// with ideal actuation the wrench command itself is delayed, lagged and held over the period.
 #include <array>
 #include <optional>
 #include <span>
@@ -46,7 +46,8 @@ struct PlatformModel {
 
   /// The first broken rule, named by its job-document path: the frame's and the platform's
   /// ("plant.…"); N ≥ 6; rank W = 6 and a feasible hover at the initial pose ("plant.platform"); a non-zero initial and reference quaternion and rotation axis;
-  /// the sensing options ("sensing.…"); cables actuation (ideal is not yet modelled). initial_state.orientation is the
+  /// the sensing options ("sensing.…"). With ideal actuation the frame's cables still define the robot
+  /// (and these checks); the wrench command acts without them (§9). initial_state.orientation is the
   /// caller's to set (R_d(0) is §9's default).
   std::optional<FieldError> validate() const;
 };

@@ -99,9 +99,6 @@ TEST(PlatformJob, AFourCablePlatformAndAnUnholdableStartAreRefusedNamingPlantPla
   json outside = preset("cogiro");
   outside["initial_state"] = {{"position", {0, 0, 7}}};  // above the anchors of a suspended frame
   EXPECT_EQ(path_of(outside), "plant.platform");
-  json ideal = preset("cogiro");
-  ideal["plant"]["actuation"] = "ideal";
-  EXPECT_EQ(path_of(ideal), "plant.actuation");
   json zero = preset("cogiro");
   zero["initial_state"] = {{"orientation", {0, 0, 0, 0}}};
   EXPECT_EQ(path_of(zero), "initial_state.orientation");
@@ -150,6 +147,26 @@ TEST(PlatformJob, SensingFromTheDocumentReachesThePlatformLoop) {
   json plain = doc;
   plain.erase("sensing");
   EXPECT_NE(simulate_json(parse_job_document(plain))["scenarios"][0]["metrics"]["itae"], out["scenarios"][0]["metrics"]["itae"]);
+}
+
+// Ideal actuation on a platform (§9: the wrench command itself): accepted, no workspace check applies
+// (no cables), no tension range, no infeasible step; the loop is the kernel's on that model.
+TEST(PlatformJob, IdealActuationRunsTheWrenchCommandWithoutCables) {
+  json doc = preset("ipanema-2", 1.0);
+  doc["plant"]["actuation"] = "ideal";
+  const JobDocument job = parse_job_document(doc);
+  const json out = simulate_json(job);
+  EXPECT_EQ(out["checks"]["workspace"]["status"], "not_applicable");
+  const json& m = out["scenarios"][0]["metrics"];
+  EXPECT_TRUE(m["min_tension"].is_null());
+  EXPECT_TRUE(m["max_tension"].is_null());
+  EXPECT_EQ(m["infeasible_fraction"].get<double>(), 0.0);
+  const PlatformMetrics direct = platform_rollout(platform_model(job), job.controller,
+                                                  platform_gains(job.controller, job.platform->rotation));
+  EXPECT_EQ(m["itae"].get<double>(), direct.position.itae);
+  EXPECT_EQ(m["itae_orientation"].get<double>(), direct.itae_orientation);
+  json cables = preset("ipanema-2", 1.0);
+  EXPECT_NE(simulate_json(parse_job_document(cables))["scenarios"][0]["metrics"]["itae"], m["itae"]);
 }
 
 // nsga2 on a platform: each candidate's objectives are §9's loop on its gains, the tracking one with

@@ -180,11 +180,16 @@ PlatformMetrics platform_reference_rollout(const PlatformModel& model, const Con
   WrenchStart start;  // the 6-D dual Newton method's warm start, step to step
   // §8.4–§8.5: the commands on their way (T^c_{k−d} … T^c_k), the hover command before the first, and
   // the applied tensions T^a, T^a_{−1} = T_h.
-  wrench_matrix(frame, model.platform, x.position, rotation_matrix(x.orientation), W);
+  const bool cables = frame.actuation == Actuation::cables;  // else ideal: the wrench command acts itself
   Vec6 hover_wrench = Vec6::Zero();
   hover_wrench(2) = frame.mass * frame.gravity;
-  wrench_distribution(W, hover_wrench, frame.tension_min, frame.tension_max, radius, dist);
-  const TensionVector hover = dist.tensions;
+  TensionVector hover = hover_wrench;  // τ_h (ideal) or T_h
+  if (cables) {
+    wrench_matrix(frame, model.platform, x.position, rotation_matrix(x.orientation), W);
+    wrench_distribution(W, hover_wrench, frame.tension_min, frame.tension_max, radius, dist);
+    hover = dist.tensions;
+  }
+  const int NT = cables ? N : 6;
   std::deque<TensionVector> on_the_way;
   TensionVector applied = hover;
   const double tm = frame.motor.time_constant, beta = tm > 0 ? 1.0 - std::exp(-Ts / tm) : 0.0;
@@ -199,7 +204,7 @@ PlatformMetrics platform_reference_rollout(const PlatformModel& model, const Con
     Vec3 omega_d, omega_dot_d;
     model.orientation.at(t, Rd, omega_d, omega_dot_d);
     const Errors err = errors_of(ref, quaternion_of(Rd), omega_d, x);
-    if (!finite(x) || !(err.eps <= sim.divergence_limit)) {
+    if (!finite(x) || !std::isfinite(err.theta) || !(err.eps <= sim.divergence_limit)) {  // (θ: q overflowed to 0)
       out.position.diverged = true;
       out.position.diverged_at = t;
       break;
@@ -228,16 +233,20 @@ PlatformMetrics platform_reference_rollout(const PlatformModel& model, const Con
     with_control_law(controller.type, [&]<class Law>() {
       tau = wrench_command<Law>(controller, gains, seen, acc, R, model.platform.inertia, omega, basis, s);
     });
-    wrench_matrix(frame, model.platform, P, R, W);
-    wrench_distribution(W, tau, frame.tension_min, frame.tension_max, radius, dist, &start);
+    if (cables) {
+      wrench_matrix(frame, model.platform, P, R, W);
+      wrench_distribution(W, tau, frame.tension_min, frame.tension_max, radius, dist, &start);
+    } else {
+      dist.tensions = tau, dist.feasible = true;
+    }
     s.infeasible += dist.feasible ? 0 : 1;
     on_the_way.push_back(dist.tensions);
     TensionVector reaching = hover;
     if (static_cast<int>(on_the_way.size()) > sim.delay_steps) reaching = on_the_way.front(), on_the_way.pop_front();
-    for (int i = 0; i < N; ++i) applied(i) = tm > 0 ? first_order_step(applied(i), reaching(i), beta) : reaching(i);
-    for (int i = 0; i < N; ++i) {
+    for (int i = 0; i < NT; ++i) applied(i) = tm > 0 ? first_order_step(applied(i), reaching(i), beta) : reaching(i);
+    for (int i = 0; i < NT; ++i) {
       const double T = applied(i);
-      s.tmin = std::min(s.tmin, T), s.tmax = std::max(s.tmax, T);
+      if (cables) s.tmin = std::min(s.tmin, T), s.tmax = std::max(s.tmax, T);
       if (k > 0) s.max_dT = std::max(s.max_dT, std::abs(T - Tprev[i]));
       Tprev[i] = T;
     }
@@ -250,7 +259,8 @@ PlatformMetrics platform_reference_rollout(const PlatformModel& model, const Con
         for (int j = 0; j < 3; ++j)
           loads.force[j] = scenario.disturbance.at(at[j]), loads.moment[j] = scenario.disturbance.moment_at(at[j]);
       }
-      platform_rk4_step(frame, model.platform, body, Tprev, loads, h, x);
+      if (cables) platform_rk4_step(frame, model.platform, body, Tprev, loads, h, x);
+      else platform_rk4_step(body, Vec6(applied), loads, h, x);  // §9: ideal actuation holds the wrench
     }
     ++s.steps;
   }
@@ -258,7 +268,7 @@ PlatformMetrics platform_reference_rollout(const PlatformModel& model, const Con
   m.itae = s.itae, m.iae = s.iae, m.ise = s.ise, m.mae = s.mae, m.samples = s.samples;
   m.rmse = s.samples > 0 ? std::sqrt(s.sumsq / s.samples) : 0.0;
   m.max_tension_rate = s.max_dT / Ts;
-  if (s.steps > 0) {
+  if (cables && s.steps > 0) {
     m.min_tension = s.tmin, m.max_tension = s.tmax;
     m.infeasible_fraction = static_cast<double>(s.infeasible) / s.steps;
   }

@@ -666,12 +666,16 @@ TEST(PlatformLoop, AModelThatIsNoPlatformIsRefusedNamingTheField) {
   m.platform.attachments.pop_back();
   EXPECT_EQ(m.validate()->field, "plant.platform.attachments");
   m = loop_model(platform_presets().front(), 0.0, 0.0, 1.0);
-  m.frame.actuation = Actuation::ideal;
-  EXPECT_EQ(m.validate()->field, "plant.actuation");
+  m.frame.actuation = Actuation::ideal;  // §9's ideal actuation is modelled for a platform
+  EXPECT_FALSE(m.validate());
   m = loop_model(platform_presets().front(), 0.0, 0.0, 1.0);
   m.frame.motor.time_constant = 0.01;  // §8.5's motor lag is modelled for a platform
   m.simulation.delay_steps = 2;        // and §8.4's delay
+  m.sensing.orientation_noise = 1e-3;  // and §8's sensing
   EXPECT_FALSE(m.validate());
+  m.sensing.orientation_noise = -1e-3;
+  EXPECT_EQ(m.validate()->field, "sensing.orientation_noise");
+  m.sensing.orientation_noise = 0.0;
   m.frame.motor.time_constant = -0.01;
   EXPECT_EQ(m.validate()->field, "plant.motor.time_constant");
   m = loop_model(platform_presets().front(), 0.0, 0.0, 1.0);

@@ -250,6 +250,84 @@ TEST(PlatformKernel, SensingNoiseIsTheScenariosAndTheMetricsStayOnTheTruePose) {
   }()) << "MAE over the true pose";
 }
 
+// Ideal actuation on a platform (§9: the wrench command acts itself, held over the period): every lane
+// and the series equal the reference path to the bit, plain, delayed and lagged, and measured.
+TEST(PlatformKernel, IdealActuationEveryLaneAndTheSeriesEqualTheReferencePathToTheBit) {
+  std::mt19937_64 rng(89);
+  Tally tally;
+  for (const PlatformPreset& p : platform_presets()) {
+    PlatformModel plain = loop_model(p, 0.15, 0.08, 1.0);
+    plain.frame.actuation = Actuation::ideal;
+    PlatformModel effects = plain;
+    effects.simulation.delay_steps = 2, effects.frame.motor.time_constant = 0.005;
+    effects.sensing.position_noise = 1e-4, effects.sensing.orientation_noise = 1e-3;
+    effects.sensing.velocity = VelocityEstimate::difference, effects.sensing.velocity_cutoff = 40.0;
+    for (const PlatformModel* m : {&plain, &effects}) {
+      ASSERT_FALSE(m->validate()) << p.name;
+      for (ControllerType type : {ControllerType::afsmc, ControllerType::pd}) {
+        ControllerModel c;
+        c.type = type, c.nominal_mass = p.frame.mass;
+        const std::string what = p.name + " " + controller_info(type).name + " ideal";
+        for (int n : {kLanes, 3}) check_batch(*m, c, Scenario{}, n, rng, what, tally);
+        std::vector<PlatformSample> fast, ref;
+        const PlatformGains g = PlatformGains::repeated(c);
+        const PlatformMetrics a = platform_rollout(*m, c, g, Scenario{}, &fast);
+        expect_same(a, oracle::platform_reference_rollout(*m, c, g, Scenario{}, &ref), what);
+        EXPECT_EQ(a.position.infeasible_fraction, 0.0) << what;
+        EXPECT_GT(a.position.max_tension_rate, 0.0) << what << ": on the wrench's components";
+        ASSERT_EQ(fast.size(), ref.size()) << what;
+        ASSERT_EQ(fast[0].tensions.size(), 6) << "the wrench applied";
+        for (std::size_t k = 0; k < ref.size(); ++k)
+          ASSERT_TRUE(fast[k].tensions == ref[k].tensions && fast[k].position == ref[k].position &&
+                      fast[k].orientation == ref[k].orientation)
+              << what << " k = " << k;
+      }
+    }
+  }
+  EXPECT_EQ(tally.lanes, 3 * 2 * 2 * (kLanes + 3));
+}
+
+// With ideal actuation the translation decouples from the rotation (m P̈ = f − m g e_z, f the law's
+// force): a platform's position follows §3's ideal point mass on the same reference with the same
+// law and gains, whatever its orientation does — an independent truth from the point-mass kernel. And
+// the first d steps of a delay apply τ_h = [m̂ g e_z ; 0].
+TEST(PlatformKernel, IdealActuationMovesThePositionAsTheIdealPointMass) {
+  for (const PlatformPreset& p : platform_presets()) {
+    PlatformModel m = loop_model(p, 0.15, 0.08, 2.0);
+    m.frame.actuation = Actuation::ideal;
+    for (ControllerType type : {ControllerType::synergetic, ControllerType::afsc, ControllerType::pd}) {
+      ControllerModel c;
+      c.type = type;
+      RolloutModel point;
+      point.frame = m.frame, point.trajectory = m.trajectory, point.simulation = m.simulation;
+      point.initial_state.position = m.initial_state.position;
+      bind_controller(point, c);
+      std::vector<Sample> expected;
+      rollout(point, make_tables(point, Scenario{}), c, &expected);
+      std::vector<PlatformSample> got;
+      platform_rollout(m, c, PlatformGains::repeated(c), Scenario{}, &got);
+      ASSERT_EQ(got.size(), expected.size());
+      double worst = 0.0, reach = 0.0;
+      for (std::size_t k = 0; k < got.size(); ++k) {
+        worst = std::max(worst, (got[k].position - expected[k].position).norm());
+        reach = std::max(reach, (got[k].position - m.initial_state.position).norm());
+      }
+      EXPECT_LT(worst, 1e-12) << p.name << " " << controller_info(type).name;
+      EXPECT_GT(reach, 0.05) << "the body moved along the circle";
+    }
+    m.simulation.delay_steps = 2;
+    ControllerModel c;
+    c.nominal_mass = p.frame.mass;
+    std::vector<PlatformSample> delayed;
+    platform_rollout(m, c, PlatformGains::repeated(c), Scenario{}, &delayed);
+    Vec6 hover = Vec6::Zero();
+    hover(2) = p.frame.mass * p.frame.gravity;
+    EXPECT_EQ(Vec6(delayed[0].tensions), hover) << p.name;
+    EXPECT_EQ(Vec6(delayed[1].tensions), hover) << p.name;
+    EXPECT_NE(Vec6(delayed[2].tensions), hover) << p.name;
+  }
+}
+
 TEST(PlatformKernel, RefusesLanesThatDifferInMoreThanGains) {
   const PlatformPreset& p = platform_presets().front();
   const PlatformModel m = loop_model(p, 0.1, 0.0, 0.01);
