@@ -113,7 +113,7 @@ cdpr_precompile(cdpr_optimizer ${CDPR_STD_HEADERS})
 
 # The job document, the adapter that binds it to an optimizer problem, and the JSON/CSV renderings,
 # shared by the CLI and the service.
-add_library(cdpr_job job/json_reader.cpp job/job_document.cpp job/presets.cpp job/workspace_check.cpp job/workspace_map.cpp job/tuning_problem.cpp job/report.cpp job/optimize.cpp job/evaluate.cpp job/benchmark.cpp
+add_library(cdpr_job job/json_reader.cpp job/job_document.cpp job/presets.cpp job/workspace_check.cpp job/workspace_map.cpp job/tuning_problem.cpp job/report.cpp job/optimize.cpp job/evaluate.cpp job/benchmark.cpp job/coco_data.cpp
   job/compare.cpp job/svg_plot.cpp job/checkpoint.cpp job/work.cpp)
 target_link_libraries(cdpr_job PUBLIC cdpr_model cdpr_optimizer nlohmann_json::nlohmann_json)
 cdpr_precompile(cdpr_job <nlohmann/json.hpp> <Eigen/Dense> ${CDPR_STD_HEADERS})

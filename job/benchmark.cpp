@@ -11,6 +11,7 @@
 #include <sstream>
 #include <thread>
 
+#include "job/coco_data.hpp"
 #include "job/json_reader.hpp"
 #include "job/svg_plot.hpp"
 #include "optimizer/algorithms.hpp"
@@ -322,6 +323,7 @@ void write_benchmark_outputs(const std::string& dir, const json& summary, const 
                          std::pair{0.0, 1.0});
     check_written(svg, path);
   }
+  write_coco_data(dir + "/coco", runs);  // COCO's own data format, for cocopp (job/coco_data.hpp)
 }
 
 }  // namespace cdpr

@@ -79,7 +79,8 @@ nlohmann::json benchmark_json(const BenchmarkOptions& options, const std::vector
 
 /// Writes DIR/summary.json, DIR/ert.md (ERT / d at the targets 10¹, 10⁻¹, 10⁻³, 10⁻⁵, 10⁻⁸),
 /// DIR/runs.csv (every run's improvements: algorithm,function,dim,instance,evaluation,precision) and
-/// DIR/ecdf_dD.svg (one plot per dimension, every algorithm over all functions).
+/// DIR/ecdf_dD.svg (one plot per dimension, every algorithm over all functions), and DIR/coco/<alg>/:
+/// the runs in COCO's own data format, for COCO's post-processing (job/coco_data.hpp).
 void write_benchmark_outputs(const std::string& dir, const nlohmann::json& summary, const std::vector<BenchmarkRun>& runs);
 
 }  // namespace cdpr
