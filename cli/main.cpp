@@ -130,7 +130,7 @@ int optimize(const std::vector<std::string>& args) {
   cdpr::OptimizeHooks hooks;
   hooks.remote = other_ranks;
   if (::isatty(STDERR_FILENO)) {
-    const int iterations = job.optimizer.dragonfly.iterations;
+    const int iterations = job.optimizer.run.iterations;
     hooks.control.on_iteration = [iterations](const cdpr::opt::ConvergencePoint& p) {
       std::fprintf(stderr, "\riteration %d/%d  evaluations %lld  best %.6g  %.1f s   ", p.iteration, iterations,
                    p.evaluations, p.best_cost, p.elapsed_s);

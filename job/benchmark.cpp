@@ -64,10 +64,10 @@ void run_one(const BenchmarkOptions& o, BenchmarkRun& r, const std::atomic<bool>
   const long long budget = o.budget_per_dim * r.dim;
   opt::AlgorithmOptions a;
   a.algorithm = r.algorithm;
-  a.dragonfly.population = o.population;
-  a.dragonfly.iterations = static_cast<int>(std::min<long long>((budget + o.population - 1) / o.population, 1'000'000'000));
-  a.dragonfly.seed = r.seed;
-  a.dragonfly.stop.max_evaluations = budget;
+  a.run.population = o.population;
+  a.run.iterations = static_cast<int>(std::min<long long>((budget + o.population - 1) / o.population, 1'000'000'000));
+  a.run.seed = r.seed;
+  a.run.stop.max_evaluations = budget;
   opt::RunControl control;
   control.cancel = cancel;
   control.record_improvements = true;

@@ -101,7 +101,7 @@ json run_compare(const JobDocument& job, const CompareOptions& options, std::vec
   std::optional<opt::EvaluationBroker> own;
   if (!broker) broker = &own.emplace(job.optimizer.threads, std::function<void()>{}, remote);
   const opt::Publication published(broker->remote(), *problem, problem_description(job));
-  json out = compare_on(*problem, opt::AlgorithmOptions{"da", job.optimizer.dragonfly}, *broker, describe_problem(job),
+  json out = compare_on(*problem, opt::AlgorithmOptions{"da", job.optimizer.run, job.optimizer.dragonfly}, *broker, describe_problem(job),
                         options, runs_out, progress);
   out["checks"] = checks;
   return out;
@@ -125,15 +125,15 @@ json compare_on(const opt::Problem& problem, const opt::AlgorithmOptions& base_o
   check_field(options.validate());
   const auto started = std::chrono::steady_clock::now();
   opt::AlgorithmOptions base = base_options;
-  const auto target = base.dragonfly.stop.target_cost;
-  base.dragonfly.stop.target_cost.reset();  // run the whole budget; the target only scores the runs
-  const long long budget = opt::budget_of(base);
+  const auto target = base.run.stop.target_cost;
+  base.run.stop.target_cost.reset();  // run the whole budget; the target only scores the runs
+  const long long budget = base.run.budget();
   std::vector<CompareRun> runs;
   for (const auto& algorithm : options.algorithms)
     for (int k = 0; k < options.seeds; ++k) {
       CompareRun run;
       run.algorithm = algorithm;
-      run.seed = base.dragonfly.seed + static_cast<std::uint64_t>(k);
+      run.seed = base.run.seed + static_cast<std::uint64_t>(k);
       runs.push_back(std::move(run));
     }
   const int total = static_cast<int>(runs.size());
@@ -158,7 +158,7 @@ json compare_on(const opt::Problem& problem, const opt::AlgorithmOptions& base_o
       CompareRun& run = runs[static_cast<std::size_t>(i)];
       opt::AlgorithmOptions o = base;
       o.algorithm = run.algorithm;
-      o.dragonfly.seed = run.seed;
+      o.run.seed = run.seed;
       bool cancelled = false;
       try {
         opt::EvaluationBroker::Client client(broker, &stop, &lanes, &problem);
@@ -269,7 +269,7 @@ json compare_on(const opt::Problem& problem, const opt::AlgorithmOptions& base_o
   const opt::LaneCounts counts = lanes.counts();
   const std::vector<opt::BatchEvaluator::ThreadWork> per_thread = thread_work_since(broker, threads_before);
   json seeds = json::array();
-  for (int k = 0; k < options.seeds; ++k) seeds.push_back(base.dragonfly.seed + static_cast<std::uint64_t>(k));
+  for (int k = 0; k < options.seeds; ++k) seeds.push_back(base.run.seed + static_cast<std::uint64_t>(k));
   return {{"problem", description}, {"budget", budget}, {"seeds", seeds}, {"target_cost", target ? json(*target) : json(nullptr)},
           {"threads", broker.threads()}, {"concurrency", concurrency},
           {"per_rank", per_rank_json(per_rank_since(broker.remote(), ranks_before, broker.threads(), per_thread))},

@@ -393,7 +393,7 @@ void parse_optimizer(ObjectReader r, JobDocument& job) {
       fail(r.path("algorithm"), one_of(names, [](const std::string& n) { return n; }), *a);
     o.algorithm = a->get<std::string>();
   }
-  opt::DragonflyOptions& d = o.dragonfly;
+  opt::RunOptions& d = o.run;
   d.population = r.integer("population", d.population, 2, 1'000'000);
   d.iterations = r.integer("iterations", d.iterations, 1, 100'000'000);
   if (const json* seed = r.get("seed")) {
@@ -401,7 +401,7 @@ void parse_optimizer(ObjectReader r, JobDocument& job) {
       fail(r.path("seed"), "an integer >= 0", *seed);
     d.seed = seed->get<std::uint64_t>();
   }
-  d.variant = r.choice("variant", d.variant,
+  o.dragonfly.variant = r.choice("variant", o.dragonfly.variant,
                        {{"standard", opt::DragonflyVariant::standard},
                         {"reference-code", opt::DragonflyVariant::reference_code}});
   if (const json* m = r.get_nullable("max_evaluations")) {

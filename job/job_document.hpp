@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "job/json_reader.hpp"
+#include "optimizer/algorithms.hpp"
 #include "optimizer/dragonfly.hpp"
 #include "optimizer/bbob.hpp"
 #include "optimizer/test_functions.hpp"
@@ -33,10 +34,14 @@ struct TunedParameter {
 
 struct OptimizerSpec {
   std::string algorithm = "da";
-  opt::DragonflyOptions dragonfly;       // population, iterations, seed, variant and stop conditions
+  opt::RunOptions run;                   // population, iterations, seed and stop conditions: every algorithm's
+  opt::DragonflyOwnOptions dragonfly;    // DA's own (variant)
   std::vector<TunedParameter> parameters;  // resolved against the controller type, bounds applied
   int threads = 0;                       // 0 = all cores
   std::vector<Objective> objectives;     // multi-objective algorithms (nsga2) only; empty: the cost
+
+  /// The algorithm's options for a run of `algorithm` (opt::make_algorithm).
+  opt::AlgorithmOptions algorithm_options() const { return {algorithm, run, dragonfly}; }
 };
 
 /// `{"type": "bbob", "function": 1..24, "instance": i, "dim": d}`: an instance of COCO's bbob suite

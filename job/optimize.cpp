@@ -206,7 +206,7 @@ json optimize_json(const JobDocument& job, const opt::Summary& s, const Executio
 json run_optimize(const JobDocument& job, const OptimizeHooks& hooks, opt::Summary* summary_out) {
   const json checks = run_checks(job);  // before the budget is spent: under "error" this throws
   const auto problem = make_problem(job);
-  const auto algorithm = opt::make_algorithm(*problem, {job.optimizer.algorithm, job.optimizer.dragonfly});
+  const auto algorithm = opt::make_algorithm(*problem, job.optimizer.algorithm_options());
   if (hooks.resume) algorithm->restore(*hooks.resume);
   opt::RunControl control = hooks.control;
   if (hooks.checkpoint && algorithm->checkpoints()) {

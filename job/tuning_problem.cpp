@@ -158,7 +158,7 @@ std::unique_ptr<opt::Problem> make_problem(const JobDocument& job) {
   if (const auto& b = job.problem.bbob) return std::make_unique<opt::BbobProblem>(b->function, b->instance, job.problem.dim);
   if (job.problem.function)
     return std::make_unique<opt::FunctionProblem>(job.problem.name, job.problem.dim, job.problem.shift,
-                                                  job.problem.lower, job.problem.upper, job.optimizer.dragonfly.seed);
+                                                  job.problem.lower, job.problem.upper, job.optimizer.run.seed);
   return std::make_unique<TuningProblem>(job);
 }
 

@@ -21,11 +21,11 @@ Work estimate_work(const JobDocument& job, const std::vector<std::string>& algor
   const long long runs = saturating_mul(static_cast<long long>(algorithms.size()), seeds);
   const long long da_runs = saturating_mul(std::count(algorithms.begin(), algorithms.end(), "da"), seeds);
   w.runs = runs;
-  w.budget_field = runs > 1 ? "seeds" : job.optimizer.dragonfly.stop.max_evaluations ? "optimizer.max_evaluations"
+  w.budget_field = runs > 1 ? "seeds" : job.optimizer.run.stop.max_evaluations ? "optimizer.max_evaluations"
                                                                                       : "optimizer.iterations";
-  const auto& d = job.optimizer.dragonfly;
+  const auto& d = job.optimizer.run;
   const long long population = d.population;
-  const long long budget = opt::budget_of({job.optimizer.algorithm, d});
+  const long long budget = d.budget();
   w.evaluations = saturating_mul(budget, runs);
   const long long dimension = job.problem.function ? job.problem.dim : static_cast<long long>(job.optimizer.parameters.size());
   // DA evaluates P candidates an iteration, so a budget below P × iterations ends it early.

@@ -16,20 +16,15 @@ void Algorithm::restore(const AlgorithmState&) {
   throw std::invalid_argument("state: this algorithm does not resume from a checkpoint");
 }
 
-long long budget_of(const AlgorithmOptions& o) {
-  const long long full = static_cast<long long>(o.dragonfly.population) * o.dragonfly.iterations;
-  return o.dragonfly.stop.max_evaluations ? *o.dragonfly.stop.max_evaluations : full;
-}
-
 namespace {
 
 // Uniform sampling in batches of `population`: the floor every method must beat.
 Summary run_random(const Problem& problem, Evaluator& evaluator, const AlgorithmOptions& o,
                    const RunControl& control) {
-  const long long budget = budget_of(o);
-  const int n = o.dragonfly.population, d = problem.dimension();
-  Tracker tracker(problem, evaluator, budget, o.dragonfly.stop, control, n);
-  Random rng(o.dragonfly.seed);
+  const long long budget = o.run.budget();
+  const int n = o.run.population, d = problem.dimension();
+  Tracker tracker(problem, evaluator, budget, o.run.stop, control, n);
+  Random rng(o.run.seed);
   const auto lb = problem.lower_bounds(), ub = problem.upper_bounds();
   std::vector<double> xs(static_cast<std::size_t>(n) * d), costs(static_cast<std::size_t>(n));
   try {
@@ -55,8 +50,8 @@ class DragonflyAlgorithm final : public Algorithm {
 
  private:
   static DragonflyOptions with_budget(const AlgorithmOptions& o) {
-    DragonflyOptions d = o.dragonfly;
-    d.stop.max_evaluations = budget_of(o);
+    DragonflyOptions d{o.run, o.dragonfly};
+    d.stop.max_evaluations = o.run.budget();
     return d;
   }
   Dragonfly da_;
@@ -207,7 +202,7 @@ std::string algorithm_list() {
 }
 
 std::unique_ptr<Algorithm> make_algorithm(const Problem& problem, const AlgorithmOptions& o) {
-  if (const auto err = o.dragonfly.validate()) throw std::invalid_argument(err->field + ": " + err->message);
+  if (const auto err = o.run.validate()) throw std::invalid_argument(err->field + ": " + err->message);
   const AlgorithmInfo* info = find_algorithm(o.algorithm);
   if (!info) throw std::invalid_argument("algorithm: unknown \"" + o.algorithm + "\" (expected one of " + algorithm_list() + ")");
   if (info->multi_objective != (problem.objectives() > 1))

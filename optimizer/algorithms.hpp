@@ -19,11 +19,12 @@
 
 namespace cdpr::opt {
 
-/// What a run needs besides the problem. `population` and `iterations` are DA's; the budget is
-/// `stop.max_evaluations` or else population × iterations, and no algorithm evaluates more.
+/// What a run needs besides the problem: the algorithm, the run's options that every algorithm
+/// takes (its budget run.budget(): no algorithm evaluates more), and each algorithm's own.
 struct AlgorithmOptions {
   std::string algorithm = "da";
-  DragonflyOptions dragonfly;  // population, iterations, seed, variant, stop
+  RunOptions run;                 // population, iterations, seed, stop
+  DragonflyOwnOptions dragonfly;  // DA's variant
 };
 
 /// A saved run of an algorithm that checkpoints: everything it carries between iterations. An
@@ -83,7 +84,6 @@ const std::vector<std::string>& algorithm_names();
 /// The same names joined by ", " for messages.
 std::string algorithm_list();
 
-long long budget_of(const AlgorithmOptions& options);
 
 /// Validates the options and the name (std::invalid_argument naming the field) and binds the
 /// algorithm; a multi-objective problem goes only to a multi-objective algorithm and back.

@@ -22,16 +22,6 @@ const char* to_string(Termination t) {
   return "iterations";
 }
 
-std::optional<OptionError> DragonflyOptions::validate() const {
-  if (population < 2) return OptionError{"population", "expected an integer >= 2, found " + std::to_string(population)};
-  if (iterations < 1) return OptionError{"iterations", "expected an integer >= 1, found " + std::to_string(iterations)};
-  if (stop.max_evaluations && *stop.max_evaluations < 1)
-    return OptionError{"max_evaluations", "expected an integer >= 1, found " + std::to_string(*stop.max_evaluations)};
-  if (stop.max_seconds && !(*stop.max_seconds > 0)) return OptionError{"max_seconds", "expected a number > 0"};
-  if (stop.target_cost && !std::isfinite(*stop.target_cost)) return OptionError{"target_cost", "expected a finite number"};
-  return std::nullopt;
-}
-
 namespace {
 
 // Lévy flight scale of DA.m's Levy.m: σ = (Γ(1+β) sin(πβ/2) / (Γ((1+β)/2) β 2^((β−1)/2)))^(1/β), β = 3/2.

@@ -16,17 +16,14 @@ enum class DragonflyVariant {
   reference_code,  // DA.m exactly, defect included: cohesion sums a neighbour buffer never cleared
 };
 
-struct DragonflyOptions {
-  int population = 100;   // n ≥ 2 agents
-  int iterations = 250;   // T ≥ 1; the schedules of dragonfly.md run over k = 1..T
-  std::uint64_t seed = 1;
+/// DA's own options, beside the run's (RunOptions: population n, iterations T over which the
+/// schedules of dragonfly.md run, seed, stop).
+struct DragonflyOwnOptions {
   DragonflyVariant variant = DragonflyVariant::standard;
-  StopOptions stop;
-
-  /// The first invalid field, if any (population ≥ 2, iterations ≥ 1, max_evaluations ≥ 1,
-  /// max_seconds > 0, target_cost finite).
-  std::optional<OptionError> validate() const;
 };
+
+/// What one DA run takes: the run's options and DA's own. validate() is RunOptions'.
+struct DragonflyOptions : RunOptions, DragonflyOwnOptions {};
 
 /// Everything a run carries from one iteration to the next. Saving it after an iteration and
 /// restoring it later continues the run bit-identically.

@@ -52,12 +52,12 @@ struct OptDeleter {
 
 Summary run_nlopt(const Problem& problem, Evaluator& evaluator, const AlgorithmOptions& o, const RunControl& control) {
   const unsigned d = static_cast<unsigned>(problem.dimension());
-  const long long budget = budget_of(o);
-  Tracker tracker(problem, evaluator, budget, o.dragonfly.stop, control, o.dragonfly.population);
+  const long long budget = o.run.budget();
+  Tracker tracker(problem, evaluator, budget, o.run.stop, control, o.run.population);
   std::unique_ptr<nlopt_opt_s, OptDeleter> opt(nlopt_create(nlopt_table().at(o.algorithm), d));
   std::unique_ptr<nlopt_opt_s, OptDeleter> local;
   const auto lb = problem.lower_bounds(), ub = problem.upper_bounds();
-  nlopt_srand(o.dragonfly.seed);
+  nlopt_srand(o.run.seed);
   nlopt_set_lower_bounds(opt.get(), lb.data());
   nlopt_set_upper_bounds(opt.get(), ub.data());
   // One more than the budget: our tracker, not NLopt, ends the run at exactly the budget.

@@ -61,12 +61,12 @@ struct TrackedObjectives {
 Summary run_nsga2(const Problem& problem, Evaluator& evaluator, const AlgorithmOptions& o, const RunControl& control) {
   const int M = problem.objectives();
   if (M < 2) throw std::invalid_argument("algorithm: nsga2 needs a problem with 2 or more objectives (optimizer.objectives)");
-  const long long budget = budget_of(o);
-  const unsigned P = static_cast<unsigned>(o.dragonfly.population);
+  const long long budget = o.run.budget();
+  const unsigned P = static_cast<unsigned>(o.run.population);
   if (P < 8 || P % 4 != 0)
     throw std::invalid_argument("population: nsga2 needs a multiple of 4, at least 8, found " + std::to_string(P));
-  const unsigned seed = static_cast<unsigned>(o.dragonfly.seed);
-  Tracker tracker(problem, evaluator, budget, o.dragonfly.stop, control, P);
+  const unsigned seed = static_cast<unsigned>(o.run.seed);
+  Tracker tracker(problem, evaluator, budget, o.run.stop, control, P);
   const unsigned gens = static_cast<unsigned>(std::clamp<long long>((budget - P) / P, 0, UINT_MAX));
   pagmo::nsga2 nsga2(gens, 0.95, 10.0, 0.01, 50.0, seed);  // pagmo's defaults but the seed
   nsga2.set_bfe(pagmo::bfe(pagmo::member_bfe{}));           // offspring as batches: the kernel's lanes
@@ -96,10 +96,10 @@ struct PagmoRecipe {
 // generations use the budget (the tracker caps it anyway).
 Summary evolve(const PagmoRecipe& recipe, const Problem& problem, Evaluator& evaluator, const AlgorithmOptions& o,
                const RunControl& control) {
-  const long long budget = budget_of(o);
-  const unsigned P = static_cast<unsigned>(std::min<long long>(o.dragonfly.population, budget));
-  const unsigned seed = static_cast<unsigned>(o.dragonfly.seed);
-  Tracker tracker(problem, evaluator, budget, o.dragonfly.stop, control, P);
+  const long long budget = o.run.budget();
+  const unsigned P = static_cast<unsigned>(std::min<long long>(o.run.population, budget));
+  const unsigned seed = static_cast<unsigned>(o.run.seed);
+  Tracker tracker(problem, evaluator, budget, o.run.stop, control, P);
   const unsigned per_gen = recipe.populations_per_generation * P;
   const unsigned gens = static_cast<unsigned>(std::clamp<long long>((budget - P) / per_gen, 0, UINT_MAX));
   const pagmo::algorithm algo = recipe.build(gens, seed);

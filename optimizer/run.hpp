@@ -1,6 +1,8 @@
 #pragma once
 // What every optimizer run shares: stop conditions, run control (cancel, progress) and the summary.
 #include <atomic>
+#include <cmath>
+#include <cstdint>
 #include <functional>
 #include <optional>
 #include <string>
@@ -68,6 +70,33 @@ struct Summary {
 struct OptionError {
   std::string field;
   std::string message;
+};
+
+/// What every algorithm's run takes, whichever it is (AlgorithmOptions::run): the population (DA's
+/// agents, the population-based baselines' population), the iterations (DA's T), the seed and the
+/// stop conditions. An algorithm's own options sit beside it, in its own struct.
+struct RunOptions {
+  int population = 100;   // n ≥ 2
+  int iterations = 250;   // T ≥ 1
+  std::uint64_t seed = 1;
+  StopOptions stop;
+
+  /// The evaluations a run may use, for every algorithm: stop.max_evaluations, or else
+  /// population × iterations.
+  long long budget() const {
+    return stop.max_evaluations ? *stop.max_evaluations : static_cast<long long>(population) * iterations;
+  }
+  /// The first invalid field, if any (population ≥ 2, iterations ≥ 1, max_evaluations ≥ 1,
+  /// max_seconds > 0, target_cost finite).
+  std::optional<OptionError> validate() const {
+    if (population < 2) return OptionError{"population", "expected an integer >= 2, found " + std::to_string(population)};
+    if (iterations < 1) return OptionError{"iterations", "expected an integer >= 1, found " + std::to_string(iterations)};
+    if (stop.max_evaluations && *stop.max_evaluations < 1)
+      return OptionError{"max_evaluations", "expected an integer >= 1, found " + std::to_string(*stop.max_evaluations)};
+    if (stop.max_seconds && !(*stop.max_seconds > 0)) return OptionError{"max_seconds", "expected a number > 0"};
+    if (stop.target_cost && !std::isfinite(*stop.target_cost)) return OptionError{"target_cost", "expected a finite number"};
+    return std::nullopt;
+  }
 };
 
 }  // namespace cdpr::opt

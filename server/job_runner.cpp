@@ -149,8 +149,8 @@ void JobRunner::execute(const JobRecord& rec) {
   try {
     const Request request = read_request(rec.request);
     const JobDocument job = parse_job_document(request.document);
-    const auto& d = job.optimizer.dragonfly;
-    const long long budget = opt::budget_of({job.optimizer.algorithm, d});
+    const auto& d = job.optimizer.run;
+    const long long budget = d.budget();
     const long long scenarios = job.problem.function ? 1 : static_cast<long long>(job.scenarios.size());
     // A job resumed after a restart shows the progress of its checkpoint, not 0, while it runs on.
     // The store saved the checkpoint and its convergence point in one transaction (job_store.hpp).

@@ -66,8 +66,8 @@ TEST(Compare, AFailingRunIsReportedAndTheOthersFinish) {
   for (bool nan : {false, true}) {
     Faulty p(nan);
     opt::AlgorithmOptions base;
-    base.dragonfly.population = 10;
-    base.dragonfly.iterations = 20;
+    base.run.population = 10;
+    base.run.iterations = 20;
     CompareOptions o;
     o.algorithms = {"da", "random", "bobyqa"};
     o.seeds = 3;
@@ -90,9 +90,9 @@ TEST(Compare, AFailingRunIsReportedAndTheOthersFinish) {
 TEST(Compare, StatisticsOnAKnownProblem) {
   const opt::FunctionProblem p(opt::TestFunction::sphere, 5, std::vector<double>(5, 10.0), -100, 100);
   opt::AlgorithmOptions base;
-  base.dragonfly.population = 20;
-  base.dragonfly.iterations = 50;
-  base.dragonfly.stop.target_cost = 100.0;
+  base.run.population = 20;
+  base.run.iterations = 50;
+  base.run.stop.target_cost = 100.0;
   CompareOptions o;
   o.algorithms = {"da", "random", "sade"};
   o.seeds = 5;
@@ -168,8 +168,8 @@ TEST(Compare, TuningRunsUnderTheBrokerEqualEachRunAlone) {
   const auto problem = make_problem(job);
   for (const CompareRun& r : runs) {
     ASSERT_TRUE(r.ok) << r.algorithm << ": " << r.reason;
-    opt::AlgorithmOptions a{r.algorithm, job.optimizer.dragonfly};
-    a.dragonfly.seed = r.seed;
+    opt::AlgorithmOptions a{r.algorithm, job.optimizer.run, job.optimizer.dragonfly};
+    a.run.seed = r.seed;
     opt::BatchEvaluator alone(1);
     const opt::Summary s = opt::run_algorithm(*problem, alone, a);
     const std::string what = r.algorithm + " seed " + std::to_string(r.seed);
@@ -208,8 +208,8 @@ class Slow : public opt::Problem {
 // runs are live at any time.
 TEST(Compare, CancelAndAThrowingProgressStopEveryRunAndJoin) {
   opt::AlgorithmOptions base;
-  base.dragonfly.population = 20;
-  base.dragonfly.iterations = 1000;  // 20 000 evaluations a run: minutes, were it not stopped
+  base.run.population = 20;
+  base.run.iterations = 1000;  // 20 000 evaluations a run: minutes, were it not stopped
   CompareOptions o;
   o.algorithms = {"da", "crs2", "cmaes", "bobyqa"};
   o.seeds = 3;
@@ -235,7 +235,7 @@ TEST(Compare, CancelAndAThrowingProgressStopEveryRunAndJoin) {
     opt::EvaluationBroker broker(2);
     Slow p(broker, 5);
     o.cancel = nullptr;
-    base.dragonfly.iterations = 5;  // 100 evaluations: the first run to finish reports, and throws
+    base.run.iterations = 5;  // 100 evaluations: the first run to finish reports, and throws
     int calls = 0;
     EXPECT_THROW(compare_on(p, base, broker, {{"type", "slow"}}, o, nullptr,
                             [&](const CompareRun&) {

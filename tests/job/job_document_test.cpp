@@ -69,7 +69,7 @@ TEST(JobDocument, NullIsRefusedExceptWhereItMeansNone) {
   const JobDocument job = parse_job_text(R"({"scenarios": [{"name": "a", "disturbance": null}],
       "optimizer": {"max_evaluations": null, "target_cost": null, "max_seconds": null}})");
   EXPECT_FALSE(job.scenarios[0].disturbed);
-  EXPECT_FALSE(job.optimizer.dragonfly.stop.max_evaluations.has_value());
+  EXPECT_FALSE(job.optimizer.run.stop.max_evaluations.has_value());
 }
 
 // The controller registry drives the document: for every type and every parameter it lists, the

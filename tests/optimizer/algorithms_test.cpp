@@ -42,9 +42,9 @@ std::vector<std::string> single_objective_names() {
 AlgorithmOptions options(const std::string& name, std::uint64_t seed = 3) {
   AlgorithmOptions o;
   o.algorithm = name;
-  o.dragonfly.population = 12;
-  o.dragonfly.iterations = 25;  // budget 300
-  o.dragonfly.seed = seed;
+  o.run.population = 12;
+  o.run.iterations = 25;  // budget 300
+  o.run.seed = seed;
   return o;
 }
 
@@ -109,7 +109,7 @@ TEST(Algorithms, ExplicitMaxEvaluationsIsTheBudget) {
   Audited p;
   BatchEvaluator eval(1);
   AlgorithmOptions o = options("crs2");
-  o.dragonfly.stop.max_evaluations = 77;
+  o.run.stop.max_evaluations = 77;
   const Summary s = run_algorithm(p, eval, o);
   EXPECT_EQ(s.evaluations, 77);
   EXPECT_EQ(s.termination, Termination::max_evaluations);
@@ -198,8 +198,8 @@ class Schaffer : public Problem {
 
 TEST(Algorithms, Nsga2FindsTheParetoFrontThroughTheTracker) {
   AlgorithmOptions o = options("nsga2");
-  o.dragonfly.population = 24;
-  o.dragonfly.iterations = 20;  // budget 480
+  o.run.population = 24;
+  o.run.iterations = 20;  // budget 480
   Schaffer p;
   BatchEvaluator one(1), two(2);
   const Summary a = run_algorithm(p, one, o);
@@ -224,7 +224,7 @@ TEST(Algorithms, Nsga2FindsTheParetoFrontThroughTheTracker) {
   Audited single;
   EXPECT_THROW(make_algorithm(single, o), std::invalid_argument);
   EXPECT_THROW(make_algorithm(p, options("da")), std::invalid_argument);
-  o.dragonfly.population = 10;
+  o.run.population = 10;
   EXPECT_THROW(run_algorithm(p, one, o), std::invalid_argument);
 }
 

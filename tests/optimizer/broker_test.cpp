@@ -61,9 +61,9 @@ class TwoObjectives : public Lanes8 {
 AlgorithmOptions options_for(const std::string& algorithm, std::uint64_t seed) {
   AlgorithmOptions o;
   o.algorithm = algorithm;
-  o.dragonfly.population = 12;
-  o.dragonfly.iterations = 25;  // 300 evaluations
-  o.dragonfly.seed = seed;
+  o.run.population = 12;
+  o.run.iterations = 25;  // 300 evaluations
+  o.run.seed = seed;
   return o;
 }
 
