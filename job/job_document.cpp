@@ -445,9 +445,9 @@ void parse_optimizer(ObjectReader r, JobDocument& job) {
     if (job.problem.function) throw JobError(r.path("algorithm"), "expected a single-objective algorithm for a test function, found \"" + o.algorithm + "\"");
     if (job.cost.constraints.any())
       throw JobError("cost.constraints", "expected no constraints with a multi-objective algorithm (make the quantity an objective instead)");
-    if (d.population < 8 || d.population % 4 != 0)
-      fail(r.path("population"), "a multiple of 4, at least 8 (NSGA-II's population)", json(d.population));
   }
+  if (algorithm->validate)  // the algorithm's own rules (its registry entry), at optimizer.<field>
+    if (const auto err = algorithm->validate(o.algorithm_options())) throw JobError(r.path(err->field), err->message);
 
   // Parameters: names valid for this controller type; bounds by group ("v") or by name ("v2").
   const ControllerInfo& controller = controller_info(job.controller.type);

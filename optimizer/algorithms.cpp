@@ -102,6 +102,13 @@ OwnCost da_cost(const RunShape& s) {
 
 // NSGA-II (pagmo): the non-dominated sort of parents and offspring, M·(2P)² comparisons a generation
 // (≈ 15 ns each: 0.47 s at P = 2 000) and up to (2P)² dominance indices (RSS 414 MB at P = 4 000).
+// pagmo's NSGA-II pairs its population for crowded tournaments: a multiple of 4, at least 8.
+std::optional<OptionError> nsga2_rules(const AlgorithmOptions& o) {
+  const int P = o.run.population;
+  if (P < 8 || P % 4 != 0) return OptionError{"population", "expected a multiple of 4, at least 8 (NSGA-II's population), found " + std::to_string(P)};
+  return std::nullopt;
+}
+
 OwnCost nsga2_cost(const RunShape& s) {
   const double P = static_cast<double>(s.population), d = static_cast<double>(s.dimension);
   const double pairs = 4 * P * P;
@@ -139,7 +146,7 @@ OwnCost bobyqa_cost(const RunShape& s) {
 }  // namespace
 
 const std::vector<AlgorithmInfo>& algorithm_registry() {
-  // name, library, description, checkpoints, multi-objective, factory, own cost
+  // name, library, description, checkpoints, multi-objective, factory, own cost (, own rules)
   static const std::vector<AlgorithmInfo> registry = {
       {"da", "cdpr-tune", "Dragonfly Algorithm (dragonfly.md), the paper's optimizer",
        true, false, make<DragonflyAlgorithm>, da_cost},
@@ -174,7 +181,7 @@ const std::vector<AlgorithmInfo>& algorithm_registry() {
       {"gwo", "pagmo2", "grey wolf optimizer",
        false, false, make<OneShot<run_gwo>>, per_evaluation<1000, 220>},
       {"nsga2", "pagmo2", "NSGA-II, multi-objective: the Pareto front of optimizer.objectives",
-       false, true, make<OneShot<run_nsga2>>, nsga2_cost},
+       false, true, make<OneShot<run_nsga2>>, nsga2_cost, nsga2_rules},
   };
 
   return registry;
@@ -205,6 +212,8 @@ std::unique_ptr<Algorithm> make_algorithm(const Problem& problem, const Algorith
   if (const auto err = o.run.validate()) throw std::invalid_argument(err->field + ": " + err->message);
   const AlgorithmInfo* info = find_algorithm(o.algorithm);
   if (!info) throw std::invalid_argument("algorithm: unknown \"" + o.algorithm + "\" (expected one of " + algorithm_list() + ")");
+  if (info->validate)
+    if (const auto err = info->validate(o)) throw std::invalid_argument(err->field + ": " + err->message);
   if (info->multi_objective != (problem.objectives() > 1))
     throw std::invalid_argument(std::string("algorithm: ") + info->name +
                                 (info->multi_objective ? " needs 2 or more objectives (optimizer.objectives)"

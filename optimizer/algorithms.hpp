@@ -71,6 +71,10 @@ struct AlgorithmInfo {
   bool multi_objective;     // takes a problem with objectives() ≥ 2 (and only such)
   std::unique_ptr<Algorithm> (*make)(const Problem& problem, const AlgorithmOptions& options);
   OwnCost (*own_cost)(const RunShape& shape);  // its cost model (algorithms.cpp)
+  /// Its own rules on the options beyond RunOptions::validate() (e.g. NSGA-II's population), the
+  /// field named as in the job document's `optimizer`; nullptr: none. make_algorithm() and the job
+  /// document both ask it, so each rule is written once.
+  std::optional<OptionError> (*validate)(const AlgorithmOptions& options) = nullptr;
 };
 
 /// The registry, in the order lists show it.

@@ -63,8 +63,7 @@ Summary run_nsga2(const Problem& problem, Evaluator& evaluator, const AlgorithmO
   if (M < 2) throw std::invalid_argument("algorithm: nsga2 needs a problem with 2 or more objectives (optimizer.objectives)");
   const long long budget = o.run.budget();
   const unsigned P = static_cast<unsigned>(o.run.population);
-  if (P < 8 || P % 4 != 0)
-    throw std::invalid_argument("population: nsga2 needs a multiple of 4, at least 8, found " + std::to_string(P));
+  // (P: a multiple of 4, at least 8: the registry's nsga2_rules, which make_algorithm checked)
   const unsigned seed = static_cast<unsigned>(o.run.seed);
   Tracker tracker(problem, evaluator, budget, o.run.stop, control, P);
   const unsigned gens = static_cast<unsigned>(std::clamp<long long>((budget - P) / P, 0, UINT_MAX));
