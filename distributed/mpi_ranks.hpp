@@ -1,6 +1,7 @@
 #pragma once
 // Batches across MPI ranks (issue 16). Under `mpirun -np K cdpr-tune …` rank 0 runs the command as
-// a plain process would; ranks 1 … K−1 only evaluate. Rank 0's MpiRanks is a RemoteEvaluator
+// a plain process would; ranks 1 … K−1 only evaluate (distributed/worker.cpp). Rank 0's MpiRanks
+// (distributed/rank0.cpp; the messages: distributed/wire.hpp) is a RemoteEvaluator
 // (optimizer/remote.hpp): BatchEvaluator and EvaluationBroker hand it chunks as its slots come free,
 // so a slower rank takes fewer, and the costs are the bits a plain process computes (a candidate's
 // cost depends on nothing but the candidate; every ISA clone of the kernel gives the same bits).

@@ -21,6 +21,8 @@ function(cdpr_test name)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
 endfunction()
 
+# The MPI backend's messages (distributed/wire.cpp has no MPI call: tested without mpirun).
+cdpr_test(wire_tests distributed/wire_test.cpp ${PROJECT_SOURCE_DIR}/distributed/wire.cpp)
 cdpr_test(plant_tests plant/frame_test.cpp plant/tension_distribution_test.cpp plant/dynamics_test.cpp plant/sensing_test.cpp
   plant/workspace_test.cpp)
 # The dual Newton method's 8-lane instance as the kernel compiles it (`omp simd` lane loops).
