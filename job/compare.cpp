@@ -119,35 +119,46 @@ std::optional<FieldError> CompareOptions::validate() const {
   return std::nullopt;
 }
 
-json compare_on(const opt::Problem& problem, const opt::AlgorithmOptions& base_options, opt::EvaluationBroker& broker,
-                const json& description, const CompareOptions& options, std::vector<CompareRun>* runs_out,
-                const std::function<void(const CompareRun&)>& progress) {
-  check_field(options.validate());
-  const auto started = std::chrono::steady_clock::now();
-  opt::AlgorithmOptions base = base_options;
-  const auto target = base.run.stop.target_cost;
-  base.run.stop.target_cost.reset();  // run the whole budget; the target only scores the runs
-  const long long budget = base.run.budget();
-  std::vector<CompareRun> runs;
-  for (const auto& algorithm : options.algorithms)
-    for (int k = 0; k < options.seeds; ++k) {
-      CompareRun run;
-      run.algorithm = algorithm;
-      run.seed = base.run.seed + static_cast<std::uint64_t>(k);
-      runs.push_back(std::move(run));
-    }
-  const int total = static_cast<int>(runs.size());
-  const int concurrency = std::min(total, options.concurrency > 0
-                                             ? options.concurrency
-                                             : std::min(256, 4 * std::max(1, problem.batch_width()) *
-                                                                      (broker.threads() + broker.remote_threads())));
+namespace {
 
-  // `concurrency` threads take the runs in order; each run evaluates through its own broker client,
-  // so a serial optimizer's one point waits in the broker for others to share its chunk. The
-  // caller's thread reports each finished run and watches the cancel flag.
-  opt::EvaluationBroker::Account lanes;
-  const std::vector<opt::RankWork> ranks_before = broker.remote() ? broker.remote()->rank_work() : std::vector<opt::RankWork>{};
-  const std::vector<opt::BatchEvaluator::ThreadWork> threads_before = broker.thread_work();
+// One run of `run.algorithm` with its seed through its own broker client, the whole budget; a run
+// that throws (or uses more than the budget, or ends on NaN) is a failed row, not a failed compare.
+// Returns whether it was cancelled.
+bool run_one(const opt::Problem& problem, opt::EvaluationBroker& broker, const opt::AlgorithmOptions& base,
+             long long budget, std::atomic<bool>& stop, opt::EvaluationBroker::Account& lanes, CompareRun& run) {
+  opt::AlgorithmOptions o = base;
+  o.algorithm = run.algorithm;
+  o.run.seed = run.seed;
+  try {
+    opt::EvaluationBroker::Client client(broker, &stop, &lanes, &problem);
+    opt::RunControl control;
+    control.cancel = &stop;
+    run.summary = opt::run_algorithm(problem, client, o, control);
+    if (stop.load()) return true;
+    if (std::isnan(run.summary.best_cost)) throw std::runtime_error("the best cost is NaN");
+    if (run.summary.evaluations > budget)
+      throw std::runtime_error("used " + std::to_string(run.summary.evaluations) + " evaluations of a budget of " +
+                               std::to_string(budget));
+  } catch (const opt::StopRun&) {
+    return true;
+  } catch (const std::exception& e) {
+    run.ok = false;
+    run.reason = e.what();
+  } catch (...) {
+    run.ok = false;
+    run.reason = "an unknown exception";
+  }
+  return false;
+}
+
+// `concurrency` threads take the runs in order; each run evaluates through its own broker client,
+// so a serial optimizer's one point waits in the broker for others to share its chunk. The
+// caller's thread reports each finished run and watches the cancel flag; a cancel (or a throwing
+// `progress`) stops the rest and is rethrown once every thread has joined.
+void execute_runs(const opt::Problem& problem, opt::EvaluationBroker& broker, const opt::AlgorithmOptions& base,
+                  long long budget, int concurrency, const std::atomic<bool>* cancel, opt::EvaluationBroker::Account& lanes,
+                  std::vector<CompareRun>& runs, const std::function<void(const CompareRun&)>& progress) {
+  const int total = static_cast<int>(runs.size());
   std::atomic<bool> stop{false};
   std::atomic<int> next{0};
   std::mutex mutex;
@@ -155,30 +166,7 @@ json compare_on(const opt::Problem& problem, const opt::AlgorithmOptions& base_o
   std::deque<int> finished;  // run indices; −1 − i: run i was cancelled
   auto work = [&] {
     for (int i = next++; i < total && !stop; i = next++) {
-      CompareRun& run = runs[static_cast<std::size_t>(i)];
-      opt::AlgorithmOptions o = base;
-      o.algorithm = run.algorithm;
-      o.run.seed = run.seed;
-      bool cancelled = false;
-      try {
-        opt::EvaluationBroker::Client client(broker, &stop, &lanes, &problem);
-        opt::RunControl control;
-        control.cancel = &stop;
-        run.summary = opt::run_algorithm(problem, client, o, control);
-        cancelled = stop.load();
-        if (!cancelled && std::isnan(run.summary.best_cost)) throw std::runtime_error("the best cost is NaN");
-        if (!cancelled && run.summary.evaluations > budget)
-          throw std::runtime_error("used " + std::to_string(run.summary.evaluations) + " evaluations of a budget of " +
-                                   std::to_string(budget));
-      } catch (const opt::StopRun&) {
-        cancelled = true;
-      } catch (const std::exception& e) {
-        run.ok = false;
-        run.reason = e.what();
-      } catch (...) {
-        run.ok = false;
-        run.reason = "an unknown exception";
-      }
+      const bool cancelled = run_one(problem, broker, base, budget, stop, lanes, runs[static_cast<std::size_t>(i)]);
       {
         std::lock_guard lock(mutex);
         finished.push_back(cancelled ? -1 - i : i);
@@ -200,7 +188,7 @@ json compare_on(const opt::Problem& problem, const opt::AlgorithmOptions& base_o
   for (int reported = 0; reported < total && !stop;) {
     std::unique_lock lock(mutex);
     finished_cv.wait_for(lock, std::chrono::milliseconds(20), [&] { return !finished.empty(); });
-    if (options.cancel && options.cancel->load()) stop = true;
+    if (cancel && cancel->load()) stop = true;
     while (!finished.empty() && !stop) {
       const int i = finished.front();
       finished.pop_front();
@@ -221,55 +209,92 @@ json compare_on(const opt::Problem& problem, const opt::AlgorithmOptions& base_o
   }
   for (auto& t : threads) t.join();
   if (failure) std::rethrow_exception(failure);
-  if (cancelled || (options.cancel && options.cancel->load())) throw opt::StopRun{opt::Termination::cancelled};
+  if (cancelled || (cancel && cancel->load())) throw opt::StopRun{opt::Termination::cancelled};
+}
+
+// One algorithm's row: its final costs, evaluations and wall times per seed (null for a failed run),
+// their median, IQR and range, the success rate and median evaluations to `target`, the p-value
+// against DA's final costs, the failures and the median curve.
+json algorithm_row(const std::string& algorithm, const std::vector<CompareRun>& runs, const std::vector<double>& da_costs,
+                   std::optional<double> target, int seeds, long long budget) {
+  json finals = json::array(), evals = json::array(), walls = json::array(), failures = json::array();
+  std::vector<double> ok_costs, to_target;
+  int successes = 0;
+  for (const auto& r : runs) {
+    if (r.algorithm != algorithm) continue;
+    if (!r.ok) {
+      finals.push_back(nullptr), evals.push_back(nullptr), walls.push_back(nullptr);
+      failures.push_back({{"seed", r.seed}, {"reason", r.reason}});
+      continue;
+    }
+    finals.push_back(r.summary.best_cost);
+    evals.push_back(r.summary.evaluations);
+    walls.push_back(r.summary.wall_s);
+    ok_costs.push_back(r.summary.best_cost);
+    if (target) {
+      const long long e = evaluations_to(r.summary, *target);
+      if (e >= 0) ++successes, to_target.push_back(static_cast<double>(e));
+    }
+  }
+  json row = {{"algorithm", algorithm}, {"final_costs", finals}, {"evaluations", evals}, {"wall_s", walls}};
+  if (!ok_costs.empty()) {
+    row["median"] = opt::quantile(ok_costs, 0.5);
+    row["iqr"] = opt::quantile(ok_costs, 0.75) - opt::quantile(ok_costs, 0.25);
+    row["min"] = *std::min_element(ok_costs.begin(), ok_costs.end());
+    row["max"] = *std::max_element(ok_costs.begin(), ok_costs.end());
+  } else {
+    row["median"] = row["iqr"] = row["min"] = row["max"] = nullptr;
+  }
+  row["success_rate"] = target ? json(static_cast<double>(successes) / seeds) : json(nullptr);
+  row["median_evaluations_to_target"] = to_target.empty() ? json(nullptr) : json(opt::quantile(to_target, 0.5));
+  row["p_value_vs_da"] = algorithm == "da" || da_costs.empty() || ok_costs.empty()
+                             ? json(nullptr)
+                             : number_or_null(opt::mann_whitney_u(ok_costs, da_costs, kTieRelative).p_value);
+  row["failures"] = failures;
+  row["curve"] = median_curve(runs, algorithm, budget);
+  return row;
+}
+
+}  // namespace
+
+json compare_on(const opt::Problem& problem, const opt::AlgorithmOptions& base_options, opt::EvaluationBroker& broker,
+                const json& description, const CompareOptions& options, std::vector<CompareRun>* runs_out,
+                const std::function<void(const CompareRun&)>& progress) {
+  check_field(options.validate());
+  const auto started = std::chrono::steady_clock::now();
+  opt::AlgorithmOptions base = base_options;
+  const auto target = base.run.stop.target_cost;
+  base.run.stop.target_cost.reset();  // run the whole budget; the target only scores the runs
+  const long long budget = base.run.budget();
+  std::vector<CompareRun> runs;  // algorithm by algorithm, seed by seed
+  json seeds = json::array();
+  for (int k = 0; k < options.seeds; ++k) seeds.push_back(base.run.seed + static_cast<std::uint64_t>(k));
+  for (const auto& algorithm : options.algorithms)
+    for (int k = 0; k < options.seeds; ++k) {
+      CompareRun run;
+      run.algorithm = algorithm;
+      run.seed = base.run.seed + static_cast<std::uint64_t>(k);
+      runs.push_back(std::move(run));
+    }
+  const int total = static_cast<int>(runs.size());
+  const int concurrency = std::min(total, options.concurrency > 0
+                                             ? options.concurrency
+                                             : std::min(256, 4 * std::max(1, problem.batch_width()) *
+                                                                      (broker.threads() + broker.remote_threads())));
+  opt::EvaluationBroker::Account lanes;
+  const std::vector<opt::RankWork> ranks_before = broker.remote() ? broker.remote()->rank_work() : std::vector<opt::RankWork>{};
+  const std::vector<opt::BatchEvaluator::ThreadWork> threads_before = broker.thread_work();
+  execute_runs(problem, broker, base, budget, concurrency, options.cancel, lanes, runs, progress);
 
   std::vector<double> da_costs;
   for (const auto& r : runs)
     if (r.algorithm == "da" && r.ok) da_costs.push_back(r.summary.best_cost);
   json rows = json::array();
-  for (const auto& algorithm : options.algorithms) {
-    json finals = json::array(), evals = json::array(), walls = json::array(), failures = json::array();
-    std::vector<double> ok_costs, to_target;
-    int successes = 0;
-    for (const auto& r : runs) {
-      if (r.algorithm != algorithm) continue;
-      if (!r.ok) {
-        finals.push_back(nullptr), evals.push_back(nullptr), walls.push_back(nullptr);
-        failures.push_back({{"seed", r.seed}, {"reason", r.reason}});
-        continue;
-      }
-      finals.push_back(r.summary.best_cost);
-      evals.push_back(r.summary.evaluations);
-      walls.push_back(r.summary.wall_s);
-      ok_costs.push_back(r.summary.best_cost);
-      if (target) {
-        const long long e = evaluations_to(r.summary, *target);
-        if (e >= 0) ++successes, to_target.push_back(static_cast<double>(e));
-      }
-    }
-    json row = {{"algorithm", algorithm}, {"final_costs", finals}, {"evaluations", evals}, {"wall_s", walls}};
-    if (!ok_costs.empty()) {
-      row["median"] = opt::quantile(ok_costs, 0.5);
-      row["iqr"] = opt::quantile(ok_costs, 0.75) - opt::quantile(ok_costs, 0.25);
-      row["min"] = *std::min_element(ok_costs.begin(), ok_costs.end());
-      row["max"] = *std::max_element(ok_costs.begin(), ok_costs.end());
-    } else {
-      row["median"] = row["iqr"] = row["min"] = row["max"] = nullptr;
-    }
-    row["success_rate"] = target ? json(static_cast<double>(successes) / options.seeds) : json(nullptr);
-    row["median_evaluations_to_target"] = to_target.empty() ? json(nullptr) : json(opt::quantile(to_target, 0.5));
-    row["p_value_vs_da"] = algorithm == "da" || da_costs.empty() || ok_costs.empty()
-                               ? json(nullptr)
-                               : number_or_null(opt::mann_whitney_u(ok_costs, da_costs, kTieRelative).p_value);
-    row["failures"] = failures;
-    row["curve"] = median_curve(runs, algorithm, budget);
-    rows.push_back(row);
-  }
+  for (const auto& algorithm : options.algorithms)
+    rows.push_back(algorithm_row(algorithm, runs, da_costs, target, options.seeds, budget));
   if (runs_out) *runs_out = std::move(runs);
   const opt::LaneCounts counts = lanes.counts();
   const std::vector<opt::BatchEvaluator::ThreadWork> per_thread = thread_work_since(broker, threads_before);
-  json seeds = json::array();
-  for (int k = 0; k < options.seeds; ++k) seeds.push_back(base.run.seed + static_cast<std::uint64_t>(k));
   return {{"problem", description}, {"budget", budget}, {"seeds", seeds}, {"target_cost", target ? json(*target) : json(nullptr)},
           {"threads", broker.threads()}, {"concurrency", concurrency},
           {"per_rank", per_rank_json(per_rank_since(broker.remote(), ranks_before, broker.threads(), per_thread))},
