@@ -44,7 +44,9 @@ Work estimate_work(const JobDocument& job, const std::vector<std::string>& algor
     const long long K = job.model.simulation.steps(), S = job.model.simulation.substeps;
     w.steps_per_rollout = saturating_mul(K, S);
     w.rollout_steps = saturating_mul(saturating_mul(w.evaluations, static_cast<long long>(job.scenarios.size())),
-                                     saturating_mul(w.steps_per_rollout, job.platform ? kPlatformStepCost : 1));
+                                     saturating_mul(w.steps_per_rollout, !job.platform              ? 1
+                                                                           : job.model.sensing.active() ? kSensedPlatformStepCost
+                                                                                                        : kPlatformStepCost));
     // make_tables (rollout/rollout.cpp): 9 doubles per sample, 9 per substep of a disturbed
     // scenario, 6 per step of sensor noise (model.md §8); all scenarios' tables live for the whole
     // job. (Each evaluating thread also keeps a delay line of at most 256 KB; a longer one lives

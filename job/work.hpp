@@ -14,6 +14,10 @@ namespace cdpr {
 /// lane steps: in the batched kernel, which jobs run, it costs 13–15 of them (results/platforms.md,
 /// "Speed").
 inline constexpr long long kPlatformStepCost = 16;
+/// The same with §8's sensing on (the measure stage: 1.45× in BM_PlatformBatchedRollout/cogiro_realistic,
+/// results/platforms.md). Steps whose commands leave the wrench-feasible set cost more again (the
+/// nearest-wrench method lane by lane), as they do for a point mass; neither cap counts that.
+inline constexpr long long kSensedPlatformStepCost = 24;
 /// A synchronous POST /v1/simulate: its workspace check samples the 6-D margin at every step (≈ 40 µs
 /// each, 10–20× the rollout's step), so a platform's step counts this against --max-simulate-steps
 /// (a default 20 s platform simulation: 320 000 of the 1 000 000).

@@ -647,8 +647,8 @@ void observe(const PlatformLoop& c, const PlatformLanes<L>& s, std::vector<Platf
   p.reference_orientation = qd;
   p.theta = s.theta[0];
   if (!last) {
-    p.tensions.resize(c.NT);  // (ideal actuation: the wrench applied)
-    for (int i = 0; i < c.NT; ++i) p.tensions(i) = s.T[i][0];
+    p.tensions.resize(c.cables ? c.N : 0);  // (ideal actuation: none, as for a point mass)
+    for (int i = 0; i < p.tensions.size(); ++i) p.tensions(i) = s.T[i][0];
     p.infeasible = s.stepinf[0] != 0.0;
   }
   series->push_back(p);

@@ -68,8 +68,8 @@ md = ["# Rigid platforms tuned from job documents (model.md §9)", "",
       "rollout runs in the batched kernel at 13–15× the point mass's cost per candidate (results/platforms.md, "
       "\"Speed\"; rollouts/s per job in \"Tuning time\" below), so 25 000 evaluations are minutes per job, and this "
       "page runs nine jobs and a 20-run comparison; at this budget it takes about 13 minutes on two cores (the realistic "
-      "jobs most of it: their noisy commands leave the wrench-feasible set on most steps, and those steps take the "
-      "nearest-wrench method lane by lane).", "",
+      "jobs on the IPAnemas most of it: there most steps are infeasible, and those steps take the nearest-wrench "
+      "method lane by lane).", "",
       "Gains: AFSC, the 12 parameters `v1..v6`, `w1..w6` (translation x, y, z, then rotation about x, y, z) in the "
       "paper's box [0.1, 100]; the cost is §9's `itae + λ·itae_orientation` with λ = ℓ, the attachments' radius. "
       "Scenario `pushed`: mass and inertia × 1.1, a force [20, 10, 20] N and a moment [4, 4, 2] N·m at 10 rad/s. "

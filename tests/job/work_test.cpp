@@ -18,6 +18,15 @@ TEST(WorkCaps, ProductsSaturateInsteadOfWrapping) {
   EXPECT_EQ(cdpr::saturating_mul(0, LLONG_MAX), 0);
 }
 
+// A platform's step counts 16 point-mass steps, 24 with §8's sensing (its measure stage).
+TEST(WorkCaps, APlatformStepCountsItsMeasuredCost) {
+  const char* plain = R"({"plant": {"preset": "cogiro"}, "simulation": {"duration": 1}, "optimizer": {"population": 10, "iterations": 3}})";
+  const char* sensed = R"({"plant": {"preset": "cogiro"}, "simulation": {"duration": 1}, "sensing": {"orientation_noise": 1e-4},
+                           "optimizer": {"population": 10, "iterations": 3}})";
+  EXPECT_EQ(cdpr::estimate_work(cdpr::parse_job_text(plain), {"da"}, 1).rollout_steps, 30LL * 1000 * cdpr::kPlatformStepCost);
+  EXPECT_EQ(cdpr::estimate_work(cdpr::parse_job_text(sensed), {"da"}, 1).rollout_steps, 30LL * 1000 * cdpr::kSensedPlatformStepCost);
+}
+
 TEST(WorkCaps, ThePaperJobIsWithinEveryDefaultCapAndEachCapNamesItsField) {
   const cdpr::JobDocument paper = cdpr::parse_job_text("{}");
   const cdpr::Work w = cdpr::estimate_work(paper, {"da"}, 1);

@@ -214,7 +214,7 @@ PlatformMetrics platform_reference_rollout(const PlatformModel& model, const Con
     auto record = [&](bool last) {
       if (!series) return;
       PlatformSample p{t, x.position, ref.position, x.orientation, quaternion_of(Rd), err.theta,
-                       last ? TensionVector() : applied, !last && !dist.feasible};
+                       last || !cables ? TensionVector() : applied, !last && !dist.feasible};
       series->push_back(p);
     };
     if (k == K) {

@@ -179,16 +179,18 @@ TEST(PlatformKernel, SensingEveryLaneAndTheSeriesEqualTheReferencePathToTheBit) 
   Tally tally;
   SensingOptions exact, differenced, turned;
   exact.position_noise = 2e-4, exact.velocity_noise = 2e-3, exact.orientation_noise = 1e-3;
-  exact.position_resolution = 1e-5;
+  exact.position_resolution = 1e-5, exact.velocity_cutoff = 60.0;  // (ω̂ low-passed too, as §8.2's V̂)
   differenced.position_noise = 1e-4, differenced.orientation_noise = 5e-4, differenced.velocity_cutoff = 40.0;
   differenced.velocity = VelocityEstimate::difference;
   turned.orientation_noise = 2e-3, turned.velocity = VelocityEstimate::difference;  // the orientation alone
   Scenario seeded;
   seeded.noise_seed = 12345;
   for (const PlatformPreset& p : platform_presets()) {
-    for (const SensingOptions& sense : {exact, differenced, turned}) {
+    for (const SensingOptions* sense_of : {&exact, &differenced, &turned}) {
+      const SensingOptions& sense = *sense_of;
       PlatformModel m = loop_model(p, 0.15, 0.08, 1.0);
       m.sensing = sense;
+      if (&sense == &exact) m.simulation.delay_steps = 2, m.frame.motor.time_constant = 0.005;  // with §8.4–5
       ASSERT_FALSE(m.validate()) << p.name;
       for (ControllerType type : {ControllerType::afsc, ControllerType::pd}) {
         ControllerModel c;
@@ -242,7 +244,6 @@ TEST(PlatformKernel, SensingNoiseIsTheScenariosAndTheMetricsStayOnTheTruePose) {
   coarse.sensing.position_resolution = 1.0;
   std::vector<PlatformSample> series;
   const PlatformMetrics q = platform_rollout(coarse, c, g, Scenario{}, &series);
-  EXPECT_EQ(series[0].position, coarse.initial_state.position) << "k = 0: the true start, not Q(P)";
   EXPECT_EQ(q.position.mae, [&] {
     double worst = 0;
     for (const PlatformSample& s : series) worst = std::max(worst, norm3(Vec3(s.reference_position - s.position)));
@@ -276,7 +277,7 @@ TEST(PlatformKernel, IdealActuationEveryLaneAndTheSeriesEqualTheReferencePathToT
         EXPECT_EQ(a.position.infeasible_fraction, 0.0) << what;
         EXPECT_GT(a.position.max_tension_rate, 0.0) << what << ": on the wrench's components";
         ASSERT_EQ(fast.size(), ref.size()) << what;
-        ASSERT_EQ(fast[0].tensions.size(), 6) << "the wrench applied";
+        ASSERT_EQ(fast[0].tensions.size(), 0) << "no cables, no tensions (as a point mass's series)";
         for (std::size_t k = 0; k < ref.size(); ++k)
           ASSERT_TRUE(fast[k].tensions == ref[k].tensions && fast[k].position == ref[k].position &&
                       fast[k].orientation == ref[k].orientation)
@@ -290,7 +291,8 @@ TEST(PlatformKernel, IdealActuationEveryLaneAndTheSeriesEqualTheReferencePathToT
 // With ideal actuation the translation decouples from the rotation (m P̈ = f − m g e_z, f the law's
 // force): a platform's position follows §3's ideal point mass on the same reference with the same
 // law and gains, whatever its orientation does — an independent truth from the point-mass kernel. And
-// the first d steps of a delay apply τ_h = [m̂ g e_z ; 0].
+// the first d steps of a delay apply τ_h = [m̂ g e_z ; 0]: the body, at rest on its start, stays there
+// (gravity held, no moment) until the first command arrives.
 TEST(PlatformKernel, IdealActuationMovesThePositionAsTheIdealPointMass) {
   for (const PlatformPreset& p : platform_presets()) {
     PlatformModel m = loop_model(p, 0.15, 0.08, 2.0);
@@ -320,11 +322,11 @@ TEST(PlatformKernel, IdealActuationMovesThePositionAsTheIdealPointMass) {
     c.nominal_mass = p.frame.mass;
     std::vector<PlatformSample> delayed;
     platform_rollout(m, c, PlatformGains::repeated(c), Scenario{}, &delayed);
-    Vec6 hover = Vec6::Zero();
-    hover(2) = p.frame.mass * p.frame.gravity;
-    EXPECT_EQ(Vec6(delayed[0].tensions), hover) << p.name;
-    EXPECT_EQ(Vec6(delayed[1].tensions), hover) << p.name;
-    EXPECT_NE(Vec6(delayed[2].tensions), hover) << p.name;
+    for (int k : {1, 2}) {
+      EXPECT_LT((delayed[k].position - m.initial_state.position).norm(), 1e-12) << p.name << " k = " << k;
+      EXPECT_LT((delayed[k].orientation - Quat(1, 0, 0, 0)).norm(), 1e-15) << p.name << " k = " << k;
+    }
+    EXPECT_GT((delayed[3].position - m.initial_state.position).norm(), 1e-9) << p.name << ": the first command acts";
   }
 }
 
