@@ -76,20 +76,46 @@ std::string read_input(const std::string& file) {
   return std::string(std::istreambuf_iterator<char>(in), {});
 }
 
-// [FILE|-] plus optional "--flag value" pairs; returns the file.
-std::string parse_args(const char* command, const std::vector<std::string>& args,
-                       std::initializer_list<std::pair<const char*, std::string*>> flags) {
-  std::string file = "-";
-  bool have_file = false;
+// A command's "--flag value": what to do with the value (a flag may come more than once: --point).
+struct Flag {
+  const char* name;
+  std::function<void(const std::string& value)> take;
+};
+// A flag whose value is kept as it is.
+Flag text_flag(const char* name, std::string& into) {
+  return {name, [&into](const std::string& v) { into = v; }};
+}
+enum class File { optional, required, none };  // [FILE|-] ("-" when absent), FILE|-, no file
+
+// Every command's command line, the one parser: its flags, each with a value, and at most one FILE
+// or "-" (as `file` says). Returns the file ("" for File::none). An unknown argument, a flag
+// without its value, a second file or a missing one is a UsageError naming the command.
+std::string parse_command_line(const char* command, const std::vector<std::string>& args, const std::vector<Flag>& flags,
+                               File file = File::optional) {
+  std::string path;
+  const std::string where = std::string(command) + ": ";
   for (std::size_t i = 0; i < args.size(); ++i) {
-    bool matched = false;
-    for (const auto& [flag, value] : flags)
-      if (args[i] == flag && i + 1 < args.size()) *value = args[++i], matched = true;
-    if (matched) continue;
-    if (!have_file && (args[i] == "-" || args[i].rfind("--", 0) != 0)) file = args[i], have_file = true;
-    else throw UsageError(std::string(command) + ": unexpected argument " + args[i]);
+    const auto flag = std::find_if(flags.begin(), flags.end(), [&](const Flag& f) { return args[i] == f.name; });
+    if (flag != flags.end()) {
+      if (i + 1 >= args.size()) throw UsageError(where + args[i] + " needs a value");
+      flag->take(args[++i]);
+    } else if (file != File::none && path.empty() && (args[i] == "-" || args[i].rfind("--", 0) != 0)) {
+      path = args[i];
+    } else {
+      throw UsageError(where + "unexpected argument " + args[i]);
+    }
   }
-  return file;
+  if (path.empty() && file == File::required) throw UsageError(where + "which job document? (FILE or -)");
+  return path.empty() && file == File::optional ? "-" : path;
+}
+
+// "a,b,c": the non-empty names listed.
+std::vector<std::string> name_list(const std::string& text) {
+  std::vector<std::string> out;
+  std::stringstream list(text);
+  for (std::string a; std::getline(list, a, ',');)
+    if (!a.empty()) out.push_back(a);
+  return out;
 }
 
 // The whole of `text` as an integer >= `minimum`, else a JobError at `flag` saying `expected`.
@@ -125,7 +151,7 @@ void write_file(const std::string& path, const std::string& text) {
 
 int optimize(const std::vector<std::string>& args) {
   std::string curve_path;
-  const std::string file = parse_args("optimize", args, {{"--curve", &curve_path}});
+  const std::string file = parse_command_line("optimize", args, {text_flag("--curve", curve_path)});
   const cdpr::JobDocument job = cdpr::parse_job_text(read_input(file));
   cdpr::OptimizeHooks hooks;
   hooks.remote = other_ranks;
@@ -152,27 +178,16 @@ int optimize(const std::vector<std::string>& args) {
 }
 
 int compare(const std::vector<std::string>& args) {
-  std::string file, out_dir;
+  std::string out_dir;
   cdpr::CompareOptions options;
-  for (std::size_t i = 0; i < args.size(); ++i) {
-    if (args[i] == "--algorithms" && i + 1 < args.size()) {
-      options.algorithms.clear();
-      std::stringstream list(args[++i]);
-      for (std::string a; std::getline(list, a, ',');)
-        if (!a.empty()) options.algorithms.push_back(a);
-    } else if (args[i] == "--seeds" && i + 1 < args.size()) {
-      options.seeds = integer_flag("--seeds", args[++i], 1, "an integer >= 1");
-    } else if (args[i] == "--concurrency" && i + 1 < args.size()) {
-      options.concurrency = integer_flag("--concurrency", args[++i], 0, "an integer >= 0 (0: fill the lanes)");
-    } else if (args[i] == "--out" && i + 1 < args.size()) {
-      out_dir = args[++i];
-    } else if (file.empty() && (args[i] == "-" || args[i].rfind("--", 0) != 0)) {
-      file = args[i];
-    } else {
-      throw UsageError("compare: unexpected argument " + args[i]);
-    }
-  }
-  if (file.empty()) throw UsageError("compare: which job document? (FILE or -)");
+  const std::string file = parse_command_line(
+      "compare", args,
+      {{"--algorithms", [&](const std::string& v) { options.algorithms = name_list(v); }},
+       {"--seeds", [&](const std::string& v) { options.seeds = integer_flag("--seeds", v, 1, "an integer >= 1"); }},
+       {"--concurrency",
+        [&](const std::string& v) { options.concurrency = integer_flag("--concurrency", v, 0, "an integer >= 0 (0: fill the lanes)"); }},
+       text_flag("--out", out_dir)},
+      File::required);
   // The rules are CompareOptions::validate's, named as the request's fields: here, as the flags.
   if (const auto e = options.validate())
     throw cdpr::JobError("--" + e->field.substr(0, e->field.find('[')),
@@ -195,27 +210,24 @@ int compare(const std::vector<std::string>& args) {
 }
 
 int evaluate(const std::vector<std::string>& args) {
-  std::string file;
   std::vector<std::vector<double>> points;
   std::vector<std::string> fields;  // each point's name in messages
   int flags = 0;                    // --point flags so far
-  for (std::size_t i = 0; i < args.size(); ++i) {
-    if (args[i] == "--point" && i + 1 < args.size()) {
-      const std::string field = "--point[" + std::to_string(flags++) + "]";
-      std::vector<double> x;
-      std::stringstream list(args[++i]);
-      for (std::string v; std::getline(list, v, ',');) x.push_back(number_flag(field, v, "a finite number"));
-      points.push_back(std::move(x)), fields.push_back(field);
-    } else if (args[i] == "--points" && i + 1 < args.size()) {
-      const std::string path = args[++i];
-      for (auto& x : cdpr::read_points_csv(read_input(path), path, &fields)) points.push_back(std::move(x));
-    } else if (file.empty() && (args[i] == "-" || args[i].rfind("--", 0) != 0)) {
-      file = args[i];
-    } else {
-      throw UsageError("evaluate: unexpected argument " + args[i]);
-    }
-  }
-  if (file.empty()) throw UsageError("evaluate: which job document? (FILE or -)");
+  const std::string file = parse_command_line(
+      "evaluate", args,
+      {{"--point",
+        [&](const std::string& text) {
+          const std::string field = "--point[" + std::to_string(flags++) + "]";
+          std::vector<double> x;
+          std::stringstream list(text);
+          for (std::string v; std::getline(list, v, ',');) x.push_back(number_flag(field, v, "a finite number"));
+          points.push_back(std::move(x)), fields.push_back(field);
+        }},
+       {"--points",
+        [&](const std::string& path) {
+          for (auto& x : cdpr::read_points_csv(read_input(path), path, &fields)) points.push_back(std::move(x));
+        }}},
+      File::required);
   if (points.empty()) throw UsageError("evaluate: no points (--point v1,v2,... or --points F.csv)");
   const cdpr::JobDocument job = cdpr::parse_job_text(read_input(file));
   std::cout << cdpr::evaluate_points(job, points, fields).dump(2) << '\n';
@@ -239,25 +251,18 @@ std::vector<int> integer_list(const std::string& flag, const std::string& text) 
 int benchmark(const std::vector<std::string>& args) {
   cdpr::BenchmarkOptions o;
   std::string suite, out_dir;
-  for (std::size_t i = 0; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    if (i + 1 >= args.size()) throw UsageError("benchmark: unexpected argument " + a);
-    const std::string v = args[++i];
-    if (a == "--suite") suite = v;
-    else if (a == "--algorithms") {
-      o.algorithms.clear();
-      std::stringstream list(v);
-      for (std::string name; std::getline(list, name, ',');)
-        if (!name.empty()) o.algorithms.push_back(name);
-    } else if (a == "--dims") o.dims = integer_list(a, v);
-    else if (a == "--instances") o.instances = integer_list(a, v);
-    else if (a == "--functions") o.functions = integer_list(a, v);
-    else if (a == "--budget-per-dim") o.budget_per_dim = integer_flag(a, v, 1, "an integer >= 1");
-    else if (a == "--population") o.population = integer_flag(a, v, 2, "an integer >= 2");
-    else if (a == "--threads") o.threads = integer_flag(a, v, 0, "an integer >= 0 (0: all cores)");
-    else if (a == "--out") out_dir = v;
-    else throw UsageError("benchmark: unexpected argument " + a);
-  }
+  parse_command_line(
+      "benchmark", args,
+      {text_flag("--suite", suite),
+       {"--algorithms", [&](const std::string& v) { o.algorithms = name_list(v); }},
+       {"--dims", [&](const std::string& v) { o.dims = integer_list("--dims", v); }},
+       {"--instances", [&](const std::string& v) { o.instances = integer_list("--instances", v); }},
+       {"--functions", [&](const std::string& v) { o.functions = integer_list("--functions", v); }},
+       {"--budget-per-dim", [&](const std::string& v) { o.budget_per_dim = integer_flag("--budget-per-dim", v, 1, "an integer >= 1"); }},
+       {"--population", [&](const std::string& v) { o.population = integer_flag("--population", v, 2, "an integer >= 2"); }},
+       {"--threads", [&](const std::string& v) { o.threads = integer_flag("--threads", v, 0, "an integer >= 0 (0: all cores)"); }},
+       text_flag("--out", out_dir)},
+      File::none);
   if (suite != "bbob") throw cdpr::JobError("--suite", "expected \"bbob\", found \"" + suite + "\"");
   if (const auto e = o.validate()) throw cdpr::JobError(e->field, "expected " + e->message);
   const bool tty = ::isatty(STDERR_FILENO);
@@ -306,46 +311,46 @@ int serve(const std::vector<std::string>& args) {
     if (used != v.size() || x < 0) throw UsageError("serve: " + flag + " expects a whole number, found " + v);
     return x;
   };
-  for (std::size_t i = 0; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    if (i + 1 >= args.size()) throw UsageError("serve: " + a + " needs a value");
-    const std::string v = args[++i];
-    if (a == "--listen") {
-      const auto colon = v.rfind(':');
-      if (colon == std::string::npos) throw UsageError("serve: --listen expects HOST:PORT, found " + v);
-      o.host = v.substr(0, colon);
-      o.port = static_cast<int>(number(a, v.substr(colon + 1)));
-    } else if (a == "--data-dir") o.data_dir = v;
-    else if (a == "--workers") o.workers = static_cast<int>(std::min<long long>(number(a, v), 1024));
-    else if (a == "--threads") o.threads = static_cast<int>(std::min<long long>(number(a, v), 1024));
-    else if (a == "--token-file") {
-      std::ifstream t(v);
-      if (!t) throw UsageError("serve: cannot read --token-file " + v);
-      std::getline(t, o.token);
-      while (!o.token.empty() && std::isspace(static_cast<unsigned char>(o.token.back()))) o.token.pop_back();
-      if (o.token.empty()) throw UsageError("serve: --token-file " + v + " is empty");
-    } else if (a == "--max-body") o.max_body = static_cast<std::size_t>(number(a, v));
-    else if (a == "--max-queue") o.max_queue = static_cast<int>(std::min<long long>(number(a, v), INT_MAX));
-    else if (a == "--max-evaluations") o.caps.max_evaluations = number(a, v);
-    else if (a == "--max-steps") o.caps.max_steps = number(a, v);
-    else if (a == "--max-rollout-steps") o.caps.max_rollout_steps = number(a, v);
-    else if (a == "--max-neighbour-pairs") o.caps.max_neighbour_pairs = number(a, v);
-    else if (a == "--max-state-values") o.caps.max_state_values = number(a, v);
-    else if (a == "--max-algorithm-seconds") o.caps.max_algorithm_ns = cdpr::saturating_mul(number(a, v), 1'000'000'000);
-    else if (a == "--max-generation-seconds") o.caps.max_generation_ns = cdpr::saturating_mul(number(a, v), 1'000'000'000);
-    else if (a == "--max-table-bytes") o.caps.max_table_bytes = number(a, v);
-    else if (a == "--max-series-samples") o.max_series_samples = number(a, v);
-    else if (a == "--max-workspace-points") o.max_workspace_points = number(a, v);
-    else if (a == "--max-streams") o.max_streams = static_cast<int>(std::min<long long>(number(a, v), INT_MAX));
-    else if (a == "--http-threads") o.http_threads = static_cast<int>(std::min<long long>(number(a, v), 65536));
-    else if (a == "--max-connections") o.max_connections = static_cast<int>(std::min<long long>(number(a, v), 65536));
-    else if (a == "--request-timeout") {
-      o.request_timeout_s = static_cast<double>(number(a, v));
-      if (o.request_timeout_s < 1 || o.request_timeout_s > 86400)
-        throw UsageError("serve: --request-timeout expects whole seconds from 1 to 86400, found " + v);
-    }
-    else throw UsageError("serve: unexpected argument " + a);
-  }
+  auto cap = [&](const char* flag, long long& into) { return Flag{flag, [&into, flag, &number](const std::string& v) { into = number(flag, v); }}; };
+  auto bounded = [&](const char* flag, int& into, long long most) {
+    return Flag{flag, [&into, flag, most, &number](const std::string& v) { into = static_cast<int>(std::min<long long>(number(flag, v), most)); }};
+  };
+  auto seconds = [&](const char* flag, long long& into) {
+    return Flag{flag, [&into, flag, &number](const std::string& v) { into = cdpr::saturating_mul(number(flag, v), 1'000'000'000); }};
+  };
+  parse_command_line(
+      "serve", args,
+      {{"--listen",
+        [&](const std::string& v) {
+          const auto colon = v.rfind(':');
+          if (colon == std::string::npos) throw UsageError("serve: --listen expects HOST:PORT, found " + v);
+          o.host = v.substr(0, colon);
+          o.port = static_cast<int>(number("--listen", v.substr(colon + 1)));
+        }},
+       text_flag("--data-dir", o.data_dir), bounded("--workers", o.workers, 1024), bounded("--threads", o.threads, 1024),
+       {"--token-file",
+        [&](const std::string& v) {
+          std::ifstream t(v);
+          if (!t) throw UsageError("serve: cannot read --token-file " + v);
+          std::getline(t, o.token);
+          while (!o.token.empty() && std::isspace(static_cast<unsigned char>(o.token.back()))) o.token.pop_back();
+          if (o.token.empty()) throw UsageError("serve: --token-file " + v + " is empty");
+        }},
+       {"--max-body", [&](const std::string& v) { o.max_body = static_cast<std::size_t>(number("--max-body", v)); }},
+       bounded("--max-queue", o.max_queue, INT_MAX), cap("--max-evaluations", o.caps.max_evaluations),
+       cap("--max-steps", o.caps.max_steps), cap("--max-rollout-steps", o.caps.max_rollout_steps),
+       cap("--max-neighbour-pairs", o.caps.max_neighbour_pairs), cap("--max-state-values", o.caps.max_state_values),
+       seconds("--max-algorithm-seconds", o.caps.max_algorithm_ns), seconds("--max-generation-seconds", o.caps.max_generation_ns),
+       cap("--max-table-bytes", o.caps.max_table_bytes), cap("--max-series-samples", o.max_series_samples),
+       cap("--max-workspace-points", o.max_workspace_points), bounded("--max-streams", o.max_streams, INT_MAX),
+       bounded("--http-threads", o.http_threads, 65536), bounded("--max-connections", o.max_connections, 65536),
+       {"--request-timeout",
+        [&](const std::string& v) {
+          o.request_timeout_s = static_cast<double>(number("--request-timeout", v));
+          if (o.request_timeout_s < 1 || o.request_timeout_s > 86400)
+            throw UsageError("serve: --request-timeout expects whole seconds from 1 to 86400, found " + v);
+        }}},
+      File::none);
   // Connections beyond the cap are closed on a thread of their own: the pool needs a few spare.
   if (o.max_connections > std::max(1, o.http_threads - 16))
     throw UsageError("serve: --max-connections " + std::to_string(o.max_connections) + " needs --http-threads of at least " +
@@ -390,7 +395,7 @@ int serve(const std::vector<std::string>& args) {
 
 int simulate(const std::vector<std::string>& args) {
   std::string series_path;
-  const std::string file = parse_args("simulate", args, {{"--series", &series_path}});
+  const std::string file = parse_command_line("simulate", args, {text_flag("--series", series_path)});
   const cdpr::JobDocument job = cdpr::parse_job_text(read_input(file));
   std::vector<cdpr::Sample> series;
   std::vector<cdpr::PlatformSample> platform_series;  // model.md §9
@@ -409,8 +414,9 @@ int simulate(const std::vector<std::string>& args) {
 
 int workspace(const std::vector<std::string>& args) {
   std::string grid, slices, json_path, csv_path, svg_path;
-  const std::string file = parse_args("workspace", args, {{"--grid", &grid}, {"--slices", &slices}, {"--json", &json_path},
-                                                          {"--csv", &csv_path}, {"--svg", &svg_path}});
+  const std::string file = parse_command_line("workspace", args,
+                                              {text_flag("--grid", grid), text_flag("--slices", slices), text_flag("--json", json_path),
+                                               text_flag("--csv", csv_path), text_flag("--svg", svg_path)});
   const cdpr::JobDocument job = cdpr::parse_job_text(read_input(file));
   cdpr::WorkspaceMapOptions options;
   if (!grid.empty()) options.step = number_flag("--grid", grid, "a grid step > 0 (metres)");
