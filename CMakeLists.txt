@@ -128,7 +128,7 @@ add_custom_target(cdpr_web_assets ALL COMMAND ${CMAKE_COMMAND} -DDIST=${CDPR_WEB
   -P ${PROJECT_SOURCE_DIR}/scripts/embed_web.cmake BYPRODUCTS ${CDPR_WEB_ASSETS})
 
 # The HTTP job service: cpp-httplib + the SQLite job store.
-add_library(cdpr_server server/job_store.cpp server/job_request.cpp server/job_runner.cpp server/events.cpp
+add_library(cdpr_server server/lifecycle.cpp server/job_store.cpp server/job_request.cpp server/job_runner.cpp server/events.cpp
   server/metrics.cpp server/http_support.cpp server/routes.cpp server/service.cpp server/openapi.cpp
   server/handlers/jobs.cpp server/handlers/simulate.cpp server/handlers/workspace.cpp server/handlers/catalog.cpp
   server/handlers/ranks.cpp server/handlers/dashboard.cpp server/handlers/operations.cpp ${CDPR_WEB_ASSETS})

@@ -27,6 +27,7 @@
 #include "job/benchmark.hpp"
 #include "job/compare.hpp"
 #include "job/evaluate.hpp"
+#include "server/lifecycle.hpp"
 #include "server/service.hpp"
 #include "job/optimize.hpp"
 #include "job/presets.hpp"
@@ -280,24 +281,10 @@ int benchmark(const std::vector<std::string>& args) {
   return 0;
 }
 
-sigset_t stop_signals() {
-  sigset_t signals;
-  sigemptyset(&signals);
-  sigaddset(&signals, SIGINT);
-  sigaddset(&signals, SIGTERM);
-  return signals;
-}
-
 int serve(const std::vector<std::string>& args) {
-  // SIGINT and SIGTERM are taken by one sigwait thread, not a handler: it calls stop() (which no
-  // signal handler may), and it is joined before the service is destroyed, so a signal during a
-  // job ends the process with exit 0. Blocked before any thread exists (main() does it before MPI
-  // starts its threads), so every thread inherits the mask.
-  sigset_t signals = stop_signals();
-  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
-  // A client that hangs up mid-answer is an error on that connection's write, not a signal that
-  // ends the service.
-  std::signal(SIGPIPE, SIG_IGN);
+  // SIGINT and SIGTERM stop the service in order (server/lifecycle.hpp); blocked before any thread
+  // exists (under mpirun main() did it before MPI started its threads).
+  cdpr::server::prepare_for_signals();
   cdpr::server::ServiceOptions o;
   o.remote = other_ranks;
   auto number = [](const std::string& flag, const std::string& v) {
@@ -379,17 +366,7 @@ int serve(const std::vector<std::string>& args) {
   if (other_ranks)
     std::cerr << "cdpr-tune: jobs evaluate on " << other_ranks->rank_work().size() + 1 << " MPI ranks (" << other_ranks->threads()
               << " threads besides this rank's; GET /v1/ranks)" << std::endl;
-  std::atomic<bool> served{false};
-  std::thread waiter([&] {
-    int signal = 0;
-    sigwait(&signals, &signal);
-    if (!served) service->stop();
-  });
-  service->run();  // returns once stop() has stopped the listener
-  served = true;
-  pthread_kill(waiter.native_handle(), SIGTERM);  // wakes the waiter if run() ended by itself
-  waiter.join();
-  service->stop();  // joins the workers (a no-op when the waiter already stopped them)
+  cdpr::server::serve_until_signalled(*service);
   return 0;
 }
 
@@ -506,10 +483,7 @@ int main(int argc, char** argv) {
 #ifdef CDPR_WITH_MPI
   if (cdpr::mpi::launched()) {
     // Under mpirun: rank 0 runs the command; every other rank evaluates for it until it ends.
-    if (argc > 1 && std::string(argv[1]) == "serve") {  // before MPI's threads start (serve() says why)
-      sigset_t signals = stop_signals();
-      pthread_sigmask(SIG_BLOCK, &signals, nullptr);
-    }
+    if (argc > 1 && std::string(argv[1]) == "serve") cdpr::server::prepare_for_signals();  // before MPI's threads start
     std::optional<cdpr::mpi::Session> session;
     try {
       session.emplace(argc, argv, ranks_options());
