@@ -164,15 +164,12 @@ int optimize(const std::vector<std::string>& args) {
       if (p.iteration == iterations) std::fputc('\n', stderr);
     };
   }
-  const auto out = cdpr::run_optimize(job, hooks);
+  cdpr::opt::Summary summary;  // the run's own convergence curve, for --curve
+  const auto out = cdpr::run_optimize(job, hooks, &summary);
   if (!curve_path.empty()) {
-    std::vector<cdpr::opt::ConvergencePoint> curve;
-    for (const auto& p : out["convergence"])
-      curve.push_back({p["iteration"].get<int>(), p["evaluations"].get<long long>(), p["best_cost"].get<double>(),
-                       p["elapsed_s"].get<double>()});
     std::ofstream csv(curve_path);
     if (!csv) throw UsageError("cannot write " + curve_path);
-    cdpr::write_curve_csv(csv, curve);
+    cdpr::write_curve_csv(csv, summary.convergence);
   }
   std::cout << out.dump(2) << '\n';
   return 0;
