@@ -74,6 +74,77 @@ std::vector<char> evaluate_task(const Task& t, int rank) {
                              static_cast<long long>(count) * terms, values, failures);
 }
 
+// What the main thread and the evaluating threads share, under `mutex`.
+struct Queue {
+  std::mutex mutex;
+  std::condition_variable tasks_cv, main_cv;  // a task for the evaluators; a result (or a free thread) for main
+  std::deque<Task> tasks;
+  std::deque<std::vector<char>> results;
+  bool stopping = false;  // the evaluators return once the tasks are gone
+  int busy = 0;           // evaluators computing a task
+};
+
+// An evaluating thread: takes tasks until told to stop, each one's result message back to main.
+void evaluate_tasks(Queue& q, int rank) {
+  std::unique_lock lock(q.mutex);
+  while (true) {
+    q.tasks_cv.wait(lock, [&] { return q.stopping || !q.tasks.empty(); });
+    if (q.tasks.empty()) return;
+    Task t = std::move(q.tasks.front());
+    q.tasks.pop_front();
+    ++q.busy;
+    lock.unlock();
+    std::vector<char> result = evaluate_task(t, rank);
+    lock.lock();
+    --q.busy;
+    q.results.push_back(std::move(result));
+    q.main_cv.notify_one();
+  }
+}
+
+// The main thread's answer to one of rank 0's messages: a task queued, a problem built (or why not)
+// or forgotten, a pong, or the stop (what is queued was given up there: only the chunks being
+// computed are finished).
+void handle_message(int tag, const std::vector<char>& bytes, const ProblemFactory& factory, Queue& q,
+                    std::map<long long, std::shared_ptr<const opt::Problem>>& problems, Sends& sends, bool& stop) {
+  if (tag == tag_evaluate) {
+    wire::Evaluate m = wire::decode_evaluate(bytes);
+    Task t;
+    t.id = m.request;
+    t.first_term = m.first_term, t.last_term = m.last_term, t.objectives = m.objectives;
+    t.xs = std::move(m.xs);
+    if (const auto it = problems.find(m.problem); it != problems.end()) t.problem = it->second;
+    if (!t.problem) {  // cannot happen: rank 0 sends only what every rank has built
+      sends.start(0, tag_result, wire::encode_result(t.id, 0.0, 0, {}, {}));
+      return;
+    }
+    std::lock_guard lock(q.mutex);
+    q.tasks.push_back(std::move(t));
+    q.tasks_cv.notify_one();
+  } else if (tag == tag_publish) {
+    const wire::Publish m = wire::decode_publish(bytes);
+    wire::Ready ready{m.problem, {}, {}};
+    try {
+      std::shared_ptr<const opt::Problem> p = factory(m.description);
+      ready.fingerprint = fingerprint(*p);
+      problems[m.problem] = std::move(p);
+    } catch (const std::exception& e) {
+      ready.error = *e.what() ? e.what() : "an exception without a message";
+    } catch (...) {
+      ready.error = "an exception that is not a std::exception";
+    }
+    sends.start(0, tag_ready, wire::encode(ready));
+  } else if (tag == tag_retire) {
+    problems.erase(wire::decode_retire(bytes).problem);  // tasks in flight hold their own reference
+  } else if (tag == tag_ping) {
+    sends.start(0, tag_pong, {});
+  } else if (tag == tag_stop) {
+    stop = true;
+    std::lock_guard lock(q.mutex);
+    q.tasks.clear();
+  }
+}
+
 }  // namespace
 
 int serve_rank(int rank, const ProblemFactory& factory) {
@@ -94,30 +165,9 @@ int serve_rank(int rank, const ProblemFactory& factory) {
     const auto hello = wire::encode(wire::Hello{threads, static_cast<long long>(getpid()), host_name()});
     MPI_Send(hello.data(), static_cast<int>(hello.size()), MPI_BYTE, 0, tag_hello, MPI_COMM_WORLD);
   }
-  std::mutex mutex;
-  std::condition_variable tasks_cv, main_cv;
-  std::deque<Task> tasks;
-  std::deque<std::vector<char>> results;
-  bool stopping = false;
-  int busy = 0;
+  Queue q;
   std::vector<std::thread> evaluators;
-  for (int k = 0; k < threads; ++k)
-    evaluators.emplace_back([&] {
-      std::unique_lock lock(mutex);
-      while (true) {
-        tasks_cv.wait(lock, [&] { return stopping || !tasks.empty(); });
-        if (tasks.empty()) return;
-        Task t = std::move(tasks.front());
-        tasks.pop_front();
-        ++busy;
-        lock.unlock();
-        std::vector<char> result = evaluate_task(t, rank);
-        lock.lock();
-        --busy;
-        results.push_back(std::move(result));
-        main_cv.notify_one();
-      }
-    });
+  for (int k = 0; k < threads; ++k) evaluators.emplace_back([&q, rank] { evaluate_tasks(q, rank); });
 
   communication_thread();  // the main thread is this rank's (after the evaluators: they keep the defaults)
   std::map<long long, std::shared_ptr<const opt::Problem>> problems;  // this thread's only
@@ -127,63 +177,25 @@ int serve_rank(int rank, const ProblemFactory& factory) {
   bool stop = false;
   auto spin_until = Clock::now();
   const auto handle = [&](int source, int tag, const std::vector<char>& bytes) {
-    if (source != 0) return;
-    if (tag == tag_evaluate) {
-      wire::Evaluate m = wire::decode_evaluate(bytes);
-      Task t;
-      t.id = m.request;
-      t.first_term = m.first_term, t.last_term = m.last_term, t.objectives = m.objectives;
-      t.xs = std::move(m.xs);
-      if (const auto it = problems.find(m.problem); it != problems.end()) t.problem = it->second;
-      if (!t.problem) {  // cannot happen: rank 0 sends only what every rank has built
-        sends.start(0, tag_result, wire::encode_result(t.id, 0.0, 0, {}, {}));
-        return;
-      }
-      std::lock_guard lock(mutex);
-      tasks.push_back(std::move(t));
-      tasks_cv.notify_one();
-    } else if (tag == tag_publish) {
-      const wire::Publish m = wire::decode_publish(bytes);
-      wire::Ready ready{m.problem, {}, {}};
-      try {
-        std::shared_ptr<const opt::Problem> p = factory(m.description);
-        ready.fingerprint = fingerprint(*p);
-        problems[m.problem] = std::move(p);
-      } catch (const std::exception& e) {
-        ready.error = *e.what() ? e.what() : "an exception without a message";
-      } catch (...) {
-        ready.error = "an exception that is not a std::exception";
-      }
-      sends.start(0, tag_ready, wire::encode(ready));
-    } else if (tag == tag_retire) {
-      problems.erase(wire::decode_retire(bytes).problem);  // tasks in flight hold their own reference
-    } else if (tag == tag_ping) {
-      sends.start(0, tag_pong, {});
-    } else if (tag == tag_stop) {
-      // Rank 0 waits for nothing any more: what is queued was given up there (backed up). Only the
-      // chunks being computed are finished.
-      stop = true;
-      std::lock_guard lock(mutex);
-      tasks.clear();
-    }
+    if (source == 0) handle_message(tag, bytes, factory, q, problems, sends, stop);
   };
-  std::unique_lock lock(mutex);
+  std::unique_lock lock(q.mutex);
   while (true) {
     std::deque<std::vector<char>> out;
-    out.swap(results);
+    out.swap(q.results);
     lock.unlock();
     for (auto& r : out) sends.start(0, tag_result, std::move(r));
     const bool any = receive_all(buffer, handle);
     const bool sending = sends.progress([](int) { return true; });
     lock.lock();
-    if (stop && tasks.empty() && busy == 0 && results.empty() && !sending) break;
+    if (stop && q.tasks.empty() && q.busy == 0 && q.results.empty() && !sending) break;
     if (!signalled && sigtimedwait(&relayed, nullptr, &now_only) > 0) signalled = Clock::now();
     if (signalled && Clock::now() - *signalled > std::chrono::seconds(5)) std::_Exit(128 + SIGTERM);
-    if (!results.empty()) continue;
+    if (!q.results.empty()) continue;
     if (any || !out.empty()) backoff.reset();
     // Every evaluator busy: nothing is urgent (a result wakes this thread), so poll seldom and
     // leave them the core; one waiting for work: poll as Backoff says, the next request is near.
-    const bool waiting = busy + static_cast<int>(tasks.size()) < threads;
+    const bool waiting = q.busy + static_cast<int>(q.tasks.size()) < threads;
     if (!out.empty()) spin_until = Clock::now() + kSpinAfterResult;
     if (waiting && Clock::now() < spin_until) {
       // Just answered, and a thread is idle: the next request is near (within a round trip, or
@@ -196,11 +208,11 @@ int serve_rank(int rank, const ProblemFactory& factory) {
       lock.lock();
       continue;
     }
-    main_cv.wait_for(lock, waiting ? backoff.next() : std::chrono::microseconds(1000));
+    q.main_cv.wait_for(lock, waiting ? backoff.next() : std::chrono::microseconds(1000));
   }
   MPI_Send(nullptr, 0, MPI_BYTE, 0, tag_stopped, MPI_COMM_WORLD);  // every answer is out: rank 0 may finalize
-  stopping = true;
-  tasks_cv.notify_all();
+  q.stopping = true;
+  q.tasks_cv.notify_all();
   lock.unlock();
   for (auto& e : evaluators) e.join();
   return 0;
