@@ -9,7 +9,6 @@
 #include <limits>
 #include <map>
 #include <set>
-#include <tuple>
 
 #include "job/json_reader.hpp"
 #include "optimizer/bbob.hpp"

@@ -77,7 +77,7 @@ struct alignas(64) PlatformLanes {
   double e[6][L], ed[6][L], tau[6][L], sig[6][L], eps[L], theta[L], stepinf[L];
   double R[3][3][L];  // R(q̃_k), the controller's
   // model.md §8.1–§8.2 with §9's sensing: P̃_k, q̃_k, their previous values, V̂_k (Ṗ then ω)
-  double Pm[3][L], Pm_prev[3][L], qm[4][L], qm_prev[4][L], Vh[6][L];
+  double Pm[3][L], qm[4][L], qm_prev[4][L], Vh[6][L];  // (Pm holds P̃_{k−1} until measure writes P̃_k)
   double yvalid[L];   // the dual Newton method's warm start (in dual.y) is valid
   WrenchNewtonLanes<L> dual;
   // RK4: the stage state and the four rates
@@ -237,7 +237,7 @@ void start_lanes(const PlatformLoop& c, const ControllerModel* ctrl, const Platf
     }
     for (int r = 0; r < 6; ++r) s.dual.y[r][l] = 0.0;
     s.yvalid[l] = 0.0;  // the first step starts cold
-    for (int r = 0; r < 3; ++r) s.Pm[r][l] = s.Pm_prev[r][l] = 0.0;
+    for (int r = 0; r < 3; ++r) s.Pm[r][l] = 0.0;
     for (int r = 0; r < 4; ++r) s.qm[r][l] = s.qm_prev[r][l] = 0.0;
     for (int r = 0; r < 6; ++r) s.Vh[r][l] = 0.0;
   }
@@ -358,11 +358,11 @@ template <int L>
     const double np = n[a], nv = n[6 + a], pd = ref.position(a), vd = ref.velocity(a), wd = omega_d(a);
     CDPR_LANES {
       const double pm = quantise(noisy ? s.P[a][l] + np : s.P[a][l], q);  // P̃_k = Q(P_k + n_k)
-      const double prev = later ? s.Pm_prev[a][l] : pm;                   // P̃_{−1} = P̃_0
+      const double prev = later ? s.Pm[a][l] : pm;                        // P̃_{−1} = P̃_0
       const double vm = differencing ? (pm - prev) / Ts : (noisy ? s.V[a][l] + nv : s.V[a][l]);
       const double vh = filtered ? first_order_step(later ? s.Vh[a][l] : vm, vm, alpha) : vm;
       const double wh = filtered ? first_order_step(later ? s.Vh[3 + a][l] : wm[a][l], wm[a][l], alpha) : wm[a][l];
-      s.Pm[a][l] = pm, s.Pm_prev[a][l] = pm, s.Vh[a][l] = vh, s.Vh[3 + a][l] = wh;
+      s.Pm[a][l] = pm, s.Vh[a][l] = vh, s.Vh[3 + a][l] = wh;
       s.e[a][l] = pd - pm;
       s.ed[a][l] = vd - vh;
       s.ed[3 + a][l] = wd - wh;
