@@ -54,6 +54,12 @@ void BM_BatchedRollout(benchmark::State& state, const char* document) {
     benchmark::DoNotOptimize(out[0].itae);
   }
   steps_counter(state, n, job.model.simulation.steps());
+  // Issue 26: how often a command is infeasible, and how often it still leaves the lanes for the
+  // one-lane method (per lane-step).
+  double infeasible = 0.0, scalar = 0.0;
+  for (const Metrics& m : out) infeasible += m.infeasible_fraction, scalar += m.scalar_tension_steps;
+  state.counters["infeasible_fraction"] = infeasible / n;
+  state.counters["scalar_tension_fraction"] = scalar / (static_cast<double>(n) * job.model.simulation.steps());
   state.counters["state_bytes"] = static_cast<double>(batch_state_bytes());
   state.counters["table_bytes"] = static_cast<double>((tables.reference.size() + tables.disturbance.size()) * sizeof(double));
 }

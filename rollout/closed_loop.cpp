@@ -6,6 +6,7 @@
 #include "plant/dynamics.hpp"
 #include "plant/closed_form_four.hpp"
 #include "plant/dual_newton.hpp"
+#include "plant/nearest_force.hpp"
 #include "plant/target_clones.hpp"
 #include "rollout/actuation.hpp"
 
@@ -32,6 +33,7 @@ struct alignas(64) LaneState {
   double live[L];  // 1 while the lane has not diverged
   double samples[L], steps[L];  // counts, as doubles so they vectorise
   int infeasible[L];
+  int scalar_tension_steps[L];  // steps that needed scalar_command (Metrics::scalar_tension_steps)
   double max_dT[L];               // max |T^a_k − T^a_{k−1}| so far: the tension rate × Ts (÷ Ts at the end)
   double Tprev[kMaxCables][L];    // T^a_{k−1} (ideal: the force), for the rate and the motor lag
   // model.md §8 (effects only): measured position, its previous value, the velocity estimate
@@ -44,6 +46,8 @@ struct alignas(64) LaneState {
   // N ≥ 5: the dual Newton method's lanes (plant/dual_newton.hpp) and each lane's warm start.
   DualNewtonLanes<L> dual;
   double y[3][L], yvalid[L];
+  // N ≥ 4: the nearest feasible force's lanes (plant/nearest_force.hpp), for commands outside the set.
+  NearestForceLanes<L> nearest;
 };
 
 // What every stage reads and none changes: the model's options and the scenario's tables, read once
@@ -209,6 +213,40 @@ template <int L>
   }
 }
 
+// model.md §3: the live lanes the fast method left unsolved (τ outside the wrench-feasible set, almost
+// always) by the lockstep nearest force (plant/nearest_force.hpp), on the geometry at Pc, as
+// tension_distribution() tries it next: where it answers, T^c_k and F = W T, the step infeasible and
+// s.solved = 1; the rest stay for the general method. False when no lane needed it.
+template <int L>
+[[gnu::always_inline]] inline bool nearest_command(const Frame& frame, LaneState<L>& s, double lo, double hi, int n,
+                                                   bool four) {
+  double unsolved = 0.0;
+  for (int l = 0; l < n; ++l) unsolved += s.live[l] != 0.0 && s.solved[l] == 0.0 ? 1.0 : 0.0;
+  if (unsolved == 0.0) return false;
+  NearestForceLanes<L>& f = s.nearest;
+  const int N = frame.cables();
+  if (four) {  // w_i = −u_i: W's columns as cable_geometry computes them
+    for (int i = 0; i < 4; ++i)
+      for (int c = 0; c < 3; ++c) CDPR_LANES f.w[i][c][l] = -s.u[i][c][l];
+  } else {
+    for (int i = 0; i < N; ++i)
+      for (int c = 0; c < 3; ++c) CDPR_LANES f.w[i][c][l] = s.dual.w[i][c][l];
+  }
+  CDPR_LANES {
+    for (int c = 0; c < 3; ++c) f.tau[c][l] = s.tau[c][l];
+    f.run[l] = l < n && s.live[l] != 0.0 && s.solved[l] == 0.0 ? 1.0 : 0.0;
+  }
+  nearest_force_lanes<L>(f, N, lo, hi);
+  for (int i = 0; i < N; ++i) CDPR_LANES s.Tap[i][l] = f.ok[l] != 0.0 ? f.T[i][l] : s.Tap[i][l];
+  CDPR_LANES {
+    const bool ok = f.ok[l] != 0.0;
+    for (int c = 0; c < 3; ++c) s.F[c][l] = ok ? f.F[c][l] : s.F[c][l];
+    s.stepinf[l] = ok ? 1.0 : s.stepinf[l];
+    s.solved[l] = ok ? 1.0 : s.solved[l];
+  }
+  return true;
+}
+
 bool uses_dual_newton(const Frame& frame) { return frame.actuation == Actuation::cables && frame.cables() >= 5; }
 
 // The scalar tension distribution of one lane (plant/tension_distribution.hpp) and its workspace.
@@ -260,7 +298,7 @@ void start_lanes(const Loop& c, const ControllerModel* ctrl, LaneState<L>& s) {
     s.diverged_at[l] = 0.0;
     s.live[l] = 1.0;
     s.samples[l] = s.steps[l] = 0.0;
-    s.infeasible[l] = 0;
+    s.infeasible[l] = s.scalar_tension_steps[l] = 0;
     s.max_dT[l] = 0.0;
     for (int i = 0; i < c.NT; ++i) s.Tprev[i][l] = c.tab.hover[static_cast<std::size_t>(i)];  // T^a_{−1} = T_h
     s.y[0][l] = s.y[1][l] = s.y[2][l] = 0.0;
@@ -354,7 +392,8 @@ template <class Law, int L>
 
 // model.md §3 (§8.3 with effects): the command T^c_k for τ on the geometry at Pc into s.Tap (ideal
 // actuation: τ itself), the step's infeasibility counted. N = 4 by the closed form and N ≥ 5 by the
-// dual Newton method across lanes, the scalar method where they find no answer (and for N = 3).
+// dual Newton method across lanes, then, for τ outside the set, the nearest force across lanes; the
+// scalar method where none of them answers (and for N = 3).
 // Without effects the command is applied as it is, so its force W(P_k) T^c_k goes to s.F here.
 template <int L, bool Dual>
 [[gnu::always_inline]] inline void command(const Loop& c, LaneState<L>& s, const double (*Pc)[L], ScalarTensions& x) {
@@ -382,16 +421,18 @@ template <int L, bool Dual>
       s.stepinf[l] = 0.0;
     }
   }
+  const bool nearest = fast && nearest_command(c.frame, s, c.lo, c.hi, n, c.four);
   bool scalar = false;  // whether any lane needed the scalar method
   for (int l = 0; l < n; ++l) {
     if (s.live[l] == 0.0 || (fast && s.solved[l] != 0.0)) continue;
     scalar = true;
+    ++s.scalar_tension_steps[l];
     scalar_command<L, Dual>(c, Pc, s, l, x);
     for (int i = 0; i < NT; ++i) s.Tap[i][l] = x.dist.tensions(i);
     for (int r = 0; r < 3; ++r) s.F[r][l] = x.dist.force(r);
     s.stepinf[l] = x.dist.feasible ? 0.0 : 1.0;
   }
-  if (!scalar) return;  // every lane's fast answer is in the box: padding lanes computed their own, none infeasible
+  if (!scalar && !nearest) return;  // every lane's fast answer is in the box: padding lanes computed their own
   copy_to_padding(s.Tap, n), copy_to_padding(s.stepinf, n), copy_to_padding(s.F, n);
   if constexpr (Dual) copy_to_padding(s.y, n), copy_to_padding(s.yvalid, n);
   CDPR_LANES s.infeasible[l] += s.live[l] != 0.0 && s.stepinf[l] != 0.0 ? 1 : 0;
@@ -471,6 +512,7 @@ void write_metrics(const Loop& c, const LaneState<L>& s, Metrics* out) {
     r.rmse = r.samples > 0 ? std::sqrt(s.sumsq[l] / r.samples) : 0.0;
     r.diverged = s.live[l] == 0.0;
     r.diverged_at = s.diverged_at[l];
+    r.scalar_tension_steps = s.scalar_tension_steps[l];
     r.max_tension_rate = s.max_dT[l] / c.Ts;  // max |ΔT|/Ts = (max |ΔT|)/Ts: division by Ts > 0 is monotone
     if (c.cables && s.steps[l] > 0) {
       r.min_tension = s.tmin[l];

@@ -23,11 +23,12 @@ endfunction()
 
 # The MPI backend's messages (distributed/wire.cpp has no MPI call: tested without mpirun).
 cdpr_test(wire_tests distributed/wire_test.cpp ${PROJECT_SOURCE_DIR}/distributed/wire.cpp)
-cdpr_test(plant_tests plant/frame_test.cpp plant/tension_distribution_test.cpp plant/dynamics_test.cpp plant/sensing_test.cpp
-  plant/workspace_test.cpp)
-# The dual Newton method's 8-lane instance as the kernel compiles it (`omp simd` lane loops).
-set_source_files_properties(plant/tension_distribution_test.cpp PROPERTIES COMPILE_OPTIONS "-fopenmp-simd"
-  SKIP_PRECOMPILE_HEADERS ON)
+cdpr_test(plant_tests plant/frame_test.cpp plant/tension_distribution_test.cpp plant/nearest_force_test.cpp
+  plant/dynamics_test.cpp plant/sensing_test.cpp plant/workspace_test.cpp)
+# The dual Newton method's and the nearest force's 8-lane instances as the kernel compiles them
+# (`omp simd` lane loops).
+set_source_files_properties(plant/tension_distribution_test.cpp plant/nearest_force_test.cpp PROPERTIES
+  COMPILE_OPTIONS "-fopenmp-simd" SKIP_PRECOMPILE_HEADERS ON)
 # GLPK: the linear program the capacity margin is tested against (tests only).
 find_library(GLPK_LIBRARY glpk REQUIRED)
 find_path(GLPK_INCLUDE_DIR glpk.h REQUIRED)

@@ -1,5 +1,5 @@
 #pragma once
-// Shared helpers for the tests: seeded random frames and poses.
+// Shared helpers for the tests: seeded random frames and poses, and W at a pose.
 #include <random>
 #include <vector>
 
@@ -23,6 +23,13 @@ inline Frame random_frame(int n, std::mt19937_64& rng) {
 inline Vec3 random_pose(std::mt19937_64& rng) {
   std::uniform_real_distribution<double> xy(1.2, 2.8), z(0.5, 2.0);
   return Vec3(xy(rng), xy(rng), z(rng));
+}
+
+/// W (3 × N) of `frame` at P, as cable_geometry computes it.
+inline StructureMatrix structure_at(const Frame& frame, const Vec3& p) {
+  CableGeometry g;
+  cable_geometry(frame, p, g);
+  return g.structure;
 }
 
 }  // namespace cdpr::test

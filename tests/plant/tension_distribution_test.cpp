@@ -12,11 +12,7 @@ namespace {
 
 constexpr double kLo = 0.0, kHi = 400.0;
 
-StructureMatrix structure_at(const Frame& f, const Vec3& p) {
-  CableGeometry g;
-  cable_geometry(f, p, g);
-  return g.structure;
-}
+using test::structure_at;
 
 // Independent slow truth: Dykstra's alternating projections onto {W T = τ} and the box converge to
 // the projection of the origin onto their intersection, i.e. the minimum 2-norm feasible T.
@@ -240,7 +236,7 @@ TEST(DualNewton, LanesAreIndependentOfTheirNeighbours) {
 }
 
 // An infeasible command: the lanes report failure, and tension_distribution falls back to the
-// nearest feasible force (the general method), leaving no warm start.
+// nearest feasible force (plant/nearest_force.hpp, the general method's answer), leaving no warm start.
 TEST(DualNewton, InfeasibleCommandsFallBackToTheNearestForce) {
   std::mt19937_64 rng(23);
   const Frame f = test::random_frame(6, rng);
@@ -252,8 +248,9 @@ TEST(DualNewton, InfeasibleCommandsFallBackToTheNearestForce) {
   tension_distribution(W, tau, 0.0, 100.0, general, TensionMethod::general);
   EXPECT_FALSE(out.feasible);
   EXPECT_FALSE(start.valid);
-  EXPECT_EQ(out.tensions, general.tensions);
-  EXPECT_EQ(out.force, general.force);
+  EXPECT_FALSE(general.feasible);
+  EXPECT_LT((out.tensions - general.tensions).norm(), 1e-9 * general.tensions.norm());
+  EXPECT_LT((out.force - general.force).norm(), 1e-9 * general.force.norm());
 }
 
 }  // namespace

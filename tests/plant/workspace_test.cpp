@@ -49,11 +49,7 @@ std::optional<double> lp_reach(const StructureMatrix& W, double lo, double hi, c
   return out;
 }
 
-StructureMatrix structure_at(const Frame& frame, const Vec3& p) {
-  CableGeometry g;
-  cable_geometry(frame, p, g);
-  return g.structure;
-}
+using test::structure_at;
 
 Frame frame_of(std::vector<Vec3> anchors, double lo, double hi) {
   Frame f;

@@ -218,6 +218,78 @@ TEST(ClosedLoop, AgreesWithTheGeneralTensionMethod) {
   }
 }
 
+// Gains from ranges where the loop mostly stays stable, every law's gains varied.
+void random_moderate_gains(std::vector<ControllerModel>& lanes, opt::Random& rng) {
+  for (ControllerModel& c : lanes)
+    for (int a = 0; a < 3; ++a) {
+      c.v(a) = rng.uniform(1, 30), c.w(a) = rng.uniform(1, 60);
+      c.pd.kp(a) = rng.uniform(100, 3000), c.pd.kd(a) = rng.uniform(10, 300);
+      c.sliding.lambda(a) = rng.uniform(1, 20), c.sliding.reaching_gain(a) = rng.uniform(0, 20);
+    }
+}
+
+// Issue 26: documents whose commands the cables mostly cannot meet (circles run too fast for the
+// frame, 3 to 8 cables, a tension floor, with and without §8's effects), where the lockstep nearest
+// force (plant/nearest_force.hpp) answers: every lane bit-identical to the reference path, the
+// observed one-lane rollout's series to the reference series, and the one-lane method rarely needed.
+TEST(ClosedLoop, AgreesWithTheReferencePathWhereMostCommandsAreInfeasible) {
+  opt::Random rng(26);
+  const char* types[] = {"synergetic", "afsc", "afsmc", "pd"};
+  const char* frames[] = {"paper-4", "rectangle-6", "cube-8"};
+  double infeasible = 0, scalar[3] = {0, 0, 0}, steps = 0, frame_steps[3] = {0, 0, 0};
+  constexpr int kDocuments = 24;
+  for (int doc = 0; doc < kDocuments; ++doc) {
+    nlohmann::json d;
+    d["plant"]["preset"] = frames[doc % 3];
+    d["plant"]["tension_limits"] = {rng.uniform(0.0, 10.0), rng.uniform(150.0, 400.0)};
+    d["trajectory"] = {{"type", "circle"}, {"radius", rng.uniform(0.3, 0.8)}, {"angular_rate", rng.uniform(4.0, 8.0)}};
+    d["controller"]["type"] = types[doc % 4];
+    if (doc % 2 == 1) {
+      d["sensing"] = {{"position_noise", 1e-4}, {"velocity", "difference"}, {"velocity_cutoff", 50.0}};
+      d["plant"]["motor"]["time_constant"] = 0.01;
+      d["simulation"]["delay_steps"] = 1 + doc % 3;
+    }
+    d["simulation"]["duration"] = 1.0;
+    d["scenarios"] = {{{"name", "s"}, {"mass_scale", rng.uniform(0.9, 1.2)}, {"noise_seed", doc}}};
+    const JobDocument job = parse_job_document(d);
+    const ScenarioTables tables = make_tables(job.model, job.scenarios[0]);
+    std::vector<ControllerModel> lanes(kLanes, job.controller);
+    random_moderate_gains(lanes, rng);
+    std::vector<Metrics> fast(kLanes);
+    rollout_batch(job.model, tables, lanes, fast);
+    for (int l = 0; l < kLanes; ++l) {
+      const Metrics ref = oracle::reference_rollout(job.model, lanes[l], job.scenarios[0]);
+      const std::string what = "document " + std::to_string(doc) + " lane " + std::to_string(l) + ": " + d.dump();
+      expect_agreement(fast[l], ref, what);
+      EXPECT_EQ(fast[l].max_tension_rate, ref.max_tension_rate) << what;
+      const double k = fast[l].samples - 1;
+      infeasible += fast[l].infeasible_fraction * k, steps += k;
+      scalar[doc % 3] += fast[l].scalar_tension_steps, frame_steps[doc % 3] += k;
+    }
+    const int l = doc % kLanes;
+    std::vector<Sample> series, expected;
+    const Metrics one = rollout(job.model, tables, lanes[l], &series);
+    oracle::reference_rollout(job.model, lanes[l], job.scenarios[0], TensionMethod::automatic, &expected);
+    EXPECT_EQ(one.itae, fast[l].itae) << doc;
+    EXPECT_EQ(one.scalar_tension_steps, fast[l].scalar_tension_steps) << doc;
+    ASSERT_EQ(series.size(), expected.size()) << doc;
+    for (std::size_t k = 0; k < series.size(); ++k) {
+      ASSERT_EQ(series[k].position, expected[k].position) << doc << " k=" << k;
+      ASSERT_EQ(series[k].tensions, expected[k].tensions) << doc << " k=" << k;
+      ASSERT_EQ(series[k].infeasible, expected[k].infeasible) << doc << " k=" << k;
+    }
+  }
+  std::printf("infeasible steps %.1f %%; steps left to the one-lane method: paper-4 %.3f %%, rectangle-6 %.3f %%, "
+              "cube-8 %.3f %%\n", 100 * infeasible / steps, 100 * scalar[0] / frame_steps[0],
+              100 * scalar[1] / frame_steps[1], 100 * scalar[2] / frame_steps[2]);
+  EXPECT_GT(infeasible, 0.5 * steps) << "most commands are infeasible";
+  EXPECT_LT(scalar[0], 0.001 * frame_steps[0]) << "the lanes answer almost all of paper-4's";
+  EXPECT_LT(scalar[2], 0.01 * frame_steps[2]) << "and of cube-8's";
+  // rectangle-6's anchors lie three in a line on each long side, so three of its cables are always
+  // coplanar and its zonotope's facets on those sides are hexagons, where T is not unique: those
+  // steps are the general method's (plant/nearest_force.hpp); the line above prints how many.
+}
+
 // model.md §8 in the closed loop: random documents with random effects (noise, quantisation,
 // differencing, low-pass, delay, motor lag; 4 or 6 cables or ideal), every lane held to the reference
 // path to the bit, and the observed one-lane rollout's series to the reference series.
@@ -255,12 +327,7 @@ TEST(ClosedLoop, AgreesWithTheReferencePathWithRealRobotEffects) {
     const JobDocument job = parse_job_document(d);
     const ScenarioTables tables = make_tables(job.model, job.scenarios[0]);
     std::vector<ControllerModel> lanes(kLanes, job.controller);
-    for (ControllerModel& c : lanes)
-      for (int a = 0; a < 3; ++a) {
-        c.v(a) = rng.uniform(1, 30), c.w(a) = rng.uniform(1, 60);
-        c.pd.kp(a) = rng.uniform(100, 3000), c.pd.kd(a) = rng.uniform(10, 300);
-        c.sliding.lambda(a) = rng.uniform(1, 20), c.sliding.reaching_gain(a) = rng.uniform(0, 20);
-      }
+    random_moderate_gains(lanes, rng);
     // The last lane is driven to diverge (Ts·w ≫ 2, or a huge PD or sliding gain): its metrics stop
     // at divergence in both paths, and its neighbours do not notice.
     ControllerModel& wild = lanes[kLanes - 1];

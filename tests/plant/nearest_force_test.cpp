@@ -1,0 +1,160 @@
+// plant/nearest_force.hpp: the lockstep nearest feasible force, against an exact certificate (the
+// projection onto a convex set is characterised by a variational inequality whose worst case over the
+// zonotope is one box vertex), against the general method (BVLS and the active-set minimum norm of
+// tension_distribution.cpp, a different algorithm), and lane by lane against itself on one lane.
+#include "plant/nearest_force.hpp"
+#include "plant/tension_distribution.hpp"
+
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "test_support.hpp"
+
+namespace cdpr {
+namespace {
+
+constexpr double kLo = 5.0, kHi = 300.0;
+
+using test::structure_at;
+
+// One lane: ok, and T, F where ok.
+bool solve_one(const StructureMatrix& W, const Vec3& tau, TensionVector& T, Vec3& F) {
+  const int n = static_cast<int>(W.cols());
+  NearestForceLanes<1> d;
+  for (int i = 0; i < n; ++i)
+    for (int c = 0; c < 3; ++c) d.w[i][c][0] = W(c, i);
+  for (int c = 0; c < 3; ++c) d.tau[c][0] = tau(c);
+  d.run[0] = 1.0;
+  nearest_force_lanes<1>(d, n, kLo, kHi);
+  EXPECT_EQ(d.run[0], 0.0);
+  T.resize(n);
+  for (int i = 0; i < n; ++i) T(i) = d.T[i][0];
+  F = Vec3(d.F[0][0], d.F[1][0], d.F[2][0]);
+  return d.ok[0] != 0.0;
+}
+
+// Commands from well inside the set to far outside it, in every direction.
+Vec3 random_command(std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> side(-900.0, 900.0), up(-300.0, 1500.0);
+  return Vec3(side(rng), side(rng), up(rng));
+}
+
+TEST(NearestForce, IsTheProjectionOntoTheFeasibleForcesAndTheGeneralMethodsAnswer) {
+  std::mt19937_64 rng(26);
+  for (int n : {3, 4, 5, 6, 8, 12}) {
+    int infeasible = 0, answered = 0;
+    for (int trial = 0; trial < 400; ++trial) {
+      const Frame f = test::random_frame(n, rng);
+      const StructureMatrix W = structure_at(f, test::random_pose(rng));
+      const Vec3 tau = random_command(rng);
+      TensionDistribution general;
+      tension_distribution(W, tau, kLo, kHi, general, TensionMethod::general);
+      TensionVector T;
+      Vec3 F;
+      const bool ok = solve_one(W, tau, T, F);
+      if (general.feasible) {
+        EXPECT_FALSE(ok) << "N=" << n << " trial " << trial << ": a feasible command is not answered";
+        continue;
+      }
+      ++infeasible;
+      if (!ok) continue;
+      ++answered;
+      EXPECT_GE(T.minCoeff(), kLo);
+      EXPECT_LE(T.maxCoeff(), kHi);
+      EXPECT_LT((W * T - F).norm(), 1e-12 * (1 + T.sum()));
+      // (τ − F)·(F' − F) ≤ 0 for all F' ∈ Z; the left side is largest at the vertex sign(Wᵀ(τ − F)).
+      const Vec3 r = tau - F;
+      const TensionVector g = W.transpose() * r;
+      TensionVector vertex(n);
+      for (int i = 0; i < n; ++i) vertex(i) = g(i) > 0 ? kHi : kLo;
+      EXPECT_LE(r.dot(W * vertex - F), 1e-9 * (1 + tau.squaredNorm())) << "N=" << n << " trial " << trial;
+      EXPECT_LT((F - general.force).norm(), 1e-8 * (1 + tau.norm())) << "N=" << n << " trial " << trial;
+      EXPECT_LT((T - general.tensions).norm(), 1e-6 * (1 + T.norm())) << "N=" << n << " trial " << trial;
+    }
+    EXPECT_GT(infeasible, 100) << "N=" << n << ": the commands exercise the infeasible case";
+    EXPECT_GE(answered, infeasible * 98 / 100) << "N=" << n << ": the general method is the exception";
+  }
+}
+
+// Commands inside the set, on its boundary's faces and within rounding of them: never answered, so
+// that tension_distribution() keeps them feasible.
+TEST(NearestForce, NeverAnswersACommandTheCablesCanMeet) {
+  std::mt19937_64 rng(27);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  for (int n : {3, 4, 6, 8}) {
+    for (int trial = 0; trial < 300; ++trial) {
+      const Frame f = test::random_frame(n, rng);
+      const StructureMatrix W = structure_at(f, test::random_pose(rng));
+      TensionVector T0(n);
+      for (int i = 0; i < n; ++i) {
+        const double u = unit(rng);
+        T0(i) = trial % 3 == 0 ? (u < 0.5 ? kLo : kHi) : kLo + (kHi - kLo) * u;  // a vertex, or inside
+      }
+      const Vec3 tau = W * T0;
+      TensionVector T;
+      Vec3 F;
+      EXPECT_FALSE(solve_one(W, tau, T, F)) << "N=" << n << " trial " << trial;
+      if (trial % 3 == 0) continue;  // (at a vertex the N ≤ 4 closed forms may miss by rounding: infeasible)
+      TensionDistribution out;
+      tension_distribution(W, tau, kLo, kHi, out);
+      EXPECT_TRUE(out.feasible) << "N=" << n << " trial " << trial;
+    }
+  }
+}
+
+// Two cables leaving the point along one line: their pair spans no facet and T is not unique on the
+// faces they share; whatever the lanes answer is still the general method's answer.
+TEST(NearestForce, ParallelCablesGiveTheGeneralMethodsAnswerOrNone) {
+  std::mt19937_64 rng(28);
+  int answered = 0;
+  for (int trial = 0; trial < 200; ++trial) {
+    Frame f = test::random_frame(5, rng);
+    const Vec3 P = test::random_pose(rng);
+    f.anchors[1] = P + 1.7 * (f.anchors[0] - P);  // the same direction as cable 0, further out
+    const StructureMatrix W = structure_at(f, P);
+    const Vec3 tau = random_command(rng);
+    TensionDistribution general;
+    tension_distribution(W, tau, kLo, kHi, general, TensionMethod::general);
+    TensionVector T;
+    Vec3 F;
+    if (!solve_one(W, tau, T, F)) continue;
+    ++answered;
+    ASSERT_FALSE(general.feasible);
+    EXPECT_LT((F - general.force).norm(), 1e-8 * (1 + tau.norm())) << trial;
+    EXPECT_LT((T - general.tensions).norm(), 1e-6 * (1 + T.norm())) << trial;
+  }
+  EXPECT_GT(answered, 0);
+}
+
+// Eight lanes in lockstep give each lane the bits it gets alone, whatever its neighbours (feasible
+// or not, run or not).
+TEST(NearestForce, LanesAreIndependentOfTheirNeighbours) {
+  std::mt19937_64 rng(29);
+  std::uniform_real_distribution<double> coin(0, 1);
+  for (int trial = 0; trial < 60; ++trial) {
+    const int n = 3 + trial % 10;
+    NearestForceLanes<8> all;
+    NearestForceLanes<1> one[8];
+    for (int l = 0; l < 8; ++l) {
+      const Frame f = test::random_frame(n, rng);
+      const StructureMatrix W = structure_at(f, test::random_pose(rng));
+      const Vec3 tau = random_command(rng);
+      for (int i = 0; i < n; ++i)
+        for (int c = 0; c < 3; ++c) all.w[i][c][l] = one[l].w[i][c][0] = W(c, i);
+      for (int c = 0; c < 3; ++c) all.tau[c][l] = one[l].tau[c][0] = tau(c);
+      all.run[l] = one[l].run[0] = coin(rng) < 0.9 ? 1.0 : 0.0;
+    }
+    nearest_force_lanes<8>(all, n, kLo, kHi);
+    for (int l = 0; l < 8; ++l) {
+      nearest_force_lanes<1>(one[l], n, kLo, kHi);
+      ASSERT_EQ(all.ok[l], one[l].ok[0]) << trial << " lane " << l;
+      if (all.ok[l] == 0.0) continue;
+      for (int i = 0; i < n; ++i) ASSERT_EQ(all.T[i][l], one[l].T[i][0]);
+      for (int c = 0; c < 3; ++c) ASSERT_EQ(all.F[c][l], one[l].F[c][0]);
+    }
+  }
+}
+
+}  // namespace
+}  // namespace cdpr
