@@ -4,23 +4,29 @@
 // (structure of arrays, one lane each). Written once: the batched rollout runs it on its lanes
 // (rollout/closed_loop.cpp) and tension_distribution() on one (L = 1), so both give the same bits.
 //
-// The feasible forces form a zonotope Z = {W T : T ∈ [lo, hi]^N}. In general position its facets are
-// parallelograms, one pair per pair of cables (i, j): with n = w_i × w_j, the facet on the side σ n
-// holds every other cable k at the bound that the sign of σ w_kᵀn picks and T_i, T_j anywhere in
-// [lo, hi]. For τ outside Z the nearest point F* lies on a facet whose plane τ is outside of (τ − F*
-// is in the normal cone at F*, so it has a positive component along some facet normal there), and
-// for each pair only the facet on τ's side of the centre, σ = sign nᵀ(τ − F_c), can be one. So F* is
-// the nearest of those facets' nearest points. On a facet that is a two-variable box-constrained
-// least squares: where the unconstrained (T_i, T_j) is outside the box the answer lies on an edge
-// whose bound it violates, so it is the better of "T_i clamped, then T_j solved and clamped" and the
-// same the other way round (both points of Z, and one of them is the answer).
+// The feasible forces form a zonotope Z = {W T : T ∈ [lo, hi]^N}. Its facets lie in the planes of
+// pairs of cables (i, j): with n = w_i × w_j, the facet on the side σ n holds every other cable k at
+// the bound that the sign of σ w_kᵀn picks and T_i, T_j anywhere in [lo, hi] (a parallelogram). For τ
+// outside Z the nearest point F* lies on a facet whose plane τ is outside of (τ − F* is in the normal
+// cone at F*, so it has a positive component along some facet normal there), and for each pair only
+// the facet on τ's side of the centre, σ = sign nᵀ(τ − F_c), can be one. So F* is the nearest of
+// those facets' nearest points. On a facet that is a two-variable box-constrained least squares:
+// where the unconstrained (T_i, T_j) is outside the box the answer lies on an edge whose bound it
+// violates, so it is the better of "T_i clamped, then T_j solved and clamped" and the same the other
+// way round (both points of Z, and one of them is the answer).
+//
+// A third cable in the pair's plane (three anchors in a line, as on rectangle-6's long sides) makes
+// the facet a hexagon, which the three pairs' parallelograms cover once the third cable is tried at
+// both bounds; there T is not unique (a segment T + λν, ν the null vector of the three columns), and
+// the minimum-norm T on it is one clamped λ.
 //
 // Every answer is then checked, not trusted: with r = τ − F, it is the nearest force exactly when the
-// KKT conditions of the convex QP hold (w_kᵀr ≥ 0 where T_k = hi, ≤ 0 where T_k = lo, = 0 in
-// between), and its T is the only one giving F when at most two cables have w_kᵀr = 0 (only those
-// can move) and those two are not parallel. A lane that fails the check (a degenerate geometry: parallel or coplanar cables, a tie
-// within rounding) or whose τ is within rounding of Z is reported as not solved, for the general
-// method of tension_distribution.cpp. The cost is fixed: N(N − 1)/2 facets, no iteration.
+// KKT conditions of the convex QP hold (w_kᵀr ≥ 0 where T_k = hi, ≤ 0 where T_k = lo, = 0 in between),
+// and T is the minimum-norm one when at most two non-parallel cables have w_kᵀr = 0 (only those can
+// move: T is unique), or three of rank two (the segment above). A lane that fails the check (more
+// cables in one plane, parallel pairs, a tie within rounding) or whose τ is within rounding of Z is
+// reported as not solved, for the general method of tension_distribution.cpp. The cost is fixed:
+// N(N − 1)/2 facets, no iteration.
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -37,7 +43,7 @@ struct NearestForceLanes {
   double ok[L];                // out: 1 = τ is outside Z and T, F are checked to be its nearest point
   double T[kMaxCables][L];     // out: the tensions (where ok)
   double F[3][L];              // out: W T, summed over the cables in index order (where ok)
-  double facet[kMaxCables][L]; // scratch: the bound each cable takes on the current pair's facet
+  double facet[kMaxCables][L]; // scratch: the bound each cable takes on the current facet; then ν
 };
 
 #define CDPR_NEAREST_LANES _Pragma("omp simd") for (int l = 0; l < L; ++l)
@@ -53,81 +59,110 @@ namespace nearest_force_detail {
   return e0 * e0 + e1 * e1 + e2 * e2;
 }
 
-}  // namespace nearest_force_detail
-
-/// Solves every lane with run[l] = 1 (n cables, limits [lo, hi]); leaves run[l] = 0 for all.
-/// Allocates nothing.
+// The search's per-lane state. (Lane loops hold no inner loop over the three components: GCC would
+// not vectorise them.)
 template <int L>
-[[gnu::always_inline]] inline void nearest_force_lanes(NearestForceLanes<L>& d, int n, double lo, double hi) {
-  const double mid = 0.5 * (lo + hi);
-  double centre[3][L], best[L], nv[3][L], a[L], b[L], better[L];
-  CDPR_NEAREST_LANES {
-    centre[0][l] = centre[1][l] = centre[2][l] = 0.0;
-    best[l] = std::numeric_limits<double>::infinity();
-    d.ok[l] = 0.0;
+struct Search {
+  double centre[3][L];    // τ − F_c, F_c = (lo + hi)/2 Σ w_k
+  double nv[3][L];        // σ n of the current pair
+  double base[3][L];      // the other cables' force on the current facet
+  double flip[3][L];      // w_m (other bound − its bound) of the pair's coplanar cable m
+  double coplanar[L];     // how many other cables lie in the pair's plane
+  double flipped_cable[L];// m
+  double best[L];         // the best squared distance so far
+  double a[L], b[L], better[L], flipped[L];  // the current facet's point; whether it is the best
+};
+
+// The pair's facet facing τ: every other cable at the bound σ w_kᵀn picks, and their force; a cable in
+// the pair's plane (|w_kᵀn| ≤ 1e-10 ‖n‖ for unit w) is counted and its flip to the other bound kept.
+template <int L>
+[[gnu::always_inline]] inline void pair_facet(NearestForceLanes<L>& d, Search<L>& s, int n, int i, int j, double lo,
+                                              double hi) {
+  CDPR_NEAREST_LANES {  // σ n, n = w_i × w_j, on τ's side of the centre
+    const double i0 = d.w[i][0][l], i1 = d.w[i][1][l], i2 = d.w[i][2][l];
+    const double j0 = d.w[j][0][l], j1 = d.w[j][1][l], j2 = d.w[j][2][l];
+    const double n0 = i1 * j2 - i2 * j1, n1 = i2 * j0 - i0 * j2, n2 = i0 * j1 - i1 * j0;
+    const double side = n0 * s.centre[0][l] + n1 * s.centre[1][l] + n2 * s.centre[2][l];
+    const double sigma = side < 0.0 ? -1.0 : 1.0;
+    s.nv[0][l] = sigma * n0, s.nv[1][l] = sigma * n1, s.nv[2][l] = sigma * n2;
+    s.base[0][l] = s.base[1][l] = s.base[2][l] = 0.0;
+    s.coplanar[l] = 0.0;
   }
-  // (Lane loops hold no inner loop over the three components: GCC would not vectorise them.)
-  for (int k = 0; k < n; ++k)
+  for (int k = 0; k < n; ++k) {
+    if (k == i || k == j) continue;
+    const double cable = k;
     CDPR_NEAREST_LANES {
-      centre[0][l] += d.w[k][0][l], centre[1][l] += d.w[k][1][l], centre[2][l] += d.w[k][2][l];
-      d.T[k][l] = lo;  // (kept where no facet is found: the lane then fails its check)
+      const double w0 = d.w[k][0][l], w1 = d.w[k][1][l], w2 = d.w[k][2][l];
+      const double n0 = s.nv[0][l], n1 = s.nv[1][l], n2 = s.nv[2][l];
+      const double sk = w0 * n0 + w1 * n1 + w2 * n2;
+      const double t = sk > 0.0 ? hi : lo;
+      d.facet[k][l] = t;
+      s.base[0][l] += w0 * t, s.base[1][l] += w1 * t, s.base[2][l] += w2 * t;
+      const bool in_plane = sk * sk <= 1e-20 * (n0 * n0 + n1 * n1 + n2 * n2);
+      const double change = t >= hi ? lo - hi : hi - lo;  // to the other bound
+      s.flip[0][l] = in_plane ? w0 * change : s.flip[0][l];
+      s.flip[1][l] = in_plane ? w1 * change : s.flip[1][l];
+      s.flip[2][l] = in_plane ? w2 * change : s.flip[2][l];
+      s.flipped_cable[l] = in_plane ? cable : s.flipped_cable[l];
+      s.coplanar[l] += in_plane ? 1.0 : 0.0;
     }
-  CDPR_NEAREST_LANES {  // τ − F_c
-    centre[0][l] = d.tau[0][l] - mid * centre[0][l];
-    centre[1][l] = d.tau[1][l] - mid * centre[1][l];
-    centre[2][l] = d.tau[2][l] - mid * centre[2][l];
   }
-  for (int i = 0; i < n; ++i)
-    for (int j = i + 1; j < n; ++j) {
-      CDPR_NEAREST_LANES {  // σ n, n = w_i × w_j, on τ's side of the centre
-        const double i0 = d.w[i][0][l], i1 = d.w[i][1][l], i2 = d.w[i][2][l];
-        const double j0 = d.w[j][0][l], j1 = d.w[j][1][l], j2 = d.w[j][2][l];
-        const double n0 = i1 * j2 - i2 * j1, n1 = i2 * j0 - i0 * j2, n2 = i0 * j1 - i1 * j0;
-        const double side = n0 * centre[0][l] + n1 * centre[1][l] + n2 * centre[2][l];
-        const double sigma = side < 0.0 ? -1.0 : 1.0;
-        nv[0][l] = sigma * n0, nv[1][l] = sigma * n1, nv[2][l] = sigma * n2;
-      }
-      double base[3][L];  // the other cables' force on this facet
-      CDPR_NEAREST_LANES base[0][l] = base[1][l] = base[2][l] = 0.0;
-      for (int k = 0; k < n; ++k) {
-        if (k == i || k == j) continue;
-        CDPR_NEAREST_LANES {
-          const double s = d.w[k][0][l] * nv[0][l] + d.w[k][1][l] * nv[1][l] + d.w[k][2][l] * nv[2][l];
-          const double t = s > 0.0 ? hi : lo;
-          d.facet[k][l] = t;
-          base[0][l] += d.w[k][0][l] * t, base[1][l] += d.w[k][1][l] * t, base[2][l] += d.w[k][2][l] * t;
-        }
-      }
-      // The facet's two-variable box least squares min ‖r0 − w_i a − w_j b‖, r0 = τ − base: from its
-      // unconstrained solution (a0, b0), a clamped and b solved for it and clamped, or b clamped and a
-      // solved for it; the better of the two points.
-      CDPR_NEAREST_LANES {
-        using namespace nearest_force_detail;
-        const double i0 = d.w[i][0][l], i1 = d.w[i][1][l], i2 = d.w[i][2][l];
-        const double j0 = d.w[j][0][l], j1 = d.w[j][1][l], j2 = d.w[j][2][l];
-        const double r0 = d.tau[0][l] - base[0][l], r1 = d.tau[1][l] - base[1][l], r2 = d.tau[2][l] - base[2][l];
-        const double aii = i0 * i0 + i1 * i1 + i2 * i2, ajj = j0 * j0 + j1 * j1 + j2 * j2;
-        const double aij = i0 * j0 + i1 * j1 + i2 * j2;
-        const double pi = i0 * r0 + i1 * r1 + i2 * r2, pj = j0 * r0 + j1 * r1 + j2 * r2;
-        const double det = aii * ajj - aij * aij;  // = ‖w_i × w_j‖²: 0 for parallel cables
-        const double a0 = (ajj * pi - aij * pj) / det, b0 = (aii * pj - aij * pi) / det;
-        const double a1 = clamp(a0, lo, hi), b1 = clamp((pj - aij * a1) / ajj, lo, hi);
-        const double b2 = clamp(b0, lo, hi), a2 = clamp((pi - aij * b2) / aii, lo, hi);
-        const double d1 = facet_distance(r0, r1, r2, i0, i1, i2, j0, j1, j2, a1, b1);
-        const double d2 = facet_distance(r0, r1, r2, i0, i1, i2, j0, j1, j2, a2, b2);
-        const bool first = d1 <= d2;
-        const double dist = first ? d1 : d2;
-        const bool improves = (det > 1e-12 * aii * ajj) & (dist < best[l]);  // NaN compares false
-        best[l] = improves ? dist : best[l];
-        a[l] = first ? a1 : a2, b[l] = first ? b1 : b2, better[l] = improves ? 1.0 : 0.0;
-      }
-      for (int k = 0; k < n; ++k) {
-        const double* t = k == i ? a : (k == j ? b : d.facet[k]);
-        CDPR_NEAREST_LANES d.T[k][l] = better[l] != 0.0 ? t[l] : d.T[k][l];
-      }
+}
+
+// The facet's two-variable box least squares min ‖r0 − w_i a − w_j b‖, r0 = τ − base (− flip where
+// `flipped`: the coplanar cable at its other bound): from its unconstrained solution (a0, b0), a
+// clamped and b solved for it and clamped, or b clamped and a solved for it; the better of the two
+// points, kept where it beats the best so far.
+template <int L>
+[[gnu::always_inline]] inline void facet_least_squares(const NearestForceLanes<L>& d, Search<L>& s, int i, int j,
+                                                       double lo, double hi, bool flipped) {
+  CDPR_NEAREST_LANES {
+    const double i0 = d.w[i][0][l], i1 = d.w[i][1][l], i2 = d.w[i][2][l];
+    const double j0 = d.w[j][0][l], j1 = d.w[j][1][l], j2 = d.w[j][2][l];
+    const bool flip = flipped & (s.coplanar[l] == 1.0);
+    const double b0x = flip ? s.base[0][l] + s.flip[0][l] : s.base[0][l];
+    const double b1x = flip ? s.base[1][l] + s.flip[1][l] : s.base[1][l];
+    const double b2x = flip ? s.base[2][l] + s.flip[2][l] : s.base[2][l];
+    const double r0 = d.tau[0][l] - b0x, r1 = d.tau[1][l] - b1x, r2 = d.tau[2][l] - b2x;
+    const double aii = i0 * i0 + i1 * i1 + i2 * i2, ajj = j0 * j0 + j1 * j1 + j2 * j2;
+    const double aij = i0 * j0 + i1 * j1 + i2 * j2;
+    const double pi = i0 * r0 + i1 * r1 + i2 * r2, pj = j0 * r0 + j1 * r1 + j2 * r2;
+    const double det = aii * ajj - aij * aij;  // = ‖w_i × w_j‖²: 0 for parallel cables
+    const double a0 = (ajj * pi - aij * pj) / det, b0 = (aii * pj - aij * pi) / det;
+    const double a1 = clamp(a0, lo, hi), b1 = clamp((pj - aij * a1) / ajj, lo, hi);
+    const double b2 = clamp(b0, lo, hi), a2 = clamp((pi - aij * b2) / aii, lo, hi);
+    const double d1 = facet_distance(r0, r1, r2, i0, i1, i2, j0, j1, j2, a1, b1);
+    const double d2 = facet_distance(r0, r1, r2, i0, i1, i2, j0, j1, j2, a2, b2);
+    const bool first = d1 <= d2;
+    const double dist = first ? d1 : d2;
+    const bool improves = (flip | !flipped) & (det > 1e-12 * aii * ajj) & (dist < s.best[l]);  // NaN: false
+    s.best[l] = improves ? dist : s.best[l];
+    s.a[l] = improves ? (first ? a1 : a2) : s.a[l];
+    s.b[l] = improves ? (first ? b1 : b2) : s.b[l];
+    s.better[l] = improves ? 1.0 : s.better[l];
+    s.flipped[l] = improves ? (flipped ? 1.0 : 0.0) : s.flipped[l];
+  }
+}
+
+// The best facet's tensions, where this pair's facet was the best so far.
+template <int L>
+[[gnu::always_inline]] inline void keep_facet(NearestForceLanes<L>& d, const Search<L>& s, int n, int i, int j,
+                                              double lo, double hi) {
+  for (int k = 0; k < n; ++k) {
+    const double* t = k == i ? s.a : (k == j ? s.b : d.facet[k]);
+    const double cable = k;
+    CDPR_NEAREST_LANES {
+      const bool flip = (s.flipped[l] != 0.0) & (s.flipped_cable[l] == cable) & (k != i) & (k != j);
+      const double tl = t[l];
+      const double tk = flip ? (tl >= hi ? lo : hi) : tl;
+      d.T[k][l] = s.better[l] != 0.0 ? tk : d.T[k][l];
     }
-  // F = W T, then the check: KKT for the QP, T the only tensions giving F, τ outside Z.
-  double r[3][L], scale[L];
+  }
+}
+
+// F = W T, summed in index order; and the scale of its rounding, 1 + ‖τ‖ + Σ T_k.
+template <int L>
+[[gnu::always_inline]] inline void applied_force(NearestForceLanes<L>& d, int n, double (&scale)[L]) {
   CDPR_NEAREST_LANES {
     d.F[0][l] = d.F[1][l] = d.F[2][l] = 0.0;
     scale[l] = 1.0 + std::sqrt(d.tau[0][l] * d.tau[0][l] + d.tau[1][l] * d.tau[1][l] + d.tau[2][l] * d.tau[2][l]);
@@ -138,31 +173,129 @@ template <int L>
       d.F[0][l] += d.w[k][0][l] * t, d.F[1][l] += d.w[k][1][l] * t, d.F[2][l] += d.w[k][2][l] * t;
       scale[l] += t;
     }
-  double good[L], moving[L], first[3][L];  // first: the first cable with w_kᵀr = 0
+}
+
+// x·(u × v) on lane l.
+template <int L>
+[[gnu::always_inline]] inline double cross_dot(const double (&u)[3][L], const double (&v)[3][L], double x0, double x1,
+                                               double x2, int l) {
+  const double c0 = u[1][l] * v[2][l] - u[2][l] * v[1][l], c1 = u[2][l] * v[0][l] - u[0][l] * v[2][l],
+               c2 = u[0][l] * v[1][l] - u[1][l] * v[0][l];
+  return x0 * c0 + x1 * c1 + x2 * c2;
+}
+
+}  // namespace nearest_force_detail
+
+/// Solves every lane with run[l] = 1 (n cables, limits [lo, hi]); leaves run[l] = 0 for all.
+/// Allocates nothing.
+template <int L>
+[[gnu::always_inline]] inline void nearest_force_lanes(NearestForceLanes<L>& d, int n, double lo, double hi) {
+  using namespace nearest_force_detail;
+  const double mid = 0.5 * (lo + hi);
+  Search<L> s;
+  CDPR_NEAREST_LANES {
+    s.centre[0][l] = s.centre[1][l] = s.centre[2][l] = 0.0;
+    s.flip[0][l] = s.flip[1][l] = s.flip[2][l] = 0.0;
+    s.flipped_cable[l] = -1.0;
+    s.best[l] = std::numeric_limits<double>::infinity();
+    d.ok[l] = 0.0;
+  }
+  for (int k = 0; k < n; ++k)
+    CDPR_NEAREST_LANES {
+      s.centre[0][l] += d.w[k][0][l], s.centre[1][l] += d.w[k][1][l], s.centre[2][l] += d.w[k][2][l];
+      d.T[k][l] = lo;  // (kept where no facet is found: the lane then fails its check)
+    }
+  CDPR_NEAREST_LANES {
+    s.centre[0][l] = d.tau[0][l] - mid * s.centre[0][l];
+    s.centre[1][l] = d.tau[1][l] - mid * s.centre[1][l];
+    s.centre[2][l] = d.tau[2][l] - mid * s.centre[2][l];
+  }
+  for (int i = 0; i < n; ++i)
+    for (int j = i + 1; j < n; ++j) {
+      pair_facet(d, s, n, i, j, lo, hi);
+      CDPR_NEAREST_LANES s.better[l] = 0.0;
+      facet_least_squares(d, s, i, j, lo, hi, false);
+      double coplanar = 0.0;  // a plain reduction after the lane loop, which has none
+      for (int l = 0; l < L; ++l) coplanar += s.coplanar[l] == 1.0 ? 1.0 : 0.0;
+      if (coplanar != 0.0) facet_least_squares(d, s, i, j, lo, hi, true);
+      keep_facet(d, s, n, i, j, lo, hi);
+    }
+  double scale[L], r[3][L];
+  applied_force(d, n, scale);
+  // The check: KKT for the QP; which cables can move (w_kᵀr = 0): the first three's columns kept.
+  double good[L], moving[L], m1[3][L], m2[3][L], m3[3][L];
   CDPR_NEAREST_LANES {
     r[0][l] = d.tau[0][l] - d.F[0][l], r[1][l] = d.tau[1][l] - d.F[1][l], r[2][l] = d.tau[2][l] - d.F[2][l];
-    good[l] = best[l] < std::numeric_limits<double>::infinity() ? 1.0 : 0.0;
+    good[l] = s.best[l] < std::numeric_limits<double>::infinity() ? 1.0 : 0.0;
     moving[l] = 0.0;
-    first[0][l] = first[1][l] = first[2][l] = 0.0;
+    m1[0][l] = m1[1][l] = m1[2][l] = m2[0][l] = m2[1][l] = m2[2][l] = m3[0][l] = m3[1][l] = m3[2][l] = 0.0;
   }
   for (int k = 0; k < n; ++k)
     CDPR_NEAREST_LANES {
       const double w0 = d.w[k][0][l], w1 = d.w[k][1][l], w2 = d.w[k][2][l];
-      const double q = w0 * r[0][l] + w1 * r[1][l] + w2 * r[2][l];  // −∂/∂T_k ½‖r‖²
-      const double tol = 1e-12 * scale[l], t = d.T[k][l];   // rounding of sums up to |τ| + Σ T_i
-      const bool zero = std::abs(q) <= tol;
-      const bool at_hi = t >= hi, at_lo = t <= lo;
-      const bool kkt = (at_hi & (q >= -tol)) | (at_lo & (q <= tol)) | (!at_hi & !at_lo & zero);
-      // Two cables that can move: T is unique only if they are not parallel.
-      const double f0 = first[0][l], f1 = first[1][l], f2 = first[2][l];
-      const double c0 = f1 * w2 - f2 * w1, c1 = f2 * w0 - f0 * w2, c2 = f0 * w1 - f1 * w0;
-      const double ff = f0 * f0 + f1 * f1 + f2 * f2, ww = w0 * w0 + w1 * w1 + w2 * w2;
-      const bool parallel = zero & (moving[l] == 1.0) & (c0 * c0 + c1 * c1 + c2 * c2 <= 1e-12 * ff * ww);
-      good[l] = kkt & !parallel ? good[l] : 0.0;
-      const bool record = zero & (moving[l] == 0.0);
-      first[0][l] = record ? w0 : f0, first[1][l] = record ? w1 : f1, first[2][l] = record ? w2 : f2;
-      moving[l] += zero ? 1.0 : 0.0;
+      const double q = w0 * r[0][l] + w1 * r[1][l] + w2 * r[2][l];
+      const double tol = 1e-12 * scale[l], t = d.T[k][l];  // rounding of sums up to |τ| + Σ T_i
+      // (0/1 as doubles, not bools: GCC vectorises this loop only so.)
+      const double zero = std::abs(q) <= tol ? 1.0 : 0.0;  // cable k can move
+      const double kkt = t >= hi ? (q >= -tol ? 1.0 : 0.0) : (t <= lo ? (q <= tol ? 1.0 : 0.0) : zero);
+      good[l] *= kkt;
+      const double c = moving[l] + (1.0 - zero) * 8.0;  // its place among the movable ones (≥ 8: not one)
+      m1[0][l] = c == 0.0 ? w0 : m1[0][l], m1[1][l] = c == 0.0 ? w1 : m1[1][l], m1[2][l] = c == 0.0 ? w2 : m1[2][l];
+      m2[0][l] = c == 1.0 ? w0 : m2[0][l], m2[1][l] = c == 1.0 ? w1 : m2[1][l], m2[2][l] = c == 1.0 ? w2 : m2[2][l];
+      m3[0][l] = c == 2.0 ? w0 : m3[0][l], m3[1][l] = c == 2.0 ? w1 : m3[1][l], m3[2][l] = c == 2.0 ? w2 : m3[2][l];
+      moving[l] += zero;
     }
+  // Two movable cables: unique unless parallel. Three (all ⟂ r, so coplanar): ν_a = r̂·(w_b × w_c)
+  // cyclically spans their null space when they have rank two, and λ = clamp(−T·ν/ν·ν) to the box
+  // gives the minimum-norm T on the segment.
+  double nu[3][L], three[L];
+  CDPR_NEAREST_LANES {
+    const double rn = std::sqrt(r[0][l] * r[0][l] + r[1][l] * r[1][l] + r[2][l] * r[2][l]);
+    const double x0 = r[0][l] / rn, x1 = r[1][l] / rn, x2 = r[2][l] / rn;  // r̂
+    const double c0 = m1[1][l] * m2[2][l] - m1[2][l] * m2[1][l], c1 = m1[2][l] * m2[0][l] - m1[0][l] * m2[2][l],
+                 c2 = m1[0][l] * m2[1][l] - m1[1][l] * m2[0][l];
+    const bool parallel = (moving[l] == 2.0) & (c0 * c0 + c1 * c1 + c2 * c2 <= 1e-12);
+    nu[0][l] = cross_dot(m2, m3, x0, x1, x2, l), nu[1][l] = cross_dot(m3, m1, x0, x1, x2, l);
+    nu[2][l] = cross_dot(m1, m2, x0, x1, x2, l);
+    const double nn = nu[0][l] * nu[0][l] + nu[1][l] * nu[1][l] + nu[2][l] * nu[2][l];
+    three[l] = moving[l] == 3.0 && nn > 1e-12 ? 1.0 : 0.0;
+    good[l] = (!parallel) & ((moving[l] <= 2.0) | (three[l] != 0.0)) ? good[l] : 0.0;
+  }
+  double any_three = 0.0;
+  for (int l = 0; l < L; ++l) any_three += three[l] * good[l];
+  if (any_three != 0.0) {
+    double tn[L], nn[L], lam_lo[L], lam_hi[L], c[L];
+    CDPR_NEAREST_LANES {
+      tn[l] = nn[l] = c[l] = 0.0;
+      lam_lo[l] = -std::numeric_limits<double>::infinity(), lam_hi[l] = std::numeric_limits<double>::infinity();
+    }
+    for (int k = 0; k < n; ++k)
+      CDPR_NEAREST_LANES {  // ν_k, the segment's direction on cable k (0 off the three)
+        const double q = d.w[k][0][l] * r[0][l] + d.w[k][1][l] * r[1][l] + d.w[k][2][l] * r[2][l];
+        const bool zero = (std::abs(q) <= 1e-12 * scale[l]) & (three[l] != 0.0);  // as in the check
+        const double v = !zero ? 0.0 : (c[l] == 0.0 ? nu[0][l] : (c[l] == 1.0 ? nu[1][l] : nu[2][l]));
+        c[l] += zero ? 1.0 : 0.0;
+        d.facet[k][l] = v;
+        const double t = d.T[k][l];
+        tn[l] += t * v, nn[l] += v * v;
+        const double from_lo = (lo - t) / v, from_hi = (hi - t) / v;  // (±∞ or NaN off the three: unused)
+        const double lo_k = v > 0.0 ? from_lo : from_hi, hi_k = v > 0.0 ? from_hi : from_lo;
+        const bool on = v != 0.0;
+        lam_lo[l] = on & (lo_k > lam_lo[l]) ? lo_k : lam_lo[l];
+        lam_hi[l] = on & (hi_k < lam_hi[l]) ? hi_k : lam_hi[l];
+      }
+    double lambda[L];
+    CDPR_NEAREST_LANES {
+      const double x = -tn[l] / nn[l];
+      lambda[l] = three[l] != 0.0 ? clamp(x, lam_lo[l], lam_hi[l]) : 0.0;
+    }
+    for (int k = 0; k < n; ++k)
+      CDPR_NEAREST_LANES {
+        const double t = clamp(d.T[k][l] + lambda[l] * d.facet[k][l], lo, hi);
+        d.T[k][l] = three[l] != 0.0 ? t : d.T[k][l];
+      }
+    applied_force(d, n, scale);
+  }
   CDPR_NEAREST_LANES {
     const double rr = r[0][l] * r[0][l] + r[1][l] * r[1][l] + r[2][l] * r[2][l];
     const double t2 = d.tau[0][l] * d.tau[0][l] + d.tau[1][l] * d.tau[1][l] + d.tau[2][l] * d.tau[2][l];
@@ -170,7 +303,7 @@ template <int L>
     // could pass the KKT check's tolerance: leave both to the general method.
     const double floor = std::max(1e-9 * std::max(1.0, std::sqrt(t2)), 1e-10 * scale[l]);
     const bool outside = rr > floor * floor;
-    d.ok[l] = (d.run[l] != 0.0) & (good[l] != 0.0) & (moving[l] <= 2.0) & outside ? 1.0 : 0.0;
+    d.ok[l] = (d.run[l] != 0.0) & (good[l] != 0.0) & outside ? 1.0 : 0.0;
     d.run[l] = 0.0;
   }
 }

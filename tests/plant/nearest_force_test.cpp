@@ -103,6 +103,36 @@ TEST(NearestForce, NeverAnswersACommandTheCablesCanMeet) {
   }
 }
 
+// Three anchors in a line (rectangle-6's long sides): three cables always in one plane, hexagonal
+// facets on which T is not unique; the answer is the general method's minimum-norm T.
+TEST(NearestForce, ThreeCablesInOnePlaneGetTheMinimumNormTensions) {
+  std::mt19937_64 rng(30);
+  std::uniform_real_distribution<double> x(1.0, 5.0), y(0.8, 3.2), z(0.5, 2.5);
+  Frame f;
+  f.anchors = {{0, 0, 3}, {3, 0, 3}, {6, 0, 3}, {6, 4, 3}, {3, 4, 3}, {0, 4, 3}};
+  int infeasible = 0, answered = 0, moved = 0;
+  for (int trial = 0; trial < 1000; ++trial) {
+    const StructureMatrix W = structure_at(f, Vec3(x(rng), y(rng), z(rng)));
+    const Vec3 tau = random_command(rng);
+    TensionDistribution general;
+    tension_distribution(W, tau, kLo, kHi, general, TensionMethod::general);
+    TensionVector T;
+    Vec3 F;
+    const bool ok = solve_one(W, tau, T, F);
+    if (general.feasible) continue;
+    ++infeasible;
+    if (!ok) continue;
+    ++answered;
+    int inside = 0;  // cables strictly inside the box: three on a hexagonal facet's interior
+    for (int i = 0; i < 6; ++i) inside += T(i) > kLo && T(i) < kHi;
+    moved += inside == 3;
+    EXPECT_LT((F - general.force).norm(), 1e-8 * (1 + tau.norm())) << trial;
+    EXPECT_LT((T - general.tensions).norm(), 1e-6 * (1 + T.norm())) << trial;
+  }
+  EXPECT_GE(answered, infeasible * 98 / 100);
+  EXPECT_GT(moved, 20) << "the hexagonal facets' interiors are exercised";
+}
+
 // Two cables leaving the point along one line: their pair spans no facet and T is not unique on the
 // faces they share; whatever the lanes answer is still the general method's answer.
 TEST(NearestForce, ParallelCablesGiveTheGeneralMethodsAnswerOrNone) {
