@@ -184,21 +184,15 @@ template <int L>
   return x0 * c0 + x1 * c1 + x2 * c2;
 }
 
-}  // namespace nearest_force_detail
-
-/// Solves every lane with run[l] = 1 (n cables, limits [lo, hi]); leaves run[l] = 0 for all.
-/// Allocates nothing.
+// Every pair's facet facing τ, the best point of all into d.T (model.md §3's nearest force).
 template <int L>
-[[gnu::always_inline]] inline void nearest_force_lanes(NearestForceLanes<L>& d, int n, double lo, double hi) {
-  using namespace nearest_force_detail;
+[[gnu::always_inline]] inline void search_facets(NearestForceLanes<L>& d, Search<L>& s, int n, double lo, double hi) {
   const double mid = 0.5 * (lo + hi);
-  Search<L> s;
   CDPR_NEAREST_LANES {
     s.centre[0][l] = s.centre[1][l] = s.centre[2][l] = 0.0;
     s.flip[0][l] = s.flip[1][l] = s.flip[2][l] = 0.0;
     s.flipped_cable[l] = -1.0;
     s.best[l] = std::numeric_limits<double>::infinity();
-    d.ok[l] = 0.0;
   }
   for (int k = 0; k < n; ++k)
     CDPR_NEAREST_LANES {
@@ -220,90 +214,122 @@ template <int L>
       if (coplanar != 0.0) facet_least_squares(d, s, i, j, lo, hi, true);
       keep_facet(d, s, n, i, j, lo, hi);
     }
-  double scale[L], r[3][L];
-  applied_force(d, n, scale);
-  // The check: KKT for the QP; which cables can move (w_kᵀr = 0): the first three's columns kept.
-  double good[L], moving[L], m1[3][L], m2[3][L], m3[3][L];
+}
+
+// What the check finds of an answer T, F (r = τ − F).
+template <int L>
+struct Check {
+  double r[3][L], scale[L];
+  double good[L];              // 1: KKT holds and T is the minimum-norm one (after the segment's λ)
+  double moving[L];            // cables with w_kᵀr = 0
+  double m1[3][L], m2[3][L], m3[3][L];  // the first three of them
+  double nu[3][L], three[L];   // three movable of rank two: their null vector ν
+};
+
+// KKT for the QP; which cables can move (w_kᵀr = 0), the first three's columns kept; whether T is
+// unique (two movable: unless parallel) or on a segment (three, all ⟂ r so coplanar: ν_a = r̂·(w_b × w_c)
+// cyclically spans their null space when they have rank two).
+template <int L>
+[[gnu::always_inline]] inline void check_answer(const NearestForceLanes<L>& d, const Search<L>& s, Check<L>& x, int n,
+                                                double lo, double hi) {
   CDPR_NEAREST_LANES {
-    r[0][l] = d.tau[0][l] - d.F[0][l], r[1][l] = d.tau[1][l] - d.F[1][l], r[2][l] = d.tau[2][l] - d.F[2][l];
-    good[l] = s.best[l] < std::numeric_limits<double>::infinity() ? 1.0 : 0.0;
-    moving[l] = 0.0;
-    m1[0][l] = m1[1][l] = m1[2][l] = m2[0][l] = m2[1][l] = m2[2][l] = m3[0][l] = m3[1][l] = m3[2][l] = 0.0;
+    x.r[0][l] = d.tau[0][l] - d.F[0][l], x.r[1][l] = d.tau[1][l] - d.F[1][l], x.r[2][l] = d.tau[2][l] - d.F[2][l];
+    x.good[l] = s.best[l] < std::numeric_limits<double>::infinity() ? 1.0 : 0.0;
+    x.moving[l] = 0.0;
+    x.m1[0][l] = x.m1[1][l] = x.m1[2][l] = x.m2[0][l] = x.m2[1][l] = x.m2[2][l] = 0.0;
+    x.m3[0][l] = x.m3[1][l] = x.m3[2][l] = 0.0;
   }
   for (int k = 0; k < n; ++k)
     CDPR_NEAREST_LANES {
       const double w0 = d.w[k][0][l], w1 = d.w[k][1][l], w2 = d.w[k][2][l];
-      const double q = w0 * r[0][l] + w1 * r[1][l] + w2 * r[2][l];
-      const double tol = 1e-12 * scale[l], t = d.T[k][l];  // rounding of sums up to |τ| + Σ T_i
+      const double q = w0 * x.r[0][l] + w1 * x.r[1][l] + w2 * x.r[2][l];  // −∂/∂T_k ½‖r‖²
+      const double tol = 1e-12 * x.scale[l], t = d.T[k][l];              // rounding of sums up to |τ| + Σ T_i
       // (0/1 as doubles, not bools: GCC vectorises this loop only so.)
       const double zero = std::abs(q) <= tol ? 1.0 : 0.0;  // cable k can move
       const double kkt = t >= hi ? (q >= -tol ? 1.0 : 0.0) : (t <= lo ? (q <= tol ? 1.0 : 0.0) : zero);
-      good[l] *= kkt;
-      const double c = moving[l] + (1.0 - zero) * 8.0;  // its place among the movable ones (≥ 8: not one)
+      x.good[l] *= kkt;
+      const double c = x.moving[l] + (1.0 - zero) * 8.0;  // its place among the movable ones (≥ 8: not one)
+      double(&m1)[3][L] = x.m1, (&m2)[3][L] = x.m2, (&m3)[3][L] = x.m3;
       m1[0][l] = c == 0.0 ? w0 : m1[0][l], m1[1][l] = c == 0.0 ? w1 : m1[1][l], m1[2][l] = c == 0.0 ? w2 : m1[2][l];
       m2[0][l] = c == 1.0 ? w0 : m2[0][l], m2[1][l] = c == 1.0 ? w1 : m2[1][l], m2[2][l] = c == 1.0 ? w2 : m2[2][l];
       m3[0][l] = c == 2.0 ? w0 : m3[0][l], m3[1][l] = c == 2.0 ? w1 : m3[1][l], m3[2][l] = c == 2.0 ? w2 : m3[2][l];
-      moving[l] += zero;
+      x.moving[l] += zero;
     }
-  // Two movable cables: unique unless parallel. Three (all ⟂ r, so coplanar): ν_a = r̂·(w_b × w_c)
-  // cyclically spans their null space when they have rank two, and λ = clamp(−T·ν/ν·ν) to the box
-  // gives the minimum-norm T on the segment.
-  double nu[3][L], three[L];
   CDPR_NEAREST_LANES {
-    const double rn = std::sqrt(r[0][l] * r[0][l] + r[1][l] * r[1][l] + r[2][l] * r[2][l]);
-    const double x0 = r[0][l] / rn, x1 = r[1][l] / rn, x2 = r[2][l] / rn;  // r̂
-    const double c0 = m1[1][l] * m2[2][l] - m1[2][l] * m2[1][l], c1 = m1[2][l] * m2[0][l] - m1[0][l] * m2[2][l],
-                 c2 = m1[0][l] * m2[1][l] - m1[1][l] * m2[0][l];
-    const bool parallel = (moving[l] == 2.0) & (c0 * c0 + c1 * c1 + c2 * c2 <= 1e-12);
-    nu[0][l] = cross_dot(m2, m3, x0, x1, x2, l), nu[1][l] = cross_dot(m3, m1, x0, x1, x2, l);
-    nu[2][l] = cross_dot(m1, m2, x0, x1, x2, l);
-    const double nn = nu[0][l] * nu[0][l] + nu[1][l] * nu[1][l] + nu[2][l] * nu[2][l];
-    three[l] = moving[l] == 3.0 && nn > 1e-12 ? 1.0 : 0.0;
-    good[l] = (!parallel) & ((moving[l] <= 2.0) | (three[l] != 0.0)) ? good[l] : 0.0;
+    const double rn = std::sqrt(x.r[0][l] * x.r[0][l] + x.r[1][l] * x.r[1][l] + x.r[2][l] * x.r[2][l]);
+    const double r0 = x.r[0][l] / rn, r1 = x.r[1][l] / rn, r2 = x.r[2][l] / rn;  // r̂
+    const double c0 = x.m1[1][l] * x.m2[2][l] - x.m1[2][l] * x.m2[1][l];
+    const double c1 = x.m1[2][l] * x.m2[0][l] - x.m1[0][l] * x.m2[2][l];
+    const double c2 = x.m1[0][l] * x.m2[1][l] - x.m1[1][l] * x.m2[0][l];
+    const bool parallel = (x.moving[l] == 2.0) & (c0 * c0 + c1 * c1 + c2 * c2 <= 1e-12);
+    x.nu[0][l] = cross_dot(x.m2, x.m3, r0, r1, r2, l), x.nu[1][l] = cross_dot(x.m3, x.m1, r0, r1, r2, l);
+    x.nu[2][l] = cross_dot(x.m1, x.m2, r0, r1, r2, l);
+    const double nn = x.nu[0][l] * x.nu[0][l] + x.nu[1][l] * x.nu[1][l] + x.nu[2][l] * x.nu[2][l];
+    x.three[l] = x.moving[l] == 3.0 && nn > 1e-12 ? 1.0 : 0.0;
+    x.good[l] = (!parallel) & ((x.moving[l] <= 2.0) | (x.three[l] != 0.0)) ? x.good[l] : 0.0;
   }
-  double any_three = 0.0;
-  for (int l = 0; l < L; ++l) any_three += three[l] * good[l];
-  if (any_three != 0.0) {
-    double tn[L], nn[L], lam_lo[L], lam_hi[L], c[L];
-    CDPR_NEAREST_LANES {
-      tn[l] = nn[l] = c[l] = 0.0;
-      lam_lo[l] = -std::numeric_limits<double>::infinity(), lam_hi[l] = std::numeric_limits<double>::infinity();
-    }
-    for (int k = 0; k < n; ++k)
-      CDPR_NEAREST_LANES {  // ν_k, the segment's direction on cable k (0 off the three)
-        const double q = d.w[k][0][l] * r[0][l] + d.w[k][1][l] * r[1][l] + d.w[k][2][l] * r[2][l];
-        const bool zero = (std::abs(q) <= 1e-12 * scale[l]) & (three[l] != 0.0);  // as in the check
-        const double v = !zero ? 0.0 : (c[l] == 0.0 ? nu[0][l] : (c[l] == 1.0 ? nu[1][l] : nu[2][l]));
-        c[l] += zero ? 1.0 : 0.0;
-        d.facet[k][l] = v;
-        const double t = d.T[k][l];
-        tn[l] += t * v, nn[l] += v * v;
-        const double from_lo = (lo - t) / v, from_hi = (hi - t) / v;  // (±∞ or NaN off the three: unused)
-        const double lo_k = v > 0.0 ? from_lo : from_hi, hi_k = v > 0.0 ? from_hi : from_lo;
-        const bool on = v != 0.0;
-        lam_lo[l] = on & (lo_k > lam_lo[l]) ? lo_k : lam_lo[l];
-        lam_hi[l] = on & (hi_k < lam_hi[l]) ? hi_k : lam_hi[l];
-      }
-    double lambda[L];
-    CDPR_NEAREST_LANES {
-      const double x = -tn[l] / nn[l];
-      lambda[l] = three[l] != 0.0 ? clamp(x, lam_lo[l], lam_hi[l]) : 0.0;
-    }
-    for (int k = 0; k < n; ++k)
-      CDPR_NEAREST_LANES {
-        const double t = clamp(d.T[k][l] + lambda[l] * d.facet[k][l], lo, hi);
-        d.T[k][l] = three[l] != 0.0 ? t : d.T[k][l];
-      }
-    applied_force(d, n, scale);
-  }
+}
+
+// Three movable cables: T + λν over the segment in the box, λ = clamp(−T·ν/ν·ν) the minimum-norm T
+// on it; then F = W T again.
+template <int L>
+[[gnu::always_inline]] inline void least_norm_on_segment(NearestForceLanes<L>& d, Check<L>& x, int n, double lo,
+                                                         double hi) {
+  double tn[L], nn[L], lam_lo[L], lam_hi[L], c[L], lambda[L];
   CDPR_NEAREST_LANES {
-    const double rr = r[0][l] * r[0][l] + r[1][l] * r[1][l] + r[2][l] * r[2][l];
+    tn[l] = nn[l] = c[l] = 0.0;
+    lam_lo[l] = -std::numeric_limits<double>::infinity(), lam_hi[l] = std::numeric_limits<double>::infinity();
+  }
+  for (int k = 0; k < n; ++k)
+    CDPR_NEAREST_LANES {  // ν_k, the segment's direction on cable k (0 off the three)
+      const double q = d.w[k][0][l] * x.r[0][l] + d.w[k][1][l] * x.r[1][l] + d.w[k][2][l] * x.r[2][l];
+      const bool zero = (std::abs(q) <= 1e-12 * x.scale[l]) & (x.three[l] != 0.0);  // as in the check
+      const double v = !zero ? 0.0 : (c[l] == 0.0 ? x.nu[0][l] : (c[l] == 1.0 ? x.nu[1][l] : x.nu[2][l]));
+      c[l] += zero ? 1.0 : 0.0;
+      d.facet[k][l] = v;
+      const double t = d.T[k][l];
+      tn[l] += t * v, nn[l] += v * v;
+      const double from_lo = (lo - t) / v, from_hi = (hi - t) / v;  // (±∞ or NaN off the three: unused)
+      const double lo_k = v > 0.0 ? from_lo : from_hi, hi_k = v > 0.0 ? from_hi : from_lo;
+      const bool on = v != 0.0;
+      lam_lo[l] = on & (lo_k > lam_lo[l]) ? lo_k : lam_lo[l];
+      lam_hi[l] = on & (hi_k < lam_hi[l]) ? hi_k : lam_hi[l];
+    }
+  CDPR_NEAREST_LANES {
+    const double v = -tn[l] / nn[l];
+    lambda[l] = x.three[l] != 0.0 ? clamp(v, lam_lo[l], lam_hi[l]) : 0.0;
+  }
+  for (int k = 0; k < n; ++k)
+    CDPR_NEAREST_LANES {
+      const double t = clamp(d.T[k][l] + lambda[l] * d.facet[k][l], lo, hi);
+      d.T[k][l] = x.three[l] != 0.0 ? t : d.T[k][l];
+    }
+  applied_force(d, n, x.scale);
+}
+
+}  // namespace nearest_force_detail
+
+/// Solves every lane with run[l] = 1 (n cables, limits [lo, hi]); leaves run[l] = 0 for all.
+/// Allocates nothing.
+template <int L>
+[[gnu::always_inline]] inline void nearest_force_lanes(NearestForceLanes<L>& d, int n, double lo, double hi) {
+  using namespace nearest_force_detail;
+  Search<L> s;
+  Check<L> x;
+  search_facets(d, s, n, lo, hi);
+  applied_force(d, n, x.scale);
+  check_answer(d, s, x, n, lo, hi);
+  double three = 0.0;  // a plain reduction after the lane loop, which has none
+  for (int l = 0; l < L; ++l) three += x.three[l] * x.good[l];
+  if (three != 0.0) least_norm_on_segment(d, x, n, lo, hi);
+  CDPR_NEAREST_LANES {
+    const double rr = x.r[0][l] * x.r[0][l] + x.r[1][l] * x.r[1][l] + x.r[2][l] * x.r[2][l];
     const double t2 = d.tau[0][l] * d.tau[0][l] + d.tau[1][l] * d.tau[1][l] + d.tau[2][l] * d.tau[2][l];
     // Within this of Z, τ is feasible to rounding (the general method's rule), and a point inside Z
     // could pass the KKT check's tolerance: leave both to the general method.
-    const double floor = std::max(1e-9 * std::max(1.0, std::sqrt(t2)), 1e-10 * scale[l]);
+    const double floor = std::max(1e-9 * std::max(1.0, std::sqrt(t2)), 1e-10 * x.scale[l]);
     const bool outside = rr > floor * floor;
-    d.ok[l] = (d.run[l] != 0.0) & (good[l] != 0.0) & outside ? 1.0 : 0.0;
+    d.ok[l] = (d.run[l] != 0.0) & (x.good[l] != 0.0) & outside ? 1.0 : 0.0;
     d.run[l] = 0.0;
   }
 }
