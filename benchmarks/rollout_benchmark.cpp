@@ -8,6 +8,8 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "job/optimize.hpp"
 #include "job/tuning_problem.hpp"
 #include "job/workspace_check.hpp"
@@ -42,6 +44,14 @@ BENCHMARK_CAPTURE(BM_ScalarRollout, synergetic_cables, R"({"controller": {"type"
     ->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_ScalarRollout, afsc_six_cables, kSixCables)->Unit(benchmark::kMillisecond);
 
+// Metrics::scalar_tension_steps where the build has it (scripts/ab-bench.sh builds older commits
+// with this file), else 0.
+template <class M>
+double scalar_tension_steps(const M& m) {
+  if constexpr (requires { m.scalar_tension_steps; }) return m.scalar_tension_steps;
+  else return 0.0;
+}
+
 // The batched kernel, state.range(0) candidates in lockstep (one thread).
 void BM_BatchedRollout(benchmark::State& state, const char* document) {
   const JobDocument job = parse_job_text(document);
@@ -57,7 +67,7 @@ void BM_BatchedRollout(benchmark::State& state, const char* document) {
   // Issue 26: how often a command is infeasible, and how often it still leaves the lanes for the
   // one-lane method (per lane-step).
   double infeasible = 0.0, scalar = 0.0;
-  for (const Metrics& m : out) infeasible += m.infeasible_fraction, scalar += m.scalar_tension_steps;
+  for (const Metrics& m : out) infeasible += m.infeasible_fraction, scalar += scalar_tension_steps(m);
   state.counters["infeasible_fraction"] = infeasible / n;
   state.counters["scalar_tension_fraction"] = scalar / (static_cast<double>(n) * job.model.simulation.steps());
   state.counters["state_bytes"] = static_cast<double>(batch_state_bytes());
@@ -205,6 +215,32 @@ void BM_PaperJob(benchmark::State& state) {
   state.counters["threads"] = static_cast<double>(state.range(0));
 }
 BENCHMARK(BM_PaperJob)->Arg(1)->Arg(2)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
+
+// Issue 26: a DA search as a new user tries one, 40 agents × 10 iterations on one thread, per rollout
+// (candidate × scenario): the paper job, the realistic example (effects, a tension floor: many
+// commands outside the set), and the paper frame on a circle that leaves its workspace, with the
+// workspace check off (most commands outside the set).
+void BM_DaSearch(benchmark::State& state, const char* which) {
+  nlohmann::json doc = nlohmann::json::object();
+  if (std::string(which) == "realistic") doc = nlohmann::json::parse(realistic_example());
+  if (std::string(which) == "outside_workspace")
+    doc = {{"initial_state", {{"position", {3.9, 2.0, 1.5}}}}, {"trajectory", {{"radius", 2.5}}},
+           {"checks", {{"workspace", "off"}}}};  // a circle of 2.5 m in a 4 m square: 88 % infeasible at the paper's gains
+  doc["optimizer"] = {{"population", 40}, {"iterations", 10}, {"seed", 1}, {"threads", 1}};
+  const JobDocument job = parse_job_text(doc.dump());
+  double rollouts = 0.0, infeasible = 0.0;
+  for (auto _ : state) {
+    const nlohmann::json r = run_optimize(job);
+    rollouts += r["evaluations"].get<double>() * static_cast<double>(job.scenarios.size());
+    infeasible = r["metrics"][0]["metrics"].value("infeasible_fraction", 0.0);  // the best gains', scenario one
+  }
+  state.counters["rollouts_per_s"] = benchmark::Counter(rollouts, benchmark::Counter::kIsRate);
+  state.counters["best_infeasible_fraction"] = infeasible;
+}
+BENCHMARK_CAPTURE(BM_DaSearch, paper, "paper")->Iterations(3)->Unit(benchmark::kSecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_DaSearch, realistic, "realistic")->Iterations(3)->Unit(benchmark::kSecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_DaSearch, outside_workspace, "outside_workspace")->Iterations(3)->Unit(benchmark::kSecond)
+    ->UseRealTime();
 
 // The core's clock, for turning times into cycles (results/performance.md): a chain of dependent
 // integer adds, one cycle each on every x86-64 core of the last decade. The VM does not expose its

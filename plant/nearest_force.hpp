@@ -44,6 +44,11 @@ struct NearestForceLanes {
   double T[kMaxCables][L];     // out: the tensions (where ok)
   double F[3][L];              // out: W T, summed over the cables in index order (where ok)
   double facet[kMaxCables][L]; // scratch: the bound each cable takes on the current facet; then ν
+  // A warm start: the previous answer's facet (its pair of cables i < j) is tried first, and the
+  // other facets only where that answer fails the check. Between control steps τ and W change little,
+  // so the answer usually stays on one facet; lanes run = 0 keep theirs.
+  double pair[2][L];           // in: the facet to try first (where warm); out: the answer's (where ok)
+  double warm[L];              // in: 1 = try `pair` first; out: ok (where run)
 };
 
 #define CDPR_NEAREST_LANES _Pragma("omp simd") for (int l = 0; l < L; ++l)
@@ -71,16 +76,18 @@ struct Search {
   double flipped_cable[L];// m
   double best[L];         // the best squared distance so far
   double a[L], b[L], better[L], flipped[L];  // the current facet's point; whether it is the best
+  double wi[3][L], wj[3][L], pi[L], pj[L];   // the current pair (per lane: a warm start's differ)
+  double bi[L], bj[L];    // the best facet's pair
+  double redo[L];         // 1 = search every facet for this lane
 };
 
 // The pair's facet facing τ: every other cable at the bound σ w_kᵀn picks, and their force; a cable in
 // the pair's plane (|w_kᵀn| ≤ 1e-10 ‖n‖ for unit w) is counted and its flip to the other bound kept.
 template <int L>
-[[gnu::always_inline]] inline void pair_facet(NearestForceLanes<L>& d, Search<L>& s, int n, int i, int j, double lo,
-                                              double hi) {
+[[gnu::always_inline]] inline void pair_facet(NearestForceLanes<L>& d, Search<L>& s, int n, double lo, double hi) {
   CDPR_NEAREST_LANES {  // σ n, n = w_i × w_j, on τ's side of the centre
-    const double i0 = d.w[i][0][l], i1 = d.w[i][1][l], i2 = d.w[i][2][l];
-    const double j0 = d.w[j][0][l], j1 = d.w[j][1][l], j2 = d.w[j][2][l];
+    const double i0 = s.wi[0][l], i1 = s.wi[1][l], i2 = s.wi[2][l];
+    const double j0 = s.wj[0][l], j1 = s.wj[1][l], j2 = s.wj[2][l];
     const double n0 = i1 * j2 - i2 * j1, n1 = i2 * j0 - i0 * j2, n2 = i0 * j1 - i1 * j0;
     const double side = n0 * s.centre[0][l] + n1 * s.centre[1][l] + n2 * s.centre[2][l];
     const double sigma = side < 0.0 ? -1.0 : 1.0;
@@ -89,16 +96,16 @@ template <int L>
     s.coplanar[l] = 0.0;
   }
   for (int k = 0; k < n; ++k) {
-    if (k == i || k == j) continue;
     const double cable = k;
     CDPR_NEAREST_LANES {
+      const bool pair = (cable == s.pi[l]) | (cable == s.pj[l]);  // (adds 0 to the base)
       const double w0 = d.w[k][0][l], w1 = d.w[k][1][l], w2 = d.w[k][2][l];
       const double n0 = s.nv[0][l], n1 = s.nv[1][l], n2 = s.nv[2][l];
       const double sk = w0 * n0 + w1 * n1 + w2 * n2;
-      const double t = sk > 0.0 ? hi : lo;
+      const double t = pair ? 0.0 : (sk > 0.0 ? hi : lo);
       d.facet[k][l] = t;
       s.base[0][l] += w0 * t, s.base[1][l] += w1 * t, s.base[2][l] += w2 * t;
-      const bool in_plane = sk * sk <= 1e-20 * (n0 * n0 + n1 * n1 + n2 * n2);
+      const bool in_plane = !pair & (sk * sk <= 1e-20 * (n0 * n0 + n1 * n1 + n2 * n2));
       const double change = t >= hi ? lo - hi : hi - lo;  // to the other bound
       s.flip[0][l] = in_plane ? w0 * change : s.flip[0][l];
       s.flip[1][l] = in_plane ? w1 * change : s.flip[1][l];
@@ -114,11 +121,11 @@ template <int L>
 // clamped and b solved for it and clamped, or b clamped and a solved for it; the better of the two
 // points, kept where it beats the best so far.
 template <int L>
-[[gnu::always_inline]] inline void facet_least_squares(const NearestForceLanes<L>& d, Search<L>& s, int i, int j,
-                                                       double lo, double hi, bool flipped) {
+[[gnu::always_inline]] inline void facet_least_squares(const NearestForceLanes<L>& d, Search<L>& s, double lo,
+                                                       double hi, bool flipped) {
   CDPR_NEAREST_LANES {
-    const double i0 = d.w[i][0][l], i1 = d.w[i][1][l], i2 = d.w[i][2][l];
-    const double j0 = d.w[j][0][l], j1 = d.w[j][1][l], j2 = d.w[j][2][l];
+    const double i0 = s.wi[0][l], i1 = s.wi[1][l], i2 = s.wi[2][l];
+    const double j0 = s.wj[0][l], j1 = s.wj[1][l], j2 = s.wj[2][l];
     const bool flip = flipped & (s.coplanar[l] == 1.0);
     const double b0x = flip ? s.base[0][l] + s.flip[0][l] : s.base[0][l];
     const double b1x = flip ? s.base[1][l] + s.flip[1][l] : s.base[1][l];
@@ -144,16 +151,28 @@ template <int L>
   }
 }
 
-// The best facet's tensions, where this pair's facet was the best so far.
+// The current pair's facet: its two-variable least squares, and again with the coplanar cable at its
+// other bound where some lane has one; the better point kept where it is the best so far and `keep`.
 template <int L>
-[[gnu::always_inline]] inline void keep_facet(NearestForceLanes<L>& d, const Search<L>& s, int n, int i, int j,
-                                              double lo, double hi) {
-  for (int k = 0; k < n; ++k) {
-    const double* t = k == i ? s.a : (k == j ? s.b : d.facet[k]);
+[[gnu::always_inline]] inline void pair_point(NearestForceLanes<L>& d, Search<L>& s, int n, double lo, double hi,
+                                              const double (&keep)[L]) {
+  pair_facet(d, s, n, lo, hi);
+  CDPR_NEAREST_LANES s.better[l] = 0.0;
+  facet_least_squares(d, s, lo, hi, false);
+  double coplanar = 0.0;  // a plain reduction after the lane loop, which has none
+  for (int l = 0; l < L; ++l) coplanar += s.coplanar[l] == 1.0 ? 1.0 : 0.0;
+  if (coplanar != 0.0) facet_least_squares(d, s, lo, hi, true);
+  CDPR_NEAREST_LANES {
+    s.better[l] *= keep[l];
+    s.bi[l] = s.better[l] != 0.0 ? s.pi[l] : s.bi[l];
+    s.bj[l] = s.better[l] != 0.0 ? s.pj[l] : s.bj[l];
+  }
+  for (int k = 0; k < n; ++k) {  // the best facet's tensions, where this one is it
     const double cable = k;
     CDPR_NEAREST_LANES {
-      const bool flip = (s.flipped[l] != 0.0) & (s.flipped_cable[l] == cable) & (k != i) & (k != j);
-      const double tl = t[l];
+      const bool is_i = cable == s.pi[l], is_j = cable == s.pj[l];
+      const double tl = is_i ? s.a[l] : (is_j ? s.b[l] : d.facet[k][l]);
+      const bool flip = (s.flipped[l] != 0.0) & (s.flipped_cable[l] == cable) & !is_i & !is_j;
       const double tk = flip ? (tl >= hi ? lo : hi) : tl;
       d.T[k][l] = s.better[l] != 0.0 ? tk : d.T[k][l];
     }
@@ -184,15 +203,18 @@ template <int L>
   return x0 * c0 + x1 * c1 + x2 * c2;
 }
 
-// Every pair's facet facing τ, the best point of all into d.T (model.md §3's nearest force).
+// τ − F_c, no best point yet, T = lo.
 template <int L>
-[[gnu::always_inline]] inline void search_facets(NearestForceLanes<L>& d, Search<L>& s, int n, double lo, double hi) {
+[[gnu::always_inline]] inline void start_search(NearestForceLanes<L>& d, Search<L>& s, int n, double lo, double hi) {
   const double mid = 0.5 * (lo + hi);
   CDPR_NEAREST_LANES {
     s.centre[0][l] = s.centre[1][l] = s.centre[2][l] = 0.0;
     s.flip[0][l] = s.flip[1][l] = s.flip[2][l] = 0.0;
     s.flipped_cable[l] = -1.0;
     s.best[l] = std::numeric_limits<double>::infinity();
+    s.bi[l] = s.bj[l] = -1.0;
+    s.a[l] = s.b[l] = s.better[l] = s.flipped[l] = 0.0;
+    d.F[0][l] = d.F[1][l] = d.F[2][l] = 0.0;
   }
   for (int k = 0; k < n; ++k)
     CDPR_NEAREST_LANES {
@@ -204,15 +226,42 @@ template <int L>
     s.centre[1][l] = d.tau[1][l] - mid * s.centre[1][l];
     s.centre[2][l] = d.tau[2][l] - mid * s.centre[2][l];
   }
+}
+
+// The warm lanes' previous facet (pairs differ between lanes: their columns gathered lane by lane).
+template <int L>
+[[gnu::always_inline]] inline void warm_facet(NearestForceLanes<L>& d, Search<L>& s, int n, double lo, double hi,
+                                              const double (&warm)[L]) {
+  CDPR_NEAREST_LANES {
+    s.pi[l] = warm[l] != 0.0 ? d.pair[0][l] : 0.0, s.pj[l] = warm[l] != 0.0 ? d.pair[1][l] : 1.0;
+    s.wi[0][l] = s.wi[1][l] = s.wi[2][l] = s.wj[0][l] = s.wj[1][l] = s.wj[2][l] = 0.0;
+  }
+  for (int k = 0; k < n; ++k) {  // (selects rather than gathers: they vectorise)
+    const double cable = k;
+    CDPR_NEAREST_LANES {
+      const bool is_i = cable == s.pi[l], is_j = cable == s.pj[l];
+      s.wi[0][l] = is_i ? d.w[k][0][l] : s.wi[0][l], s.wi[1][l] = is_i ? d.w[k][1][l] : s.wi[1][l];
+      s.wi[2][l] = is_i ? d.w[k][2][l] : s.wi[2][l];
+      s.wj[0][l] = is_j ? d.w[k][0][l] : s.wj[0][l], s.wj[1][l] = is_j ? d.w[k][1][l] : s.wj[1][l];
+      s.wj[2][l] = is_j ? d.w[k][2][l] : s.wj[2][l];
+    }
+  }
+  pair_point(d, s, n, lo, hi, warm);
+}
+
+// Every pair's facet facing τ, the best point of all into d.T, for the lanes with s.redo = 1.
+template <int L>
+[[gnu::always_inline]] inline void search_facets(NearestForceLanes<L>& d, Search<L>& s, int n, double lo, double hi) {
+  CDPR_NEAREST_LANES s.best[l] = s.redo[l] != 0.0 ? std::numeric_limits<double>::infinity() : s.best[l];
   for (int i = 0; i < n; ++i)
     for (int j = i + 1; j < n; ++j) {
-      pair_facet(d, s, n, i, j, lo, hi);
-      CDPR_NEAREST_LANES s.better[l] = 0.0;
-      facet_least_squares(d, s, i, j, lo, hi, false);
-      double coplanar = 0.0;  // a plain reduction after the lane loop, which has none
-      for (int l = 0; l < L; ++l) coplanar += s.coplanar[l] == 1.0 ? 1.0 : 0.0;
-      if (coplanar != 0.0) facet_least_squares(d, s, i, j, lo, hi, true);
-      keep_facet(d, s, n, i, j, lo, hi);
+      const double ci = i, cj = j;
+      CDPR_NEAREST_LANES {
+        s.pi[l] = ci, s.pj[l] = cj;
+        s.wi[0][l] = d.w[i][0][l], s.wi[1][l] = d.w[i][1][l], s.wi[2][l] = d.w[i][2][l];
+        s.wj[0][l] = d.w[j][0][l], s.wj[1][l] = d.w[j][1][l], s.wj[2][l] = d.w[j][2][l];
+      }
+      pair_point(d, s, n, lo, hi, s.redo);
     }
 }
 
@@ -255,18 +304,26 @@ template <int L>
       m3[0][l] = c == 2.0 ? w0 : m3[0][l], m3[1][l] = c == 2.0 ? w1 : m3[1][l], m3[2][l] = c == 2.0 ? w2 : m3[2][l];
       x.moving[l] += zero;
     }
+  double three = 0.0;  // a plain reduction after the lane loop, which has none
   CDPR_NEAREST_LANES {
-    const double rn = std::sqrt(x.r[0][l] * x.r[0][l] + x.r[1][l] * x.r[1][l] + x.r[2][l] * x.r[2][l]);
-    const double r0 = x.r[0][l] / rn, r1 = x.r[1][l] / rn, r2 = x.r[2][l] / rn;  // r̂
     const double c0 = x.m1[1][l] * x.m2[2][l] - x.m1[2][l] * x.m2[1][l];
     const double c1 = x.m1[2][l] * x.m2[0][l] - x.m1[0][l] * x.m2[2][l];
     const double c2 = x.m1[0][l] * x.m2[1][l] - x.m1[1][l] * x.m2[0][l];
     const bool parallel = (x.moving[l] == 2.0) & (c0 * c0 + c1 * c1 + c2 * c2 <= 1e-12);
+    x.good[l] = (!parallel) & (x.moving[l] <= 3.0) ? x.good[l] : 0.0;
+    x.three[l] = x.nu[0][l] = x.nu[1][l] = x.nu[2][l] = 0.0;
+  }
+  for (int l = 0; l < L; ++l) three += x.moving[l] == 3.0 ? x.good[l] : 0.0;
+  if (three == 0.0) return;
+  // ν_a = r·(w_b × w_c), cyclically: the scale of r changes neither the segment nor λ.
+  CDPR_NEAREST_LANES {
+    const double r0 = x.r[0][l], r1 = x.r[1][l], r2 = x.r[2][l];
     x.nu[0][l] = cross_dot(x.m2, x.m3, r0, r1, r2, l), x.nu[1][l] = cross_dot(x.m3, x.m1, r0, r1, r2, l);
     x.nu[2][l] = cross_dot(x.m1, x.m2, r0, r1, r2, l);
     const double nn = x.nu[0][l] * x.nu[0][l] + x.nu[1][l] * x.nu[1][l] + x.nu[2][l] * x.nu[2][l];
-    x.three[l] = x.moving[l] == 3.0 && nn > 1e-12 ? 1.0 : 0.0;
-    x.good[l] = (!parallel) & ((x.moving[l] <= 2.0) | (x.three[l] != 0.0)) ? x.good[l] : 0.0;
+    const double rr = r0 * r0 + r1 * r1 + r2 * r2;
+    x.three[l] = x.moving[l] == 3.0 && nn > 1e-12 * rr ? 1.0 : 0.0;
+    x.good[l] = (x.moving[l] <= 2.0) | (x.three[l] != 0.0) ? x.good[l] : 0.0;
   }
 }
 
@@ -274,7 +331,7 @@ template <int L>
 // on it; then F = W T again.
 template <int L>
 [[gnu::always_inline]] inline void least_norm_on_segment(NearestForceLanes<L>& d, Check<L>& x, int n, double lo,
-                                                         double hi) {
+                                                         double hi, const double (&only)[L]) {
   double tn[L], nn[L], lam_lo[L], lam_hi[L], c[L], lambda[L];
   CDPR_NEAREST_LANES {
     tn[l] = nn[l] = c[l] = 0.0;
@@ -283,7 +340,7 @@ template <int L>
   for (int k = 0; k < n; ++k)
     CDPR_NEAREST_LANES {  // ν_k, the segment's direction on cable k (0 off the three)
       const double q = d.w[k][0][l] * x.r[0][l] + d.w[k][1][l] * x.r[1][l] + d.w[k][2][l] * x.r[2][l];
-      const bool zero = (std::abs(q) <= 1e-12 * x.scale[l]) & (x.three[l] != 0.0);  // as in the check
+      const bool zero = (std::abs(q) <= 1e-12 * x.scale[l]) & (x.three[l] * only[l] != 0.0);  // as in the check
       const double v = !zero ? 0.0 : (c[l] == 0.0 ? x.nu[0][l] : (c[l] == 1.0 ? x.nu[1][l] : x.nu[2][l]));
       c[l] += zero ? 1.0 : 0.0;
       d.facet[k][l] = v;
@@ -297,14 +354,36 @@ template <int L>
     }
   CDPR_NEAREST_LANES {
     const double v = -tn[l] / nn[l];
-    lambda[l] = x.three[l] != 0.0 ? clamp(v, lam_lo[l], lam_hi[l]) : 0.0;
+    lambda[l] = x.three[l] * only[l] != 0.0 ? clamp(v, lam_lo[l], lam_hi[l]) : 0.0;
   }
   for (int k = 0; k < n; ++k)
     CDPR_NEAREST_LANES {
       const double t = clamp(d.T[k][l] + lambda[l] * d.facet[k][l], lo, hi);
-      d.T[k][l] = x.three[l] != 0.0 ? t : d.T[k][l];
+      d.T[k][l] = x.three[l] * only[l] != 0.0 ? t : d.T[k][l];
     }
   applied_force(d, n, x.scale);
+}
+
+// F, the check, the segment's λ and the verdict for the lanes with only = 1 (the others' T and ok
+// stay, and F = W T is recomputed to the same bits).
+template <int L>
+[[gnu::always_inline]] inline void finish(NearestForceLanes<L>& d, const Search<L>& s, Check<L>& x, int n, double lo,
+                                          double hi, const double (&only)[L]) {
+  applied_force(d, n, x.scale);
+  check_answer(d, s, x, n, lo, hi);
+  double three = 0.0;  // a plain reduction after the lane loop, which has none
+  for (int l = 0; l < L; ++l) three += x.three[l] * x.good[l] * only[l];
+  if (three != 0.0) least_norm_on_segment(d, x, n, lo, hi, only);
+  CDPR_NEAREST_LANES {
+    const double rr = x.r[0][l] * x.r[0][l] + x.r[1][l] * x.r[1][l] + x.r[2][l] * x.r[2][l];
+    const double t2 = d.tau[0][l] * d.tau[0][l] + d.tau[1][l] * d.tau[1][l] + d.tau[2][l] * d.tau[2][l];
+    // Within this of Z, τ is feasible to rounding (the general method's rule), and a point inside Z
+    // could pass the KKT check's tolerance: leave both to the general method.
+    const double floor = std::max(1e-9 * std::max(1.0, std::sqrt(t2)), 1e-10 * x.scale[l]);
+    const bool outside = rr > floor * floor;
+    const double ok = (d.run[l] != 0.0) & (x.good[l] != 0.0) & outside ? 1.0 : 0.0;
+    d.ok[l] = only[l] != 0.0 ? ok : d.ok[l];
+  }
 }
 
 }  // namespace nearest_force_detail
@@ -316,20 +395,29 @@ template <int L>
   using namespace nearest_force_detail;
   Search<L> s;
   Check<L> x;
-  search_facets(d, s, n, lo, hi);
-  applied_force(d, n, x.scale);
-  check_answer(d, s, x, n, lo, hi);
-  double three = 0.0;  // a plain reduction after the lane loop, which has none
-  for (int l = 0; l < L; ++l) three += x.three[l] * x.good[l];
-  if (three != 0.0) least_norm_on_segment(d, x, n, lo, hi);
+  start_search(d, s, n, lo, hi);
+  double warm[L], warm_lanes = 0.0;
   CDPR_NEAREST_LANES {
-    const double rr = x.r[0][l] * x.r[0][l] + x.r[1][l] * x.r[1][l] + x.r[2][l] * x.r[2][l];
-    const double t2 = d.tau[0][l] * d.tau[0][l] + d.tau[1][l] * d.tau[1][l] + d.tau[2][l] * d.tau[2][l];
-    // Within this of Z, τ is feasible to rounding (the general method's rule), and a point inside Z
-    // could pass the KKT check's tolerance: leave both to the general method.
-    const double floor = std::max(1e-9 * std::max(1.0, std::sqrt(t2)), 1e-10 * x.scale[l]);
-    const bool outside = rr > floor * floor;
-    d.ok[l] = (d.run[l] != 0.0) & (x.good[l] != 0.0) & outside ? 1.0 : 0.0;
+    warm[l] = (d.run[l] != 0.0) & (d.warm[l] != 0.0) ? 1.0 : 0.0;
+    d.ok[l] = 0.0;
+  }
+  for (int l = 0; l < L; ++l) warm_lanes += warm[l];
+  if (warm_lanes != 0.0) {
+    warm_facet(d, s, n, lo, hi, warm);
+    finish(d, s, x, n, lo, hi, warm);
+  }
+  double redo = 0.0;
+  CDPR_NEAREST_LANES s.redo[l] = (d.run[l] != 0.0) & (d.ok[l] == 0.0) ? 1.0 : 0.0;
+  for (int l = 0; l < L; ++l) redo += s.redo[l];
+  if (redo != 0.0) {
+    search_facets(d, s, n, lo, hi);
+    finish(d, s, x, n, lo, hi, s.redo);
+  }
+  CDPR_NEAREST_LANES {
+    const bool run = d.run[l] != 0.0, ok = d.ok[l] != 0.0;
+    d.pair[0][l] = run & ok ? s.bi[l] : d.pair[0][l];
+    d.pair[1][l] = run & ok ? s.bj[l] : d.pair[1][l];
+    d.warm[l] = run ? d.ok[l] : d.warm[l];
     d.run[l] = 0.0;
   }
 }

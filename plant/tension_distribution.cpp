@@ -259,15 +259,21 @@ void least_norm_tensions(const Rows<R>& W, double lo, double hi, TensionVector& 
 }
 
 // τ outside the wrench-feasible set, by the batched rollout's lockstep method on one lane
-// (plant/nearest_force.hpp): the same bits. False where it gives no checked answer.
-bool nearest_force(const StructureMatrix& W, const Vec3& tau, double lo, double hi, TensionDistribution& out) {
+// (plant/nearest_force.hpp): the same bits, with the same warm start (N ≥ 4: the N = 3 frames, which
+// the batched rollout solves one lane at a time, start cold). False where it gives no checked answer.
+bool nearest_force(const StructureMatrix& W, const Vec3& tau, double lo, double hi, TensionDistribution& out,
+                   DualStart* start) {
   const int n = static_cast<int>(W.cols());
+  if (n < 4) start = nullptr;
   NearestForceLanes<1> d;
   for (int i = 0; i < n; ++i)
     for (int c = 0; c < 3; ++c) d.w[i][c][0] = W(c, i);
   for (int c = 0; c < 3; ++c) d.tau[c][0] = tau(c);
   d.run[0] = 1.0;
+  d.warm[0] = start && start->facet_valid ? 1.0 : 0.0;
+  d.pair[0][0] = start ? start->facet[0] : 0.0, d.pair[1][0] = start ? start->facet[1] : 1.0;
   nearest_force_lanes<1>(d, n, lo, hi);
+  if (start) start->facet[0] = d.pair[0][0], start->facet[1] = d.pair[1][0], start->facet_valid = d.warm[0] != 0.0;
   if (d.ok[0] == 0.0) return false;
   for (int i = 0; i < n; ++i) out.tensions(i) = d.T[i][0];
   out.force = Vec3(d.F[0][0], d.F[1][0], d.F[2][0]);
@@ -351,14 +357,14 @@ void tension_distribution(const StructureMatrix& W, const Vec3& tau, double lo, 
       out.feasible = true;
       return;
     }
-    if (nearest_force(W, tau, lo, hi, out)) return;  // (start: not valid, as after the general method)
+    if (nearest_force(W, tau, lo, hi, out, start)) return;  // (start->valid: false, as after the general method)
   }
   if (method == TensionMethod::automatic && n == 4) {
     if (closed_form_four(W, tau, lo, hi, out.tensions, out.force)) {
       out.feasible = true;
       return;
     }
-    if (nearest_force(W, tau, lo, hi, out)) return;
+    if (nearest_force(W, tau, lo, hi, out, start)) return;
   }
   if (method == TensionMethod::automatic && (n == 3 || n == 4)) {
     if (n == 3 && closed_form_three(W, tau, lo, hi, out.tensions)) {
@@ -366,7 +372,7 @@ void tension_distribution(const StructureMatrix& W, const Vec3& tau, double lo, 
       out.force = W * out.tensions;
       return;
     }
-    if (n == 3 && nearest_force(W, tau, lo, hi, out)) return;
+    if (n == 3 && nearest_force(W, tau, lo, hi, out, nullptr)) return;
     // Outside the wrench-feasible set: nearest force, then (N = 4) the least-norm tensions giving it.
     nearest_feasible_tensions(W, tau, lo, hi, out.tensions);
     out.feasible = false;

@@ -14,11 +14,15 @@ namespace cdpr {
 /// path that tests compare the others against).
 enum class TensionMethod { automatic, general };
 
-/// A warm start for the automatic method at N ≥ 5: the previous step's dual solution y (T = clamp(Wᵀy)).
-/// A rollout keeps one and passes it every step; valid = false starts from the unconstrained y0.
+/// A warm start for the automatic method: at N ≥ 5 the previous step's dual solution y (T = clamp(Wᵀy));
+/// valid = false starts from the unconstrained y0. At N ≥ 4, for a command outside the set, the facet
+/// (cables i < j) of the last nearest force (plant/nearest_force.hpp), tried first where facet_valid.
+/// A rollout keeps one and passes it every step, as the batched rollout keeps them per lane.
 struct DualStart {
   double y[3] = {0, 0, 0};
   bool valid = false;
+  double facet[2] = {0, 1};
+  bool facet_valid = false;
 };
 
 struct TensionDistribution {

@@ -303,6 +303,7 @@ void start_lanes(const Loop& c, const ControllerModel* ctrl, LaneState<L>& s) {
     for (int i = 0; i < c.NT; ++i) s.Tprev[i][l] = c.tab.hover[static_cast<std::size_t>(i)];  // T^a_{−1} = T_h
     s.y[0][l] = s.y[1][l] = s.y[2][l] = 0.0;
     s.yvalid[l] = 0.0;  // the first step starts cold, as a new DualStart does
+    s.nearest.warm[l] = 0.0, s.nearest.pair[0][l] = 0.0, s.nearest.pair[1][l] = 1.0;
     for (int i = 0; i < kMaxCables; ++i) s.dual.T[i][l] = 0.0;  // (read for lanes that never converge)
     for (int r = 0; r < 3; ++r) s.dual.F[r][l] = 0.0;
   }

@@ -26,6 +26,7 @@ bool solve_one(const StructureMatrix& W, const Vec3& tau, TensionVector& T, Vec3
     for (int c = 0; c < 3; ++c) d.w[i][c][0] = W(c, i);
   for (int c = 0; c < 3; ++c) d.tau[c][0] = tau(c);
   d.run[0] = 1.0;
+  d.warm[0] = 0.0;
   nearest_force_lanes<1>(d, n, kLo, kHi);
   EXPECT_EQ(d.run[0], 0.0);
   T.resize(n);
@@ -174,6 +175,9 @@ TEST(NearestForce, LanesAreIndependentOfTheirNeighbours) {
         for (int c = 0; c < 3; ++c) all.w[i][c][l] = one[l].w[i][c][0] = W(c, i);
       for (int c = 0; c < 3; ++c) all.tau[c][l] = one[l].tau[c][0] = tau(c);
       all.run[l] = one[l].run[0] = coin(rng) < 0.9 ? 1.0 : 0.0;
+      const int i = static_cast<int>(coin(rng) * (n - 1)), j = i + 1 + static_cast<int>(coin(rng) * (n - 1 - i));
+      all.warm[l] = one[l].warm[0] = coin(rng) < 0.5 ? 1.0 : 0.0;  // a warm start from some facet, or cold
+      all.pair[0][l] = one[l].pair[0][0] = i, all.pair[1][l] = one[l].pair[1][0] = j;
     }
     nearest_force_lanes<8>(all, n, kLo, kHi);
     for (int l = 0; l < 8; ++l) {
@@ -182,7 +186,42 @@ TEST(NearestForce, LanesAreIndependentOfTheirNeighbours) {
       if (all.ok[l] == 0.0) continue;
       for (int i = 0; i < n; ++i) ASSERT_EQ(all.T[i][l], one[l].T[i][0]);
       for (int c = 0; c < 3; ++c) ASSERT_EQ(all.F[c][l], one[l].F[c][0]);
+      ASSERT_EQ(all.pair[0][l], one[l].pair[0][0]);
+      ASSERT_EQ(all.pair[1][l], one[l].pair[1][0]);
+      ASSERT_EQ(all.warm[l], one[l].warm[0]);
     }
+  }
+}
+
+// The warm start: a command that moves a little each step, with tension_distribution()'s DualStart
+// carried from step to step as a rollout carries it, keeps the general method's answer on every step,
+// whichever facet it starts from (a wrong one only costs the full search).
+TEST(NearestForce, AWarmStartKeepsTheAnswer) {
+  std::mt19937_64 rng(31);
+  std::normal_distribution<double> step(0.0, 3.0);
+  std::uniform_real_distribution<double> coin(0, 1);
+  for (int n : {4, 6, 8}) {
+    const Frame f = test::random_frame(n, rng);
+    Vec3 P = test::random_pose(rng), tau(700.0, -200.0, 300.0);
+    DualStart start;
+    int infeasible = 0, warm = 0;
+    for (int k = 0; k < 600; ++k) {
+      P += Vec3(step(rng), step(rng), step(rng)) * 1e-3;
+      tau += Vec3(step(rng), step(rng), step(rng));
+      if (k % 50 == 0) start.facet[0] = 0, start.facet[1] = n - 1;  // now and then a wrong facet
+      warm += start.facet_valid;
+      const StructureMatrix W = structure_at(f, P);
+      TensionDistribution out, general;
+      tension_distribution(W, tau, kLo, kHi, out, TensionMethod::automatic, &start);
+      tension_distribution(W, tau, kLo, kHi, general, TensionMethod::general);
+      ASSERT_EQ(out.feasible, general.feasible) << "N=" << n << " k=" << k;
+      if (out.feasible) continue;
+      ++infeasible;
+      EXPECT_LT((out.force - general.force).norm(), 1e-8 * (1 + tau.norm())) << "N=" << n << " k=" << k;
+      EXPECT_LT((out.tensions - general.tensions).norm(), 1e-6 * (1 + out.tensions.norm())) << "N=" << n << " k=" << k;
+    }
+    EXPECT_GT(infeasible, 500) << "N=" << n;
+    EXPECT_GT(warm, 400) << "N=" << n << ": most steps start warm";
   }
 }
 
