@@ -217,12 +217,12 @@ template <int L>
 // always) by the lockstep nearest force (plant/nearest_force.hpp), on the geometry at Pc, as
 // tension_distribution() tries it next: where it answers, T^c_k and F = W T, the step infeasible and
 // s.solved = 1; the rest stay for the general method. False when no lane needed it.
+// Not inlined into the kernel: there its code slowed the feasible steps of the four-cable rollout by
+// half (as the dual Newton method's did, see kernel), although they never run it. Its own clones keep
+// the kernel's ISA and bits.
 template <int L>
-[[gnu::always_inline]] inline bool nearest_command(const Frame& frame, LaneState<L>& s, double lo, double hi, int n,
-                                                   bool four) {
-  double unsolved = 0.0;
-  for (int l = 0; l < n; ++l) unsolved += s.live[l] != 0.0 && s.solved[l] == 0.0 ? 1.0 : 0.0;
-  if (unsolved == 0.0) return false;
+[[gnu::noinline]] CDPR_TARGET_CLONES("arch=x86-64-v4", "arch=x86-64-v3", "default") void nearest_lanes(
+    const Frame& frame, LaneState<L>& s, double lo, double hi, int n, bool four) {
   NearestForceLanes<L>& f = s.nearest;
   const int N = frame.cables();
   if (four) {  // w_i = −u_i: W's columns as cable_geometry computes them
@@ -244,6 +244,15 @@ template <int L>
     s.stepinf[l] = ok ? 1.0 : s.stepinf[l];
     s.solved[l] = ok ? 1.0 : s.solved[l];
   }
+}
+
+template <int L>
+[[gnu::always_inline]] inline bool nearest_command(const Frame& frame, LaneState<L>& s, double lo, double hi, int n,
+                                                   bool four) {
+  double unsolved = 0.0;
+  for (int l = 0; l < n; ++l) unsolved += s.live[l] != 0.0 && s.solved[l] == 0.0 ? 1.0 : 0.0;
+  if (unsolved == 0.0) return false;
+  nearest_lanes(frame, s, lo, hi, n, four);
   return true;
 }
 
