@@ -19,15 +19,9 @@
 // computes them again on rank 0's threads (the same bits, nothing fails); through the service's
 // EvaluationBroker they fail (RankFailure), so the job that sent them fails naming the rank.
 #include <chrono>
-#include <condition_variable>
-#include <deque>
 #include <functional>
-#include <map>
 #include <memory>
-#include <mutex>
 #include <string>
-#include <thread>
-#include <vector>
 
 #include "optimizer/remote.hpp"
 

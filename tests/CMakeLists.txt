@@ -96,6 +96,11 @@ add_test(NAME Front.SlowClients COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SO
   $<TARGET_FILE:cdpr-tune> ${PROJECT_SOURCE_DIR}/scripts/front.sh)
 set_tests_properties(Front.SlowClients PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
 
+# Issue 24: the README's "where to add" table stays true (its files exist, each row touches at most
+# 3, the closed loops name no controller, only the registry names an algorithm).
+add_test(NAME WhereToAdd.TheReadmeTableHolds COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/where_to_add_test.py
+  ${PROJECT_SOURCE_DIR})
+
 # Load and soak against a real `cdpr-tune serve` (tests/server/soak.cpp); a short run in ctest, the
 # 10-minute run of results/reliability.md by hand.
 add_executable(cdpr_soak server/soak.cpp)
