@@ -25,8 +25,8 @@
 // and T is the minimum-norm one when at most two non-parallel cables have w_kᵀr = 0 (only those can
 // move: T is unique), or three of rank two (the segment above). A lane that fails the check (more
 // cables in one plane, parallel pairs, a tie within rounding) or whose τ is within rounding of Z is
-// reported as not solved, for the general method of tension_distribution.cpp. The cost is fixed:
-// N(N − 1)/2 facets, no iteration.
+// reported as not solved, for the general method of tension_distribution.cpp. No iteration: a lane
+// warm from its previous facet costs one facet and the check; otherwise all N(N − 1)/2 facets.
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -322,8 +322,13 @@ template <int L>
     x.nu[2][l] = cross_dot(x.m1, x.m2, r0, r1, r2, l);
     const double nn = x.nu[0][l] * x.nu[0][l] + x.nu[1][l] * x.nu[1][l] + x.nu[2][l] * x.nu[2][l];
     const double rr = r0 * r0 + r1 * r1 + r2 * r2;
-    x.three[l] = x.moving[l] == 3.0 && nn > 1e-12 * rr ? 1.0 : 0.0;
-    x.good[l] = (x.moving[l] <= 2.0) | (x.three[l] != 0.0) ? x.good[l] : 0.0;
+    // Three movable cables in one plane (|det| ≤ 1e-10 for unit columns, as pair_facet's in-plane
+    // test) put T on a segment; three that are not (only nearly ⟂ r) fix T as it stands.
+    const double det = cross_dot(x.m2, x.m3, x.m1[0][l], x.m1[1][l], x.m1[2][l], l);
+    const bool three = x.moving[l] == 3.0, coplanar = std::abs(det) <= 1e-10;
+    const bool segment = three & coplanar & (nn > 1e-12 * rr);
+    x.three[l] = segment & (x.good[l] != 0.0) ? 1.0 : 0.0;  // (a failed lane's T is left alone)
+    x.good[l] = (x.moving[l] <= 2.0) | segment | (three & !coplanar) ? x.good[l] : 0.0;
   }
 }
 

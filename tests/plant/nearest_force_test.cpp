@@ -158,39 +158,75 @@ TEST(NearestForce, ParallelCablesGiveTheGeneralMethodsAnswerOrNone) {
   EXPECT_GT(answered, 0);
 }
 
-// Eight lanes in lockstep give each lane the bits it gets alone, whatever its neighbours (feasible
-// or not, run or not).
+// Eight lanes in lockstep give each lane the bits it gets alone, whatever its neighbours: feasible or
+// not, run or not, warm from their own previous facet (kept, while a neighbour searches every facet),
+// warm from a wrong one, or cold. A lane not run keeps its warm start.
 TEST(NearestForce, LanesAreIndependentOfTheirNeighbours) {
   std::mt19937_64 rng(29);
   std::uniform_real_distribution<double> coin(0, 1);
-  for (int trial = 0; trial < 60; ++trial) {
+  std::normal_distribution<double> nudge(0.0, 1.0);
+  int kept = 0, mixed = 0;
+  for (int trial = 0; trial < 120; ++trial) {
     const int n = 3 + trial % 10;
     NearestForceLanes<8> all;
     NearestForceLanes<1> one[8];
     for (int l = 0; l < 8; ++l) {
       const Frame f = test::random_frame(n, rng);
       const StructureMatrix W = structure_at(f, test::random_pose(rng));
-      const Vec3 tau = random_command(rng);
+      Vec3 tau = random_command(rng);
+      const double kind = coin(rng);  // own facet, a random one, or cold
+      double pair[2] = {0, 1}, warm = 0.0;
+      if (kind < 0.5) {  // the facet of τ's answer, then τ moved a little: usually the same facet
+        NearestForceLanes<1> first;
+        first.pair[0][0] = 0.0, first.pair[1][0] = 1.0;
+        for (int i = 0; i < n; ++i)
+          for (int c = 0; c < 3; ++c) first.w[i][c][0] = W(c, i);
+        for (int c = 0; c < 3; ++c) first.tau[c][0] = tau(c);
+        first.run[0] = 1.0, first.warm[0] = 0.0;
+        nearest_force_lanes<1>(first, n, kLo, kHi);
+        pair[0] = first.pair[0][0], pair[1] = first.pair[1][0], warm = first.warm[0];
+        tau += Vec3(nudge(rng), nudge(rng), nudge(rng));
+      } else if (kind < 0.75) {
+        pair[0] = static_cast<int>(coin(rng) * (n - 1));
+        pair[1] = pair[0] + 1 + static_cast<int>(coin(rng) * (n - 1 - pair[0]));
+        warm = 1.0;
+      }
       for (int i = 0; i < n; ++i)
         for (int c = 0; c < 3; ++c) all.w[i][c][l] = one[l].w[i][c][0] = W(c, i);
       for (int c = 0; c < 3; ++c) all.tau[c][l] = one[l].tau[c][0] = tau(c);
       all.run[l] = one[l].run[0] = coin(rng) < 0.9 ? 1.0 : 0.0;
-      const int i = static_cast<int>(coin(rng) * (n - 1)), j = i + 1 + static_cast<int>(coin(rng) * (n - 1 - i));
-      all.warm[l] = one[l].warm[0] = coin(rng) < 0.5 ? 1.0 : 0.0;  // a warm start from some facet, or cold
-      all.pair[0][l] = one[l].pair[0][0] = i, all.pair[1][l] = one[l].pair[1][0] = j;
+      all.warm[l] = one[l].warm[0] = warm;
+      all.pair[0][l] = one[l].pair[0][0] = pair[0], all.pair[1][l] = one[l].pair[1][0] = pair[1];
     }
+    double in_pair[2][8], in_warm[8], in_run[8];
+    for (int l = 0; l < 8; ++l)
+      in_pair[0][l] = all.pair[0][l], in_pair[1][l] = all.pair[1][l], in_warm[l] = all.warm[l], in_run[l] = all.run[l];
     nearest_force_lanes<8>(all, n, kLo, kHi);
+    int kept_here = 0, searched_here = 0;
     for (int l = 0; l < 8; ++l) {
       nearest_force_lanes<1>(one[l], n, kLo, kHi);
       ASSERT_EQ(all.ok[l], one[l].ok[0]) << trial << " lane " << l;
+      ASSERT_EQ(all.pair[0][l], one[l].pair[0][0]) << trial << " lane " << l;
+      ASSERT_EQ(all.pair[1][l], one[l].pair[1][0]) << trial << " lane " << l;
+      ASSERT_EQ(all.warm[l], one[l].warm[0]) << trial << " lane " << l;
+      if (in_run[l] == 0.0) {  // not run: its warm start as it was
+        EXPECT_EQ(all.warm[l], in_warm[l]);
+        EXPECT_EQ(all.pair[0][l], in_pair[0][l]);
+        EXPECT_EQ(all.pair[1][l], in_pair[1][l]);
+        continue;
+      }
+      const bool same = all.pair[0][l] == in_pair[0][l] && all.pair[1][l] == in_pair[1][l];
+      kept_here += in_warm[l] != 0.0 && all.ok[l] != 0.0 && same;
+      searched_here += in_warm[l] == 0.0 || !same;
       if (all.ok[l] == 0.0) continue;
       for (int i = 0; i < n; ++i) ASSERT_EQ(all.T[i][l], one[l].T[i][0]);
       for (int c = 0; c < 3; ++c) ASSERT_EQ(all.F[c][l], one[l].F[c][0]);
-      ASSERT_EQ(all.pair[0][l], one[l].pair[0][0]);
-      ASSERT_EQ(all.pair[1][l], one[l].pair[1][0]);
-      ASSERT_EQ(all.warm[l], one[l].warm[0]);
     }
+    kept += kept_here;
+    mixed += kept_here > 0 && searched_here > 0;
   }
+  EXPECT_GT(kept, 150) << "lanes answered on their warm facet";
+  EXPECT_GT(mixed, 60) << "batches where some lanes keep their facet while others search";
 }
 
 // The warm start: a command that moves a little each step, with tension_distribution()'s DualStart

@@ -229,7 +229,7 @@ void random_moderate_gains(std::vector<ControllerModel>& lanes, opt::Random& rng
 }
 
 // Issue 26: documents whose commands the cables mostly cannot meet (circles run too fast for the
-// frame, 3 to 8 cables, a tension floor, with and without §8's effects), where the lockstep nearest
+// frame, 4 to 8 cables, a tension floor, with and without §8's effects), where the lockstep nearest
 // force (plant/nearest_force.hpp) answers: every lane bit-identical to the reference path, the
 // observed one-lane rollout's series to the reference series, and the one-lane method rarely needed.
 TEST(ClosedLoop, AgreesWithTheReferencePathWhereMostCommandsAreInfeasible) {
@@ -261,6 +261,10 @@ TEST(ClosedLoop, AgreesWithTheReferencePathWhereMostCommandsAreInfeasible) {
       const Metrics ref = oracle::reference_rollout(job.model, lanes[l], job.scenarios[0]);
       const std::string what = "document " + std::to_string(doc) + " lane " + std::to_string(l) + ": " + d.dump();
       expect_agreement(fast[l], ref, what);
+      EXPECT_EQ(fast[l].itae, ref.itae) << what;
+      EXPECT_EQ(fast[l].rmse, ref.rmse) << what;
+      EXPECT_EQ(fast[l].min_tension, ref.min_tension) << what;
+      EXPECT_EQ(fast[l].max_tension, ref.max_tension) << what;
       EXPECT_EQ(fast[l].max_tension_rate, ref.max_tension_rate) << what;
       const double k = fast[l].samples - 1;
       infeasible += fast[l].infeasible_fraction * k, steps += k;
@@ -285,9 +289,9 @@ TEST(ClosedLoop, AgreesWithTheReferencePathWhereMostCommandsAreInfeasible) {
   EXPECT_GT(infeasible, 0.5 * steps) << "most commands are infeasible";
   EXPECT_LT(scalar[0], 0.001 * frame_steps[0]) << "the lanes answer almost all of paper-4's";
   EXPECT_LT(scalar[2], 0.01 * frame_steps[2]) << "and of cube-8's";
-  // rectangle-6's anchors lie three in a line on each long side, so three of its cables are always
-  // coplanar and its zonotope's facets on those sides are hexagons, where T is not unique: those
-  // steps are the general method's (plant/nearest_force.hpp); the line above prints how many.
+  // rectangle-6's anchors lie three in a line on each long side: its facets there are hexagons, where
+  // T is not unique (plant/nearest_force.hpp answers them on the lanes too).
+  EXPECT_LT(scalar[1], 0.001 * frame_steps[1]) << "and of rectangle-6's";
 }
 
 // model.md §8 in the closed loop: random documents with random effects (noise, quantisation,
