@@ -265,10 +265,11 @@ struct ScalarTensions {
   DualStart start;  // N ≥ 5: the lane's warm start for its next step, as tension_distribution() recovers it
 };
 
-// Lane l's command on the geometry at Pc by tension_distribution(): where the fast method finds no
-// answer (N = 4: the closed form found no feasible λ; N ≥ 5: the dual Newton method did not converge)
-// and for N = 3. It falls back as tension_distribution() does: the automatic method for N ≤ 4, the
-// general one for N ≥ 5.
+// Lane l's command on the geometry at Pc by tension_distribution(): where neither the fast method nor
+// the nearest force's lanes answered (N = 4: no feasible λ and no checked nearest force; N ≥ 5: the
+// dual Newton method did not converge and τ is not certified outside the set), and for N = 3. It
+// falls back as tension_distribution() does: the automatic method for N ≤ 4 (which tries the closed
+// form and a cold nearest force again, failing as the lanes did: time only), the general one for N ≥ 5.
 template <int L, bool Dual>
 void scalar_command(const Loop& c, const double (*Pc)[L], LaneState<L>& s, int l, ScalarTensions& x) {
   cable_geometry(c.frame, Vec3(Pc[0][l], Pc[1][l], Pc[2][l]), x.geometry);

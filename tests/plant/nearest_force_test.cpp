@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include <random>
+#include <string>
 
 #include "test_support.hpp"
 
@@ -33,6 +34,14 @@ bool solve_one(const StructureMatrix& W, const Vec3& tau, TensionVector& T, Vec3
   for (int i = 0; i < n; ++i) T(i) = d.T[i][0];
   F = Vec3(d.F[0][0], d.F[1][0], d.F[2][0]);
   return d.ok[0] != 0.0;
+}
+
+// The general method's answer (tension_distribution.cpp's BVLS and active set: another algorithm):
+// the same force to 1e-8 and the same minimum-norm tensions to 1e-6.
+void expect_general_answer(const TensionVector& T, const Vec3& F, const TensionDistribution& general,
+                           const Vec3& tau, const std::string& what) {
+  EXPECT_LT((F - general.force).norm(), 1e-8 * (1 + tau.norm())) << what;
+  EXPECT_LT((T - general.tensions).norm(), 1e-6 * (1 + T.norm())) << what;
 }
 
 // Commands from well inside the set to far outside it, in every direction.
@@ -70,8 +79,7 @@ TEST(NearestForce, IsTheProjectionOntoTheFeasibleForcesAndTheGeneralMethodsAnswe
       TensionVector vertex(n);
       for (int i = 0; i < n; ++i) vertex(i) = g(i) > 0 ? kHi : kLo;
       EXPECT_LE(r.dot(W * vertex - F), 1e-9 * (1 + tau.squaredNorm())) << "N=" << n << " trial " << trial;
-      EXPECT_LT((F - general.force).norm(), 1e-8 * (1 + tau.norm())) << "N=" << n << " trial " << trial;
-      EXPECT_LT((T - general.tensions).norm(), 1e-6 * (1 + T.norm())) << "N=" << n << " trial " << trial;
+      expect_general_answer(T, F, general, tau, "N=" + std::to_string(n) + " trial " + std::to_string(trial));
     }
     EXPECT_GT(infeasible, 100) << "N=" << n << ": the commands exercise the infeasible case";
     EXPECT_GE(answered, infeasible * 98 / 100) << "N=" << n << ": the general method is the exception";
@@ -127,8 +135,7 @@ TEST(NearestForce, ThreeCablesInOnePlaneGetTheMinimumNormTensions) {
     int inside = 0;  // cables strictly inside the box: three on a hexagonal facet's interior
     for (int i = 0; i < 6; ++i) inside += T(i) > kLo && T(i) < kHi;
     moved += inside == 3;
-    EXPECT_LT((F - general.force).norm(), 1e-8 * (1 + tau.norm())) << trial;
-    EXPECT_LT((T - general.tensions).norm(), 1e-6 * (1 + T.norm())) << trial;
+    expect_general_answer(T, F, general, tau, "trial " + std::to_string(trial));
   }
   EXPECT_GE(answered, infeasible * 98 / 100);
   EXPECT_GT(moved, 20) << "the hexagonal facets' interiors are exercised";
@@ -152,8 +159,7 @@ TEST(NearestForce, ParallelCablesGiveTheGeneralMethodsAnswerOrNone) {
     if (!solve_one(W, tau, T, F)) continue;
     ++answered;
     ASSERT_FALSE(general.feasible);
-    EXPECT_LT((F - general.force).norm(), 1e-8 * (1 + tau.norm())) << trial;
-    EXPECT_LT((T - general.tensions).norm(), 1e-6 * (1 + T.norm())) << trial;
+    expect_general_answer(T, F, general, tau, "trial " + std::to_string(trial));
   }
   EXPECT_GT(answered, 0);
 }
@@ -253,8 +259,7 @@ TEST(NearestForce, AWarmStartKeepsTheAnswer) {
       ASSERT_EQ(out.feasible, general.feasible) << "N=" << n << " k=" << k;
       if (out.feasible) continue;
       ++infeasible;
-      EXPECT_LT((out.force - general.force).norm(), 1e-8 * (1 + tau.norm())) << "N=" << n << " k=" << k;
-      EXPECT_LT((out.tensions - general.tensions).norm(), 1e-6 * (1 + out.tensions.norm())) << "N=" << n << " k=" << k;
+      expect_general_answer(out.tensions, out.force, general, tau, "N=" + std::to_string(n) + " k=" + std::to_string(k));
     }
     EXPECT_GT(infeasible, 500) << "N=" << n;
     EXPECT_GT(warm, 400) << "N=" << n << ": most steps start warm";
