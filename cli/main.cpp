@@ -62,7 +62,7 @@ constexpr const char* kUsage =
     "  serve [--listen HOST:PORT] [--data-dir DIR] [--workers N] [--threads N] [--token-file F]\n"
     "        [--max-body BYTES] [--max-queue N] [--max-evaluations N] [--max-steps N]\n"
     "        [--max-rollout-steps N] [--max-neighbour-pairs N] [--max-state-values N] [--max-table-bytes N]\n"
-    "        [--max-series-samples N] [--max-workspace-points N] [--max-streams N] [--http-threads N]\n"
+    "        [--max-series-samples N] [--max-workspace-points N] [--max-candidates N] [--max-streams N] [--http-threads N]\n"
     "        [--max-algorithm-seconds S] [--max-generation-seconds S] [--max-connections N] [--request-timeout S]\n"
     "                                         the HTTP job service (defaults: 127.0.0.1:8080, ./var, 1)\n";
 
@@ -326,7 +326,8 @@ int serve(const std::vector<std::string>& args) {
        cap("--max-neighbour-pairs", o.caps.max_neighbour_pairs), cap("--max-state-values", o.caps.max_state_values),
        seconds("--max-algorithm-seconds", o.caps.max_algorithm_ns), seconds("--max-generation-seconds", o.caps.max_generation_ns),
        cap("--max-table-bytes", o.caps.max_table_bytes), cap("--max-series-samples", o.max_series_samples),
-       cap("--max-workspace-points", o.max_workspace_points), bounded("--max-streams", o.max_streams, INT_MAX),
+       cap("--max-workspace-points", o.max_workspace_points),
+       cap("--max-candidates", o.max_candidates), bounded("--max-streams", o.max_streams, INT_MAX),
        bounded("--http-threads", o.http_threads, 65536), bounded("--max-connections", o.max_connections, 65536),
        {"--request-timeout",
         [&](const std::string& v) {

@@ -54,15 +54,25 @@ std::vector<std::vector<double>> read_points_csv(const std::string& text, const 
   return points;
 }
 
+std::vector<ParameterInfo> problem_parameters(const JobDocument& job) {
+  std::vector<ParameterInfo> out;
+  if (job.problem.function) {
+    const std::unique_ptr<opt::Problem> problem = make_problem(job);
+    const auto lower = problem->lower_bounds(), upper = problem->upper_bounds();
+    for (int j = 0; j < problem->dimension(); ++j)
+      out.push_back({std::string("x").append(std::to_string(j + 1)), lower[static_cast<std::size_t>(j)], upper[static_cast<std::size_t>(j)]});
+  } else {
+    for (const TunedParameter& p : job.optimizer.parameters) out.push_back({p.name, p.lower, p.upper});
+  }
+  return out;
+}
+
 json evaluate_points(const JobDocument& job, const std::vector<std::vector<double>>& points,
                      const std::vector<std::string>& fields) {
   const std::unique_ptr<opt::Problem> problem = make_problem(job);
   const int d = problem->dimension(), M = problem->objectives();
   json names = json::array();
-  if (job.problem.function)
-    for (int j = 0; j < d; ++j) names.push_back(std::string("x").append(std::to_string(j + 1)));
-  else
-    for (const TunedParameter& p : job.optimizer.parameters) names.push_back(p.name);
+  for (const ParameterInfo& p : problem_parameters(job)) names.push_back(p.name);
   std::vector<double> xs;
   xs.reserve(points.size() * static_cast<std::size_t>(d));
   for (std::size_t i = 0; i < points.size(); ++i) {

@@ -10,6 +10,15 @@
 
 namespace cdpr {
 
+/// A problem's parameter: its name (optimizer.parameters' for the tuning problem, x1..xd for a
+/// function) and its box.
+struct ParameterInfo {
+  std::string name;
+  double lower = 0, upper = 0;
+};
+/// The parameters of the document's problem, in the optimizer's order.
+std::vector<ParameterInfo> problem_parameters(const JobDocument& job);
+
 /// The candidates' costs: {"problem", "parameters" (their names: optimizer.parameters for the tuning
 /// problem, x1..xd for a function), "points": [{"x", "cost", "in_bounds"} …]} with, for a bbob
 /// function, its "f_opt" and each point's "precision" f − f_opt, and for a multi-objective document

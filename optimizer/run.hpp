@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <functional>
 #include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -38,6 +39,10 @@ struct RunControl {
   /// Keep every improvement of the best cost with its evaluation number (Summary::improvements):
   /// exact runtimes to any target, as COCO counts them (`cdpr-tune benchmark`).
   bool record_improvements = false;
+  /// Called after every counted batch with its candidates (count × dimension, row-major) and their
+  /// costs (a multi-objective run's first objective), in the run's own evaluation order: what a
+  /// record of every candidate needs (the service's store, issue 28). Never for an uncounted batch.
+  std::function<void(std::span<const double> xs, std::span<const double> costs)> on_evaluated;
 };
 
 /// The best cost became `cost` at evaluation number `evaluation` (1-based, in the run's own order).

@@ -41,6 +41,7 @@ void Tracker::count(std::span<const double> xs, std::span<const double> costs) {
       if (control_.record_improvements) improvements_.push_back({evaluations_ + static_cast<long long>(i) + 1, costs[i]});
     }
   evaluations_ += static_cast<long long>(costs.size());
+  if (control_.on_evaluated) control_.on_evaluated(xs, costs);
 }
 
 void Tracker::evaluate_batch(std::span<const double> xs, std::span<double> costs) {
@@ -122,6 +123,11 @@ void Tracker::count_objectives(std::span<const double> x, std::span<double> f, i
     archive(xi, fi);
   }
   evaluations_ += n;
+  if (control_.on_evaluated) {
+    std::vector<double> first(static_cast<std::size_t>(n));
+    for (long long i = 0; i < n; ++i) first[static_cast<std::size_t>(i)] = f[static_cast<std::size_t>(i * M)];
+    control_.on_evaluated(x, first);
+  }
 }
 
 double Tracker::evaluate_one(std::span<const double> x) {

@@ -7,6 +7,9 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
+#include <span>
+#include <utility>
 
 #include "job/checkpoint.hpp"
 #include "job/compare.hpp"
@@ -34,11 +37,42 @@ std::string checkpointing_algorithms() {
   return out;
 }
 
+// An optimize job's candidates on their way to the store (issue 28): every one up to `cap`, then
+// only those that improve the best cost (a long run's views still span all of it). They wait here
+// until the next convergence point, which stamps them with its iteration and is written with them.
+class CandidateLog {
+ public:
+  CandidateLog(long long cap, long long stored, long long evaluations, double best)
+      : cap_(cap), stored_(stored), next_(evaluations + 1), best_(best) {}
+  void add(std::span<const double> xs, std::span<const double> costs) {
+    if (costs.empty()) return;
+    const std::size_t d = xs.size() / costs.size();
+    for (std::size_t i = 0; i < costs.size(); ++i, ++next_) {
+      const bool improves = costs[i] < best_;
+      if (improves) best_ = costs[i];
+      if (stored_ >= cap_ && !improves) continue;
+      ++stored_;
+      pending_.push_back({next_, 0, costs[i], std::vector<double>(xs.begin() + static_cast<std::ptrdiff_t>(i * d),
+                                                                  xs.begin() + static_cast<std::ptrdiff_t>((i + 1) * d)), false});
+    }
+  }
+  std::vector<StoredCandidate> take(int iteration) {
+    for (StoredCandidate& k : pending_) k.iteration = iteration;
+    return std::exchange(pending_, {});
+  }
+
+ private:
+  long long cap_, stored_, next_;
+  double best_;
+  std::vector<StoredCandidate> pending_;
+};
+
 }  // namespace
 
-JobRunner::JobRunner(JobStore& store, opt::EvaluationBroker& broker, int workers, int max_queue,
+JobRunner::JobRunner(JobStore& store, opt::EvaluationBroker& broker, int workers, int max_queue, long long max_candidates,
                      std::function<void(const std::string&)> changed)
-    : store_(store), broker_(broker), workers_count_(std::max(1, workers)), max_queue_(max_queue), changed_(std::move(changed)) {}
+    : store_(store), broker_(broker), workers_count_(std::max(1, workers)), max_queue_(max_queue),
+      max_candidates_(max_candidates), changed_(std::move(changed)) {}
 
 JobRunner::~JobRunner() { stop(); }
 
@@ -210,26 +244,36 @@ void JobRunner::execute(const JobRecord& rec) {
         return progress_json(p.iteration, d.iterations, p.evaluations, budget, p.best_cost, p.elapsed_s);
       };
       opt::ConvergencePoint last;  // the iteration's point, for the checkpoint written after it (outlives run_optimize)
+      // A resumed job keeps exactly the candidates its checkpoint counted.
+      const long long resumed_evals = resume && resumed_at ? resumed_at->evaluations : 0;
+      store_.forget_candidates_after(id, resumed_evals);
+      CandidateLog log(max_candidates_, store_.candidate_count(id), resumed_evals,
+                       resume && resumed_at ? resumed_at->best_cost : std::numeric_limits<double>::infinity());
+      hooks.control.on_evaluated = [&](std::span<const double> xs, std::span<const double> costs) { log.add(xs, costs); };
       if (checkpoints(job)) {
         if (resume) {
-          last_evals = resumed_at ? resumed_at->evaluations : 0;
+          last_evals = resumed_evals;
           hooks.resume = std::move(resume);
         }
-        // After every iteration: the convergence point, the progress and the whole state, atomically.
+        // After every iteration: the convergence point, the progress, the whole state and the
+        // iteration's candidates, atomically.
         hooks.control.on_iteration = [&](const opt::ConvergencePoint& p) { last = p; };
         hooks.checkpoint = [&](const opt::AlgorithmState& s) {
-          store_.save_iteration(id, last, account(last), state_json(s));
+          store_.save_iteration(id, last, account(last), state_json(s), log.take(last.iteration));
           changed_(id);
         };
       } else {
         hooks.control.on_iteration = [&](const opt::ConvergencePoint& p) {
-          store_.save_iteration(id, p, account(p), nullptr);
+          store_.save_iteration(id, p, account(p), nullptr, log.take(p.iteration));
           changed_(id);
         };
       }
       opt::Summary summary;
       result = run_optimize(job, hooks, &summary);
       cancelled = summary.termination == opt::Termination::cancelled;
+      // What the last convergence point did not count (a run stopped mid-iteration), unless a
+      // shutdown stopped it: then the resumed job evaluates them again.
+      if (!(cancelled && stopping_)) store_.save_candidates(id, log.take(summary.iterations + 1));
     }
     // Stopped by a shutdown, not by a user: leave the job running; the next start resumes it.
     if (!(cancelled && stopping_)) store_.finish(id, cancelled ? JobStatus::cancelled : JobStatus::succeeded, result, "", now_utc());

@@ -24,8 +24,9 @@ namespace cdpr::server {
 class JobRunner {
  public:
   /// `changed(id)`: called (from any thread) after the stored job changed.
-  /// Every job evaluates through `broker` (compare runs and optimize runs alike).
-  JobRunner(JobStore& store, opt::EvaluationBroker& broker, int workers, int max_queue,
+  /// Every job evaluates through `broker` (compare runs and optimize runs alike). An optimize job
+  /// stores its first `max_candidates` candidates, then only those that improve its best cost.
+  JobRunner(JobStore& store, opt::EvaluationBroker& broker, int workers, int max_queue, long long max_candidates,
             std::function<void(const std::string&)> changed);
   ~JobRunner();
   JobRunner(const JobRunner&) = delete;
@@ -62,6 +63,7 @@ class JobRunner {
   JobStore& store_;
   opt::EvaluationBroker& broker_;
   const int workers_count_, max_queue_;
+  const long long max_candidates_;
   std::function<void(const std::string&)> changed_;
   std::mutex mutex_;
   std::condition_variable wake_;

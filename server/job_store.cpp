@@ -1,9 +1,13 @@
 #include "server/job_store.hpp"
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <ctime>
 #include <filesystem>
+#include <limits>
+#include <span>
 
 #include "job/json_reader.hpp"
 
@@ -89,6 +93,19 @@ class Statement {
   }
   long long integer(int c) const { return sqlite3_column_int64(s_, c); }
   double real(int c) const { return sqlite3_column_double(s_, c); }
+  Statement& blob(int i, const void* data, std::size_t bytes) {
+    sqlite3_bind_blob(s_, i, data, static_cast<int>(bytes), SQLITE_TRANSIENT);
+    return *this;
+  }
+  std::span<const unsigned char> blob(int c) const {
+    const auto* p = static_cast<const unsigned char*>(sqlite3_column_blob(s_, c));
+    return {p, p ? static_cast<std::size_t>(sqlite3_column_bytes(s_, c)) : 0};
+  }
+  int type(int c) const { return sqlite3_column_type(s_, c); }
+  void reset() {
+    sqlite3_reset(s_);
+    sqlite3_clear_bindings(s_);
+  }
   bool is_null(int c) const { return sqlite3_column_type(s_, c) == SQLITE_NULL; }
 
  private:
@@ -195,6 +212,10 @@ JobStore::JobStore(const std::string& data_dir) {
          "progress TEXT, checkpoint TEXT, result TEXT)");
     exec("CREATE TABLE IF NOT EXISTS convergence(job_id TEXT NOT NULL, iteration INTEGER NOT NULL, "
          "evaluations INTEGER NOT NULL, best_cost REAL NOT NULL, elapsed_s REAL NOT NULL, PRIMARY KEY(job_id, iteration))");
+    // Every candidate of an optimize job (issue 28); x: the parameters as IEEE doubles in the
+    // machine's byte order. A store of an earlier build gains the table empty (same schema version).
+    exec("CREATE TABLE IF NOT EXISTS candidates(job_id TEXT NOT NULL, evaluation INTEGER NOT NULL, "
+         "iteration INTEGER NOT NULL, cost REAL, x BLOB NOT NULL, PRIMARY KEY(job_id, evaluation)) WITHOUT ROWID");
     exec("CREATE INDEX IF NOT EXISTS jobs_status ON jobs(status, seq)");
     exec(("INSERT OR IGNORE INTO meta(key, value) VALUES('schema', '" + std::to_string(kSchemaVersion) + "')").c_str());
     fail_unreadable_rows();
@@ -291,7 +312,7 @@ void JobStore::mark_running(const std::string& id, const std::string& now, const
 }
 
 void JobStore::save_iteration(const std::string& id, const opt::ConvergencePoint& p, const json& progress,
-                              const json& checkpoint) {
+                              const json& checkpoint, const std::vector<StoredCandidate>& candidates) {
   const std::string progress_text = progress.dump();  // serialise outside the lock: readers wait less
   const std::string checkpoint_text = checkpoint.is_null() ? std::string() : checkpoint.dump();
   std::lock_guard lock(mutex_);
@@ -307,11 +328,74 @@ void JobStore::save_iteration(const std::string& id, const opt::ConvergencePoint
     if (checkpoint.is_null()) u.bind(2, id);
     else u.bind(2, checkpoint_text).bind(3, id);
     u.step();
+    insert_candidates(id, candidates);
     exec("COMMIT");
   } catch (...) {
     exec("ROLLBACK");
     throw;
   }
+}
+
+// (the caller holds the lock, inside a transaction) Replacing: a candidate evaluated again after a
+// resume is the same candidate, bit for bit.
+void JobStore::insert_candidates(const std::string& id, const std::vector<StoredCandidate>& candidates) {
+  if (candidates.empty()) return;
+  Statement c(db_, "INSERT OR REPLACE INTO candidates(job_id, evaluation, iteration, cost, x) VALUES(?, ?, ?, ?, ?)");
+  for (const StoredCandidate& k : candidates) {
+    c.reset();
+    c.bind(1, id).bind(2, k.evaluation).bind(3, static_cast<long long>(k.iteration));
+    if (std::isfinite(k.cost)) c.bind(4, k.cost); else c.null(4);  // (SQLite keeps ±inf; JSON cannot: null either way)
+    c.blob(5, k.x.data(), k.x.size() * sizeof(double));
+    c.step();
+  }
+}
+
+void JobStore::save_candidates(const std::string& id, const std::vector<StoredCandidate>& candidates) {
+  std::lock_guard lock(mutex_);
+  exec("BEGIN IMMEDIATE");
+  try {
+    insert_candidates(id, candidates);
+    exec("COMMIT");
+  } catch (...) {
+    exec("ROLLBACK");
+    throw;
+  }
+}
+
+std::vector<StoredCandidate> JobStore::candidates(const std::string& id, long long after, int limit) {
+  std::lock_guard lock(mutex_);
+  Statement st(db_, "SELECT evaluation, iteration, cost, x FROM candidates WHERE job_id = ? AND evaluation > ? "
+                    "ORDER BY evaluation LIMIT ?");
+  st.bind(1, id).bind(2, after).bind(3, static_cast<long long>(limit));
+  std::vector<StoredCandidate> out;
+  while (st.step()) {
+    StoredCandidate k{st.integer(0), static_cast<int>(st.integer(1)),
+                      st.is_null(2) ? std::numeric_limits<double>::infinity() : st.real(2), {}, false};
+    const auto bytes = st.blob(3);
+    // A row that is not a whole number of doubles is shown as corrupt, never guessed at.
+    if (st.type(3) != SQLITE_BLOB || bytes.empty() || bytes.size() % sizeof(double) != 0) {
+      k.corrupt = true;
+    } else {
+      k.x.resize(bytes.size() / sizeof(double));
+      std::memcpy(k.x.data(), bytes.data(), bytes.size());
+    }
+    out.push_back(std::move(k));
+  }
+  return out;
+}
+
+long long JobStore::candidate_count(const std::string& id) {
+  std::lock_guard lock(mutex_);
+  Statement st(db_, "SELECT count(*) FROM candidates WHERE job_id = ?");
+  st.bind(1, id);
+  return st.step() ? st.integer(0) : 0;
+}
+
+void JobStore::forget_candidates_after(const std::string& id, long long evaluations) {
+  std::lock_guard lock(mutex_);
+  Statement d(db_, "DELETE FROM candidates WHERE job_id = ? AND evaluation > ?");
+  d.bind(1, id).bind(2, evaluations);
+  d.step();
 }
 
 void JobStore::save_progress(const std::string& id, const json& progress) {
@@ -340,6 +424,9 @@ void JobStore::restart(const std::string& id, const std::string& note) {
     Statement d(db_, "DELETE FROM convergence WHERE job_id = ?");
     d.bind(1, id);
     d.step();
+    Statement k(db_, "DELETE FROM candidates WHERE job_id = ?");
+    k.bind(1, id);
+    k.step();
     Statement u(db_, "UPDATE jobs SET status = 'queued', checkpoint = NULL, progress = NULL, note = ? WHERE id = ?");
     u.bind(1, note).bind(2, id);
     u.step();
@@ -360,13 +447,16 @@ void JobStore::requeue(const std::string& id) {
 bool JobStore::remove(const std::string& id) {
   std::lock_guard lock(mutex_);
   exec("BEGIN IMMEDIATE");
-  Statement d(db_, "DELETE FROM convergence WHERE job_id = ?");
-  d.bind(1, id);
-  d.step();
   Statement j(db_, "DELETE FROM jobs WHERE id = ? AND status IN ('succeeded', 'failed', 'cancelled')");
   j.bind(1, id);
   j.step();
   const bool removed = sqlite3_changes(db_) > 0;
+  if (removed)
+    for (const char* sql : {"DELETE FROM convergence WHERE job_id = ?", "DELETE FROM candidates WHERE job_id = ?"}) {
+      Statement d(db_, sql);
+      d.bind(1, id);
+      d.step();
+    }
   exec(removed ? "COMMIT" : "ROLLBACK");
   return removed;
 }

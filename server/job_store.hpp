@@ -50,6 +50,16 @@ struct JobRecord {
   std::string corrupt;
 };
 
+/// One evaluated candidate of an optimize job (issue 28): its number in the run's evaluation order
+/// (1-based), the iteration whose convergence point first counts it, its cost and its parameters.
+struct StoredCandidate {
+  long long evaluation = 0;
+  int iteration = 0;
+  double cost = 0;
+  std::vector<double> x;  // empty: the stored row did not decode (`corrupt`)
+  bool corrupt = false;
+};
+
 class JobStore {
  public:
   /// Opens (or creates) `data_dir/jobs.db`. Throws StoreError naming the file and the reason.
@@ -65,9 +75,17 @@ class JobStore {
   /// Newest first; seq < before (0: from the newest); at most `limit`.
   std::vector<JobRecord> list(std::optional<JobStatus> status, long long before, int limit);
   void mark_running(const std::string& id, const std::string& now, const nlohmann::json& progress);
-  /// One transaction: the convergence point, the progress and (if not null) the checkpoint.
+  /// One transaction: the convergence point, the progress, (if not null) the checkpoint and the
+  /// candidates evaluated since the last one (so a resumed job's candidates are exactly its own).
   void save_iteration(const std::string& id, const opt::ConvergencePoint& point, const nlohmann::json& progress,
-                      const nlohmann::json& checkpoint);
+                      const nlohmann::json& checkpoint, const std::vector<StoredCandidate>& candidates = {});
+  /// The candidates of a run's last, unfinished iteration (before finish()).
+  void save_candidates(const std::string& id, const std::vector<StoredCandidate>& candidates);
+  /// At most `limit` candidates with evaluation > after, in evaluation order.
+  std::vector<StoredCandidate> candidates(const std::string& id, long long after, int limit);
+  long long candidate_count(const std::string& id);
+  /// Forgets the candidates after evaluation `evaluations` (a resumed job: those of the lost iteration).
+  void forget_candidates_after(const std::string& id, long long evaluations);
   void save_progress(const std::string& id, const nlohmann::json& progress);
   void finish(const std::string& id, JobStatus status, const nlohmann::json& result, const std::string& error,
               const std::string& now);
@@ -83,6 +101,7 @@ class JobStore {
 
  private:
   void exec(const char* sql);
+  void insert_candidates(const std::string& id, const std::vector<StoredCandidate>& candidates);
   void fail_unreadable_rows();
   sqlite3* db_ = nullptr;
   std::string path_;

@@ -18,7 +18,7 @@ Service::Service(ServiceOptions options)
       // Evaluation computes at nice 10, as the job threads do: request handlers preempt it at once.
       broker_(options_.threads, [] { setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), 10); },
               options_.remote),
-      runner_(store_, broker_, options_.workers, options_.max_queue, [this](const std::string& id) { invalidate(id); }) {
+      runner_(store_, broker_, options_.workers, options_.max_queue, options_.max_candidates, [this](const std::string& id) { invalidate(id); }) {
   runner_.recover();
   configure();
   routes();

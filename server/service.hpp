@@ -53,6 +53,8 @@ struct ServiceOptions {
   long long max_simulate_steps = 1'000'000;  // POST /v1/simulate: steps × substeps × scenarios
   long long max_series_samples = 100'000;    // POST /v1/simulate with "series": samples (≈ 250 B of JSON each)
   long long max_workspace_points = 1'000'000;  // POST /v1/workspace: grid points (≈ 1 µs each with 4 cables, 5 µs with 16)
+  long long max_candidates = 250'000;  // an optimize job's candidates stored whole (10 × the paper's job; ≈ 200 B each
+                                       // at 18 parameters); after them, only those that improve the best cost
   int http_threads = 1024;          // most connection threads; the pool grows to this as connections arrive
                                     // (an idle keep-alive client holds one for up to 5 s)
   int max_streams = 128;            // open /events streams; more get 503 + Retry-After
@@ -102,6 +104,7 @@ class Service {
   void delete_job(const Req& req, Res& res, const Body& body);
   void cancel_job(const Req& req, Res& res, const Body& body);
   void job_convergence(const Req& req, Res& res, const Body& body);
+  void job_candidates(const Req& req, Res& res, const Body& body);
   void job_events(const Req& req, Res& res, const Body& body);
   // server/handlers/simulate.cpp
   void simulate(const Req& req, Res& res, const Body& body);

@@ -87,6 +87,8 @@ add_test(NAME Dashboard.Browser COMMAND ${CDPR_NODE} --test tests/dashboard.test
   WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}/web)
 set_tests_properties(Dashboard.Browser PROPERTIES ENVIRONMENT "CDPR_TUNE_BINARY=$<TARGET_FILE:cdpr-tune>"
   TIMEOUT 400 RUN_SERIAL TRUE)
+# The dashboard's parameter importance against closed-form first-order indices (no browser).
+add_test(NAME Dashboard.Importance COMMAND ${CDPR_NODE} --test tests/importance.test.mjs WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}/web)
 
 # The deployment front (scripts/front.sh: Debian's nginx with TLS) in front of a real service, and the
 # slow-client attack of issue 29 with and without it (tests/server/front_test.py).

@@ -3,6 +3,7 @@
 #include "server/service.hpp"
 
 #include <climits>
+#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <memory>
@@ -11,6 +12,7 @@
 #include <sstream>
 #include <thread>
 
+#include "job/evaluate.hpp"
 #include "job/optimize.hpp"
 #include "job/report.hpp"
 #include "server/events.hpp"
@@ -84,6 +86,27 @@ void Service::submit_job(const Req& req, Res& res, const Body& text) {
   send_json(res, 202, resource(rec));
 }
 
+namespace {
+
+// A whole-number query parameter `name` in [lo, hi] into `into` (kept when absent); false: answered
+// with the 400 naming it (a bad value) or a repeated parameter's.
+bool whole_param(const httplib::Request& req, httplib::Response& res, const char* name, long long lo, long long hi, long long& into) {
+  bool repeated = false;
+  const auto v = single_param(req, name, res, repeated);
+  if (repeated) return false;
+  if (!v) return true;
+  const auto n = parse_whole(*v, 10);
+  if (!n || *n < lo || *n > hi) {
+    send_error(res, 400, name, "expected an integer from " + std::to_string(lo) + (hi == LLONG_MAX ? " up" : " to " + std::to_string(hi)) +
+                                   ", found \"" + printable_utf8(v->substr(0, 40)) + "\"");
+    return false;
+  }
+  into = *n;
+  return true;
+}
+
+}  // namespace
+
 void Service::list_jobs(const Req& req, Res& res, const Body&) {
   bool repeated = false;
   const std::optional<std::string> status = single_param(req, "status", res, repeated);
@@ -91,15 +114,8 @@ void Service::list_jobs(const Req& req, Res& res, const Body&) {
   const std::optional<JobStatus> filter = status ? parse_status(*status) : std::nullopt;
   if (status && !filter)
     return send_error(res, 400, "status", "expected one of " + status_list() + ", found \"" + printable_utf8(status->substr(0, 40)) + "\"");
-  int page_size = 20;
-  long long before = 0;
-  if (const auto v = single_param(req, "page_size", res, repeated)) {
-    const auto n = parse_whole(*v, 10);
-    if (!n || *n < 1 || *n > 1000)
-      return send_error(res, 400, "page_size", "expected an integer from 1 to 1000, found \"" + printable_utf8(v->substr(0, 40)) + "\"");
-    page_size = static_cast<int>(*n);
-  }
-  if (repeated) return;
+  long long page_size = 20, before = 0;
+  if (!whole_param(req, res, "page_size", 1, 1000, page_size)) return;
   if (const auto v = single_param(req, "page_token", res, repeated)) {
     const auto n = parse_whole(*v, 16);
     if (!n || *n < 1)
@@ -107,7 +123,7 @@ void Service::list_jobs(const Req& req, Res& res, const Body&) {
     before = *n;
   }
   if (repeated) return;
-  auto rows = store_.list(filter, before, page_size + 1);
+  auto rows = store_.list(filter, before, static_cast<int>(page_size) + 1);
   json jobs = json::array();
   for (std::size_t i = 0; i < rows.size() && static_cast<int>(i) < page_size; ++i) {
     json j = resource(rows[i]);
@@ -159,6 +175,55 @@ void Service::job_convergence(const Req& req, Res& res, const Body&) {
     return;
   }
   send_json(res, 200, {{"id", job->id}, {"status", to_string(job->status)}, {"points", convergence_json(points)}});
+}
+
+// Every candidate of an optimize job (issue 28), a page at a time in evaluation order.
+void Service::job_candidates(const Req& req, Res& res, const Body&) {
+  const auto job = store_.get(req.matches[1]);
+  if (!job) return send_error(res, 404, "", "no job " + printable_utf8(req.matches[1].str()));
+  long long page_size = 1000, after = 0;
+  if (!whole_param(req, res, "page_size", 1, 100000, page_size) || !whole_param(req, res, "after", 0, LLONG_MAX, after)) return;
+  std::vector<ParameterInfo> parameters;
+  if (job->corrupt.empty()) try {
+      parameters = problem_parameters(parse_job_document(read_request(job->request).document));
+    } catch (const std::exception&) { /* a document this build no longer reads: the values without names */ }
+  const auto rows = store_.candidates(job->id, after, static_cast<int>(page_size) + 1);
+  const bool more = static_cast<int>(rows.size()) > page_size;
+  const std::size_t shown = std::min(rows.size(), static_cast<std::size_t>(page_size));
+  if (negotiate(req, {"application/json", "text/csv"}) == "text/csv") {
+    std::ostringstream csv;
+    csv << "evaluation,iteration,cost";
+    for (const ParameterInfo& p : parameters) csv << ',' << p.name;
+    csv << '\n';
+    char buffer[32];
+    auto value = [&](double v) { std::snprintf(buffer, sizeof buffer, "%.17g", v); return buffer; };
+    for (std::size_t i = 0; i < shown; ++i) {
+      const StoredCandidate& k = rows[i];
+      csv << k.evaluation << ',' << k.iteration << ',' << value(k.cost);
+      for (double x : k.x) csv << ',' << value(x);
+      csv << '\n';
+    }
+    if (more) res.set_header("Link", "</v1/jobs/" + job->id + "/candidates?after=" + std::to_string(rows[shown - 1].evaluation) +
+                                         "&page_size=" + std::to_string(page_size) + ">; rel=\"next\"");
+    res.set_content(csv.str(), "text/csv");
+    return;
+  }
+  json params = json::array();
+  for (const ParameterInfo& p : parameters) params.push_back({{"name", p.name}, {"lower", p.lower}, {"upper", p.upper}});
+  json list = json::array();
+  for (std::size_t i = 0; i < shown; ++i) {
+    const StoredCandidate& k = rows[i];
+    json c = {{"evaluation", k.evaluation}, {"iteration", k.iteration}, {"cost", std::isfinite(k.cost) ? json(k.cost) : json(nullptr)},
+              {"x", k.x}};
+    if (k.corrupt) c["corrupt"] = true;
+    list.push_back(std::move(c));
+  }
+  const long long evaluations = job->progress.is_object() && job->progress.contains("evaluations") && job->progress["evaluations"].is_number_integer()
+                                    ? job->progress["evaluations"].get<long long>() : 0;
+  json out = {{"id", job->id}, {"status", to_string(job->status)}, {"kind", job->kind}, {"parameters", params},
+              {"stored", store_.candidate_count(job->id)}, {"evaluations", evaluations}, {"candidates", list},
+              {"next_after", more ? json(rows[shown - 1].evaluation) : json(nullptr)}};
+  send_json(res, 200, out);
 }
 
 void Service::job_events(const Req& req, Res& res, const Body&) {

@@ -7,6 +7,8 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <span>
+#include <sstream>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <thread>
@@ -21,6 +23,35 @@
 namespace {
 
 using namespace cdpr::test;
+
+// Every candidate a run evaluates, in its order, as the optimizer's own hook sees them in process.
+json candidates_in_process(const json& doc) {
+  cdpr::OptimizeHooks hooks;
+  json out = json::array();
+  hooks.control.on_evaluated = [&](std::span<const double> xs, std::span<const double> costs) {
+    const std::size_t d = xs.size() / costs.size();
+    for (std::size_t i = 0; i < costs.size(); ++i)
+      out.push_back({{"evaluation", out.size() + 1}, {"cost", costs[i]},
+                     {"x", std::vector<double>(xs.begin() + static_cast<std::ptrdiff_t>(i * d), xs.begin() + static_cast<std::ptrdiff_t>((i + 1) * d))}});
+  };
+  cdpr::run_optimize(cdpr::parse_job_document(doc), hooks);
+  return out;
+}
+
+// GET /v1/jobs/{id}/candidates page after page (without the iteration, which the process does not see).
+json candidates_over_http(httplib::Client& c, const std::string& id, int page_size) {
+  json out = json::array();
+  long long after = 0;
+  for (;;) {
+    const json page = get(c, "/v1/jobs/" + id + "/candidates?page_size=" + std::to_string(page_size) + "&after=" + std::to_string(after));
+    for (json k : page["candidates"]) {
+      k.erase("iteration");
+      out.push_back(k);
+    }
+    if (page["next_after"].is_null()) return out;
+    after = page["next_after"];
+  }
+}
 
 TEST(Service, SubmitPollResultEqualsTheCli) {
   Server s = Server::start(fresh_dir("submit"));
@@ -49,6 +80,62 @@ TEST(Service, SubmitPollResultEqualsTheCli) {
   // Delete a finished job.
   EXPECT_EQ(c.Delete(("/v1/jobs/" + accepted["id"].get<std::string>()).c_str())->status, 204);
   get(c, "/v1/jobs/" + accepted["id"].get<std::string>(), 404);
+}
+
+// Issue 28: every candidate an optimize job evaluates, stored with its iteration, paged as JSON and
+// CSV, equal to what the run evaluates in process; past --max-candidates only those that improve.
+TEST(Service, EveryCandidateIsStoredPagedAndEqualToTheRunsOwn) {
+  Server s = Server::start(fresh_dir("candidates"));
+  auto c = s.client();
+  const std::string id = post(c, "/v1/jobs", kSmall, 202)["id"];
+  ASSERT_EQ(wait_finished(c, id)["status"], "succeeded");
+  const json first = get(c, "/v1/jobs/" + id + "/candidates?page_size=5");
+  EXPECT_EQ(first["stored"], 48);
+  EXPECT_EQ(first["candidates"].size(), 5u);
+  EXPECT_EQ(first["next_after"], 5);
+  ASSERT_EQ(first["parameters"].size(), 6u);
+  EXPECT_EQ(first["parameters"][0]["name"], "v1");
+  EXPECT_EQ(first["candidates"][0]["iteration"], 1);
+  const json page = get(c, "/v1/jobs/" + id + "/candidates?page_size=48");
+  for (std::size_t i = 0; i < 48; ++i) EXPECT_EQ(page["candidates"][i]["iteration"], 1 + static_cast<int>(i) / 8);
+  const json all = candidates_over_http(c, id, 7);
+  EXPECT_EQ(all, candidates_in_process(kSmall));
+  // The best stored candidate is the result's.
+  const json result = get(c, "/v1/jobs/" + id)["result"];
+  double best = INFINITY;
+  for (const json& k : all) best = std::min(best, k["cost"].get<double>());
+  EXPECT_EQ(best, result["best_cost"].get<double>());
+  // CSV: a header of the parameter names, %.17g values (they read back to the same doubles), a Link to the next page.
+  auto csv = c.Get(("/v1/jobs/" + id + "/candidates?page_size=3").c_str(), {{"Accept", "text/csv"}});
+  ASSERT_TRUE(csv);
+  EXPECT_EQ(csv->body.rfind("evaluation,iteration,cost,v1,v2,v3,w1,w2,w3\n1,1,", 0), 0u) << csv->body;
+  EXPECT_EQ(csv->get_header_value("Link"), "</v1/jobs/" + id + "/candidates?after=3&page_size=3>; rel=\"next\"");
+  std::istringstream lines(csv->body);
+  std::string line;
+  std::getline(lines, line);
+  std::getline(lines, line);
+  EXPECT_EQ(std::stod(line.substr(line.find(',', line.find(',') + 1) + 1)), all[0]["cost"].get<double>());
+  get(c, "/v1/jobs/" + id + "/candidates?page_size=0", 400);
+  get(c, "/v1/jobs/" + id + "/candidates?after=x", 400);
+  get(c, "/v1/jobs/nope/candidates", 404);
+}
+
+TEST(Service, PastMaxCandidatesOnlyImprovementsAreStored) {
+  Server s = Server::start(fresh_dir("candidates-cap"), {"--max-candidates", "10"});
+  auto c = s.client();
+  const std::string id = post(c, "/v1/jobs", kSmall, 202)["id"];
+  ASSERT_EQ(wait_finished(c, id)["status"], "succeeded");
+  const json all = candidates_in_process(kSmall);
+  json expected = json::array();
+  double best = INFINITY;
+  for (const json& k : all) {
+    const double cost = k["cost"];
+    if (expected.size() < 10 || cost < best) expected.push_back(k);
+    best = std::min(best, cost);
+  }
+  ASSERT_GT(expected.size(), 10u) << "the run improved after its tenth candidate";
+  EXPECT_LT(expected.size(), 48u);
+  EXPECT_EQ(candidates_over_http(c, id, 100), expected);
 }
 
 TEST(Service, CompareJobRunsEveryAlgorithmAndSeed) {
@@ -378,6 +465,10 @@ TEST(Service, KillNineMidJobThenRestartGivesTheUninterruptedResult) {
   const json uninterrupted = cdpr::run_optimize(cdpr::parse_job_document(doc));
   EXPECT_EQ(timeless(done["result"]), timeless(uninterrupted));
   EXPECT_EQ(get(c, "/v1/jobs/" + id + "/convergence")["points"].size(), 120u);
+  // Every candidate kept exactly: none lost with the killed iteration, none twice, the same bits.
+  const json stored = candidates_over_http(c, id, 700);
+  EXPECT_EQ(stored.size(), 1920u);
+  EXPECT_EQ(stored, candidates_in_process(doc));
 }
 
 TEST(Service, ACleanShutdownLeavesRunningJobsToResume) {
@@ -475,7 +566,7 @@ TEST(Service, OpenApiDescribesEveryRouteAndEveryDescribedRouteAnswers) {
   const std::vector<std::pair<std::string, std::string>> served = {
       {"get", "/healthz"}, {"get", "/metrics"}, {"get", "/openapi.json"}, {"post", "/v1/jobs"}, {"get", "/v1/jobs"},
       {"get", "/v1/jobs/{id}"}, {"delete", "/v1/jobs/{id}"}, {"post", "/v1/jobs/{id}:cancel"},
-      {"get", "/v1/jobs/{id}/convergence"}, {"get", "/v1/jobs/{id}/events"}, {"post", "/v1/simulate"},
+      {"get", "/v1/jobs/{id}/convergence"}, {"get", "/v1/jobs/{id}/candidates"}, {"get", "/v1/jobs/{id}/events"}, {"post", "/v1/simulate"},
       {"get", "/v1/presets"}, {"post", "/v1/workspace"}, {"get", "/v1/ranks"}, {"get", "/"}, {"get", "/assets/{file}"}};
   for (const auto& [method, path] : served) EXPECT_TRUE(doc["paths"][path].contains(method)) << method << " " << path;
   std::size_t described = 0;
