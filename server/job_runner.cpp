@@ -172,6 +172,91 @@ void JobRunner::worker() {
   }
 }
 
+// A compare job is many runs, evaluated concurrently on the service's broker; its progress is
+// counted in runs finished.
+json JobRunner::execute_compare(const std::string& id, const Request& request, const JobDocument& job, Running& run) {
+  const auto& d = job.optimizer.run;
+  const long long budget = d.budget();
+  const long long scenarios = job.problem.function ? 1 : static_cast<long long>(job.scenarios.size());
+  const int total = static_cast<int>(request.compare.algorithms.size()) * request.compare.seeds;
+  int done = 0;
+  long long evals = 0;
+  const auto start = std::chrono::steady_clock::now();
+  // Cancel reaches every running run (each stops at its next evaluation, within the chunk being
+  // computed) and then ends the job.
+  CompareOptions compare = request.compare;
+  compare.cancel = &run.cancel;
+  return run_compare(job, compare, nullptr, [&](const CompareRun& r) {
+    ++done;
+    evals += r.summary.evaluations;
+    evaluations_total_ += r.summary.evaluations;
+    rollouts_total_ += r.summary.evaluations * scenarios;
+    const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    store_.save_iteration(id, {done, evals, r.ok ? r.summary.best_cost : NAN, el},
+                          progress_json(done, total, evals, budget * total, r.ok ? r.summary.best_cost : NAN, el),
+                          nullptr);
+    changed_(id);
+    if (run.cancel) throw opt::StopRun{opt::Termination::cancelled};
+  }, &broker_);
+}
+
+// An optimize job: its convergence points, progress, checkpoints and candidates into the store as it runs.
+json JobRunner::execute_optimize(const std::string& id, const JobDocument& job, Running& run,
+                               std::optional<opt::AlgorithmState> resume, const std::optional<opt::ConvergencePoint>& resumed_at,
+                               bool& cancelled) {
+  const auto& d = job.optimizer.run;
+  const long long budget = d.budget();
+  const long long scenarios = job.problem.function ? 1 : static_cast<long long>(job.scenarios.size());
+  OptimizeHooks hooks;
+  hooks.broker = &broker_;
+  hooks.control.cancel = &run.cancel;
+  long long last_evals = 0;
+  auto last_time = std::chrono::steady_clock::now();
+  auto account = [&](const opt::ConvergencePoint& p) {
+    const long long delta = p.evaluations - last_evals;
+    last_evals = p.evaluations;
+    evaluations_total_ += delta;
+    rollouts_total_ += delta * scenarios;
+    const auto now = std::chrono::steady_clock::now();
+    const double dt = std::chrono::duration<double>(now - last_time).count();
+    last_time = now;
+    if (dt > 0) run.rollouts_per_s.store(static_cast<double>(delta * scenarios) / dt);
+    return progress_json(p.iteration, d.iterations, p.evaluations, budget, p.best_cost, p.elapsed_s);
+  };
+  opt::ConvergencePoint last;  // the iteration's point, for the checkpoint written after it (outlives run_optimize)
+  // A resumed job keeps exactly the candidates its checkpoint counted.
+  const long long resumed_evals = resume && resumed_at ? resumed_at->evaluations : 0;
+  store_.forget_candidates_after(id, resumed_evals);
+  CandidateLog log(max_candidates_, store_.candidate_count(id), resumed_evals,
+                   resume && resumed_at ? resumed_at->best_cost : std::numeric_limits<double>::infinity());
+  hooks.control.on_evaluated = [&](std::span<const double> xs, std::span<const double> costs) { log.add(xs, costs); };
+  if (checkpoints(job)) {
+    if (resume) {
+      last_evals = resumed_evals;
+      hooks.resume = std::move(resume);
+    }
+    // After every iteration: the convergence point, the progress, the whole state and the
+    // iteration's candidates, atomically.
+    hooks.control.on_iteration = [&](const opt::ConvergencePoint& p) { last = p; };
+    hooks.checkpoint = [&](const opt::AlgorithmState& s) {
+      store_.save_iteration(id, last, account(last), state_json(s), log.take(last.iteration));
+      changed_(id);
+    };
+  } else {
+    hooks.control.on_iteration = [&](const opt::ConvergencePoint& p) {
+      store_.save_iteration(id, p, account(p), nullptr, log.take(p.iteration));
+      changed_(id);
+    };
+  }
+  opt::Summary summary;
+  json result = run_optimize(job, hooks, &summary);
+  cancelled = summary.termination == opt::Termination::cancelled;
+  // What the last convergence point did not count (a run stopped mid-iteration), unless a
+  // shutdown stopped it: then the resumed job evaluates them again.
+  if (!(cancelled && stopping_)) store_.save_candidates(id, log.take(summary.iterations + 1));
+  return result;
+}
+
 void JobRunner::execute(const JobRecord& rec) {
   std::shared_ptr<Running> run;
   {
@@ -185,7 +270,6 @@ void JobRunner::execute(const JobRecord& rec) {
     const JobDocument job = parse_job_document(request.document);
     const auto& d = job.optimizer.run;
     const long long budget = d.budget();
-    const long long scenarios = job.problem.function ? 1 : static_cast<long long>(job.scenarios.size());
     // A job resumed after a restart shows the progress of its checkpoint, not 0, while it runs on.
     // The store saved the checkpoint and its convergence point in one transaction (job_store.hpp).
     std::optional<opt::AlgorithmState> resume;
@@ -204,77 +288,8 @@ void JobRunner::execute(const JobRecord& rec) {
     changed_(id);
     json result;
     bool cancelled = false;
-    if (request.kind == "compare") {
-      const int total = static_cast<int>(request.compare.algorithms.size()) * request.compare.seeds;
-      int done = 0;
-      long long evals = 0;
-      const auto start = std::chrono::steady_clock::now();
-      // A compare job is many runs, evaluated concurrently on the service's broker; its progress is
-      // counted in runs finished. Cancel reaches every running run (each stops at its next
-      // evaluation, within the chunk being computed) and then ends the job.
-      CompareOptions compare = request.compare;
-      compare.cancel = &run->cancel;
-      result = run_compare(job, compare, nullptr, [&](const CompareRun& r) {
-        ++done;
-        evals += r.summary.evaluations;
-        evaluations_total_ += r.summary.evaluations;
-        rollouts_total_ += r.summary.evaluations * scenarios;
-        const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-        store_.save_iteration(id, {done, evals, r.ok ? r.summary.best_cost : NAN, el},
-                              progress_json(done, total, evals, budget * total, r.ok ? r.summary.best_cost : NAN, el),
-                              nullptr);
-        changed_(id);
-        if (run->cancel) throw opt::StopRun{opt::Termination::cancelled};
-      }, &broker_);
-    } else {
-      OptimizeHooks hooks;
-      hooks.broker = &broker_;
-      hooks.control.cancel = &run->cancel;
-      long long last_evals = 0;
-      auto last_time = std::chrono::steady_clock::now();
-      auto account = [&](const opt::ConvergencePoint& p) {
-        const long long delta = p.evaluations - last_evals;
-        last_evals = p.evaluations;
-        evaluations_total_ += delta;
-        rollouts_total_ += delta * scenarios;
-        const auto now = std::chrono::steady_clock::now();
-        const double dt = std::chrono::duration<double>(now - last_time).count();
-        last_time = now;
-        if (dt > 0) run->rollouts_per_s.store(static_cast<double>(delta * scenarios) / dt);
-        return progress_json(p.iteration, d.iterations, p.evaluations, budget, p.best_cost, p.elapsed_s);
-      };
-      opt::ConvergencePoint last;  // the iteration's point, for the checkpoint written after it (outlives run_optimize)
-      // A resumed job keeps exactly the candidates its checkpoint counted.
-      const long long resumed_evals = resume && resumed_at ? resumed_at->evaluations : 0;
-      store_.forget_candidates_after(id, resumed_evals);
-      CandidateLog log(max_candidates_, store_.candidate_count(id), resumed_evals,
-                       resume && resumed_at ? resumed_at->best_cost : std::numeric_limits<double>::infinity());
-      hooks.control.on_evaluated = [&](std::span<const double> xs, std::span<const double> costs) { log.add(xs, costs); };
-      if (checkpoints(job)) {
-        if (resume) {
-          last_evals = resumed_evals;
-          hooks.resume = std::move(resume);
-        }
-        // After every iteration: the convergence point, the progress, the whole state and the
-        // iteration's candidates, atomically.
-        hooks.control.on_iteration = [&](const opt::ConvergencePoint& p) { last = p; };
-        hooks.checkpoint = [&](const opt::AlgorithmState& s) {
-          store_.save_iteration(id, last, account(last), state_json(s), log.take(last.iteration));
-          changed_(id);
-        };
-      } else {
-        hooks.control.on_iteration = [&](const opt::ConvergencePoint& p) {
-          store_.save_iteration(id, p, account(p), nullptr, log.take(p.iteration));
-          changed_(id);
-        };
-      }
-      opt::Summary summary;
-      result = run_optimize(job, hooks, &summary);
-      cancelled = summary.termination == opt::Termination::cancelled;
-      // What the last convergence point did not count (a run stopped mid-iteration), unless a
-      // shutdown stopped it: then the resumed job evaluates them again.
-      if (!(cancelled && stopping_)) store_.save_candidates(id, log.take(summary.iterations + 1));
-    }
+    if (request.kind == "compare") result = execute_compare(id, request, job, *run);
+    else result = execute_optimize(id, job, *run, std::move(resume), resumed_at, cancelled);
     // Stopped by a shutdown, not by a user: leave the job running; the next start resumes it.
     if (!(cancelled && stopping_)) store_.finish(id, cancelled ? JobStatus::cancelled : JobStatus::succeeded, result, "", now_utc());
   } catch (const opt::StopRun&) {

@@ -16,7 +16,13 @@
 #include <utility>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+#include <optional>
+
+#include "job/job_document.hpp"
+#include "optimizer/algorithms.hpp"
 #include "optimizer/broker.hpp"
+#include "server/job_request.hpp"
 #include "server/job_store.hpp"
 
 namespace cdpr::server {
@@ -59,6 +65,9 @@ class JobRunner {
   };
   void worker();
   void execute(const JobRecord& job);
+  nlohmann::json execute_compare(const std::string& id, const Request& request, const JobDocument& job, Running& run);
+  nlohmann::json execute_optimize(const std::string& id, const JobDocument& job, Running& run, std::optional<opt::AlgorithmState> resume,
+                                  const std::optional<opt::ConvergencePoint>& resumed_at, bool& cancelled);
 
   JobStore& store_;
   opt::EvaluationBroker& broker_;

@@ -29,6 +29,7 @@ std::string frame_document() {
       "Error": {"type": "object", "required": ["error"], "properties": {"error": {"type": "object", "required": ["message"],
                 "properties": {"field": {"type": ["string", "null"], "description": "JSON path of the offending field"}, "message": {"type": "string"}}}}},
       "JobDocument": {"type": "object", "description": "shared/spec/job-document.md: plant (with motor, preset and, for a rigid platform of model.md §9, platform: attachments and inertia), sensing, trajectory (a platform's orientation and rotation), initial_state (a platform's orientation and angular_velocity), simulation (with delay_steps), controller (a platform's per-axis gains with 6 entries), scenarios (with noise_seed; a platform's disturbance.moment_amplitude), cost (with constraints; a platform's orientation_weight), optimizer (with objectives for nsga2), problem, checks (workspace: error, warn or off; force_box); every field optional, unknown fields rejected"},
+      "Algorithm": {"description": "x-cdpr-algorithms: the registry (cdpr-tune algorithms --details)", "x-cdpr-algorithms": @ALGORITHM_DETAILS@},
       "JobRequest": {"allOf": [{"$ref": "#/components/schemas/JobDocument"}, {"type": "object", "properties": {
                       "kind": {"enum": ["optimize", "compare"], "default": "optimize"},
                       "algorithms": {"type": "array", "items": {"enum": @ALGORITHMS@}, "description": "compare only"},
@@ -52,6 +53,12 @@ std::string frame_document() {
   // The algorithm enum comes from the registry (cdpr-tune algorithms), not from a copy.
   const std::string names = nlohmann::json(opt::algorithm_names()).dump();
   text.replace(text.find("@ALGORITHMS@"), 12, names);
+  // And each one's line of `cdpr-tune algorithms --details`, for the dashboard's form.
+  nlohmann::json details = nlohmann::json::array();
+  for (const opt::AlgorithmInfo& a : opt::algorithm_registry())
+    details.push_back({{"name", a.name}, {"library", a.library}, {"description", a.description}, {"checkpoints", a.checkpoints},
+                       {"multi_objective", a.multi_objective}});
+  text.replace(text.find("@ALGORITHM_DETAILS@"), 19, details.dump());
   return text;
 }
 

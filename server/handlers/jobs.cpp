@@ -105,6 +105,24 @@ bool whole_param(const httplib::Request& req, httplib::Response& res, const char
   return true;
 }
 
+// What a listing shows of a job's document (what runs on what): its optimizer, problem, compare
+// fields and the plant's preset or cable count, never its tables.
+json document_summary(const json& request) {
+  json out = json::object();
+  if (!request.is_object()) return out;
+  for (const char* k : {"optimizer", "problem", "algorithms", "seeds", "kind"})
+    if (request.contains(k)) out[k] = request[k];
+  if (request.contains("plant") && request["plant"].is_object()) {
+    const json& plant = request["plant"];
+    json p = json::object();
+    if (plant.contains("preset")) p["preset"] = plant["preset"];
+    if (plant.contains("anchors") && plant["anchors"].is_array()) p["cables"] = plant["anchors"].size();
+    if (plant.contains("platform")) p["platform"] = true;
+    out["plant"] = p;
+  }
+  return out;
+}
+
 }  // namespace
 
 void Service::list_jobs(const Req& req, Res& res, const Body&) {
@@ -129,6 +147,7 @@ void Service::list_jobs(const Req& req, Res& res, const Body&) {
     json j = resource(rows[i]);
     j.erase("result");
     j.erase("document");
+    j["summary"] = document_summary(rows[i].request);
     jobs.push_back(j);
   }
   json body = {{"jobs", jobs}};

@@ -75,10 +75,16 @@ export async function streamEvents(id, after, onEvent, signal) {
   }
 }
 
+// The service writes a keep-alive comment after ≤ 1 s of silence: a stream quiet for longer than
+// this has died somewhere (a proxy holding a dead connection), and the caller reconnects.
+const STREAM_SILENCE_MS = 5000;
+
 async function readEvents(reader, onEvent) {
   let buffer = "";
   for (;;) {
-    const { value, done } = await reader.read();
+    let timer;
+    const silent = new Promise((_, reject) => { timer = setTimeout(() => reject(new ApiError(0, null, "event stream silent — reconnecting")), STREAM_SILENCE_MS); });
+    const { value, done } = await Promise.race([reader.read(), silent]).finally(() => clearTimeout(timer));
     if (done) return;
     buffer += value;
     let end;

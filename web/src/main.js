@@ -1,8 +1,9 @@
 // The cdpr-tune dashboard: jobs, submit, a job (live convergence, gains, metrics, the tuned loop's
 // time series), a comparison (box plots, table, CSV). Plain DOM, hash routes, the JSON API under /v1.
 import { api, ApiError, streamEvents } from "./api.js";
-import { bandPlot, boxPlot, linePlot } from "./plots.js";
+import { bandPlot, boxPlot, linePlot, yScale } from "./plots.js";
 import { frameView } from "./view3d.js";
+import { candidatesCsv, download, exploreView, loadCandidates } from "./explore.js";
 import realistic from "../../examples/realistic-lab-cdpr.json";  // bundled: the same file the CLI examples use
 
 const view = document.getElementById("view");
@@ -12,7 +13,7 @@ const stale = (gen) => gen !== generation;
 
 const esc = (s) => String(s).replace(/[&<>"']/g, (c) => ({ "&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;", "'": "&#39;" })[c]);
 const num = (v, digits = 4) => (v === null || v === undefined || !Number.isFinite(v) ? "—" : v === 0 ? "0" : Math.abs(v) >= 1e4 || (Math.abs(v) < 1e-3 && v !== 0) ? v.toExponential(digits - 1) : v.toPrecision(digits));
-const seconds = (s) => (!Number.isFinite(s) || s <= 0 ? "—" : s < 90 ? `${s.toFixed(0)} s` : s < 5400 ? `${(s / 60).toFixed(1)} min` : `${(s / 3600).toFixed(1)} h`);
+const seconds = (s) => (!Number.isFinite(s) || s <= 0 ? "—" : s < 10 ? `${s.toFixed(1)} s` : s < 90 ? `${s.toFixed(0)} s` : s < 5400 ? `${(s / 60).toFixed(1)} min` : `${(s / 3600).toFixed(1)} h`);
 const el = (html) => { const t = document.createElement("template"); t.innerHTML = html.trim(); return t.content.firstElementChild; };
 
 function fraction(p) {
@@ -22,40 +23,124 @@ function fraction(p) {
   return 0;
 }
 
+// What a job's cost is, with its unit (model.md §6: e = P_d − P in m, t in s).
+const UNITS = { itae: "m·s²", iae: "m·s", ise: "m²·s", rmse: "m", mae: "m" };
+function costLabel(doc) {
+  if (doc && doc.problem && doc.problem.type && doc.problem.type !== "tuning")
+    return doc.problem.type === "bbob" ? `f(x), bbob f${doc.problem.function ?? ""}` : `f(x), ${doc.problem.name || "function"}`;
+  const metric = (doc && doc.cost && doc.cost.metric) || "itae";
+  const many = doc && Array.isArray(doc.scenarios) && doc.scenarios.length > 1;
+  const platform = doc && doc.plant && (doc.plant.platform || /^(cogiro|ipanema)/.test(doc.plant.preset || ""));
+  return `${many ? ((doc.cost && doc.cost.aggregate) || "mean") + " " : ""}${metric.toUpperCase()}${platform ? " (+ weighted orientation)" : ""} [${UNITS[metric] || ""}]`;
+}
+
+// A job in one line: its algorithm(s), its frame or problem, its budget.
+function jobName(j) {
+  const d = j.document || j.summary || {}, o = d.optimizer || {};  // (a listing carries the document's summary)
+  const cables = d.plant && (d.plant.cables || (Array.isArray(d.plant.anchors) && d.plant.anchors.length));
+  const what = d.problem && d.problem.type && d.problem.type !== "tuning" ? (d.problem.type === "bbob" ? `bbob f${d.problem.function}` : d.problem.name || "function")
+    : (d.plant && d.plant.preset) || (cables ? `${cables} cables` : "paper frame");
+  const algos = j.kind === "compare" ? `${(d.algorithms || []).length || "default"} algorithms × ${d.seeds || 10} seeds` : o.algorithm || "da";
+  return `${algos} · ${what} · ${o.population ?? 100} × ${o.iterations ?? 250}`;
+}
+
+// The page's title and its heading focused after a route change (screen readers hear the new view).
+function entered(title) {
+  document.title = `${title} · cdpr-tune`;
+  const h = view.querySelector("h1");
+  if (h) { h.tabIndex = -1; h.focus({ preventScroll: true }); }
+}
+
+// Connection state: the header says whether the service answers; views say they are retrying.
+let online = true;
+function setOnline(up) {
+  online = up;
+  const s = document.getElementById("service-status");
+  s.textContent = up ? "service up" : "service unreachable — retrying";
+  s.className = up ? "muted" : "offline";
+  s.dataset.state = up ? "up" : "down";
+}
+async function watchService() {
+  try { await fetch("/healthz", { cache: "no-store" }).then((r) => { if (!r.ok) throw new Error(r.statusText); }); setOnline(true); } catch { setOnline(false); }
+  setTimeout(watchService, online ? 5000 : 2000);
+}
+const lost = (e) => (e instanceof ApiError ? e.message : "connection lost — retrying");
+
 function statusBadge(s) { return `<span class="status ${esc(s)}" data-status="${esc(s)}">${esc(s)}</span>`; }
 
 // ---------- Jobs ----------
 async function jobsView() {
   const filter = new URLSearchParams(location.hash.split("?")[1] || "").get("status") || "";
   view.innerHTML = `<h1>Jobs</h1>
-    <div class="card"><label>Status<select id="status-filter">
+    <div class="card toolbar"><label>Status<select id="status-filter">
       ${["", "queued", "running", "succeeded", "failed", "cancelled"].map((s) => `<option value="${s}" ${s === filter ? "selected" : ""}>${s || "all"}</option>`).join("")}
-    </select></label> <a href="#/submit"><button class="primary">Submit a job</button></a></div>
-    <table id="jobs"><thead><tr><th>Job</th><th>Kind</th><th>Status</th><th>Progress</th><th class="num">Best cost</th><th class="num">ETA</th><th>Created</th><th></th></tr></thead><tbody></tbody></table>
-    <p class="muted" id="jobs-empty" hidden>No jobs yet. <a href="#/submit">Submit the paper's job</a>.</p>`;
+    </select></label>
+    <label>Search<input id="search" type="search" placeholder="algorithm, frame, id"></label>
+    <a class="button primary" href="#/submit">Submit a job</a></div>
+    <div class="scroll" tabindex="0"><table id="jobs"><thead><tr>${[["id", "Job"], ["name", "What"], ["status", "Status"], ["progress", "Progress"], ["best", "Best cost", "num"], ["eta", "ETA", "num"], ["created", "Created"]]
+      .map(([k, label, cls]) => `<th class="${cls || ""}" data-key="${k}" aria-sort="${k === "created" ? "descending" : "none"}"><button class="sort" data-key="${k}">${label}</button></th>`).join("")}<th><span class="sr-only">Actions</span></th></tr></thead><tbody></tbody></table></div>
+    <p id="jobs-more" hidden><button id="more">Load older jobs</button></p>
+    <p class="muted" id="jobs-empty" hidden>No jobs yet. <a href="#/submit">Submit the paper's job</a>.</p>
+    <p class="muted" id="jobs-nomatch" hidden>No job matches this filter.</p>
+    <div id="jobs-error" role="alert"></div>`;
+  entered("Jobs");
   view.querySelector("#status-filter").addEventListener("change", (e) => { location.hash = e.target.value ? `#/?status=${e.target.value}` : "#/"; });
   const body = view.querySelector("#jobs tbody");
-  let timer = null, stopped = false;
+  let timer = null, stopped = false, pages = 1, next = null, jobs = [], sortKey = "created", ascending = false;
+  const key = {
+    id: (j) => j.id, name: (j) => jobName(j), status: (j) => j.status, progress: (j) => (j.status === "succeeded" ? 1 : fraction(j.progress)),
+    best: (j) => (j.progress && Number.isFinite(j.progress.best_cost) ? j.progress.best_cost : Infinity), eta: (j) => (j.progress ? j.progress.eta_s : 0), created: (j) => j.created_at,
+  };
+  function render() {
+    const q = view.querySelector("#search").value.trim().toLowerCase();
+    const shown = jobs.filter((j) => !q || `${j.id} ${jobName(j)} ${j.status}`.toLowerCase().includes(q));
+    const k = key[sortKey];
+    shown.sort((a, b) => { const x = k(a), y = k(b); return (ascending ? 1 : -1) * (x < y ? -1 : x > y ? 1 : 0); });
+    body.innerHTML = shown.map((j) => {
+      const p = j.progress;
+      const active = j.status === "queued" || j.status === "running";
+      return `<tr data-id="${esc(j.id)}"><td><a href="#/jobs/${esc(j.id)}"><code>${esc(j.id)}</code></a></td><td>${esc(j.kind)}: ${esc(jobName(j))}</td><td>${statusBadge(j.status)}</td>
+        <td><span class="bar" role="progressbar" aria-label="progress of ${esc(j.id)}" aria-valuemin="0" aria-valuemax="100" aria-valuenow="${(100 * key.progress(j)).toFixed(0)}"><span style="width:${(100 * key.progress(j)).toFixed(1)}%"></span></span></td>
+        <td class="num">${num(p ? p.best_cost : null)}</td><td class="num">${active && p ? seconds(p.eta_s) : "—"}</td>
+        <td class="muted">${esc((j.created_at || "").replace("T", " ").replace("Z", ""))}</td>
+        <td>${active ? `<button data-cancel="${esc(j.id)}">Cancel</button>` : `<button data-delete="${esc(j.id)}">Delete</button>`}</td></tr>`;
+    }).join("");
+    view.querySelectorAll("#jobs th").forEach((th) => { if (th.dataset.key) th.setAttribute("aria-sort", th.dataset.key === sortKey ? (ascending ? "ascending" : "descending") : "none"); });
+    view.querySelector("#jobs-empty").hidden = jobs.length > 0 || !!filter;
+    view.querySelector("#jobs-nomatch").hidden = shown.length > 0 || (jobs.length === 0 && !filter);
+    view.querySelector("#jobs-more").hidden = !next;
+  }
   async function refresh() {
     try {
-      const list = await api(`/v1/jobs?page_size=100${filter ? "&status=" + filter : ""}`);
-      body.innerHTML = list.jobs.map((j) => {
-        const p = j.progress;
-        const active = j.status === "queued" || j.status === "running";
-        return `<tr data-id="${esc(j.id)}"><td><a href="#/jobs/${esc(j.id)}">${esc(j.id)}</a></td><td>${esc(j.kind)}</td><td>${statusBadge(j.status)}</td>
-          <td><span class="bar"><span style="width:${(100 * (j.status === "succeeded" ? 1 : fraction(p))).toFixed(1)}%"></span></span></td>
-          <td class="num">${num(p ? p.best_cost : null)}</td><td class="num">${active && p ? seconds(p.eta_s) : "—"}</td>
-          <td class="muted">${esc((j.created_at || "").replace("T", " ").replace("Z", ""))}</td>
-          <td>${active ? `<button data-cancel="${esc(j.id)}">Cancel</button>` : `<button data-delete="${esc(j.id)}">Delete</button>`}</td></tr>`;
-      }).join("");
-      view.querySelector("#jobs-empty").hidden = list.jobs.length > 0;
+      // As many pages as were asked for (Load older jobs), each of 100, by the service's next links.
+      let url = `/v1/jobs?page_size=100${filter ? "&status=" + filter : ""}`, got = [], left = pages;
+      next = null;
+      while (url && left-- > 0) {
+        const list = await api(url);
+        got = got.concat(list.jobs);
+        url = list.next || null;
+      }
+      next = url;
+      jobs = got;
+      view.querySelector("#jobs-error").textContent = "";
+      render();
     } catch (e) {
-      body.innerHTML = `<tr><td colspan="8" class="error">${esc(e.message)}</td></tr>`;
+      view.querySelector("#jobs-error").innerHTML = `<div class="error">${esc(lost(e))}</div>`;
     }
     if (!stopped) timer = setTimeout(refresh, 2000);
   }
+  view.querySelector("#search").addEventListener("input", render);
+  view.querySelector("#jobs thead").addEventListener("click", (e) => {
+    const b = e.target.closest("button.sort");
+    if (!b) return;
+    ascending = b.dataset.key === sortKey ? !ascending : true;
+    sortKey = b.dataset.key;
+    render();
+  });
+  view.querySelector("#more").addEventListener("click", () => { ++pages; clearTimeout(timer); refresh(); });
   body.addEventListener("click", async (e) => {
     const c = e.target.dataset.cancel, d = e.target.dataset.delete;
+    if (d && !confirm(`Delete job ${d} and everything stored with it? This cannot be undone.`)) return;
     if (c) await api(`/v1/jobs/${encodeURIComponent(c)}:cancel`, { method: "POST", body: {} }).catch((x) => alert(x.message));
     if (d) await api(`/v1/jobs/${encodeURIComponent(d)}`, { method: "DELETE" }).catch((x) => alert(x.message));
     if (c || d) { clearTimeout(timer); refresh(); }
@@ -73,13 +158,21 @@ const PRESETS = [
   { id: "realistic", label: "Realistic lab CDPR (noise, quantisation, delay, motor lag, a tension floor; examples/)", doc: realistic },
 ];
 
-let algorithmNames = null;
+// The registry's algorithms with their one-line descriptions (the service's OpenAPI document
+// carries `cdpr-tune algorithms --details`).
+let algorithmList = null;
 async function algorithms() {
-  if (!algorithmNames) {
-    const doc = await api("/openapi.json");
-    algorithmNames = doc.components.schemas.JobRequest.allOf[1].properties.algorithms.items.enum;
-  }
-  return algorithmNames;
+  if (!algorithmList) algorithmList = (await api("/openapi.json")).components.schemas.Algorithm["x-cdpr-algorithms"];
+  return algorithmList;
+}
+
+// The rate of the newest finished optimize job (evaluations per second): the form's time estimate.
+async function measuredRate() {
+  try {
+    const list = await api("/v1/jobs?status=succeeded&page_size=20");
+    const j = list.jobs.find((x) => x.kind === "optimize" && x.progress && x.progress.elapsed_s > 0.5);
+    return j ? { rate: j.progress.evaluations / j.progress.elapsed_s, from: j } : null;
+  } catch { return null; }
 }
 
 function idempotencyKey(text, nonce) {
@@ -89,7 +182,9 @@ function idempotencyKey(text, nonce) {
 }
 
 async function submitView(gen) {
-  const [names, frames] = await Promise.all([algorithms(), api("/v1/presets").catch(() => ({ presets: [] }))]);
+  const [algos, frames, rate] = await Promise.all([algorithms(), api("/v1/presets").catch(() => ({ presets: [] })), measuredRate()]);
+  const names = algos.map((a) => a.name);
+  const describe = (n) => { const a = algos.find((x) => x.name === n); return a ? `${a.description} (${a.library})` : ""; };
   if (stale(gen)) return;
   const presets = [...PRESETS, ...frames.presets.filter((p) => p.name !== "paper-4").map((p) => ({
     id: "frame-" + p.name, label: `${p.plant.platform ? "Rigid platform" : "Frame"} ${p.name}: ${p.description}`,
@@ -99,16 +194,18 @@ async function submitView(gen) {
     <div class="card">
       <label>Start from<select id="preset">${presets.map((p) => `<option value="${p.id}">${esc(p.label)}</option>`).join("")}</select></label><br>
       <label>Kind<select id="kind"><option value="optimize">optimize (one algorithm)</option><option value="compare">compare (algorithms × seeds)</option></select></label>
-      <label data-for="optimize">Algorithm<select id="algorithm" data-path="optimizer.algorithm">${names.map((n) => `<option>${n}</option>`).join("")}</select></label>
+      <label data-for="optimize">Algorithm<select id="algorithm" data-path="optimizer.algorithm" aria-describedby="algorithm-about">${names.map((n) => `<option value="${n}">${n}</option>`).join("")}</select></label>
       <label>Population<input id="population" data-path="optimizer.population" type="number" value="100" min="2"></label>
       <label>Iterations<input id="iterations" data-path="optimizer.iterations" type="number" value="250" min="1"></label>
       <label>Seed<input id="seed" data-path="optimizer.seed" type="number" value="1" min="0"></label>
       <label data-for="compare" hidden>Seeds<input id="seeds" data-path="seeds" type="number" value="10" min="1"></label>
-      <div class="algos" data-for="compare" hidden data-path="algorithms">${names.filter((n) => n !== "nsga2").map((n) => `<label><input type="checkbox" value="${n}" ${["da", "pso", "cmaes", "crs2"].includes(n) ? "checked" : ""}>${n}</label>`).join("")}</div>
+      <p id="algorithm-about" class="muted" data-for="optimize"></p>
+      <fieldset class="algos" data-for="compare" hidden data-path="algorithms"><legend>Algorithms to compare</legend>${names.filter((n) => n !== "nsga2").map((n) => `<label title="${esc(describe(n))}"><input type="checkbox" value="${n}" ${["da", "pso", "cmaes", "crs2"].includes(n) ? "checked" : ""}>${n}</label>`).join("")}</fieldset>
+      <p id="budget" class="muted" aria-live="polite"></p>
     </div>
-    <div class="card"><p class="muted">The job document (<code>shared/spec/job-document.md</code>): the fields above write into it; edit anything else here.</p>
-      <textarea id="document" class="json" spellcheck="false"></textarea>
-      <div id="submit-error"></div>
+    <div class="card"><label for="document" class="block">The job document</label><p class="muted" id="document-about">The fields above write into it; edit anything else here. Its fields: <a href="/openapi.json" target="_blank" rel="noopener">the service's OpenAPI description</a> (<code>JobDocument</code>) and the README's job-document section.</p>
+      <textarea id="document" class="json" spellcheck="false" aria-describedby="document-about"></textarea>
+      <div id="submit-error" role="alert"></div>
       <button class="primary" id="submit">Submit</button> <span class="muted" id="submit-note"></span></div>`;
   const $ = (id) => view.querySelector("#" + id);
   const editor = $("document");
@@ -130,6 +227,16 @@ async function submitView(gen) {
       doc.seeds = +$("seeds").value;
     }
     editor.value = JSON.stringify(doc, null, 2);
+    estimate(doc);
+  }
+  // The budget in evaluations (and rollouts), and a time at the rate of the newest finished job.
+  function estimate(doc) {
+    const o = doc.optimizer || {}, P = o.population ?? 100, I = o.iterations ?? 250;
+    const runs = doc.kind === "compare" ? (doc.algorithms || []).length * (doc.seeds || 10) : 1;
+    const evals = Math.min(o.max_evaluations ?? Infinity, P * I) * runs, scen = Array.isArray(doc.scenarios) ? doc.scenarios.length : 1;
+    const time = rate ? ` · ≈ ${seconds(evals / rate.rate)} at the rate of job ${rate.from.id} (${rate.rate.toFixed(0)} evaluations/s; a longer simulation or more cables is slower)` : "";
+    $("budget").textContent = `Budget: ${evals.toLocaleString("en-US")} evaluations (${(evals * scen).toLocaleString("en-US")} rollouts)${time}.`;
+    $("algorithm-about").textContent = describe($("algorithm").value);
   }
   // A preset with its own budget fills the fields with it.
   $("preset").addEventListener("change", () => {
@@ -143,6 +250,7 @@ async function submitView(gen) {
     compose(i.id === "preset");
   }));
   compose(true);
+  entered("Submit a job");
   $("submit").addEventListener("click", async () => {
     const button = $("submit"), error = $("submit-error");
     view.querySelectorAll(".invalid").forEach((x) => x.classList.remove("invalid"));
@@ -184,12 +292,22 @@ function matrixTable(name, m) {
   return `<tr><th>${esc(name)}</th><td><table class="matrix">${m.map((row) => `<tr>${row.map((v) => `<td>${num(v, 6)}</td>`).join("")}</tr>`).join("")}</table></td></tr>`;
 }
 
+// model.md §6's metrics (and §9's orientation ones) as a reader wants them: name, unit, meaning.
+const METRICS = {
+  itae: ["ITAE", "m·s²", "∫ t ‖e‖ dt"], iae: ["IAE", "m·s", "∫ ‖e‖ dt"], rmse: ["RMSE", "m", "root mean square of ‖e‖"], mae: ["MAE", "m", "largest ‖e‖"],
+  itae_orientation: ["ITAE θ", "rad·s²", "∫ t θ dt"], rmse_orientation: ["RMSE θ", "rad", "root mean square of θ"], mae_orientation: ["MAE θ", "rad", "largest θ"],
+  min_tension: ["min T", "N", "the smallest applied cable tension"], max_tension: ["max T", "N", "the largest applied cable tension"],
+  infeasible_fraction: ["infeasible", "share of steps", "steps whose command was outside the wrench-feasible set"],
+  max_tension_rate: ["max |dT/dt|", "N/s", "the fastest change of a cable's tension (chattering)"],
+};
+const metricHead = (k) => { const [n, u, what] = METRICS[k] || [k, "", ""]; return `<th class="num" title="${esc(what)}">${esc(n)}${u ? ` <span class="unit">[${esc(u)}]</span>` : ""}</th>`; };
+
 function metricsTable(rows) {
   const keys = ["itae", "iae", "rmse", "mae", "min_tension", "max_tension", "infeasible_fraction", "max_tension_rate"];
   if (rows.some((r) => "itae_orientation" in r.metrics))  // a rigid platform (model.md §9): the orientation's too
     keys.splice(4, 0, "itae_orientation", "rmse_orientation", "mae_orientation");
-  return `<table class="metrics"><thead><tr><th>Scenario</th>${keys.map((k) => `<th class="num">${k}</th>`).join("")}<th>diverged</th></tr></thead><tbody>
-    ${rows.map((r) => `<tr><td>${esc(r.name)}</td>${keys.map((k) => `<td class="num">${num(r.metrics[k])}</td>`).join("")}<td>${r.metrics.diverged ? "yes" : "no"}</td></tr>`).join("")}</tbody></table>`;
+  return `<div class="scroll" tabindex="0"><table class="metrics"><thead><tr><th>Scenario</th>${keys.map(metricHead).join("")}<th>diverged</th></tr></thead><tbody>
+    ${rows.map((r) => `<tr><td>${esc(r.name)}</td>${keys.map((k) => `<td class="num">${num(r.metrics[k])}</td>`).join("")}<td>${r.metrics.diverged ? "yes" : "no"}</td></tr>`).join("")}</tbody></table></div>`;
 }
 
 async function jobView(id, gen) {
@@ -201,17 +319,37 @@ async function jobView(id, gen) {
   if (stale(gen)) return;
   if (job.kind === "compare") return compareView(job, controller, gen);
   view.innerHTML = `<h1>Job <code>${esc(id)}</code> <span id="job-status">${statusBadge(job.status)}</span></h1>
-    <div class="card"><span class="bar"><span id="job-bar"></span></span> <span id="job-progress" class="muted"></span>
-      <button id="job-cancel" hidden>Cancel</button></div>
+    <p class="muted" id="job-name">${esc(job.kind)}: ${esc(jobName(job))}</p>
+    <div class="card"><span class="bar"><span id="job-bar"></span></span> <span id="job-progress" class="muted" role="status" aria-live="polite"></span>
+      <button id="job-cancel" hidden>Cancel</button><div id="job-connection" role="alert"></div></div>
     <div class="card"><div id="convergence" class="plot"></div></div>
-    <div id="job-result"></div>`;
+    <div role="tablist" class="tabs" aria-label="Job views">
+      <button role="tab" id="tab-result" aria-controls="job-result" aria-selected="true">Result</button>
+      <button role="tab" id="tab-candidates" aria-controls="job-candidates" aria-selected="false">Candidates</button>
+      <button role="tab" id="tab-workspace" aria-controls="job-workspace" aria-selected="false">Workspace</button></div>
+    <div id="job-result" role="tabpanel" aria-labelledby="tab-result"></div>
+    <div id="job-candidates" role="tabpanel" aria-labelledby="tab-candidates" hidden></div>
+    <div id="job-workspace" role="tabpanel" aria-labelledby="tab-workspace" hidden></div>`;
+  entered(`Job ${id}`);
+  const label = costLabel(job.document);
+  // Tabs: the candidates and the workspace are fetched when opened (they cost a request each).
+  const tabs = { result: null, candidates: () => candidatesTab(job, gen), workspace: () => workspaceTab(job, gen) };
+  view.querySelectorAll("[role=tab]").forEach((t) => t.addEventListener("click", () => {
+    const name = t.id.slice(4);
+    view.querySelectorAll("[role=tab]").forEach((o) => o.setAttribute("aria-selected", String(o === t)));
+    for (const k of Object.keys(tabs)) view.querySelector("#job-" + k).hidden = k !== name;
+    if (tabs[name]) tabs[name]();
+  }));
   const curve = view.querySelector("#convergence");
   const points = [];
   let plot = null;
   function draw() {
     curve.dataset.points = String(points.length);
     const data = [points.map((p) => p.evaluations), points.map((p) => p.best_cost)];
-    if (!plot) plot = linePlot(curve, { title: "best cost so far", x: data[0], series: [{ label: "best cost", values: data[1] }], xlabel: "evaluations", ylabel: "cost", log: true });
+    // Log once the curve spans a decade (re-made then), linear and tight before.
+    const log = yScale(data[1], true).log;
+    if (!plot || (curve.dataset.scale === "log") !== log)
+      plot = linePlot(curve, { title: "best cost so far", x: data[0], series: [{ label: "best cost", values: data[1] }], xlabel: "evaluations", ylabel: label, log: true });
     else plot.setData(data);
   }
   function showProgress() {
@@ -235,7 +373,10 @@ async function jobView(id, gen) {
       if (stale(gen)) return;
       if (now.progress) job.progress = now.progress;
       showProgress();
-    } catch { /* the next poll */ }
+      view.querySelector("#job-connection").textContent = "";
+    } catch (e) {
+      view.querySelector("#job-connection").innerHTML = `<div class="error">${esc(lost(e))}</div>`;  // the next poll retries
+    }
     if (!stale(gen) && (job.status === "queued" || job.status === "running")) timer = setTimeout(poll, 2000);
   };
   timer = setTimeout(poll, 2000);
@@ -250,12 +391,14 @@ async function jobView(id, gen) {
             // ETA from the elapsed time and the share of the budget done (the poll refines it).
             const eta = p.budget > data.evaluations && data.evaluations > 0 ? (data.elapsed_s * (p.budget - data.evaluations)) / data.evaluations : 0;
             job.progress = { ...p, ...data, eta_s: eta };
+            view.querySelector("#job-connection").textContent = "";
             draw();
             showProgress();
           }
         }, controller.signal);
       } catch (e) {
         if (controller.signal.aborted) return;
+        view.querySelector("#job-connection").innerHTML = `<div class="error">${esc(lost(e))}</div>`;
         await new Promise((r) => setTimeout(r, 1000));
       }
       try {
@@ -277,8 +420,13 @@ async function jobView(id, gen) {
     if (!j.result) { box.innerHTML = `<div class="card muted">${esc(j.status)}${j.note ? ": " + esc(j.note) : ""}</div>`; return; }
     const r = j.result;
     const check = r.checks && r.checks.workspace;
-    box.innerHTML = `<div class="grid2">
-      <div class="card"><h2>Best gains</h2><table id="gains">${r.gains ? Object.entries(r.gains).map(([k, v]) => matrixTable(k, v)).join("") : "<tr><td>none</td></tr>"}</table></div>
+    const bounds = r.at_bounds || [];
+    box.innerHTML = `${bounds.length ? `<div class="warning" id="at-bounds" role="note"><strong>${bounds.length} gain${bounds.length > 1 ? "s" : ""} on a bound of the search box:</strong>
+        ${bounds.map((b) => `<code>${esc(b.parameter)}</code> = ${num(b.value, 6)} (${esc(b.bound)})`).join(", ")}. The optimum may lie outside the box: widen <code>optimizer.bounds</code> and run again before trusting these gains.</div>` : ""}
+      <div class="grid2">
+      <div class="card"><h2>Best gains</h2><div class="scroll" tabindex="0"><table id="gains">${r.gains ? Object.entries(r.gains).map(([k, v]) => matrixTable(k, v)).join("") : "<tr><td>none</td></tr>"}</table></div>
+        <p class="muted">${r.gains && r.gains.v ? "v: the macro-variable's gains (σ = ė + v∘e, model.md eq. 10), 1/s; w: the rate at which σ is driven to 0 (σ̇ = −w∘σ), 1/s; diagonal, one per axis." : ""}</p>
+        <p><button id="download-gains">Download gains (JSON)</button> <button id="download-result">Download result (JSON)</button></p></div>
       <div class="card"><h2>Run</h2><dl class="kv">
         <dt>algorithm</dt><dd>${esc(r.algorithm)}</dd><dt>best cost</dt><dd id="best-cost">${num(r.best_cost, 8)}</dd>
         <dt>evaluations</dt><dd>${r.evaluations}</dd><dt>iterations</dt><dd>${r.iterations}</dd>
@@ -288,13 +436,52 @@ async function jobView(id, gen) {
       </dl></div></div>
       <div class="card"><h2>Metrics at the best gains</h2>${metricsTable(r.metrics || [])}</div>
       <div class="card"><h2>The tuned loop over time</h2><p class="muted">Each scenario simulated at the best gains (<code>POST /v1/simulate</code> with the series).</p>
-        <select id="series-scenario">${(r.metrics || []).map((m, i) => `<option value="${i}">${esc(m.name)}</option>`).join("")}</select>
+        <label>Scenario<select id="series-scenario">${(r.metrics || []).map((m, i) => `<option value="${i}">${esc(m.name)}</option>`).join("")}</select></label>
         <div id="series"></div></div>`;
+    box.querySelector("#download-gains").addEventListener("click", () => download(`gains-${j.id}.json`,
+      JSON.stringify({ controller: r.best_controller, gains: r.gains, best_cost: r.best_cost, at_bounds: r.at_bounds }, null, 2) + "\n", "application/json"));
+    box.querySelector("#download-result").addEventListener("click", () => download(`result-${j.id}.json`, JSON.stringify(j, null, 2) + "\n", "application/json"));
     if (r.best_controller) {
       const pick = box.querySelector("#series-scenario");
       pick.addEventListener("change", () => series(j, r, +pick.value, gen));
       series(j, r, 0, gen);
     }
+  }
+}
+
+// The Candidates tab: every stored candidate (explore.js), fetched when the tab opens.
+async function candidatesTab(job, gen) {
+  const box = view.querySelector("#job-candidates");
+  box.innerHTML = `<p class="muted">Loading candidates…</p>`;
+  let data;
+  try { data = await loadCandidates(job.id); } catch (e) { if (!stale(gen)) box.innerHTML = `<div class="error" role="alert">${esc(lost(e))}</div>`; return; }
+  if (stale(gen)) return;
+  data.id = job.id;
+  const fresh = await api(`/v1/jobs/${encodeURIComponent(job.id)}`).catch(() => job);
+  if (stale(gen)) return;
+  exploreView(box, data, { costLabel: costLabel(job.document), atBounds: (fresh.result && fresh.result.at_bounds) || [] });
+}
+
+// The Workspace tab: the frame's wrench-feasible workspace (POST /v1/workspace) for the job's
+// document: its horizontal slices as the service draws them, the feasible share and the margins.
+async function workspaceTab(job, gen) {
+  const box = view.querySelector("#job-workspace");
+  const doc = structuredClone(job.document);
+  for (const k of ["kind", "algorithms", "seeds", "concurrency"]) delete doc[k];
+  if (doc.problem && doc.problem.type && doc.problem.type !== "tuning") { box.innerHTML = `<div class="card muted">A test function has no workspace.</div>`; return; }
+  box.innerHTML = `<p class="muted">Mapping the workspace…</p>`;
+  try {
+    const [map, svg] = await Promise.all([api("/v1/workspace", { method: "POST", body: doc }), api("/v1/workspace", { method: "POST", body: doc, accept: "image/svg+xml" })]);
+    if (stale(gen)) return;
+    const url = "data:image/svg+xml;charset=utf-8," + encodeURIComponent(svg);  // (the page's CSP allows data: images, not blob:)
+    const margins = (map.margins || []).filter(Number.isFinite);
+    box.innerHTML = `<div class="card"><h2>Wrench-feasible workspace</h2>
+      <p id="workspace-summary">${(100 * map.feasible_fraction).toFixed(1)} % of ${map.margins ? map.margins.length.toLocaleString("en-US") : "the"} grid points can hold the forces the trajectory needs (grid ${num(map.grid && map.grid.step !== undefined ? map.grid.step : map.grid)} m)${margins.length ? `; capacity margin from ${num(Math.min(...margins))} to ${num(Math.max(...margins))} N` : ""}. The trajectory's own check: ${esc((map.checks && map.checks.workspace && map.checks.workspace.status) || "—")}.</p>
+      <img id="workspace-slices" src="${url}" alt="Horizontal slices of the workspace at several heights: feasible points coloured by their capacity margin, the anchors and the trajectory drawn over them" class="wide">
+      <p><button id="download-workspace">Download the map (JSON)</button></p></div>`;
+    box.querySelector("#download-workspace").addEventListener("click", () => download(`workspace-${job.id}.json`, JSON.stringify(map) + "\n", "application/json"));
+  } catch (e) {
+    if (!stale(gen)) box.innerHTML = `<div class="error" role="alert">${esc(lost(e))}</div>`;
   }
 }
 
@@ -318,10 +505,23 @@ async function series(job, result, index, gen) {
   if (late()) return;
   const s = sim.series;
   const platform = Array.isArray(s.theta);  // a rigid platform (model.md §9): orientation and θ in the series
-  out.innerHTML = `<div class="grid3"><div id="plot-x"></div><div id="plot-y"></div><div id="plot-z"></div></div>
+  out.innerHTML = `<p><button id="download-series">Download the time series (CSV)</button></p>
+    <div class="grid3"><div id="plot-x"></div><div id="plot-y"></div><div id="plot-z"></div></div>
     <div class="grid2"><div id="plot-error"></div><div id="plot-tensions"></div></div>
     ${platform ? `<div class="grid2"><div id="plot-theta"></div></div>` : ""}
     <h2>The frame in 3-D</h2><div id="frame-3d"></div>`;
+  out.querySelector("#download-series").addEventListener("click", () => {
+    // t first, then every per-sample column, named as `simulate --series` names them where it can.
+    const cols = ["t", ...Object.keys(s).filter((k) => k !== "t" && Array.isArray(s[k]) && s[k].length === s.t.length)];
+    const names = { position: ["x", "y", "z"], reference: ["x_d", "y_d", "z_d"], orientation: ["qw", "qx", "qy", "qz"] };
+    const head = cols.flatMap((k) => (Array.isArray(s[k][0]) ? s[k][0].map((_, i) => (names[k] && names[k][i]) || (k === "tensions" ? `T${i + 1}` : `${k}${i + 1}`)) : [k]));
+    const lines = [head.join(",")];
+    // (the last sample has no applied tensions: empty fields, as the CLI writes them)
+    const widths = cols.map((k) => (Array.isArray(s[k][0]) ? s[k][0].length : 1));
+    for (let i = 0; i < s.t.length; ++i)
+      lines.push(cols.flatMap((k, c) => { const v = Array.isArray(s[k][i]) ? s[k][i] : [s[k][i]]; return Array.from({ length: widths[c] }, (_, j) => v[j] ?? ""); }).join(","));
+    download(`series-${job.id}-${index}.csv`, lines.join("\n") + "\n", "text/csv");
+  });
   const every = Math.max(1, Math.floor(s.t.length / 4000));  // at most 4 000 points a curve
   const pick = (a) => a.filter((_, k) => k % every === 0);
   const t = pick(s.t);
@@ -348,10 +548,10 @@ async function series(job, result, index, gen) {
   if (!cables) { box.innerHTML = `<p class="muted">ideal actuation: no cables</p>`; return; }
   const limits = plant.tension_limits || (preset ? preset.plant.tension_limits : [0, 10000]);
   const lines = Array.from({ length: cables }, (_, i) => ({ label: `T${i + 1}`, values: tensions.map((v) => v[i]) }));
-  lines.push({ label: `T_min = ${limits[0]} N`, values: tt.map(() => limits[0]), dash: [4, 4], color: "#b42318" });
+  lines.push({ label: `T_min = ${limits[0]} N`, values: tt.map(() => limits[0]), dash: [4, 4], color: "#000000" });
   const peak = Math.max(...tensions.flat());
   if (limits[1] <= 3 * peak)  // T_max drawn where it does not flatten the curves to the floor
-    lines.push({ label: `T_max = ${limits[1]} N`, values: tt.map(() => limits[1]), dash: [4, 4], color: "#7a271a" });
+    lines.push({ label: `T_max = ${limits[1]} N`, values: tt.map(() => limits[1]), dash: [2, 6], color: "#667085" });
   linePlot(box, { title: "cable tensions", x: tt, xlabel: "t [s]", ylabel: "N", series: lines });
 }
 
@@ -359,13 +559,21 @@ async function series(job, result, index, gen) {
 async function compareView(job, controller, gen) {
   const id = job.id;
   view.innerHTML = `<h1>Comparison <code>${esc(id)}</code> <span id="job-status">${statusBadge(job.status)}</span></h1>
-    <div class="card"><span class="bar"><span id="job-bar"></span></span> <span id="job-progress" class="muted"></span></div><div id="compare-result"></div>`;
+    <p class="muted" id="job-name">${esc(jobName(job))}</p>
+    <div class="card"><span class="bar"><span id="job-bar"></span></span> <span id="job-progress" class="muted" role="status" aria-live="polite"></span><div id="job-connection" role="alert"></div></div><div id="compare-result"></div>`;
+  entered(`Comparison ${id}`);
   while (!controller.signal.aborted && (job.status === "queued" || job.status === "running")) {
     view.querySelector("#job-bar").style.width = `${(100 * fraction(job.progress)).toFixed(1)}%`;
     view.querySelector("#job-progress").textContent = job.progress ? `${job.progress.evaluations} of ${job.progress.budget} evaluations · ETA ${seconds(job.progress.eta_s)}` : "queued";
     await new Promise((r) => setTimeout(r, 1500));
     if (stale(gen)) return;
-    try { job = await api(`/v1/jobs/${encodeURIComponent(id)}`); } catch { continue; }
+    try {
+      job = await api(`/v1/jobs/${encodeURIComponent(id)}`);
+      view.querySelector("#job-connection").textContent = "";
+    } catch (e) {
+      view.querySelector("#job-connection").innerHTML = `<div class="error">${esc(lost(e))}</div>`;
+      continue;
+    }
     if (stale(gen)) return;
   }
   if (stale(gen)) return;
@@ -374,17 +582,32 @@ async function compareView(job, controller, gen) {
   const box = view.querySelector("#compare-result");
   if (!job.result) { box.innerHTML = `<div class="error">${esc(job.error || job.status)}</div>`; return; }
   const r = job.result;
-  const rows = r.algorithms;
+  // Best median first (failures last); the winner marked, with the way to its gains.
+  const rows = r.algorithms.slice().sort((a, b) => (a.median ?? Infinity) - (b.median ?? Infinity));
+  const winner = rows.find((a) => a.median !== null);
+  const bestSeed = winner ? r.seeds[winner.final_costs.reduce((bi, c, k, all) => (c !== null && (all[bi] === null || c < all[bi]) ? k : bi), 0)] : null;
   view.querySelector("#job-progress").textContent = `${rows.length} algorithms × ${r.seeds.length} seeds × ${r.budget} evaluations in ${seconds(r.wall_s)}`;
   box.innerHTML = `<div class="card"><div id="curves" data-groups="${rows.length}"></div><p class="muted">Median best cost over the seeds against evaluations; the band is the interquartile range.</p></div>
     <div class="card"><div id="boxes"></div></div>
     <div class="card"><h2>Final best costs, ${r.seeds.length} seeds, ${r.budget} evaluations each</h2>
-    <table id="compare-table"><thead><tr><th>Algorithm</th><th class="num">median</th><th class="num">IQR</th><th class="num">min</th><th class="num">max</th><th class="num">p vs DA</th><th>failures</th></tr></thead><tbody>
-    ${rows.map((a) => `<tr><td>${esc(a.algorithm)}</td><td class="num">${num(a.median, 6)}</td><td class="num">${num(a.iqr)}</td><td class="num">${num(a.min, 6)}</td><td class="num">${num(a.max, 6)}</td><td class="num">${a.p_value_vs_da === null ? "—" : num(a.p_value_vs_da, 3)}</td><td>${a.failures.length}</td></tr>`).join("")}
-    </tbody></table><p><button id="csv">Download CSV</button> <span class="muted">p: two-sided Mann–Whitney U against DA's final costs.</span></p></div>`;
-  bandPlot(box.querySelector("#curves"), { title: "median best cost (band: IQR)", xlabel: "evaluations", ylabel: "best cost",
+    <div class="scroll" tabindex="0"><table id="compare-table"><thead><tr><th>Algorithm</th><th class="num">median</th><th class="num">IQR</th><th class="num">min</th><th class="num">max</th><th class="num">p vs DA</th><th>failures</th></tr></thead><tbody>
+    ${rows.map((a) => `<tr data-algorithm="${esc(a.algorithm)}" class="${a === winner ? "winner" : ""}"><td>${esc(a.algorithm)}${a === winner ? ` <span class="badge" aria-label="lowest median">★ best median</span>` : ""}</td><td class="num">${num(a.median, 6)}</td><td class="num">${num(a.iqr)}</td><td class="num">${num(a.min, 6)}</td><td class="num">${num(a.max, 6)}</td><td class="num">${a.p_value_vs_da === null ? "—" : num(a.p_value_vs_da, 3)}</td><td>${a.failures.length}</td></tr>`).join("")}
+    </tbody></table></div><p><button id="csv">Download CSV</button> <span class="muted">Sorted by median (${esc(costLabel(job.document))}); p: two-sided Mann–Whitney U against DA's final costs.</span></p>
+    ${winner ? `<p><button class="primary" id="winner-gains">Gains of ${esc(winner.algorithm)}'s best run (seed ${bestSeed})</button> <span class="muted">runs it again as an optimize job: the same document, algorithm and seed give the same bits, and its page shows the gains.</span></p>` : ""}</div>`;
+  bandPlot(box.querySelector("#curves"), { title: "median best cost (band: IQR)", xlabel: "evaluations", ylabel: costLabel(job.document),
     groups: rows.filter((a) => a.curve).map((a) => ({ label: a.algorithm, x: a.curve.evaluations, median: a.curve.median, q1: a.curve.q1, q3: a.curve.q3 })) });
-  boxPlot(box.querySelector("#boxes"), { title: "final best cost per algorithm", ylabel: "best cost", groups: rows.map((a) => ({ label: a.algorithm, values: a.final_costs.filter((v) => v !== null) })) });
+  boxPlot(box.querySelector("#boxes"), { title: "final best cost per algorithm", ylabel: costLabel(job.document), groups: rows.map((a) => ({ label: a.algorithm, values: a.final_costs.filter((v) => v !== null) })) });
+  if (winner) box.querySelector("#winner-gains").addEventListener("click", async (e) => {
+    const doc = structuredClone(job.document);
+    for (const k of ["kind", "algorithms", "seeds", "concurrency"]) delete doc[k];
+    doc.optimizer = { ...(doc.optimizer || {}), algorithm: winner.algorithm, seed: bestSeed };
+    const text = JSON.stringify(doc);
+    e.target.disabled = true;
+    try {
+      const made = await api("/v1/jobs", { method: "POST", body: text, headers: { "Idempotency-Key": idempotencyKey(text, "winner") } });
+      location.hash = `#/jobs/${made.id}`;
+    } catch (x) { alert(x.message); e.target.disabled = false; }
+  });
   box.querySelector("#csv").addEventListener("click", () => {
     const lines = ["algorithm,seed,final_cost,evaluations,wall_s"];
     for (const a of rows) a.final_costs.forEach((c, k) => lines.push(`${a.algorithm},${r.seeds[k]},${c ?? ""},${a.evaluations[k] ?? ""},${a.wall_s[k] ?? ""}`));
@@ -409,9 +632,9 @@ async function route() {
     else if (hash.startsWith("#/submit")) await submitView(gen);
     else await jobsView();
   } catch (e) {
-    if (!stale(gen)) view.innerHTML = `<div class="error">${esc(e.message)}</div>`;
+    if (!stale(gen)) { view.innerHTML = `<h1>Something went wrong</h1><div class="error" role="alert">${esc(lost(e))}</div>`; entered("Error"); }
   }
 }
 window.addEventListener("hashchange", route);
 route();
-api("/healthz").then(() => { document.getElementById("service-status").textContent = "service up"; }).catch(() => {});
+watchService();

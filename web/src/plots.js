@@ -7,27 +7,71 @@ const COLORS = ["#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b"
 export const color = (i) => COLORS[i % COLORS.length];
 const esc = (s) => String(s).replace(/[&<>"']/g, (c) => ({ "&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;", "'": "&#39;" })[c]);
 
-// Tick labels: 1e-5 style on log axes (uPlot's default rounds small values to 0), compact otherwise.
-const logTicks = (u, splits) => splits.map((v) => (v == null ? "" : Number(v).toExponential(0)));
-const linTicks = (u, splits) => splits.map((v) => (v == null ? "" : Math.abs(v) >= 1e4 || (Math.abs(v) < 1e-2 && v !== 0) ? Number(v).toExponential(1) : String(+Number(v).toPrecision(4))));
+// Tick labels, one format per axis: integers grouped ("10 000"), else fixed or exponential with
+// just the digits the tick step needs ("1.5000, 1.5005, 1.5010", never "1.5, 1.5, 1.501").
+export function formatTicks(splits) {
+  const v = splits.filter((x) => x != null && Number.isFinite(x));
+  if (!v.length) return splits.map(() => "");
+  const big = Math.max(...v.map(Math.abs));
+  const step = v.length > 1 ? Math.min(...v.slice(1).map((x, i) => Math.abs(x - v[i])).filter((d) => d > 0)) : big || 1;
+  let f;
+  if (v.every(Number.isInteger) && big < 1e9) f = (x) => Math.round(x).toLocaleString("en-US").replace(/,/g, "\u2009");
+  else if (big >= 1e5 || big < 1e-2) {
+    const digits = Math.min(6, Math.max(0, Math.ceil(Math.log10(big / step) - 1e-9)));
+    f = (x) => (x === 0 ? "0" : x.toExponential(digits));
+  } else {
+    const digits = Math.min(8, Math.max(0, -Math.floor(Math.log10(step) + 1e-9)));
+    f = (x) => x.toFixed(digits);
+  }
+  return splits.map((x) => (x == null || !Number.isFinite(x) ? "" : f(x)));
+}
+const ticks = (u, splits) => formatTicks(splits);
+const logTicks = (u, splits) => {
+  // A log axis over less than two decades gets its 1–9 × 10^k splits; one format for all.
+  const v = splits.filter((x) => x != null && x > 0);
+  const span = v.length ? Math.log10(Math.max(...v) / Math.min(...v)) : 0;
+  const plain = v.every((x) => x >= 1e-2 && x < 1e5);
+  return splits.map((x) => (x == null ? "" : plain ? String(+Number(x).toPrecision(2)) : Number(x).toExponential(span > 2 ? 0 : 1)));
+};
 
 /**
- * A line plot in `el`: x values and series [{label, values, color?, dash?}]; log: a log y axis.
- * Returns the uPlot (setData to update).
+ * The y scale for these values: log where they are positive and span ≥ 10× (or `log` is "always"),
+ * else linear; either way the range hugs the data (5 % margins), as it streams in.
+ */
+export function yScale(values, log) {
+  const v = values.filter((x) => x != null && Number.isFinite(x) && (!log || x > 0));
+  let lo = Infinity, hi = -Infinity;
+  for (const x of v) { lo = Math.min(lo, x); hi = Math.max(hi, x); }
+  if (log && v.length && (log === "always" || hi / lo >= 10))
+    return { scale: { distr: 3, log: 10, range: (u, mn, mx) => { const p = Math.max(1.01, (mx / mn) ** 0.05); return [mn / p, mx * p]; } }, log: true };
+  return { scale: { range: (u, mn, mx) => { const p = (mx - mn) * 0.05 || Math.abs(mx) * 0.01 || 1; return [mn - p, mx + p]; } }, log: false };
+}
+
+/**
+ * A line plot in `el`: x values and series [{label, values, color?, dash?, points?}] (points: a
+ * scatter, no line); log: a log y axis where the data spans a decade. Hovering shows the values at
+ * the cursor in the legend. Returns the uPlot (setData to update; rescale() after new data).
  */
 export function linePlot(el, { title, x, series, xlabel, ylabel, log = false, height = 260 }) {
   el.innerHTML = "";
-  const width = Math.max(320, el.clientWidth || 600);
+  const width = Math.max(300, el.clientWidth || 600);
+  const y = yScale(series.flatMap((s) => s.values), log);
   const opts = {
     title, width, height,
-    scales: { x: { time: false }, y: log ? { distr: 3, log: 10 } : {} },
-    axes: [{ label: xlabel, values: linTicks }, { label: ylabel, size: 70, values: log ? logTicks : linTicks }],
-    series: [{ label: xlabel }, ...series.map((s, i) => ({
-      label: s.label, stroke: s.color || color(i), width: s.width || 1.5, dash: s.dash, points: { show: false },
+    scales: { x: { time: false }, y: y.scale },
+    axes: [{ label: xlabel, values: ticks }, { label: ylabel, size: 74, values: y.log ? logTicks : ticks }],
+    series: [{ label: xlabel, value: (u, v) => (v == null ? "—" : formatTicks([v])[0]) }, ...series.map((s, i) => ({
+      label: s.label, stroke: s.color || color(i), width: s.points ? 0 : s.width || 1.5, dash: s.dash,
+      value: (u, v) => (v == null ? "—" : Number(v).toPrecision(5)),
+      ...(s.points ? { paths: () => null, points: { show: true, size: 4, width: 0, fill: (s.color || color(i)) + "99", stroke: (s.color || color(i)) + "99" } }
+                   : { points: { show: false } }),
     }))],
-    legend: { live: false },
+    legend: { live: true },
   };
   const plot = new uPlot(opts, [x, ...series.map((s) => s.values)], el);
+  el.dataset.scale = y.log ? "log" : "linear";
+  el.plot = plot;  // (the browser tests read its scales)
+  if (title) { el.setAttribute("role", "img"); el.setAttribute("aria-label", `${title}: ${ylabel} against ${xlabel}, ${x.length} points`); }
   return plot;
 }
 
@@ -37,7 +81,7 @@ export function linePlot(el, { title, x, series, xlabel, ylabel, log = false, he
  */
 export function bandPlot(el, { title, groups, xlabel, ylabel, height = 340 }) {
   el.innerHTML = "";
-  const width = Math.max(320, el.clientWidth || 700);
+  const width = Math.max(300, el.clientWidth || 700);
   const x = groups.length ? groups[0].x : [];
   const series = [{ label: xlabel }], data = [x], bands = [];
   groups.forEach((g, i) => {
@@ -48,10 +92,11 @@ export function bandPlot(el, { title, groups, xlabel, ylabel, height = 340 }) {
     data.push(g.median, g.q1, g.q3);
     bands.push({ series: [base + 2, base + 1], fill: c + "22" });
   });
+  const y = yScale(groups.flatMap((g) => [...g.q1, ...g.q3, ...g.median]), true);
   const opts = {
     title, width, height, bands,
-    scales: { x: { time: false }, y: { distr: 3, log: 10 } },
-    axes: [{ label: xlabel, values: linTicks }, { label: ylabel, size: 70, values: logTicks }],
+    scales: { x: { time: false }, y: y.scale },
+    axes: [{ label: xlabel, values: ticks }, { label: ylabel, size: 74, values: y.log ? logTicks : ticks }],
     series,
     legend: { show: false },  // one entry per algorithm below, not three
   };
@@ -65,7 +110,7 @@ export function bandPlot(el, { title, groups, xlabel, ylabel, height = 340 }) {
 
 /** Box plots, one per group [{label, values}] (whiskers: min and max; box: quartiles; line: median). */
 export function boxPlot(el, { title, groups, ylabel, log = true }) {
-  const W = Math.max(420, el.clientWidth || 720), H = 320, left = 80, right = 16, top = 30, bottom = 90;
+  const W = Math.max(300, el.clientWidth || 720), H = 320, left = 80, right = 16, top = 30, bottom = 90;
   const pw = W - left - right, ph = H - top - bottom;
   const all = groups.flatMap((g) => g.values).filter((v) => Number.isFinite(v) && (!log || v > 0));
   if (all.length === 0) { el.textContent = "no finished runs"; return; }
@@ -104,4 +149,6 @@ export function boxPlot(el, { title, groups, ylabel, log = true }) {
     svg += `<text x="${cx}" y="${top + ph + 14}" text-anchor="end" transform="rotate(-40 ${cx} ${top + ph + 14})">${esc(g.label)}</text></g>`;
   });
   el.innerHTML = svg + "</svg>";
+  el.setAttribute("role", "img");
+  el.setAttribute("aria-label", `${title}: ${groups.map((g) => g.label).join(", ")}`);
 }

@@ -32,7 +32,7 @@ export function frameView(el, { anchors, series, attachments = null }) {
   const centre = lo.clone().add(hi).multiplyScalar(0.5), size = hi.clone().sub(lo).length();
   const camera = new THREE.PerspectiveCamera(45, width / height, size / 100, size * 20);
   camera.up.set(0, 0, 1);
-  camera.position.copy(centre.clone().add(new THREE.Vector3(size * 0.9, -size * 1.1, size * 0.7)));
+  camera.position.copy(centre.clone().add(new THREE.Vector3(size * 0.62, -size * 0.76, size * 0.48)));  // the frame fills the view
   const controls = new OrbitControls(camera, renderer.domElement);
   controls.target.copy(centre);
   controls.update();
@@ -47,6 +47,10 @@ export function frameView(el, { anchors, series, attachments = null }) {
   grid.rotation.x = Math.PI / 2;
   grid.position.set(centre.x, centre.y, lo.z);
   scene.add(grid);
+  // Axes at the world origin, 1 m long (x red, y green, z blue): the scale.
+  const axes = new THREE.AxesHelper(1);
+  axes.position.set(0, 0, lo.z);
+  scene.add(axes);
   const r = size / 80;
   const anchorMaterial = new THREE.MeshLambertMaterial({ color: 0x222222 });
   for (const a of anchors) {
@@ -72,12 +76,42 @@ export function frameView(el, { anchors, series, attachments = null }) {
   scene.add(ee);
   const cables = anchors.map(() => line([[0, 0, 0], [0, 0, 0]], 0x2ca02c));
   for (const c of cables) c.frustumCulled = false;  // their geometry moves: no stale bounding sphere
+  // A legend, and the time picked with a labelled slider of at most 200 steps.
+  const legend = document.createElement("div");
+  legend.className = "legend";
+  legend.innerHTML = `<span><i style="background:#222"></i>anchors</span><span><i style="background:#2ca02c"></i>cables</span>
+    <span><i style="background:#444;height:1px;border-top:2px dashed #444"></i>reference</span><span><i style="background:#1f4e9c"></i>path flown</span>
+    <span><i style="background:#d62728"></i>${attachments ? "platform" : "end-effector"}</span><span>axes: 1 m (x red, y green, z blue)</span>
+    <span class="muted">drag or arrow keys to orbit, scroll or +/− to zoom</span>`;
+  const steps = Math.min(200, series.t.length - 1);
+  const at = (v) => Math.round((v * (series.t.length - 1)) / Math.max(1, steps));
+  const control = document.createElement("label");
+  control.className = "inline";
+  control.innerHTML = `<span>time</span>`;
   const slider = document.createElement("input");
-  Object.assign(slider, { type: "range", min: 0, max: series.t.length - 1, value: 0 });
-  slider.style.width = width + "px";
-  const label = document.createElement("span");
+  Object.assign(slider, { type: "range", min: 0, max: steps, value: 0, id: "frame-time" });
+  slider.style.width = Math.min(width, 600) + "px";
+  const label = document.createElement("output");
   label.className = "muted";
-  el.append(document.createElement("br"), slider, label);
+  control.append(slider, label);
+  el.append(legend, control);
+  // Keyboard orbit on the focused canvas: ←/→ around z, ↑/↓ up and down, +/− zoom.
+  const canvas = renderer.domElement;
+  canvas.tabIndex = 0;
+  canvas.setAttribute("role", "img");
+  canvas.setAttribute("aria-label", `The frame in 3-D: ${anchors.length} anchors, the reference and the path flown; arrow keys orbit, + and − zoom`);
+  canvas.addEventListener("keydown", (e) => {
+    const offset = camera.position.clone().sub(controls.target), sph = new THREE.Spherical().setFromVector3(new THREE.Vector3(offset.x, offset.z, -offset.y));
+    const turn = { ArrowLeft: [-0.1, 0, 1], ArrowRight: [0.1, 0, 1], ArrowUp: [0, -0.1, 1], ArrowDown: [0, 0.1, 1], "+": [0, 0, 0.9], "=": [0, 0, 0.9], "-": [0, 0, 1.1] }[e.key];
+    if (!turn) return;
+    e.preventDefault();
+    sph.theta += turn[0];
+    sph.phi = Math.min(Math.PI - 0.05, Math.max(0.05, sph.phi + turn[1]));
+    sph.radius *= turn[2];
+    const v = new THREE.Vector3().setFromSpherical(sph);
+    camera.position.copy(controls.target).add(new THREE.Vector3(v.x, -v.z, v.y));
+    controls.update();
+  });
   const place = (k) => {
     const p = series.position[k];
     ee.position.set(...p);
@@ -89,8 +123,9 @@ export function frameView(el, { anchors, series, attachments = null }) {
     const end = (i) => (attachments ? ee.localToWorld(new THREE.Vector3(...attachments[i])) : new THREE.Vector3(...p));
     anchors.forEach((a, i) => cables[i].geometry.setFromPoints([new THREE.Vector3(...a), end(i)]));
     label.textContent = ` t = ${series.t[k].toFixed(2)} s`;
+    slider.setAttribute("aria-valuetext", `t = ${series.t[k].toFixed(2)} s`);
   };
-  slider.addEventListener("input", () => place(+slider.value));
+  slider.addEventListener("input", () => place(at(+slider.value)));
   place(0);
   let frame = 0;
   const loop = () => { renderer.render(scene, camera); frame = requestAnimationFrame(loop); };

@@ -5,7 +5,7 @@
 import { after, before, test } from "node:test";
 import assert from "node:assert/strict";
 import { spawn } from "node:child_process";
-import { mkdirSync, mkdtempSync, writeFileSync } from "node:fs";
+import { mkdirSync, mkdtempSync, readFileSync, writeFileSync } from "node:fs";
 import { tmpdir } from "node:os";
 import path from "node:path";
 import { chromium } from "playwright-core";
@@ -35,10 +35,35 @@ async function apiGet(url, p) {
   return r.json();
 }
 
-async function shot(name) {
+async function shot(name, p = page) {
   if (!shots) return;
   mkdirSync(shots, { recursive: true });
-  await page.screenshot({ path: path.join(shots, name + ".png"), fullPage: true });
+  await p.screenshot({ path: path.join(shots, name + ".png"), fullPage: true });
+}
+
+// axe-core (from npm) on the page as it is: no violation of the serious or critical kinds.
+const axeSource = readFileSync(path.resolve("node_modules/axe-core/axe.min.js"), "utf8");
+async function accessible(what, p = page) {
+  // (evaluated, not a script tag: the page's Content-Security-Policy rightly refuses inline scripts)
+  if (!(await p.evaluate(() => typeof window.axe !== "undefined"))) await p.evaluate(axeSource);
+  const violations = await p.evaluate(async () => (await window.axe.run(document, { resultTypes: ["violations"] })).violations
+    .filter((v) => v.impact === "serious" || v.impact === "critical")
+    .map((v) => `${v.id} (${v.impact}): ${v.nodes.slice(0, 3).map((n) => n.target.join(" ")).join("; ")}`));
+  assert.deepEqual(violations, [], `${what}: axe-core finds ${violations.join(" | ")}`);
+}
+
+// What a download holds (the page builds it in the browser or fetches it).
+async function downloaded(selector) {
+  const [d] = await Promise.all([page.waitForEvent("download"), page.click(selector)]);
+  const file = await d.path();
+  return { name: d.suggestedFilename(), text: readFileSync(file, "utf8") };
+}
+
+// The page fits its width: nothing scrolls sideways but what sits in a scroll box.
+async function fitsWidth(what, p = page) {
+  const width = await p.evaluate(() => document.documentElement.scrollWidth);
+  const viewport = p.viewportSize().width;
+  assert.ok(width <= viewport, `${what}: the page is ${width} px wide at ${viewport} px`);
 }
 
 // A fresh submit form (a reload: the form keeps what was typed into its editor while the page lives).
@@ -103,10 +128,70 @@ test("a job submitted from the form converges live and shows its gains and tensi
   await page.waitForSelector("#plot-x canvas");
   await page.waitForSelector("#frame-3d[data-ready='1'] canvas", { timeout: 30_000 });
   await shot("job");
-  // The jobs list has it, finished, with a full bar.
+  const id = page.url().split("/").pop();
+  const job = await apiGet(base, "/v1/jobs/" + id);
+  // Its own title, its heading focused; the convergence plot names its quantity and unit and hugs the data.
+  assert.equal(await page.title(), `Job ${id} · cdpr-tune`);
+  assert.equal(await page.evaluate(() => document.activeElement.tagName), "H1");
+  assert.deepEqual(await page.evaluate(() => document.querySelector("#convergence").plot.axes.map((a) => a.label)), ["evaluations", "ITAE [m·s²]"]);
+  const [lo, hi, first, last] = await page.evaluate(() => { const u = document.querySelector("#convergence").plot; const y = u.data[1]; return [u.scales.y.min, u.scales.y.max, y[0], y[y.length - 1]]; });
+  assert.ok(lo <= last && hi >= first && lo > last - (first - last) * 0.2 && hi < first + (first - last) * 0.2, `y from ${lo} to ${hi} for data ${last}..${first}`);
+  assert.equal(await page.$eval("#plot-x .u-legend th", (t) => getComputedStyle(t).textTransform), "none", "legends as written, not upper-cased");
+  // Hover: the legend shows the value under the cursor.
+  const box = await page.$eval("#convergence .u-over", (o) => { const r = o.getBoundingClientRect(); return [r.x, r.y, r.width, r.height]; });
+  await page.mouse.move(box[0] + box[2] * 0.5, box[1] + box[3] * 0.5);
+  const hovered = await page.$$eval("#convergence .u-legend .u-value", (vs) => vs.map((v) => v.textContent));
+  assert.ok(hovered.every((v) => v !== "—" && v !== ""), hovered.join(", "));
+  // A gain on its bound is flagged exactly when the result says so.
+  assert.equal(!!(await page.$("#at-bounds")), job.result.at_bounds.length > 0);
+  // Downloads: the gains, the whole result, the time series.
+  const gains = await downloaded("#download-gains");
+  assert.deepEqual(JSON.parse(gains.text).controller, job.result.best_controller);
+  const result = await downloaded("#download-result");
+  assert.equal(JSON.parse(result.text).result.best_cost, job.result.best_cost);
+  const series = await downloaded("#download-series");
+  assert.match(series.text.split("\n")[0], /^t,.*\bx,y,z,x_d,y_d,z_d,T1,T2,T3,T4$/);
+  const lines = series.text.trim().split("\n"), width = lines[0].split(",").length;
+  assert.ok(lines.length > 100 && lines.every((l) => l.split(",").length === width), "one full row per sample");
+  await accessible("a job");
+  // Candidates: every one stored, in every view, sortable, filterable, downloadable.
+  await page.click("#tab-candidates");
+  await page.waitForSelector("#candidate-table tbody tr");
+  assert.equal(await page.$$eval("#importance g.importance", (g) => g.length), 6);
+  const shares = await page.$$eval("#importance g.importance", (g) => g.map((x) => +x.dataset.share));
+  assert.ok(Math.abs(shares.reduce((a, b) => a + b, 0) - 1) < 1e-9 || shares.every((x) => x === 0));
+  assert.equal(await page.$$eval("#slices .slice canvas", (c) => c.length), 6);
+  assert.ok(await page.$("#parallel"));
+  assert.equal(await page.$eval("#history", (h) => h.plot.data[0].length), 8 * 12);
+  assert.match(await page.textContent("#page-info"), /^96 candidates · page 1 of 2$/);
+  const costs = await page.$$eval("#candidate-table tbody tr td:nth-child(3)", (tds) => tds.map((t) => +t.textContent));
+  assert.deepEqual(costs, [...costs].sort((a, b) => a - b), "sorted by cost");
+  assert.equal(costs[0], +job.result.best_cost.toPrecision(5));
+  await page.click("#candidate-table button.sort[data-column='0']");
+  assert.equal(await page.textContent("#candidate-table tbody tr:first-child td:first-child"), "1");
+  await page.fill("#filter-iteration", "12");
+  assert.match(await page.textContent("#page-info"), /^8 candidates/);
+  await page.fill("#filter-iteration", "");
+  const csv = await downloaded("#download-candidates");
+  const rows = csv.text.trim().split("\n");
+  assert.equal(rows[0], "evaluation,iteration,cost,v1,v2,v3,w1,w2,w3");
+  assert.equal(rows.length, 97);
+  const stored = await apiGet(base, `/v1/jobs/${id}/candidates?page_size=1`);
+  assert.deepEqual(rows[1].split(",").map(Number), [1, 1, stored.candidates[0].cost, ...stored.candidates[0].x], "exact values");
+  await shot("job-candidates");
+  await accessible("the candidates");
+  // The workspace of its frame, as the service maps it.
+  await page.click("#tab-workspace");
+  await page.waitForFunction(() => { const i = document.querySelector("#workspace-slices"); return i && i.complete && i.naturalWidth > 0; }, null, { timeout: 60_000 });
+  assert.match(await page.textContent("#workspace-summary"), /% of [\d,]+ grid points/);
+  await shot("job-workspace");
+  await accessible("the workspace");
+  // The jobs list has it, finished, with a full bar, named by what it runs.
   await page.goto(base + "/#/");
   await page.waitForSelector("#jobs tbody tr [data-status='succeeded']");
+  assert.match(await page.textContent(`#jobs tr[data-id='${id}'] td:nth-child(2)`), /^optimize: da · paper frame · 8 × 12$/);
   await shot("jobs");
+  await accessible("the jobs list");
 });
 
 // A rigid platform (model.md §9) from the form's preset list: 12 gains as two 6 × 6 matrices, the
@@ -123,7 +208,7 @@ test("a rigid-platform preset tunes 12 gains and shows its orientation", async (
   await page.waitForSelector("[data-status='succeeded']", { timeout: 120_000 });
   assert.equal((await page.$$("#gains table.matrix tr")).length, 12, "two 6 × 6 matrices");
   const heads = await page.$$eval("table.metrics th", (ths) => ths.map((t) => t.textContent));
-  assert.ok(heads.includes("itae_orientation"), heads.join(", "));
+  assert.ok(heads.includes("ITAE θ [rad·s²]"), heads.join(", "));
   await page.waitForSelector("#plot-theta canvas", { timeout: 60_000 });
   await page.waitForSelector("#plot-tensions[data-cables='8'] canvas");
   await page.waitForSelector("#frame-3d[data-ready='1'] canvas", { timeout: 30_000 });
@@ -217,7 +302,121 @@ test("a small compare shows one box per algorithm, the table and the CSV", async
   assert.equal((await page.$$("#compare-table tbody tr")).length, 3);
   const [download] = await Promise.all([page.waitForEvent("download"), page.click("#csv")]);
   assert.match(download.suggestedFilename(), /^compare-.*\.csv$/);
+  // Sorted by median, the winner marked; its best run's gains one click away (the same bits again).
+  const id = page.url().split("/").pop();
+  const result = (await apiGet(base, "/v1/jobs/" + id)).result;
+  const medians = result.algorithms.map((a) => a.median).sort((a, b) => a - b);
+  const shown = await page.$$eval("#compare-table tbody tr", (trs) => trs.map((t) => t.dataset.algorithm));
+  assert.deepEqual(shown, result.algorithms.slice().sort((a, b) => a.median - b.median).map((a) => a.algorithm));
+  assert.equal(await page.$eval("#compare-table tbody tr.winner", (t) => t.dataset.algorithm), shown[0]);
+  assert.equal(result.algorithms.find((a) => a.algorithm === shown[0]).median, medians[0]);
   await shot("compare");
+  await accessible("a comparison");
+  const winner = result.algorithms.find((a) => a.algorithm === shown[0]);
+  await page.click("#winner-gains");
+  await page.waitForURL((u) => !u.href.endsWith(id));
+  await page.waitForSelector("[data-status='succeeded']", { timeout: 120_000 });
+  await page.waitForSelector("#best-cost");
+  const rerun = (await apiGet(base, "/v1/jobs/" + page.url().split("/").pop())).result;
+  assert.equal(rerun.algorithm, winner.algorithm);
+  assert.equal(rerun.best_cost, Math.min(...winner.final_costs), "the winner's best run, bit for bit");
+});
+
+test("the submit form describes each algorithm and estimates the budget", async () => {
+  await openSubmit();
+  assert.equal(await page.title(), "Submit a job · cdpr-tune");
+  assert.equal(await page.evaluate(() => document.activeElement.tagName), "H1");
+  assert.match(await page.textContent("#algorithm-about"), /dragonfly/i);
+  await page.selectOption("#algorithm", "pso");
+  await page.dispatchEvent("#algorithm", "change");
+  assert.match(await page.textContent("#algorithm-about"), /swarm/i);
+  assert.match(await page.textContent("#budget"), /^Budget: 25,000 evaluations \(25,000 rollouts\) · ≈ .* at the rate of job /);
+  await accessible("the submit form");
+});
+
+test("the jobs list names, sorts, searches and deletes (after a confirmation)", async () => {
+  await page.goto(base + "/#/");
+  await page.waitForSelector("#jobs tbody tr [data-status='succeeded']");
+  const names = await page.$$eval("#jobs tbody tr td:nth-child(2)", (tds) => tds.map((t) => t.textContent));
+  assert.ok(names.some((n) => n.startsWith("compare: 3 algorithms × 2 seeds")), names.join(" | "));
+  await page.fill("#search", "compare");
+  assert.ok((await page.$$eval("#jobs tbody tr td:nth-child(2)", (tds) => tds.map((t) => t.textContent))).every((n) => n.startsWith("compare")));
+  await page.fill("#search", "no such job anywhere");
+  await page.waitForSelector("#jobs-nomatch:not([hidden])");
+  assert.ok(await page.$("#jobs-empty[hidden]"), "not 'no jobs yet' when a filter matches nothing");
+  await page.fill("#search", "");
+  await page.click("#jobs button.sort[data-key='best']");
+  const best = await page.$$eval("#jobs tbody tr td:nth-child(5)", (tds) => tds.map((t) => t.textContent).filter((t) => t !== "—").map(Number));
+  assert.deepEqual(best, [...best].sort((a, b) => a - b));
+  const before = await page.$$eval("#jobs tbody tr", (r) => r.length);
+  const victim = await page.$eval("#jobs tbody [data-delete]", (b) => b.dataset.delete);
+  page.once("dialog", (d) => d.dismiss());
+  await page.click(`[data-delete='${victim}']`);
+  await page.waitForTimeout(300);
+  assert.equal(await page.$$eval("#jobs tbody tr", (r) => r.length), before, "dismissed: nothing deleted");
+  page.once("dialog", (d) => d.accept());
+  await page.click(`[data-delete='${victim}']`);
+  await page.waitForSelector(`#jobs tr[data-id='${victim}']`, { state: "detached" });
+});
+
+test("every view fits a phone (390 px) and a desktop (1400 px), axe-core clean", async () => {
+  const jobs = (await apiGet(base, "/v1/jobs?status=succeeded&page_size=100")).jobs;
+  const optimize = jobs.find((j) => j.kind === "optimize").id, compare = jobs.find((j) => j.kind === "compare").id;
+  const views = [["jobs", "#/", "#jobs tbody tr"], ["submit", "#/submit", "#document"], ["job", `#/jobs/${optimize}`, "#plot-tensions canvas"],
+    ["compare", `#/jobs/${compare}`, "#boxes svg"]];
+  for (const width of [390, 1400]) {
+    const context = await browser.newContext({ viewport: { width, height: 900 } });
+    const p = await context.newPage();
+    for (const [name, hash, ready] of views) {
+      await p.goto(base + "/" + hash);
+      await p.waitForSelector(ready, { timeout: 60_000 });
+      await p.waitForTimeout(300);
+      await fitsWidth(`${name} at ${width} px`, p);
+      await accessible(`${name} at ${width} px`, p);
+      await shot(`${name}-${width}`, p);
+      if (name === "job") {
+        await p.click("#tab-candidates");
+        await p.waitForSelector("#candidate-table tbody tr");
+        await fitsWidth(`candidates at ${width} px`, p);
+        await shot(`candidates-${width}`, p);
+      }
+    }
+    await context.close();
+  }
+});
+
+test("without JavaScript the page says so", async () => {
+  const context = await browser.newContext({ javaScriptEnabled: false });
+  const p = await context.newPage();
+  await p.goto(base + "/");
+  assert.match(await p.textContent("main"), /needs JavaScript/);
+  assert.equal(await p.isVisible("#loading"), false);
+  await context.close();
+});
+
+test("the header tells up from down and a view recovers when the service is back", async () => {
+  const first = await startServer(["--threads", "1"]);
+  const port = new URL(first.url).port;
+  const context = await browser.newContext();
+  const p = await context.newPage();
+  try {
+    await p.goto(first.url + "/");
+    await p.waitForSelector("#service-status[data-state='up']");
+    first.child.kill("SIGKILL");
+    await p.waitForSelector("#service-status[data-state='down']", { timeout: 15_000 });
+    await p.waitForSelector("#jobs-error .error", { timeout: 15_000 });
+    assert.match(await p.textContent("#jobs-error"), /connection lost — retrying/);
+    const again = spawn(binary, ["serve", "--listen", `127.0.0.1:${port}`, "--data-dir", first.dir, "--threads", "1"], { stdio: "ignore" });
+    try {
+      await p.waitForSelector("#service-status[data-state='up']", { timeout: 20_000 });
+      await p.waitForFunction(() => document.querySelector("#jobs-error").textContent === "", null, { timeout: 10_000 });
+    } finally {
+      again.kill("SIGTERM");
+    }
+  } finally {
+    await context.close();
+    first.child.kill("SIGKILL");
+  }
 });
 
 test("with --token-file the page asks for the token once", async () => {
