@@ -6,12 +6,14 @@
 #include <deque>
 #include <mutex>
 #include <optional>
-#include <thread>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
+#include <limits>
+#include <span>
 #include <sstream>
+#include <thread>
 
 #include "job/optimize.hpp"
 #include "job/svg_plot.hpp"
@@ -125,7 +127,7 @@ namespace {
 // that throws (or uses more than the budget, or ends on NaN) is a failed row, not a failed compare.
 // Returns whether it was cancelled.
 bool run_one(const opt::Problem& problem, opt::EvaluationBroker& broker, const opt::AlgorithmOptions& base,
-             long long budget, std::atomic<bool>& stop, opt::EvaluationBroker::Account& lanes, CompareRun& run) {
+             long long budget, bool record, std::atomic<bool>& stop, opt::EvaluationBroker::Account& lanes, CompareRun& run) {
   opt::AlgorithmOptions o = base;
   o.algorithm = run.algorithm;
   o.run.seed = run.seed;
@@ -133,6 +135,18 @@ bool run_one(const opt::Problem& problem, opt::EvaluationBroker& broker, const o
     opt::EvaluationBroker::Client client(broker, &stop, &lanes, &problem);
     opt::RunControl control;
     control.cancel = &stop;
+    long long evaluated = 0;
+    double best = std::numeric_limits<double>::infinity();
+    if (record)
+      control.on_evaluated = [&](std::span<const double> xs, std::span<const double> costs) {
+        const std::size_t d = xs.size() / std::max<std::size_t>(1, costs.size());
+        for (std::size_t i = 0; i < costs.size(); ++i, ++evaluated)
+          if (costs[i] < best) {
+            best = costs[i];
+            run.improvements.push_back({evaluated + 1, costs[i], std::vector<double>(xs.begin() + static_cast<std::ptrdiff_t>(i * d),
+                                                                                    xs.begin() + static_cast<std::ptrdiff_t>((i + 1) * d))});
+          }
+      };
     run.summary = opt::run_algorithm(problem, client, o, control);
     if (stop.load()) return true;
     if (std::isnan(run.summary.best_cost)) throw std::runtime_error("the best cost is NaN");
@@ -156,8 +170,9 @@ bool run_one(const opt::Problem& problem, opt::EvaluationBroker& broker, const o
 // caller's thread reports each finished run and watches the cancel flag; a cancel (or a throwing
 // `progress`) stops the rest and is rethrown once every thread has joined.
 void execute_runs(const opt::Problem& problem, opt::EvaluationBroker& broker, const opt::AlgorithmOptions& base,
-                  long long budget, int concurrency, const std::atomic<bool>* cancel, opt::EvaluationBroker::Account& lanes,
-                  std::vector<CompareRun>& runs, const std::function<void(const CompareRun&)>& progress) {
+                  long long budget, int concurrency, bool record, const std::atomic<bool>* cancel,
+                  opt::EvaluationBroker::Account& lanes, std::vector<CompareRun>& runs,
+                  const std::function<void(const CompareRun&)>& progress) {
   const int total = static_cast<int>(runs.size());
   std::atomic<bool> stop{false};
   std::atomic<int> next{0};
@@ -166,7 +181,7 @@ void execute_runs(const opt::Problem& problem, opt::EvaluationBroker& broker, co
   std::deque<int> finished;  // run indices; −1 − i: run i was cancelled
   auto work = [&] {
     for (int i = next++; i < total && !stop; i = next++) {
-      const bool cancelled = run_one(problem, broker, base, budget, stop, lanes, runs[static_cast<std::size_t>(i)]);
+      const bool cancelled = run_one(problem, broker, base, budget, record, stop, lanes, runs[static_cast<std::size_t>(i)]);
       {
         std::lock_guard lock(mutex);
         finished.push_back(cancelled ? -1 - i : i);
@@ -284,7 +299,7 @@ json compare_on(const opt::Problem& problem, const opt::AlgorithmOptions& base_o
   opt::EvaluationBroker::Account lanes;
   const std::vector<opt::RankWork> ranks_before = broker.remote() ? broker.remote()->rank_work() : std::vector<opt::RankWork>{};
   const std::vector<opt::BatchEvaluator::ThreadWork> threads_before = broker.thread_work();
-  execute_runs(problem, broker, base, budget, concurrency, options.cancel, lanes, runs, progress);
+  execute_runs(problem, broker, base, budget, concurrency, options.record_improvements, options.cancel, lanes, runs, progress);
 
   std::vector<double> da_costs;
   for (const auto& r : runs)

@@ -27,6 +27,9 @@ struct CompareOptions {
   /// run_compare throws opt::StopRun{cancelled} once every run's thread has joined (nothing is
   /// summarised).
   const std::atomic<bool>* cancel = nullptr;
+  /// Keep, per run, every candidate that improved its best cost (CompareRun::improvements): what
+  /// the service stores of a compare job's candidates (issue 28).
+  bool record_improvements = false;
 
   /// The first broken rule, named as a compare job's request fields are (`algorithms`,
   /// `algorithms[i]`, `seeds`, `concurrency`; the CLI says them as its flags): at least one
@@ -42,6 +45,14 @@ struct CompareRun {
   bool ok = true;
   std::string reason;
   opt::Summary summary;
+  /// With CompareOptions::record_improvements: each candidate that improved the run's best cost,
+  /// its evaluation number in the run (1-based), cost and parameters, in order.
+  struct Improvement {
+    long long evaluation = 0;
+    double cost = 0;
+    std::vector<double> x;
+  };
+  std::vector<Improvement> improvements;
 };
 
 /// The problem as results describe it: {"type": "tuning", parameters, scenarios, metric, aggregate},

@@ -2,7 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <tuple>
 
+#include "job/json_reader.hpp"
 #include "job/workspace_check.hpp"
 #include "optimizer/algorithms.hpp"
 
@@ -19,6 +21,19 @@ Request read_request(const json& body) {
     if (!k.is_string() || (k != "optimize" && k != "compare")) fail("kind", "one of \"optimize\", \"compare\"", k);
     r.kind = k.get<std::string>();
     r.document.erase("kind");
+  }
+  // What people call the job: printable text of bounded length (a listing shows every one); a
+  // description may have line breaks.
+  for (auto [field, into, most] : {std::tuple{"name", &r.name, 120}, std::tuple{"description", &r.description, 4000}}) {
+    if (!body.contains(field)) continue;
+    const json& v = body[field];
+    std::string text = v.is_string() ? v.get<std::string>() : std::string();
+    if (into == &r.description) std::replace(text.begin(), text.end(), '\n', ' ');
+    if (!v.is_string() || text.size() > static_cast<std::size_t>(most) || printable_utf8(text) != text)
+      fail(field, "a string of at most " + std::to_string(most) + " bytes of printable UTF-8" +
+                      (std::string_view(field) == "name" ? " on one line" : ""), v);
+    *into = v.get<std::string>();
+    r.document.erase(field);
   }
   for (const char* f : {"algorithms", "seeds", "concurrency"}) {
     if (!body.contains(f)) continue;
@@ -65,6 +80,8 @@ JobDocument parse_checked(const Request& request, const WorkCaps& caps) {
 
 json resource(const JobRecord& r) {
   json j = {{"id", r.id}, {"kind", r.kind}, {"status", to_string(r.status)}, {"created_at", r.created_at},
+            {"name", r.request.is_object() && r.request.contains("name") ? r.request["name"] : json(nullptr)},
+            {"description", r.request.is_object() && r.request.contains("description") ? r.request["description"] : json(nullptr)},
             {"started_at", r.started_at.empty() ? json(nullptr) : json(r.started_at)},
             {"finished_at", r.finished_at.empty() ? json(nullptr) : json(r.finished_at)},
             {"progress", r.progress}, {"document", r.request}};

@@ -15,6 +15,8 @@ namespace cdpr::server {
 /// Service-level fields of a job request, removed before the rest is read as a job document.
 struct Request {
   std::string kind = "optimize";
+  /// A name and a free-text description the submitter gives the job (issue 28), shown with it.
+  std::string name, description;
   CompareOptions compare;
   nlohmann::json document;
 };
@@ -25,7 +27,7 @@ Request read_request(const nlohmann::json& body);
 /// The request's job document, parsed, and what running it costs checked against `caps`.
 JobDocument parse_checked(const Request& request, const WorkCaps& caps);
 
-/// GET /v1/jobs/{id}: id, kind, status, times, progress, document, result or error, note.
+/// GET /v1/jobs/{id}: id, kind, name, description, status, times, progress, document, result or error, note.
 nlohmann::json resource(const JobRecord& r);
 
 nlohmann::json progress_json(int iteration, int iterations, long long evaluations, long long budget, double best,

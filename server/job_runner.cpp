@@ -186,15 +186,22 @@ json JobRunner::execute_compare(const std::string& id, const Request& request, c
   // computed) and then ends the job.
   CompareOptions compare = request.compare;
   compare.cancel = &run.cancel;
+  compare.record_improvements = true;
   return run_compare(job, compare, nullptr, [&](const CompareRun& r) {
     ++done;
     evals += r.summary.evaluations;
     evaluations_total_ += r.summary.evaluations;
     rollouts_total_ += r.summary.evaluations * scenarios;
     const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    // Each run's improvements of its best, numbered run × budget + its own evaluation number, so
+    // that they sort by run, then evaluation (the candidates route reads the run back).
+    const auto a = std::find(request.compare.algorithms.begin(), request.compare.algorithms.end(), r.algorithm) - request.compare.algorithms.begin();
+    const long long index = a * request.compare.seeds + static_cast<long long>(r.seed - d.seed);
+    std::vector<StoredCandidate> improvements;
+    for (const CompareRun::Improvement& k : r.improvements) improvements.push_back({index * budget + k.evaluation, done, k.cost, k.x, false});
     store_.save_iteration(id, {done, evals, r.ok ? r.summary.best_cost : NAN, el},
-                          progress_json(done, total, evals, budget * total, r.ok ? r.summary.best_cost : NAN, el),
-                          nullptr);
+                          progress_json(done, total, evals, budget * total, r.ok ? r.summary.best_cost : NAN, el), nullptr,
+                          improvements);
     changed_(id);
     if (run.cancel) throw opt::StopRun{opt::Termination::cancelled};
   }, &broker_);

@@ -32,6 +32,8 @@ std::string frame_document() {
       "Algorithm": {"description": "x-cdpr-algorithms: the registry (cdpr-tune algorithms --details)", "x-cdpr-algorithms": @ALGORITHM_DETAILS@},
       "JobRequest": {"allOf": [{"$ref": "#/components/schemas/JobDocument"}, {"type": "object", "properties": {
                       "kind": {"enum": ["optimize", "compare"], "default": "optimize"},
+                      "name": {"type": "string", "maxLength": 120, "description": "what people call the job (one line), shown in lists"},
+                      "description": {"type": "string", "maxLength": 4000, "description": "free text about the job, kept with it"},
                       "algorithms": {"type": "array", "items": {"enum": @ALGORITHMS@}, "description": "compare only"},
                       "seeds": {"type": "integer", "minimum": 1, "maximum": 1000, "description": "compare only"},
                       "concurrency": {"type": "integer", "minimum": 0, "maximum": 256, "default": 0,
@@ -43,6 +45,7 @@ std::string frame_document() {
                    "elapsed_s": {"type": "number"}, "eta_s": {"type": "number"}}},
       "Job": {"type": "object", "required": ["id", "kind", "status", "created_at"], "properties": {
                 "id": {"type": "string"}, "kind": {"enum": ["optimize", "compare"]}, "status": {"$ref": "#/components/schemas/Status"},
+                "name": {"type": ["string", "null"]}, "description": {"type": ["string", "null"]},
                 "created_at": {"type": "string", "format": "date-time"}, "started_at": {"type": ["string", "null"]}, "finished_at": {"type": ["string", "null"]},
                 "progress": {"$ref": "#/components/schemas/Progress"}, "document": {"$ref": "#/components/schemas/JobRequest"},
                 "result": {"type": "object", "description": "exactly what cdpr-tune optimize (or compare) prints"},

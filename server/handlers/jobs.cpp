@@ -9,6 +9,7 @@
 #include <memory>
 #include <mutex>
 #include <random>
+#include <span>
 #include <sstream>
 #include <thread>
 
@@ -196,53 +197,90 @@ void Service::job_convergence(const Req& req, Res& res, const Body&) {
   send_json(res, 200, {{"id", job->id}, {"status", to_string(job->status)}, {"points", convergence_json(points)}});
 }
 
-// Every candidate of an optimize job (issue 28), a page at a time in evaluation order.
+namespace {
+
+// How a job's stored candidates read (issue 28): its parameters' names and boxes, and, for a compare
+// job, which run each row is of (its rows are numbered run × budget + evaluation: job_runner.cpp).
+struct CandidateRows {
+  std::vector<ParameterInfo> parameters;
+  Request request;
+  long long budget = 0, base_seed = 0;
+  bool compare = false;
+
+  explicit CandidateRows(const JobRecord& job) {
+    if (job.corrupt.empty()) try {
+        request = read_request(job.request);
+        const JobDocument doc = parse_job_document(request.document);
+        parameters = problem_parameters(doc);
+        budget = doc.optimizer.run.budget();
+        base_seed = static_cast<long long>(doc.optimizer.run.seed);
+      } catch (const std::exception&) { /* a document this build no longer reads: the values without names */ }
+    compare = job.kind == "compare" && budget > 0 && request.compare.seeds > 0;
+  }
+  long long evaluation(const StoredCandidate& k) const { return compare ? (k.evaluation - 1) % budget + 1 : k.evaluation; }
+  json run(const StoredCandidate& k) const {
+    const long long index = (k.evaluation - 1) / budget, seeds = request.compare.seeds;
+    const auto a = static_cast<std::size_t>(index / seeds);
+    if (a >= request.compare.algorithms.size()) return nullptr;
+    return {{"index", index}, {"algorithm", request.compare.algorithms[a]}, {"seed", base_seed + index % seeds}};
+  }
+
+  void write_csv(std::ostream& csv, std::span<const StoredCandidate> rows) const {
+    csv << (compare ? "algorithm,seed,evaluation,iteration,cost" : "evaluation,iteration,cost");
+    for (const ParameterInfo& p : parameters) csv << ',' << p.name;
+    csv << '\n';
+    char buffer[32];
+    auto value = [&](double v) { std::snprintf(buffer, sizeof buffer, "%.17g", v); return buffer; };  // exact
+    for (const StoredCandidate& k : rows) {
+      if (compare) {
+        const json r = run(k);
+        csv << (r.is_null() ? "" : r["algorithm"].get<std::string>()) << ',' << (r.is_null() ? "" : r["seed"].dump()) << ',';
+      }
+      csv << evaluation(k) << ',' << k.iteration << ',' << value(k.cost);
+      for (double x : k.x) csv << ',' << value(x);
+      csv << '\n';
+    }
+  }
+  json rows_json(std::span<const StoredCandidate> rows) const {
+    json list = json::array();
+    for (const StoredCandidate& k : rows) {
+      json c = {{"evaluation", evaluation(k)}, {"iteration", k.iteration}, {"cost", std::isfinite(k.cost) ? json(k.cost) : json(nullptr)}, {"x", k.x}};
+      if (compare) c["run"] = run(k);
+      if (k.corrupt) c["corrupt"] = true;
+      list.push_back(std::move(c));
+    }
+    return list;
+  }
+};
+
+}  // namespace
+
+// Every candidate of a job (issue 28), a page at a time in evaluation order.
 void Service::job_candidates(const Req& req, Res& res, const Body&) {
   const auto job = store_.get(req.matches[1]);
   if (!job) return send_error(res, 404, "", "no job " + printable_utf8(req.matches[1].str()));
   long long page_size = 1000, after = 0;
   if (!whole_param(req, res, "page_size", 1, 100000, page_size) || !whole_param(req, res, "after", 0, LLONG_MAX, after)) return;
-  std::vector<ParameterInfo> parameters;
-  if (job->corrupt.empty()) try {
-      parameters = problem_parameters(parse_job_document(read_request(job->request).document));
-    } catch (const std::exception&) { /* a document this build no longer reads: the values without names */ }
+  const CandidateRows reading(*job);
   const auto rows = store_.candidates(job->id, after, static_cast<int>(page_size) + 1);
   const bool more = static_cast<int>(rows.size()) > page_size;
-  const std::size_t shown = std::min(rows.size(), static_cast<std::size_t>(page_size));
+  const std::span<const StoredCandidate> page(rows.data(), std::min(rows.size(), static_cast<std::size_t>(page_size)));
   if (negotiate(req, {"application/json", "text/csv"}) == "text/csv") {
     std::ostringstream csv;
-    csv << "evaluation,iteration,cost";
-    for (const ParameterInfo& p : parameters) csv << ',' << p.name;
-    csv << '\n';
-    char buffer[32];
-    auto value = [&](double v) { std::snprintf(buffer, sizeof buffer, "%.17g", v); return buffer; };
-    for (std::size_t i = 0; i < shown; ++i) {
-      const StoredCandidate& k = rows[i];
-      csv << k.evaluation << ',' << k.iteration << ',' << value(k.cost);
-      for (double x : k.x) csv << ',' << value(x);
-      csv << '\n';
-    }
-    if (more) res.set_header("Link", "</v1/jobs/" + job->id + "/candidates?after=" + std::to_string(rows[shown - 1].evaluation) +
+    reading.write_csv(csv, page);
+    if (more) res.set_header("Link", "</v1/jobs/" + job->id + "/candidates?after=" + std::to_string(page.back().evaluation) +
                                          "&page_size=" + std::to_string(page_size) + ">; rel=\"next\"");
     res.set_content(csv.str(), "text/csv");
     return;
   }
   json params = json::array();
-  for (const ParameterInfo& p : parameters) params.push_back({{"name", p.name}, {"lower", p.lower}, {"upper", p.upper}});
-  json list = json::array();
-  for (std::size_t i = 0; i < shown; ++i) {
-    const StoredCandidate& k = rows[i];
-    json c = {{"evaluation", k.evaluation}, {"iteration", k.iteration}, {"cost", std::isfinite(k.cost) ? json(k.cost) : json(nullptr)},
-              {"x", k.x}};
-    if (k.corrupt) c["corrupt"] = true;
-    list.push_back(std::move(c));
-  }
-  const long long evaluations = job->progress.is_object() && job->progress.contains("evaluations") && job->progress["evaluations"].is_number_integer()
-                                    ? job->progress["evaluations"].get<long long>() : 0;
-  json out = {{"id", job->id}, {"status", to_string(job->status)}, {"kind", job->kind}, {"parameters", params},
-              {"stored", store_.candidate_count(job->id)}, {"evaluations", evaluations}, {"candidates", list},
-              {"next_after", more ? json(rows[shown - 1].evaluation) : json(nullptr)}};
-  send_json(res, 200, out);
+  for (const ParameterInfo& p : reading.parameters) params.push_back({{"name", p.name}, {"lower", p.lower}, {"upper", p.upper}});
+  const json& progress = job->progress;
+  const long long evaluations = progress.is_object() && progress.contains("evaluations") && progress["evaluations"].is_number_integer()
+                                    ? progress["evaluations"].get<long long>() : 0;
+  send_json(res, 200, {{"id", job->id}, {"status", to_string(job->status)}, {"kind", job->kind}, {"parameters", params},
+                       {"stored", store_.candidate_count(job->id)}, {"evaluations", evaluations}, {"candidates", reading.rows_json(page)},
+                       {"next_after", more ? json(page.back().evaluation) : json(nullptr)}});
 }
 
 void Service::job_events(const Req& req, Res& res, const Body&) {

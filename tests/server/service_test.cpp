@@ -153,6 +153,30 @@ TEST(Service, CompareJobRunsEveryAlgorithmAndSeed) {
   EXPECT_EQ(done["result"]["algorithms"][1]["final_costs"].size(), 2u);
   EXPECT_EQ(done["progress"]["iteration"], 6);  // runs done
   EXPECT_EQ(done["progress"]["iterations"], 6);
+  // Its candidates: each run's improvements of its best, run by run, as the runs make them in process.
+  cdpr::CompareOptions options;
+  options.algorithms = {"da", "pso", "direct"};
+  options.seeds = 2;
+  options.record_improvements = true;
+  json request = doc;
+  for (const char* k : {"kind", "algorithms", "seeds"}) request.erase(k);
+  std::vector<cdpr::CompareRun> runs;
+  cdpr::run_compare(cdpr::parse_job_document(request), options, &runs);
+  json expected = json::array();
+  for (const cdpr::CompareRun& r : runs)
+    for (const auto& k : r.improvements)
+      expected.push_back({{"evaluation", k.evaluation}, {"cost", k.cost}, {"x", k.x},
+                          {"run", {{"index", 0}, {"algorithm", r.algorithm}, {"seed", r.seed}}}});  // (index: below)
+  const json stored = candidates_over_http(c, accepted["id"], 13);
+  ASSERT_EQ(stored.size(), expected.size());
+  for (std::size_t i = 0; i < stored.size(); ++i) {
+    json got = stored[i];
+    got["run"]["index"] = 0;  // (checked below)
+    EXPECT_EQ(got, expected[i]) << i;
+  }
+  EXPECT_EQ(stored.back()["run"]["index"], 5);
+  auto csv = c.Get(("/v1/jobs/" + accepted["id"].get<std::string>() + "/candidates").c_str(), {{"Accept", "text/csv"}});
+  EXPECT_EQ(csv->body.rfind("algorithm,seed,evaluation,iteration,cost,x1,x2,x3,x4\nda,1,1,", 0), 0u) << csv->body.substr(0, 200);
 }
 
 const json kLong = {{"simulation", {{"duration", 2.0}}}, {"optimizer", {{"population", 16}, {"iterations", 400}}}};

@@ -1,6 +1,6 @@
 // The cdpr-tune dashboard: jobs, submit, a job (live convergence, gains, metrics, the tuned loop's
 // time series), a comparison (box plots, table, CSV). Plain DOM, hash routes, the JSON API under /v1.
-import { api, ApiError, streamEvents } from "./api.js";
+import { api, ApiError, request, streamEvents } from "./api.js";
 import { bandPlot, boxPlot, linePlot, yScale } from "./plots.js";
 import { frameView } from "./view3d.js";
 import { candidatesCsv, download, exploreView, loadCandidates } from "./explore.js";
@@ -22,6 +22,9 @@ function fraction(p) {
   if (p.iterations > 0) return Math.min(1, p.iteration / p.iterations);
   return 0;
 }
+
+// A job request's fields around its job document: what /v1/simulate and /v1/workspace do not take.
+const SERVICE_FIELDS = ["kind", "algorithms", "seeds", "concurrency", "name", "description"];
 
 // What a job's cost is, with its unit (model.md §6: e = P_d − P in m, t in s).
 const UNITS = { itae: "m·s²", iae: "m·s", ise: "m²·s", rmse: "m", mae: "m" };
@@ -76,9 +79,10 @@ async function jobsView() {
       ${["", "queued", "running", "succeeded", "failed", "cancelled"].map((s) => `<option value="${s}" ${s === filter ? "selected" : ""}>${s || "all"}</option>`).join("")}
     </select></label>
     <label>Search<input id="search" type="search" placeholder="algorithm, frame, id"></label>
-    <a class="button primary" href="#/submit">Submit a job</a></div>
+    <a class="button primary" href="#/submit">Submit a job</a>
+    <button id="overlay" disabled>Overlay the curves of the selected jobs</button></div>
     <div class="scroll" tabindex="0"><table id="jobs"><thead><tr>${[["id", "Job"], ["name", "What"], ["status", "Status"], ["progress", "Progress"], ["best", "Best cost", "num"], ["eta", "ETA", "num"], ["created", "Created"]]
-      .map(([k, label, cls]) => `<th class="${cls || ""}" data-key="${k}" aria-sort="${k === "created" ? "descending" : "none"}"><button class="sort" data-key="${k}">${label}</button></th>`).join("")}<th><span class="sr-only">Actions</span></th></tr></thead><tbody></tbody></table></div>
+      .map(([k, label, cls]) => `<th class="${cls || ""}" data-key="${k}" aria-sort="${k === "created" ? "descending" : "none"}"><button class="sort" data-key="${k}">${label}</button></th>`).join("")}<th><span class="sr-only">Overlay</span></th><th><span class="sr-only">Actions</span></th></tr></thead><tbody></tbody></table></div>
     <p id="jobs-more" hidden><button id="more">Load older jobs</button></p>
     <p class="muted" id="jobs-empty" hidden>No jobs yet. <a href="#/submit">Submit the paper's job</a>.</p>
     <p class="muted" id="jobs-nomatch" hidden>No job matches this filter.</p>
@@ -87,22 +91,24 @@ async function jobsView() {
   view.querySelector("#status-filter").addEventListener("change", (e) => { location.hash = e.target.value ? `#/?status=${e.target.value}` : "#/"; });
   const body = view.querySelector("#jobs tbody");
   let timer = null, stopped = false, pages = 1, next = null, jobs = [], sortKey = "created", ascending = false;
+  const selected = new Set();  // jobs picked to overlay their curves
   const key = {
-    id: (j) => j.id, name: (j) => jobName(j), status: (j) => j.status, progress: (j) => (j.status === "succeeded" ? 1 : fraction(j.progress)),
+    id: (j) => j.id, name: (j) => `${j.name || "\uffff"} ${jobName(j)}`, status: (j) => j.status, progress: (j) => (j.status === "succeeded" ? 1 : fraction(j.progress)),
     best: (j) => (j.progress && Number.isFinite(j.progress.best_cost) ? j.progress.best_cost : Infinity), eta: (j) => (j.progress ? j.progress.eta_s : 0), created: (j) => j.created_at,
   };
   function render() {
     const q = view.querySelector("#search").value.trim().toLowerCase();
-    const shown = jobs.filter((j) => !q || `${j.id} ${jobName(j)} ${j.status}`.toLowerCase().includes(q));
+    const shown = jobs.filter((j) => !q || `${j.id} ${j.name || ""} ${j.description || ""} ${j.kind}: ${jobName(j)} ${j.status}`.toLowerCase().includes(q));
     const k = key[sortKey];
     shown.sort((a, b) => { const x = k(a), y = k(b); return (ascending ? 1 : -1) * (x < y ? -1 : x > y ? 1 : 0); });
     body.innerHTML = shown.map((j) => {
       const p = j.progress;
       const active = j.status === "queued" || j.status === "running";
-      return `<tr data-id="${esc(j.id)}"><td><a href="#/jobs/${esc(j.id)}"><code>${esc(j.id)}</code></a></td><td>${esc(j.kind)}: ${esc(jobName(j))}</td><td>${statusBadge(j.status)}</td>
+      return `<tr data-id="${esc(j.id)}"><td><a href="#/jobs/${esc(j.id)}"><code>${esc(j.id)}</code></a></td><td>${j.name ? `<strong>${esc(j.name)}</strong><br>` : ""}<span${j.description ? ` title="${esc(j.description)}"` : ""}>${esc(j.kind)}: ${esc(jobName(j))}</span></td><td>${statusBadge(j.status)}</td>
         <td><span class="bar" role="progressbar" aria-label="progress of ${esc(j.id)}" aria-valuemin="0" aria-valuemax="100" aria-valuenow="${(100 * key.progress(j)).toFixed(0)}"><span style="width:${(100 * key.progress(j)).toFixed(1)}%"></span></span></td>
         <td class="num">${num(p ? p.best_cost : null)}</td><td class="num">${active && p ? seconds(p.eta_s) : "—"}</td>
         <td class="muted">${esc((j.created_at || "").replace("T", " ").replace("Z", ""))}</td>
+        <td><input type="checkbox" data-select="${esc(j.id)}" aria-label="select job ${esc(j.id)} to overlay its curve" ${selected.has(j.id) ? "checked" : ""}></td>
         <td>${active ? `<button data-cancel="${esc(j.id)}">Cancel</button>` : `<button data-delete="${esc(j.id)}">Delete</button>`}</td></tr>`;
     }).join("");
     view.querySelectorAll("#jobs th").forEach((th) => { if (th.dataset.key) th.setAttribute("aria-sort", th.dataset.key === sortKey ? (ascending ? "ascending" : "descending") : "none"); });
@@ -138,6 +144,13 @@ async function jobsView() {
     render();
   });
   view.querySelector("#more").addEventListener("click", () => { ++pages; clearTimeout(timer); refresh(); });
+  body.addEventListener("change", (e) => {
+    const id = e.target.dataset.select;
+    if (!id) return;
+    if (e.target.checked) selected.add(id); else selected.delete(id);
+    view.querySelector("#overlay").disabled = selected.size < 2;
+  });
+  view.querySelector("#overlay").addEventListener("click", () => { location.hash = `#/overlay?ids=${[...selected].map(encodeURIComponent).join(",")}`; });
   body.addEventListener("click", async (e) => {
     const c = e.target.dataset.cancel, d = e.target.dataset.delete;
     if (d && !confirm(`Delete job ${d} and everything stored with it? This cannot be undone.`)) return;
@@ -147,6 +160,71 @@ async function jobsView() {
   });
   leave = () => { stopped = true; clearTimeout(timer); };
   refresh();
+}
+
+// ---------- The job-document reference ----------
+// The specification's Markdown (served at /assets/job-document.md) as HTML: headings, paragraphs,
+// lists, fenced code, inline code and bold; everything escaped first.
+function markdown(text) {
+  const inline = (t) => esc(t).replace(/`([^`]+)`/g, "<code>$1</code>").replace(/\*\*([^*]+)\*\*/g, "<strong>$1</strong>");
+  const out = [];
+  let para = [], list = null, code = null;
+  const flush = () => {
+    if (para.length) out.push(`<p>${inline(para.join(" "))}</p>`);
+    para = [];
+    if (list) out.push(`<ul>${list.map((i) => `<li>${inline(i)}</li>`).join("")}</ul>`);
+    list = null;
+  };
+  for (const line of text.replace(/<!--[\s\S]*?-->\n?/g, "").split("\n")) {
+    if (code !== null) {
+      if (line.startsWith("```")) { out.push(`<pre tabindex="0"><code>${esc(code.join("\n"))}</code></pre>`); code = null; } else code.push(line);
+      continue;
+    }
+    if (line.startsWith("```")) { flush(); code = []; continue; }
+    const h = line.match(/^(#{1,4})\s+(.*)/);
+    if (h) { flush(); const n = Math.min(4, h[1].length + 1); out.push(`<h${n}>${inline(h[2])}</h${n}>`); continue; }
+    const li = line.match(/^\s*[-*]\s+(.*)/);
+    if (li) { if (para.length) { out.push(`<p>${inline(para.join(" "))}</p>`); para = []; } (list ||= []).push(li[1]); continue; }
+    if (!line.trim()) { flush(); continue; }
+    if (list) list[list.length - 1] += " " + line.trim(); else para.push(line.trim());
+  }
+  flush();
+  return out.join("\n");
+}
+
+async function referenceView(gen) {
+  view.innerHTML = `<h1>The job document</h1><div class="card doc" id="reference"><p class="muted">Loading…</p></div>`;
+  entered("The job document");
+  const r = await request("/assets/job-document.md");
+  const text = await r.text();
+  if (stale(gen)) return;
+  view.querySelector("#reference").innerHTML = `<p class="muted">The specification this service follows (<code>shared/spec/job-document.md</code>). The fields this build adds —
+    model.md §8's real-robot effects, §9's rigid platforms, <code>problem</code> types, <code>checks</code>, and the service's
+    <code>kind</code>, <code>algorithms</code>, <code>seeds</code>, <code>name</code>, <code>description</code> — are in the README and in
+    <a href="/openapi.json">the OpenAPI description</a>.</p>${markdown(text)}`;
+}
+
+// ---------- Curves of several jobs ----------
+// Each job's best cost so far on one axis of evaluations: at every x, the best its curve had reached
+// by then (nothing before its first point).
+async function overlayView(gen) {
+  const ids = (new URLSearchParams(location.hash.split("?")[1] || "").get("ids") || "").split(",").filter(Boolean);
+  view.innerHTML = `<h1>Curves of ${ids.length} jobs</h1><div class="card"><div id="overlay-plot" class="plot"></div><p class="muted" id="overlay-about"></p></div>`;
+  entered(`Curves of ${ids.length} jobs`);
+  const jobs = await Promise.all(ids.map((id) => api(`/v1/jobs/${encodeURIComponent(id)}`)));
+  const curves = await Promise.all(ids.map((id) => api(`/v1/jobs/${encodeURIComponent(id)}/convergence`)));
+  if (stale(gen)) return;
+  const xs = [...new Set(curves.flatMap((c) => c.points.map((p) => p.evaluations)))].sort((a, b) => a - b);
+  const series = curves.map((c, i) => {
+    let k = -1;
+    const values = xs.map((x) => { while (k + 1 < c.points.length && c.points[k + 1].evaluations <= x) ++k; return k < 0 ? null : c.points[k].best_cost; });
+    const j = jobs[i];
+    return { label: `${j.name || j.id} (${jobName(j)})`, values };
+  });
+  const labels = [...new Set(jobs.map((j) => costLabel(j.document)))];
+  linePlot(view.querySelector("#overlay-plot"), { title: "best cost so far", x: xs, xlabel: "evaluations", ylabel: labels.length === 1 ? labels[0] : "cost", log: true, series, height: 360 });
+  view.querySelector("#overlay-about").textContent = labels.length === 1 ? "" : `These jobs minimise different costs (${labels.join("; ")}): compare their shapes, not their values.`;
+  view.querySelector("#overlay-plot").dataset.jobs = String(ids.length);
 }
 
 // ---------- Submit ----------
@@ -193,6 +271,8 @@ async function submitView(gen) {
   view.innerHTML = `<h1>Submit a tuning job</h1>
     <div class="card">
       <label>Start from<select id="preset">${presets.map((p) => `<option value="${p.id}">${esc(p.label)}</option>`).join("")}</select></label><br>
+      <label>Name<input id="job-name-input" data-path="name" maxlength="120" placeholder="e.g. lab frame, new pulleys"></label>
+      <label class="wide-field">Description<textarea id="job-description" data-path="description" maxlength="4000" rows="1" placeholder="what this job is for (kept with it)"></textarea></label><br>
       <label>Kind<select id="kind"><option value="optimize">optimize (one algorithm)</option><option value="compare">compare (algorithms × seeds)</option></select></label>
       <label data-for="optimize">Algorithm<select id="algorithm" data-path="optimizer.algorithm" aria-describedby="algorithm-about">${names.map((n) => `<option value="${n}">${n}</option>`).join("")}</select></label>
       <label>Population<input id="population" data-path="optimizer.population" type="number" value="100" min="2"></label>
@@ -203,7 +283,7 @@ async function submitView(gen) {
       <fieldset class="algos" data-for="compare" hidden data-path="algorithms"><legend>Algorithms to compare</legend>${names.filter((n) => n !== "nsga2").map((n) => `<label title="${esc(describe(n))}"><input type="checkbox" value="${n}" ${["da", "pso", "cmaes", "crs2"].includes(n) ? "checked" : ""}>${n}</label>`).join("")}</fieldset>
       <p id="budget" class="muted" aria-live="polite"></p>
     </div>
-    <div class="card"><label for="document" class="block">The job document</label><p class="muted" id="document-about">The fields above write into it; edit anything else here. Its fields: <a href="/openapi.json" target="_blank" rel="noopener">the service's OpenAPI description</a> (<code>JobDocument</code>) and the README's job-document section.</p>
+    <div class="card"><label for="document" class="block">The job document</label><p class="muted" id="document-about">The fields above write into it; edit anything else here. Every field: <a href="#/reference" target="_blank" rel="noopener">the job-document reference</a>.</p>
       <textarea id="document" class="json" spellcheck="false" aria-describedby="document-about"></textarea>
       <div id="submit-error" role="alert"></div>
       <button class="primary" id="submit">Submit</button> <span class="muted" id="submit-note"></span></div>`;
@@ -216,6 +296,10 @@ async function submitView(gen) {
     let doc = structuredClone(preset.doc);
     if (!fresh) { try { doc = JSON.parse(editor.value); } catch { return; } }
     const kind = $("kind").value;
+    for (const [field, input] of [["name", "job-name-input"], ["description", "job-description"]]) {
+      const v = $(input).value.trim();
+      if (v) doc[field] = v; else delete doc[field];
+    }
     doc.optimizer = { ...(doc.optimizer || {}), population: +$("population").value, iterations: +$("iterations").value, seed: +$("seed").value };
     if (kind === "optimize") {
       doc.optimizer.algorithm = $("algorithm").value;
@@ -245,7 +329,7 @@ async function submitView(gen) {
     $("iterations").value = o.iterations ?? 250;
     $("seed").value = o.seed ?? 1;
   });
-  view.querySelectorAll("select, input").forEach((i) => i.addEventListener("change", () => {
+  view.querySelectorAll("select, input, #job-description").forEach((i) => i.addEventListener("change", () => {
     view.querySelectorAll("[data-for]").forEach((x) => { x.hidden = x.dataset.for !== $("kind").value; });
     compose(i.id === "preset");
   }));
@@ -319,7 +403,8 @@ async function jobView(id, gen) {
   if (stale(gen)) return;
   if (job.kind === "compare") return compareView(job, controller, gen);
   view.innerHTML = `<h1>Job <code>${esc(id)}</code> <span id="job-status">${statusBadge(job.status)}</span></h1>
-    <p class="muted" id="job-name">${esc(job.kind)}: ${esc(jobName(job))}</p>
+    <p class="muted" id="job-name">${job.name ? `<strong>${esc(job.name)}</strong> · ` : ""}${esc(job.kind)}: ${esc(jobName(job))}</p>
+    ${job.description ? `<p id="job-description-text" class="description">${esc(job.description)}</p>` : ""}
     <div class="card"><span class="bar"><span id="job-bar"></span></span> <span id="job-progress" class="muted" role="status" aria-live="polite"></span>
       <button id="job-cancel" hidden>Cancel</button><div id="job-connection" role="alert"></div></div>
     <div class="card"><div id="convergence" class="plot"></div></div>
@@ -330,7 +415,7 @@ async function jobView(id, gen) {
     <div id="job-result" role="tabpanel" aria-labelledby="tab-result"></div>
     <div id="job-candidates" role="tabpanel" aria-labelledby="tab-candidates" hidden></div>
     <div id="job-workspace" role="tabpanel" aria-labelledby="tab-workspace" hidden></div>`;
-  entered(`Job ${id}`);
+  entered(job.name ? `${job.name} (job ${id})` : `Job ${id}`);
   const label = costLabel(job.document);
   // Tabs: the candidates and the workspace are fetched when opened (they cost a request each).
   const tabs = { result: null, candidates: () => candidatesTab(job, gen), workspace: () => workspaceTab(job, gen) };
@@ -467,7 +552,7 @@ async function candidatesTab(job, gen) {
 async function workspaceTab(job, gen) {
   const box = view.querySelector("#job-workspace");
   const doc = structuredClone(job.document);
-  for (const k of ["kind", "algorithms", "seeds", "concurrency"]) delete doc[k];
+  for (const k of SERVICE_FIELDS) delete doc[k];
   if (doc.problem && doc.problem.type && doc.problem.type !== "tuning") { box.innerHTML = `<div class="card muted">A test function has no workspace.</div>`; return; }
   box.innerHTML = `<p class="muted">Mapping the workspace…</p>`;
   try {
@@ -495,7 +580,7 @@ async function series(job, result, index, gen) {
   const out = view.querySelector("#series");
   out.innerHTML = `<p class="muted">simulating…</p>`;
   const doc = structuredClone(job.document);
-  for (const k of ["kind", "algorithms", "seeds", "concurrency"]) delete doc[k];
+  for (const k of SERVICE_FIELDS) delete doc[k];
   doc.controller = result.best_controller;
   const scenarios = doc.scenarios || [{ name: "nominal" }];
   doc.scenarios = [scenarios[index]];
@@ -559,7 +644,8 @@ async function series(job, result, index, gen) {
 async function compareView(job, controller, gen) {
   const id = job.id;
   view.innerHTML = `<h1>Comparison <code>${esc(id)}</code> <span id="job-status">${statusBadge(job.status)}</span></h1>
-    <p class="muted" id="job-name">${esc(jobName(job))}</p>
+    <p class="muted" id="job-name">${job.name ? `<strong>${esc(job.name)}</strong> · ` : ""}${esc(jobName(job))}</p>
+    ${job.description ? `<p id="job-description-text" class="description">${esc(job.description)}</p>` : ""}
     <div class="card"><span class="bar"><span id="job-bar"></span></span> <span id="job-progress" class="muted" role="status" aria-live="polite"></span><div id="job-connection" role="alert"></div></div><div id="compare-result"></div>`;
   entered(`Comparison ${id}`);
   while (!controller.signal.aborted && (job.status === "queued" || job.status === "running")) {
@@ -592,14 +678,14 @@ async function compareView(job, controller, gen) {
     <div class="card"><h2>Final best costs, ${r.seeds.length} seeds, ${r.budget} evaluations each</h2>
     <div class="scroll" tabindex="0"><table id="compare-table"><thead><tr><th>Algorithm</th><th class="num">median</th><th class="num">IQR</th><th class="num">min</th><th class="num">max</th><th class="num">p vs DA</th><th>failures</th></tr></thead><tbody>
     ${rows.map((a) => `<tr data-algorithm="${esc(a.algorithm)}" class="${a === winner ? "winner" : ""}"><td>${esc(a.algorithm)}${a === winner ? ` <span class="badge" aria-label="lowest median">★ best median</span>` : ""}</td><td class="num">${num(a.median, 6)}</td><td class="num">${num(a.iqr)}</td><td class="num">${num(a.min, 6)}</td><td class="num">${num(a.max, 6)}</td><td class="num">${a.p_value_vs_da === null ? "—" : num(a.p_value_vs_da, 3)}</td><td>${a.failures.length}</td></tr>`).join("")}
-    </tbody></table></div><p><button id="csv">Download CSV</button> <span class="muted">Sorted by median (${esc(costLabel(job.document))}); p: two-sided Mann–Whitney U against DA's final costs.</span></p>
+    </tbody></table></div><p><button id="csv">Download CSV</button> <button id="download-improvements">Download each run's improvements (CSV)</button> <span class="muted">Sorted by median (${esc(costLabel(job.document))}); p: two-sided Mann–Whitney U against DA's final costs.</span></p>
     ${winner ? `<p><button class="primary" id="winner-gains">Gains of ${esc(winner.algorithm)}'s best run (seed ${bestSeed})</button> <span class="muted">runs it again as an optimize job: the same document, algorithm and seed give the same bits, and its page shows the gains.</span></p>` : ""}</div>`;
   bandPlot(box.querySelector("#curves"), { title: "median best cost (band: IQR)", xlabel: "evaluations", ylabel: costLabel(job.document),
     groups: rows.filter((a) => a.curve).map((a) => ({ label: a.algorithm, x: a.curve.evaluations, median: a.curve.median, q1: a.curve.q1, q3: a.curve.q3 })) });
   boxPlot(box.querySelector("#boxes"), { title: "final best cost per algorithm", ylabel: costLabel(job.document), groups: rows.map((a) => ({ label: a.algorithm, values: a.final_costs.filter((v) => v !== null) })) });
   if (winner) box.querySelector("#winner-gains").addEventListener("click", async (e) => {
     const doc = structuredClone(job.document);
-    for (const k of ["kind", "algorithms", "seeds", "concurrency"]) delete doc[k];
+    for (const k of SERVICE_FIELDS) delete doc[k];
     doc.optimizer = { ...(doc.optimizer || {}), algorithm: winner.algorithm, seed: bestSeed };
     const text = JSON.stringify(doc);
     e.target.disabled = true;
@@ -607,6 +693,13 @@ async function compareView(job, controller, gen) {
       const made = await api("/v1/jobs", { method: "POST", body: text, headers: { "Idempotency-Key": idempotencyKey(text, "winner") } });
       location.hash = `#/jobs/${made.id}`;
     } catch (x) { alert(x.message); e.target.disabled = false; }
+  });
+  // Every candidate that improved a run's best, run by run (GET /v1/jobs/{id}/candidates).
+  box.querySelector("#download-improvements").addEventListener("click", async () => {
+    const data = await loadCandidates(id);
+    const lines = [["algorithm", "seed", "evaluation", "cost", ...data.parameters.map((p) => p.name)].join(",")];
+    for (const k of data.candidates) lines.push([k.run ? k.run.algorithm : "", k.run ? k.run.seed : "", k.evaluation, k.cost ?? "", ...k.x].join(","));
+    download(`improvements-${id}.csv`, lines.join("\n") + "\n", "text/csv");
   });
   box.querySelector("#csv").addEventListener("click", () => {
     const lines = ["algorithm,seed,final_cost,evaluations,wall_s"];
@@ -625,10 +718,16 @@ async function route() {
   if (stop3d) { stop3d(); stop3d = null; }
   const gen = ++generation;
   const hash = location.hash || "#/";
-  document.querySelectorAll("nav a").forEach((a) => a.classList.toggle("active", hash.startsWith("#/submit") ? a.dataset.nav === "submit" : a.dataset.nav === "jobs"));
+  const section = hash.startsWith("#/submit") ? "submit" : hash.startsWith("#/reference") ? "reference" : "jobs";
+  document.querySelectorAll("nav a").forEach((a) => {
+    a.classList.toggle("active", a.dataset.nav === section);
+    if (a.dataset.nav === section) a.setAttribute("aria-current", "page"); else a.removeAttribute("aria-current");
+  });
   try {
     const m = hash.match(/^#\/jobs\/([^/?]+)/);
     if (m) await jobView(decodeURIComponent(m[1]), gen);
+    else if (hash.startsWith("#/overlay")) await overlayView(gen);
+    else if (hash.startsWith("#/reference")) await referenceView(gen);
     else if (hash.startsWith("#/submit")) await submitView(gen);
     else await jobsView();
   } catch (e) {

@@ -312,6 +312,11 @@ test("a small compare shows one box per algorithm, the table and the CSV", async
   assert.equal(result.algorithms.find((a) => a.algorithm === shown[0]).median, medians[0]);
   await shot("compare");
   await accessible("a comparison");
+  // Each run's improvements of its best, as stored.
+  const improvements = (await downloaded("#download-improvements")).text.trim().split("\n");
+  assert.match(improvements[0], /^algorithm,seed,evaluation,cost,v1,v2,v3,w1,w2,w3$/);
+  assert.equal(improvements.length - 1, (await apiGet(base, `/v1/jobs/${id}/candidates`)).stored);
+  assert.ok(["da", "pso", "random"].every((a) => improvements.some((l) => l.startsWith(a + ","))));
   const winner = result.algorithms.find((a) => a.algorithm === shown[0]);
   await page.click("#winner-gains");
   await page.waitForURL((u) => !u.href.endsWith(id));
@@ -332,6 +337,54 @@ test("the submit form describes each algorithm and estimates the budget", async 
   assert.match(await page.textContent("#algorithm-about"), /swarm/i);
   assert.match(await page.textContent("#budget"), /^Budget: 25,000 evaluations \(25,000 rollouts\) · ≈ .* at the rate of job /);
   await accessible("the submit form");
+});
+
+test("a job's name and description are kept with it and shown", async () => {
+  await openSubmit();
+  await fillSmallJob({ population: 6, iterations: 3, seconds: 1 });
+  await page.fill("#job-name-input", "new pulleys");
+  await page.dispatchEvent("#job-name-input", "change");
+  await page.fill("#job-description", "frame B after the\npulley swap");
+  await page.dispatchEvent("#job-description", "change");
+  const doc = JSON.parse(await page.inputValue("#document"));
+  assert.equal(doc.name, "new pulleys");
+  await page.click("#submit");
+  await page.waitForURL(/#\/jobs\/[^/]+$/);
+  await page.waitForSelector("[data-status='succeeded']", { timeout: 120_000 });
+  assert.match(await page.textContent("#job-name"), /^new pulleys · optimize: da/);
+  assert.equal(await page.textContent("#job-description-text"), "frame B after the\npulley swap");
+  assert.match(await page.title(), /^new pulleys \(job .+\) · cdpr-tune$/);
+  // The series still simulates: the service fields stay out of /v1/simulate's document.
+  await page.waitForSelector("#plot-tensions canvas", { timeout: 60_000 });
+  await page.goto(base + "/#/");
+  await page.fill("#search", "pulleys");
+  await page.waitForFunction(() => document.querySelectorAll("#jobs tbody tr").length === 1);
+  assert.match(await page.textContent("#jobs tbody tr td:nth-child(2)"), /^new pulleys/);
+});
+
+test("two jobs' curves overlay on one axis", async () => {
+  await page.goto(base + "/#/");
+  await page.reload();  // (a fresh list: the last test left a search in it)
+  await page.waitForSelector("#jobs tbody tr [data-status='succeeded']");
+  const boxes = await page.$$("#jobs tbody input[data-select]");
+  assert.ok(boxes.length >= 2);
+  assert.ok(await page.$("#overlay[disabled]"));
+  await boxes[0].check();
+  await boxes[1].check();
+  await page.click("#overlay");
+  await page.waitForSelector("#overlay-plot[data-jobs='2'] canvas");
+  assert.equal(await page.evaluate(() => document.querySelector("#overlay-plot").plot.series.length), 3);
+  await accessible("the overlay");
+});
+
+test("the job-document reference is served and linked", async () => {
+  await openSubmit();
+  assert.equal(await page.getAttribute("#document-about a", "href"), "#/reference");
+  await page.goto(base + "/#/reference");
+  await page.waitForSelector("#reference h2");
+  assert.equal(await page.textContent("#reference h2"), "The job document");
+  assert.ok((await page.$$("#reference pre code")).length >= 1);
+  await accessible("the reference");
 });
 
 test("the jobs list names, sorts, searches and deletes (after a confirmation)", async () => {
