@@ -287,6 +287,7 @@ json compare_on(const opt::Problem& problem, const opt::AlgorithmOptions& base_o
   for (const auto& algorithm : options.algorithms)
     for (int k = 0; k < options.seeds; ++k) {
       CompareRun run;
+      run.index = static_cast<int>(runs.size());
       run.algorithm = algorithm;
       run.seed = base.run.seed + static_cast<std::uint64_t>(k);
       runs.push_back(std::move(run));

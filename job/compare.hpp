@@ -40,6 +40,7 @@ struct CompareOptions {
 
 /// One algorithm × seed. A run that threw (or met a NaN) has ok = false and the reason.
 struct CompareRun {
+  int index = 0;  // its place among the compare's runs: algorithm by algorithm, seed by seed
   std::string algorithm;
   std::uint64_t seed = 0;
   bool ok = true;

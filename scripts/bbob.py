@@ -68,8 +68,8 @@ def render(summary, command, wall):
               "- `random` is the floor: an algorithm below it in a column spends its budget worse than sampling.",
               "- Failed runs (an exception in a library): " + (", ".join(
                   f"{f['algorithm']} f{f['function']} {f['dim']}-D i{f['instance']}" for f in summary["failures"]) or "none") + ".",
-              "- Not here yet (issue 27): archived algorithms of COCO's data archive beside these, and COCO's own data"
-              " format for its post-processing.",
+              "- Beside algorithms of COCO's data archive (DIRECT, a PSO–GA hybrid, R-SHADE): results/bbob-archive.md"
+              " (`scripts/bbob_archive.py`). The runs here are also written in COCO's own data format (`--out`), for cocopp.",
               "", "## Runtime ECDFs", ""]
     for d in dims:
         lines.append(f"![{d}-D](bbob/ecdf_d{d}.svg)")

@@ -29,8 +29,9 @@ Request read_request(const json& body) {
     const json& v = body[field];
     std::string text = v.is_string() ? v.get<std::string>() : std::string();
     if (into == &r.description) std::replace(text.begin(), text.end(), '\n', ' ');
-    if (!v.is_string() || text.size() > static_cast<std::size_t>(most) || printable_utf8(text) != text)
-      fail(field, "a string of at most " + std::to_string(most) + " bytes of printable UTF-8" +
+    const auto characters = std::count_if(text.begin(), text.end(), [](char c) { return (static_cast<unsigned char>(c) & 0xC0) != 0x80; });
+    if (!v.is_string() || characters > most || printable_utf8(text) != text)
+      fail(field, "a string of at most " + std::to_string(most) + " characters of printable UTF-8" +
                       (std::string_view(field) == "name" ? " on one line" : ""), v);
     *into = v.get<std::string>();
     r.document.erase(field);

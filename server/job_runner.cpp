@@ -194,11 +194,12 @@ json JobRunner::execute_compare(const std::string& id, const Request& request, c
     rollouts_total_ += r.summary.evaluations * scenarios;
     const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     // Each run's improvements of its best, numbered run × budget + its own evaluation number, so
-    // that they sort by run, then evaluation (the candidates route reads the run back).
-    const auto a = std::find(request.compare.algorithms.begin(), request.compare.algorithms.end(), r.algorithm) - request.compare.algorithms.begin();
-    const long long index = a * request.compare.seeds + static_cast<long long>(r.seed - d.seed);
+    // that they sort by run, then evaluation (the candidates route reads the run back); a failed
+    // run's (it may have overrun its budget) are not kept.
     std::vector<StoredCandidate> improvements;
-    for (const CompareRun::Improvement& k : r.improvements) improvements.push_back({index * budget + k.evaluation, done, k.cost, k.x, false});
+    if (r.ok)
+      for (const CompareRun::Improvement& k : r.improvements)
+        if (k.evaluation <= budget) improvements.push_back({r.index * budget + k.evaluation, done, k.cost, k.x, false});
     store_.save_iteration(id, {done, evals, r.ok ? r.summary.best_cost : NAN, el},
                           progress_json(done, total, evals, budget * total, r.ok ? r.summary.best_cost : NAN, el), nullptr,
                           improvements);
@@ -230,7 +231,7 @@ json JobRunner::execute_optimize(const std::string& id, const JobDocument& job, 
     if (dt > 0) run.rollouts_per_s.store(static_cast<double>(delta * scenarios) / dt);
     return progress_json(p.iteration, d.iterations, p.evaluations, budget, p.best_cost, p.elapsed_s);
   };
-  opt::ConvergencePoint last;  // the iteration's point, for the checkpoint written after it (outlives run_optimize)
+  opt::ConvergencePoint last;  // the last iteration's point (for the checkpoint written after it; outlives run_optimize)
   // A resumed job keeps exactly the candidates its checkpoint counted.
   const long long resumed_evals = resume && resumed_at ? resumed_at->evaluations : 0;
   store_.forget_candidates_after(id, resumed_evals);
@@ -251,12 +252,19 @@ json JobRunner::execute_optimize(const std::string& id, const JobDocument& job, 
     };
   } else {
     hooks.control.on_iteration = [&](const opt::ConvergencePoint& p) {
+      last = p;
       store_.save_iteration(id, p, account(p), nullptr, log.take(p.iteration));
       changed_(id);
     };
   }
   opt::Summary summary;
-  json result = run_optimize(job, hooks, &summary);
+  json result;
+  try {
+    result = run_optimize(job, hooks, &summary);
+  } catch (...) {  // a failed run keeps the candidates it evaluated (a shutdown's are evaluated again)
+    if (!stopping_) store_.save_candidates(id, log.take(last.iteration + 1));
+    throw;
+  }
   cancelled = summary.termination == opt::Termination::cancelled;
   // What the last convergence point did not count (a run stopped mid-iteration), unless a
   // shutdown stopped it: then the resumed job evaluates them again.

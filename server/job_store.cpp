@@ -369,11 +369,14 @@ std::vector<StoredCandidate> JobStore::candidates(const std::string& id, long lo
   st.bind(1, id).bind(2, after).bind(3, static_cast<long long>(limit));
   std::vector<StoredCandidate> out;
   while (st.step()) {
-    StoredCandidate k{st.integer(0), static_cast<int>(st.integer(1)),
-                      st.is_null(2) ? std::numeric_limits<double>::infinity() : st.real(2), {}, false};
-    const auto bytes = st.blob(3);
-    // A row that is not a whole number of doubles is shown as corrupt, never guessed at.
-    if (st.type(3) != SQLITE_BLOB || bytes.empty() || bytes.size() % sizeof(double) != 0) {
+    // A row whose cost is not a number or NULL (±inf), or whose x is not a whole number of doubles,
+    // is shown as corrupt, never guessed at. (Types first: reading a value may convert it.)
+    const int cost_type = st.type(2), x_type = st.type(3);
+    StoredCandidate k{st.integer(0), static_cast<int>(st.integer(1)), std::numeric_limits<double>::infinity(), {}, false};
+    if (cost_type == SQLITE_FLOAT || cost_type == SQLITE_INTEGER) k.cost = st.real(2);
+    else if (cost_type != SQLITE_NULL) k.corrupt = true;
+    const auto bytes = x_type == SQLITE_BLOB ? st.blob(3) : std::span<const unsigned char>{};
+    if (k.corrupt || bytes.empty() || bytes.size() % sizeof(double) != 0) {
       k.corrupt = true;
     } else {
       k.x.resize(bytes.size() / sizeof(double));

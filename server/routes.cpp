@@ -56,14 +56,17 @@ const std::vector<Route>& route_table() {
       {"GET", "/v1/jobs/{id}/candidates", "Every candidate an optimize job evaluated (its first --max-candidates, then those that "
        "improved the best cost), in evaluation order, a page at a time (JSON, or CSV with Accept: text/csv and a Link to the next page)",
        false, false, &Service::job_candidates, "400 404",
-       R"J({"parameters": [{"name": "after", "in": "query", "schema": {"type": "integer", "minimum": 0, "default": 0}, "description": "the last evaluation of the page before"},
+       R"J({"parameters": [{"name": "after", "in": "query", "schema": {"type": "integer", "minimum": 0, "default": 0}, "description": "the next_after of the page before (0: from the first)"},
                            {"name": "page_size", "in": "query", "schema": {"type": "integer", "minimum": 1, "maximum": 100000, "default": 1000}}],
             "responses": {"200": {"description": "A page", "content": {
-              "application/json": {"schema": {"type": "object", "required": ["parameters", "candidates", "stored", "next_after"], "properties": {
+              "application/json": {"schema": {"type": "object", "required": ["id", "status", "kind", "parameters", "candidates", "stored", "next_after"], "properties": {
+                "id": {"type": "string"}, "status": {"$ref": "#/components/schemas/Status"}, "kind": {"enum": ["optimize", "compare"]},
                 "parameters": {"type": "array", "items": {"type": "object", "properties": {"name": {"type": "string"}, "lower": {"type": "number"}, "upper": {"type": "number"}}}},
                 "stored": {"type": "integer"}, "evaluations": {"type": "integer"}, "next_after": {"type": ["integer", "null"]},
                 "candidates": {"type": "array", "items": {"type": "object", "properties": {"evaluation": {"type": "integer"}, "iteration": {"type": "integer"},
-                  "cost": {"type": ["number", "null"]}, "x": {"type": "array", "items": {"type": "number"}}}}}}}},
+                  "cost": {"type": ["number", "null"]}, "x": {"type": "array", "items": {"type": "number"}}, "corrupt": {"type": "boolean"},
+                  "run": {"type": "object", "description": "compare jobs: the run (index, algorithm, seed); evaluation is counted in it",
+                          "properties": {"index": {"type": "integer"}, "algorithm": {"type": "string"}, "seed": {"type": "integer"}}}}}}}}},
               "text/csv": {"schema": {"type": "string"}}}}}})J"},
       {"GET", "/v1/jobs/{id}/events", "Server-Sent Events: one progress event per iteration (id = iteration), a final status event, then the stream ends",
        false, false, &Service::job_events, "400 404",

@@ -103,6 +103,11 @@ set_tests_properties(Front.SlowClients PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
 add_test(NAME WhereToAdd.TheReadmeTableHolds COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/where_to_add_test.py
   ${PROJECT_SOURCE_DIR})
 
+# Issue 27: scripts/bbob_archive.py's reader of COCO's data format gives the benchmark's own ECDFs
+# from the files `cdpr-tune benchmark --out` writes (what results/bbob-archive.md reads the archive with).
+add_test(NAME BbobArchive.TheCocoFilesReadAsTheBenchmarkCounted COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/bbob_archive_reader_test.py
+  $<TARGET_FILE:cdpr-tune> ${PROJECT_SOURCE_DIR}/scripts)
+
 # Load and soak against a real `cdpr-tune serve` (tests/server/soak.cpp); a short run in ctest, the
 # 10-minute run of results/reliability.md by hand.
 add_executable(cdpr_soak server/soak.cpp)

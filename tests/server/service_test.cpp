@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <set>
 #include <span>
 #include <sstream>
 #include <fstream>
@@ -118,6 +119,29 @@ TEST(Service, EveryCandidateIsStoredPagedAndEqualToTheRunsOwn) {
   get(c, "/v1/jobs/" + id + "/candidates?page_size=0", 400);
   get(c, "/v1/jobs/" + id + "/candidates?after=x", 400);
   get(c, "/v1/jobs/nope/candidates", 404);
+}
+
+// An algorithm named twice is two runs: each keeps its own improvements (numbered by its place).
+TEST(Service, ACompareRunsImprovementsAreKeptPerRunEvenForARepeatedAlgorithm) {
+  Server s = Server::start(fresh_dir("candidates-twice"));
+  auto c = s.client();
+  const json doc = {{"kind", "compare"}, {"algorithms", {"random", "random"}}, {"seeds", 1},
+                    {"problem", {{"type", "function"}, {"name", "sphere"}, {"dim", 3}, {"shift", 1}}},
+                    {"optimizer", {{"population", 5}, {"iterations", 4}}}};
+  const std::string id = post(c, "/v1/jobs", doc, 202)["id"];
+  ASSERT_EQ(wait_finished(c, id)["status"], "succeeded");
+  const json stored = candidates_over_http(c, id, 100);
+  std::set<int> runs;
+  for (const json& k : stored) runs.insert(k["run"]["index"].get<int>());
+  EXPECT_EQ(runs, (std::set<int>{0, 1}));
+  // The same algorithm and seed twice: the same improvements twice.
+  json first = json::array(), second = json::array();
+  for (json k : stored) {
+    const int run = k["run"]["index"];
+    k.erase("run");
+    (run == 0 ? first : second).push_back(k);
+  }
+  EXPECT_EQ(first, second);
 }
 
 TEST(Service, PastMaxCandidatesOnlyImprovementsAreStored) {

@@ -48,21 +48,28 @@ function rankColour(r) {
  * atBounds: the result's at_bounds (parameters the best ended on).
  */
 export function exploreView(box, data, { costLabel, atBounds = [] }) {
-  const { parameters, candidates } = data;
+  const { candidates } = data;
   const rows = candidates.filter((k) => !k.corrupt && Number.isFinite(k.cost));
+  // (a document this build no longer reads comes without names: x1, x2, …, and no box but the data's)
+  const d = rows.length ? rows[0].x.length : 0;
+  const parameters = Array.from({ length: d }, (_, j) => data.parameters[j] || {
+    name: `x${j + 1}`, lower: rows.reduce((m, k) => Math.min(m, k.x[j]), Infinity), upper: rows.reduce((m, k) => Math.max(m, k.x[j]), -Infinity) });
+  // Costs ≤ 0 (a bbob function's f includes f_opt, often negative): no log axis, and ranks for importance and the parallel axis.
+  const positive = rows.every((k) => k.cost > 0);
+  const scaled = (k) => (positive ? Math.log10(k.cost) : k.cost);
   const bounded = new Set(atBounds.map((b) => b.parameter));
   if (!rows.length) { box.innerHTML = `<div class="card muted">No candidates stored for this job.</div>`; return; }
   const partial = data.stored < data.evaluations;
   box.innerHTML = `<div class="card"><h2>Every candidate</h2>
       <p class="muted">${rows.length.toLocaleString("en-US")} candidates${partial ? ` of ${data.evaluations.toLocaleString("en-US")} evaluations (past <code>--max-candidates</code> only those that improved the best are kept)` : ""}.
-      <label class="inline"><input type="checkbox" id="explore-log" checked> log cost axis</label>
+      <label class="inline"><input type="checkbox" id="explore-log" ${positive ? "checked" : "disabled"}> log cost axis${positive ? "" : " (costs ≤ 0 here)"}</label>
       <button id="download-candidates">Download candidates (CSV)</button></p>
       <div id="history" class="plot"></div></div>
     <div class="grid2">
       <div class="card"><h2>Parameter importance</h2><div id="importance"></div>
-        <p class="muted">The share of log₁₀ cost's variance each parameter alone explains (ω² of a one-way ANOVA over 10 equal-count bins: a first-order index). It describes the candidates the optimizer chose, which crowd near its optimum, and sees no interactions.</p></div>
+        <p class="muted">The share of ${positive ? "log₁₀ cost" : "the cost"}'s variance each parameter alone explains (ω² of a one-way ANOVA over 10 equal-count bins: a first-order index). It describes the candidates the optimizer chose, which crowd near its optimum, and sees no interactions.</p></div>
       <div class="card"><h2>Parallel coordinates</h2><div class="scroll" tabindex="0"><canvas id="parallel" role="img"></canvas></div>
-        <p class="muted">One line per candidate over each parameter's box (bottom: lower bound) and the cost (log, bottom: best); colour by rank of cost, dark is best, drawn on top.</p></div>
+        <p class="muted">One line per candidate over each parameter's box (bottom: lower bound) and the cost (${positive ? "log, " : ""}bottom: best); colour by rank of cost, dark is best, drawn on top.</p></div>
     </div>
     <div class="card"><h2>Slices</h2><p class="muted">The cost against each parameter, every candidate a dot.</p><div id="slices" class="slices"></div></div>
     <div class="card"><h2>Candidates</h2>
@@ -86,7 +93,7 @@ export function exploreView(box, data, { costLabel, atBounds = [] }) {
   $("explore-log").addEventListener("change", () => { history(); slices(); });
 
   // Importance, as bars.
-  const imp = importances(rows.map((k) => k.x), rows.map((k) => Math.log10(Math.max(k.cost, 1e-300))));
+  const imp = importances(rows.map((k) => k.x), rows.map(scaled));
   const order = imp.slice().sort((a, b) => b.share - a.share);
   const W = 420, bar = 18, left = 70;
   $("importance").innerHTML = `<svg viewBox="0 0 ${W} ${order.length * (bar + 4) + 8}" width="100%" role="img" aria-label="Parameter importance: ${order.map((o) => `${esc(parameters[o.index].name)} ${(100 * o.share).toFixed(0)} %`).join(", ")}">
@@ -101,7 +108,7 @@ export function exploreView(box, data, { costLabel, atBounds = [] }) {
   canvas.setAttribute("aria-label", `Parallel coordinates of ${rows.length} candidates over ${parameters.map((p) => p.name).join(", ")} and the cost`);
   const g = canvas.getContext("2d");
   const ax = (j) => 30 + ((cw - 60) * j) / (axes - 1);
-  const lc = rows.map((k) => Math.log10(Math.max(k.cost, 1e-300)));
+  const lc = rows.map(scaled);
   const cmin = lc.reduce((a, b) => Math.min(a, b)), cmax = lc.reduce((a, b) => Math.max(a, b));
   const ranked = rows.map((k, i) => i).sort((a, b) => rows[b].cost - rows[a].cost);  // worst first: the best on top
   const Y = (t) => top + (ch - top - bottom) * (1 - Math.min(1, Math.max(0, t)));

@@ -67,7 +67,11 @@ async function watchService() {
   try { await fetch("/healthz", { cache: "no-store" }).then((r) => { if (!r.ok) throw new Error(r.statusText); }); setOnline(true); } catch { setOnline(false); }
   setTimeout(watchService, online ? 5000 : 2000);
 }
-const lost = (e) => (e instanceof ApiError ? e.message : "connection lost — retrying");
+// A failed request as a user reads it: the service's own message; a network failure as a lost
+// connection, "retrying" where the view does retry, else what to do; anything else as what it is.
+const lost = (e, retrying = true) => (e instanceof ApiError ? e.message
+  : e instanceof TypeError && /fetch|network/i.test(e.message) ? (retrying ? "connection lost — retrying" : "connection lost: the service did not answer; reload to try again")
+  : String(e && e.message ? e.message : e));
 
 function statusBadge(s) { return `<span class="status ${esc(s)}" data-status="${esc(s)}">${esc(s)}</span>`; }
 
@@ -101,7 +105,7 @@ async function jobsView() {
     const shown = jobs.filter((j) => !q || `${j.id} ${j.name || ""} ${j.description || ""} ${j.kind}: ${jobName(j)} ${j.status}`.toLowerCase().includes(q));
     const k = key[sortKey];
     shown.sort((a, b) => { const x = k(a), y = k(b); return (ascending ? 1 : -1) * (x < y ? -1 : x > y ? 1 : 0); });
-    body.innerHTML = shown.map((j) => {
+    const html = shown.map((j) => {
       const p = j.progress;
       const active = j.status === "queued" || j.status === "running";
       return `<tr data-id="${esc(j.id)}"><td><a href="#/jobs/${esc(j.id)}"><code>${esc(j.id)}</code></a></td><td>${j.name ? `<strong>${esc(j.name)}</strong><br>` : ""}<span${j.description ? ` title="${esc(j.description)}"` : ""}>${esc(j.kind)}: ${esc(jobName(j))}</span></td><td>${statusBadge(j.status)}</td>
@@ -111,12 +115,17 @@ async function jobsView() {
         <td><input type="checkbox" data-select="${esc(j.id)}" aria-label="select job ${esc(j.id)} to overlay its curve" ${selected.has(j.id) ? "checked" : ""}></td>
         <td>${active ? `<button data-cancel="${esc(j.id)}">Cancel</button>` : `<button data-delete="${esc(j.id)}">Delete</button>`}</td></tr>`;
     }).join("");
+    // Rebuilt only when it changed: a poll must not take the focus or a click away.
+    if (html !== shownHtml) { body.innerHTML = html; shownHtml = html; }
     view.querySelectorAll("#jobs th").forEach((th) => { if (th.dataset.key) th.setAttribute("aria-sort", th.dataset.key === sortKey ? (ascending ? "ascending" : "descending") : "none"); });
     view.querySelector("#jobs-empty").hidden = jobs.length > 0 || !!filter;
     view.querySelector("#jobs-nomatch").hidden = shown.length > 0 || (jobs.length === 0 && !filter);
     view.querySelector("#jobs-more").hidden = !next;
   }
+  let calls = 0, shownHtml = "";
   async function refresh() {
+    const call = ++calls;  // only the newest call renders and schedules the next (no parallel loops)
+    clearTimeout(timer);
     try {
       // As many pages as were asked for (Load older jobs), each of 100, by the service's next links.
       let url = `/v1/jobs?page_size=100${filter ? "&status=" + filter : ""}`, got = [], left = pages;
@@ -126,14 +135,16 @@ async function jobsView() {
         got = got.concat(list.jobs);
         url = list.next || null;
       }
+      if (stopped || call !== calls) return;
       next = url;
       jobs = got;
       view.querySelector("#jobs-error").textContent = "";
       render();
     } catch (e) {
+      if (stopped || call !== calls) return;
       view.querySelector("#jobs-error").innerHTML = `<div class="error">${esc(lost(e))}</div>`;
     }
-    if (!stopped) timer = setTimeout(refresh, 2000);
+    timer = setTimeout(refresh, 2000);
   }
   view.querySelector("#search").addEventListener("input", render);
   view.querySelector("#jobs thead").addEventListener("click", (e) => {
@@ -143,7 +154,7 @@ async function jobsView() {
     sortKey = b.dataset.key;
     render();
   });
-  view.querySelector("#more").addEventListener("click", () => { ++pages; clearTimeout(timer); refresh(); });
+  view.querySelector("#more").addEventListener("click", () => { ++pages; refresh(); });
   body.addEventListener("change", (e) => {
     const id = e.target.dataset.select;
     if (!id) return;
@@ -156,7 +167,7 @@ async function jobsView() {
     if (d && !confirm(`Delete job ${d} and everything stored with it? This cannot be undone.`)) return;
     if (c) await api(`/v1/jobs/${encodeURIComponent(c)}:cancel`, { method: "POST", body: {} }).catch((x) => alert(x.message));
     if (d) await api(`/v1/jobs/${encodeURIComponent(d)}`, { method: "DELETE" }).catch((x) => alert(x.message));
-    if (c || d) { clearTimeout(timer); refresh(); }
+    if (c || d) refresh();
   });
   leave = () => { stopped = true; clearTimeout(timer); };
   refresh();
@@ -193,12 +204,12 @@ function markdown(text) {
 }
 
 async function referenceView(gen) {
-  view.innerHTML = `<h1>The job document</h1><div class="card doc" id="reference"><p class="muted">Loading…</p></div>`;
+  view.innerHTML = `<h1>The job document</h1><div class="card doc" id="reference"><p class="muted">Loading…</p></div>`;  // (web/src/docs/job-document.md)
   entered("The job document");
   const r = await request("/assets/job-document.md");
   const text = await r.text();
   if (stale(gen)) return;
-  view.querySelector("#reference").innerHTML = `<p class="muted">The specification this service follows (<code>shared/spec/job-document.md</code>). The fields this build adds —
+  view.querySelector("#reference").innerHTML = `<p class="muted">The specification this service follows (the project's <code>shared/spec/job-document.md</code>, as copied into <code>web/src/docs/</code>). The fields this build adds —
     model.md §8's real-robot effects, §9's rigid platforms, <code>problem</code> types, <code>checks</code>, and the service's
     <code>kind</code>, <code>algorithms</code>, <code>seeds</code>, <code>name</code>, <code>description</code> — are in the README and in
     <a href="/openapi.json">the OpenAPI description</a>.</p>${markdown(text)}`;
@@ -419,11 +430,12 @@ async function jobView(id, gen) {
   const label = costLabel(job.document);
   // Tabs: the candidates and the workspace are fetched when opened (they cost a request each).
   const tabs = { result: null, candidates: () => candidatesTab(job, gen), workspace: () => workspaceTab(job, gen) };
+  loaded.candidates = loaded.workspace = false;  // each tab's data is fetched once per visit (a failure clears it)
   view.querySelectorAll("[role=tab]").forEach((t) => t.addEventListener("click", () => {
     const name = t.id.slice(4);
     view.querySelectorAll("[role=tab]").forEach((o) => o.setAttribute("aria-selected", String(o === t)));
     for (const k of Object.keys(tabs)) view.querySelector("#job-" + k).hidden = k !== name;
-    if (tabs[name]) tabs[name]();
+    if (tabs[name] && !loaded[name]) { loaded[name] = true; tabs[name](); }
   }));
   const curve = view.querySelector("#convergence");
   const points = [];
@@ -534,12 +546,14 @@ async function jobView(id, gen) {
   }
 }
 
+const loaded = { candidates: false, workspace: false };  // the job view's tabs already fetched
+
 // The Candidates tab: every stored candidate (explore.js), fetched when the tab opens.
 async function candidatesTab(job, gen) {
   const box = view.querySelector("#job-candidates");
   box.innerHTML = `<p class="muted">Loading candidates…</p>`;
   let data;
-  try { data = await loadCandidates(job.id); } catch (e) { if (!stale(gen)) box.innerHTML = `<div class="error" role="alert">${esc(lost(e))}</div>`; return; }
+  try { data = await loadCandidates(job.id); } catch (e) { loaded.candidates = false; if (!stale(gen)) box.innerHTML = `<div class="error" role="alert">${esc(lost(e, false))}</div>`; return; }
   if (stale(gen)) return;
   data.id = job.id;
   const fresh = await api(`/v1/jobs/${encodeURIComponent(job.id)}`).catch(() => job);
@@ -559,14 +573,15 @@ async function workspaceTab(job, gen) {
     const [map, svg] = await Promise.all([api("/v1/workspace", { method: "POST", body: doc }), api("/v1/workspace", { method: "POST", body: doc, accept: "image/svg+xml" })]);
     if (stale(gen)) return;
     const url = "data:image/svg+xml;charset=utf-8," + encodeURIComponent(svg);  // (the page's CSP allows data: images, not blob:)
-    const margins = (map.margins || []).filter(Number.isFinite);
+    const lo = map.margin_min, hi = map.margin_max;  // (not a spread of the margins: a map may hold 10⁶)
     box.innerHTML = `<div class="card"><h2>Wrench-feasible workspace</h2>
-      <p id="workspace-summary">${(100 * map.feasible_fraction).toFixed(1)} % of ${map.margins ? map.margins.length.toLocaleString("en-US") : "the"} grid points can hold the forces the trajectory needs (grid ${num(map.grid && map.grid.step !== undefined ? map.grid.step : map.grid)} m)${margins.length ? `; capacity margin from ${num(Math.min(...margins))} to ${num(Math.max(...margins))} N` : ""}. The trajectory's own check: ${esc((map.checks && map.checks.workspace && map.checks.workspace.status) || "—")}.</p>
+      <p id="workspace-summary">${(100 * map.feasible_fraction).toFixed(1)} % of ${map.margins ? map.margins.length.toLocaleString("en-US") : "the"} grid points can hold the forces the trajectory needs (grid ${num(map.grid && map.grid.step !== undefined ? map.grid.step : map.grid)} m)${Number.isFinite(lo) && Number.isFinite(hi) ? `; capacity margin from ${num(lo)} to ${num(hi)} N` : ""}. The trajectory's own check: ${esc((map.checks && map.checks.workspace && map.checks.workspace.status) || "—")}.</p>
       <img id="workspace-slices" src="${url}" alt="Horizontal slices of the workspace at several heights: feasible points coloured by their capacity margin, the anchors and the trajectory drawn over them" class="wide">
       <p><button id="download-workspace">Download the map (JSON)</button></p></div>`;
     box.querySelector("#download-workspace").addEventListener("click", () => download(`workspace-${job.id}.json`, JSON.stringify(map) + "\n", "application/json"));
   } catch (e) {
-    if (!stale(gen)) box.innerHTML = `<div class="error" role="alert">${esc(lost(e))}</div>`;
+    loaded.workspace = false;
+    if (!stale(gen)) box.innerHTML = `<div class="error" role="alert">${esc(lost(e, false))}</div>`;
   }
 }
 
@@ -686,7 +701,8 @@ async function compareView(job, controller, gen) {
   if (winner) box.querySelector("#winner-gains").addEventListener("click", async (e) => {
     const doc = structuredClone(job.document);
     for (const k of SERVICE_FIELDS) delete doc[k];
-    doc.optimizer = { ...(doc.optimizer || {}), algorithm: winner.algorithm, seed: bestSeed };
+    // (compare runs ignore target_cost: so must the rerun, to give the same bits)
+    doc.optimizer = { ...(doc.optimizer || {}), algorithm: winner.algorithm, seed: bestSeed, target_cost: null };
     const text = JSON.stringify(doc);
     e.target.disabled = true;
     try {
@@ -731,7 +747,7 @@ async function route() {
     else if (hash.startsWith("#/submit")) await submitView(gen);
     else await jobsView();
   } catch (e) {
-    if (!stale(gen)) { view.innerHTML = `<h1>Something went wrong</h1><div class="error" role="alert">${esc(lost(e))}</div>`; entered("Error"); }
+    if (!stale(gen)) { view.innerHTML = `<h1>Something went wrong</h1><div class="error" role="alert">${esc(lost(e, false))}</div>`; entered("Error"); }
   }
 }
 window.addEventListener("hashchange", route);

@@ -335,7 +335,10 @@ test("the submit form describes each algorithm and estimates the budget", async 
   await page.selectOption("#algorithm", "pso");
   await page.dispatchEvent("#algorithm", "change");
   assert.match(await page.textContent("#algorithm-about"), /swarm/i);
-  assert.match(await page.textContent("#budget"), /^Budget: 25,000 evaluations \(25,000 rollouts\) · ≈ .* at the rate of job /);
+  // The estimate uses the newest finished optimize job that ran over half a second (the paper's job, earlier).
+  const timed = (await apiGet(base, "/v1/jobs?status=succeeded&page_size=20")).jobs.find((j) => j.kind === "optimize" && j.progress.elapsed_s > 0.5);
+  assert.ok(timed, "an earlier test ran a timed job");
+  assert.match(await page.textContent("#budget"), new RegExp(`^Budget: 25,000 evaluations \\(25,000 rollouts\\) · ≈ .* at the rate of job ${timed.id} `));
   await accessible("the submit form");
 });
 
@@ -366,11 +369,11 @@ test("two jobs' curves overlay on one axis", async () => {
   await page.goto(base + "/#/");
   await page.reload();  // (a fresh list: the last test left a search in it)
   await page.waitForSelector("#jobs tbody tr [data-status='succeeded']");
-  const boxes = await page.$$("#jobs tbody input[data-select]");
-  assert.ok(boxes.length >= 2);
+  const boxes = page.locator("#jobs tbody input[data-select]");  // (locators: a poll may rebuild the rows)
+  assert.ok((await boxes.count()) >= 2);
   assert.ok(await page.$("#overlay[disabled]"));
-  await boxes[0].check();
-  await boxes[1].check();
+  await boxes.nth(0).check();
+  await boxes.nth(1).check();
   await page.click("#overlay");
   await page.waitForSelector("#overlay-plot[data-jobs='2'] canvas");
   assert.equal(await page.evaluate(() => document.querySelector("#overlay-plot").plot.series.length), 3);
@@ -403,10 +406,11 @@ test("the jobs list names, sorts, searches and deletes (after a confirmation)", 
   assert.deepEqual(best, [...best].sort((a, b) => a - b));
   const before = await page.$$eval("#jobs tbody tr", (r) => r.length);
   const victim = await page.$eval("#jobs tbody [data-delete]", (b) => b.dataset.delete);
-  page.once("dialog", (d) => d.dismiss());
+  const dismissed = new Promise((resolve) => page.once("dialog", (d) => d.dismiss().then(resolve)));
   await page.click(`[data-delete='${victim}']`);
-  await page.waitForTimeout(300);
-  assert.equal(await page.$$eval("#jobs tbody tr", (r) => r.length), before, "dismissed: nothing deleted");
+  await dismissed;
+  await apiGet(base, "/v1/jobs/" + victim);  // dismissed: still there (a 404 fails here)
+  assert.equal(await page.$$eval("#jobs tbody tr", (r) => r.length), before);
   page.once("dialog", (d) => d.accept());
   await page.click(`[data-delete='${victim}']`);
   await page.waitForSelector(`#jobs tr[data-id='${victim}']`, { state: "detached" });
@@ -431,6 +435,7 @@ test("every view fits a phone (390 px) and a desktop (1400 px), axe-core clean",
         await p.click("#tab-candidates");
         await p.waitForSelector("#candidate-table tbody tr");
         await fitsWidth(`candidates at ${width} px`, p);
+        await accessible(`candidates at ${width} px`, p);
         await shot(`candidates-${width}`, p);
       }
     }
