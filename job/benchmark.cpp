@@ -128,6 +128,27 @@ std::optional<opt::OptionError> BenchmarkOptions::validate() {
   return std::nullopt;
 }
 
+Work benchmark_work(const BenchmarkOptions& o) {
+  Work w;
+  w.budget_field = "budget_per_dim";
+  w.population_field = "population";
+  const long long per_dim = saturating_mul(static_cast<long long>(o.functions.size()), static_cast<long long>(o.instances.size()));
+  w.runs = saturating_mul(saturating_mul(per_dim, static_cast<long long>(o.dims.size())), static_cast<long long>(o.algorithms.size()));
+  for (const std::string& name : o.algorithms) {
+    const opt::AlgorithmInfo* a = opt::find_algorithm(name);
+    for (int d : o.dims) {
+      const long long budget = saturating_mul(o.budget_per_dim, d);
+      w.evaluations = saturating_add(w.evaluations, saturating_mul(budget, per_dim));
+      if (!a) continue;
+      const opt::OwnCost cost = a->own_cost(opt::RunShape{o.population, d, budget, 1});
+      w.algorithm_ns = saturating_add(w.algorithm_ns, saturating_mul(cost.run_ns, per_dim));
+      if (cost.state_values > w.state_values) w.state_values = cost.state_values, w.state_algorithm = name;
+      if (cost.generation_ns > w.generation_ns) w.generation_ns = cost.generation_ns, w.generation_algorithm = name;
+    }
+  }
+  return w;
+}
+
 long long runtime_to(const BenchmarkRun& run, double target) {
   for (const opt::Improvement& i : run.improvements)
     if (i.cost <= target) return i.evaluation;

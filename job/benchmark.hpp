@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "job/work.hpp"
 #include "optimizer/run.hpp"
 
 namespace cdpr {
@@ -46,6 +47,11 @@ struct BenchmarkOptions {
   /// 10⁵ runs and 10¹⁰ evaluations in all. Fills the defaults of empty lists.
   std::optional<opt::OptionError> validate();
 };
+
+/// What the benchmark asks of the machine (a service's caps, job/work.hpp): its runs' evaluations and
+/// the algorithms' own work (the registry's OwnCost of each run's shape), named by the request fields
+/// of a benchmark job ("budget_per_dim", "population"). options: validated.
+Work benchmark_work(const BenchmarkOptions& options);
 
 /// One run: its problem and seed (instance + 100·function + 10⁴·d), what it spent, and its
 /// improvements as precisions Δf = f − f_opt.

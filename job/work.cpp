@@ -78,13 +78,13 @@ void check_work(const Work& w, const WorkCaps& caps) {
   if (w.evaluations > caps.max_evaluations)
     refuse(budget_field, "evaluations", w.evaluations, "--max-evaluations", caps.max_evaluations);
   if (w.state_values > caps.max_state_values)
-    refuse("optimizer.population", "values held by one run (" + w.state_algorithm + ": its population and the dimension)",
+    refuse(w.population_field, "values held by one run (" + w.state_algorithm + ": its population and the dimension)",
            w.state_values, "--max-state-values", caps.max_state_values);
   if (w.neighbour_pairs > caps.max_neighbour_pairs)
-    refuse("optimizer.population", "DA neighbour pairs (population² × iterations × DA runs)", w.neighbour_pairs,
+    refuse(w.population_field, "DA neighbour pairs (population² × iterations × DA runs)", w.neighbour_pairs,
            "--max-neighbour-pairs", caps.max_neighbour_pairs);
   if (w.generation_ns > caps.max_generation_ns)
-    refuse("optimizer.population", "ns of " + w.generation_algorithm + "'s own work in one generation (a cancel waits for it)",
+    refuse(w.population_field, "ns of " + w.generation_algorithm + "'s own work in one generation (a cancel waits for it)",
            w.generation_ns, "--max-generation-seconds", caps.max_generation_ns);
   if (w.algorithm_ns > caps.max_algorithm_ns)
     refuse(budget_field, "ns of the algorithms' own work besides the evaluations", w.algorithm_ns, "--max-algorithm-seconds",

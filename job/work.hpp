@@ -32,6 +32,7 @@ long long saturating_add(long long a, long long b);
 struct Work {
   long long runs = 1;
   std::string budget_field;         // the field that sets the evaluations: "seeds", "optimizer.iterations", …
+  std::string population_field = "optimizer.population";  // the field that sets what a generation holds
   long long evaluations = 0;        // every run's budget together
   long long steps_per_rollout = 0;  // K × S (0 for a test function)
   long long rollout_steps = 0;      // evaluations × scenarios × K × S (× kPlatformStepCost on a platform)

@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "job/benchmark.hpp"
 #include "job/compare.hpp"
 #include "job/job_document.hpp"
 #include "job/work.hpp"
@@ -18,6 +19,7 @@ struct Request {
   /// A name and a free-text description the submitter gives the job (issue 28), shown with it.
   std::string name, description;
   CompareOptions compare;
+  BenchmarkOptions benchmark;  // kind "benchmark": the runs of `cdpr-tune benchmark`
   nlohmann::json document;
 };
 

@@ -200,12 +200,34 @@ json JobRunner::execute_compare(const std::string& id, const Request& request, c
     if (r.ok)
       for (const CompareRun::Improvement& k : r.improvements)
         if (k.evaluation <= budget) improvements.push_back({r.index * budget + k.evaluation, done, k.cost, k.x, false});
-    store_.save_iteration(id, {done, evals, r.ok ? r.summary.best_cost : NAN, el},
+    store_.save_iteration(id, {done, evals, r.ok ? r.summary.best_cost : INFINITY, el},  // (the store's points take no NaN)
                           progress_json(done, total, evals, budget * total, r.ok ? r.summary.best_cost : NAN, el), nullptr,
                           improvements);
     changed_(id);
     if (run.cancel) throw opt::StopRun{opt::Termination::cancelled};
   }, &broker_);
+}
+
+// A benchmark job (issue 27): `cdpr-tune benchmark`'s runs on the broker's number of threads (a bbob
+// function is cheap: its runs, not lanes, are the parallel unit); progress in runs finished. A
+// cancel stops the remaining runs, and the job ends cancelled, without a result.
+json JobRunner::execute_benchmark(const std::string& id, const Request& request, Running& run, bool& cancelled) {
+  BenchmarkOptions options = request.benchmark;
+  options.threads = broker_.threads();
+  const long long total_evaluations = benchmark_work(options).evaluations;
+  const auto start = std::chrono::steady_clock::now();
+  long long evals = 0;
+  const std::vector<BenchmarkRun> runs = run_benchmark(options, [&](const BenchmarkRun& r, int done, int total) {
+    evals += r.evaluations;
+    evaluations_total_ += r.evaluations;
+    const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    // A point per finished run, its best Δf as the "cost" (the store's points need one).
+    const double best = r.improvements.empty() ? INFINITY : r.improvements.back().cost;
+    store_.save_iteration(id, {done, evals, best, el}, progress_json(done, total, evals, total_evaluations, NAN, el), nullptr);
+    changed_(id);
+  }, &run.cancel);
+  cancelled = run.cancel.load();
+  return cancelled ? json(nullptr) : benchmark_json(options, runs);
 }
 
 // An optimize job: its convergence points, progress, checkpoints and candidates into the store as it runs.
@@ -303,7 +325,8 @@ void JobRunner::execute(const JobRecord& rec) {
     changed_(id);
     json result;
     bool cancelled = false;
-    if (request.kind == "compare") result = execute_compare(id, request, job, *run);
+    if (request.kind == "benchmark") result = execute_benchmark(id, request, *run, cancelled);
+    else if (request.kind == "compare") result = execute_compare(id, request, job, *run);
     else result = execute_optimize(id, job, *run, std::move(resume), resumed_at, cancelled);
     // Stopped by a shutdown, not by a user: leave the job running; the next start resumes it.
     if (!(cancelled && stopping_)) store_.finish(id, cancelled ? JobStatus::cancelled : JobStatus::succeeded, result, "", now_utc());

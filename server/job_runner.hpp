@@ -65,6 +65,7 @@ class JobRunner {
   };
   void worker();
   void execute(const JobRecord& job);
+  nlohmann::json execute_benchmark(const std::string& id, const Request& request, Running& run, bool& cancelled);
   nlohmann::json execute_compare(const std::string& id, const Request& request, const JobDocument& job, Running& run);
   nlohmann::json execute_optimize(const std::string& id, const JobDocument& job, Running& run, std::optional<opt::AlgorithmState> resume,
                                   const std::optional<opt::ConvergencePoint>& resumed_at, bool& cancelled);

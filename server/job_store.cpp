@@ -155,7 +155,8 @@ JobRecord read(const Statement& st) {
   r.started_at = row.text(5), r.finished_at = row.text(6), r.note = row.text(7), r.error = row.text(8);
   if (const auto status = parse_status(st.text(3))) r.status = *status;
   else row.note("status", "is \"" + printable_utf8(st.text(3).substr(0, 40)) + "\", not one of " + status_list());
-  if (r.kind != "optimize" && r.kind != "compare") row.note("kind", "is \"" + r.kind.substr(0, 40) + "\", not optimize or compare");
+  if (r.kind != "optimize" && r.kind != "compare" && r.kind != "benchmark")
+    row.note("kind", "is \"" + r.kind.substr(0, 40) + "\", not optimize, compare or benchmark");
   r.request = row.document(9, "request", json::value_t::object);
   if (r.request.is_null()) row.note("request", "is missing");
   r.progress = row.document(10, "progress", json::value_t::object);

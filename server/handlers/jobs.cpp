@@ -111,7 +111,7 @@ bool whole_param(const httplib::Request& req, httplib::Response& res, const char
 json document_summary(const json& request) {
   json out = json::object();
   if (!request.is_object()) return out;
-  for (const char* k : {"optimizer", "problem", "algorithms", "seeds", "kind"})
+  for (const char* k : {"optimizer", "problem", "algorithms", "seeds", "kind", "functions", "dims", "instances", "budget_per_dim"})
     if (request.contains(k)) out[k] = request[k];
   if (request.contains("plant") && request["plant"].is_object()) {
     const json& plant = request["plant"];

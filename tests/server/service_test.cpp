@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
+#include "job/benchmark.hpp"
 #include "job/compare.hpp"
 #include "job/optimize.hpp"
 #include "job/presets.hpp"
@@ -142,6 +143,42 @@ TEST(Service, ACompareRunsImprovementsAreKeptPerRunEvenForARepeatedAlgorithm) {
     (run == 0 ? first : second).push_back(k);
   }
   EXPECT_EQ(first, second);
+}
+
+// Issue 27: `cdpr-tune benchmark` as a job kind: its result is the CLI's summary, bit for bit; its
+// fields are checked as the CLI's flags are, named as the request names them; its work is capped.
+TEST(Service, ABenchmarkJobIsTheClisSummaryAndItsFieldsAreChecked) {
+  Server s = Server::start(fresh_dir("benchmark"), {"--max-evaluations", "100000"});
+  auto c = s.client();
+  const json doc = {{"kind", "benchmark"}, {"suite", "bbob"}, {"algorithms", {"da", "cmaes"}}, {"functions", {1, 8, 15}},
+                    {"dims", {2, 5}}, {"instances", {1, 2}}, {"budget_per_dim", 60}, {"name", "bbob smoke"}};
+  const std::string id = post(c, "/v1/jobs", doc, 202)["id"];
+  const json done = wait_finished(c, id);
+  ASSERT_EQ(done["status"], "succeeded") << done.dump();
+  EXPECT_EQ(done["kind"], "benchmark");
+  EXPECT_EQ(done["name"], "bbob smoke");
+  EXPECT_EQ(done["progress"]["iteration"], 24);  // runs: 2 algorithms × 3 functions × 2 dims × 2 instances
+  cdpr::BenchmarkOptions o;
+  o.algorithms = {"da", "cmaes"};
+  o.functions = {1, 8, 15};
+  o.dims = {2, 5};
+  o.instances = {1, 2};
+  o.budget_per_dim = 60;
+  ASSERT_FALSE(o.validate());
+  EXPECT_EQ(done["result"], cdpr::benchmark_json(o, cdpr::run_benchmark(o)));
+  // Bad fields, each a 400 naming it; a benchmark takes no job document; its work meets the caps.
+  for (const auto& [body, field] : std::vector<std::pair<json, std::string>>{
+           {{{"kind", "benchmark"}, {"dims", {1}}}, "dims"},
+           {{{"kind", "benchmark"}, {"functions", {25}}}, "functions"},
+           {{{"kind", "benchmark"}, {"algorithms", {"nsga2"}}}, "algorithms"},
+           {{{"kind", "benchmark"}, {"instances", "1-15"}}, "instances"},
+           {{{"kind", "benchmark"}, {"suite", "bbob-noisy"}}, "suite"},
+           {{{"kind", "benchmark"}, {"plant", json::object()}}, "plant"},
+           {{{"kind", "benchmark"}, {"budget_per_dim", 0}}, "budget_per_dim"},
+           {{{"kind", "benchmark"}, {"functions", {1}}, {"dims", {2}}, {"instances", {1}}, {"budget_per_dim", 100000}}, "budget_per_dim"}}) {
+    const json e = post(c, "/v1/jobs", body, 400);
+    EXPECT_EQ(e["error"]["field"], field) << body.dump() << " → " << e.dump();
+  }
 }
 
 TEST(Service, PastMaxCandidatesOnlyImprovementsAreStored) {

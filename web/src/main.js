@@ -40,6 +40,8 @@ function costLabel(doc) {
 // A job in one line: its algorithm(s), its frame or problem, its budget.
 function jobName(j) {
   const d = j.document || j.summary || {}, o = d.optimizer || {};  // (a listing carries the document's summary)
+  if (j.kind === "benchmark")
+    return `bbob: ${(d.algorithms || ["da"]).join(", ")} · ${(d.functions || []).length || 24} functions · ${(d.dims || [2, 3, 5, 10, 20]).join(", ")}-D · ${d.budget_per_dim ?? 1000} × d`;
   const cables = d.plant && (d.plant.cables || (Array.isArray(d.plant.anchors) && d.plant.anchors.length));
   const what = d.problem && d.problem.type && d.problem.type !== "tuning" ? (d.problem.type === "bbob" ? `bbob f${d.problem.function}` : d.problem.name || "function")
     : (d.plant && d.plant.preset) || (cables ? `${cables} cables` : "paper frame");
@@ -281,17 +283,20 @@ async function submitView(gen) {
   const nonce = Math.random().toString(36).slice(2);
   view.innerHTML = `<h1>Submit a tuning job</h1>
     <div class="card">
-      <label>Start from<select id="preset">${presets.map((p) => `<option value="${p.id}">${esc(p.label)}</option>`).join("")}</select></label><br>
+      <label data-for="optimize compare">Start from<select id="preset">${presets.map((p) => `<option value="${p.id}">${esc(p.label)}</option>`).join("")}</select></label><br>
       <label>Name<input id="job-name-input" data-path="name" maxlength="120" placeholder="e.g. lab frame, new pulleys"></label>
       <label class="wide-field">Description<textarea id="job-description" data-path="description" maxlength="4000" rows="1" placeholder="what this job is for (kept with it)"></textarea></label><br>
-      <label>Kind<select id="kind"><option value="optimize">optimize (one algorithm)</option><option value="compare">compare (algorithms × seeds)</option></select></label>
+      <label>Kind<select id="kind"><option value="optimize">optimize (one algorithm)</option><option value="compare">compare (algorithms × seeds)</option><option value="benchmark">benchmark (COCO's bbob suite)</option></select></label>
       <label data-for="optimize">Algorithm<select id="algorithm" data-path="optimizer.algorithm" aria-describedby="algorithm-about">${names.map((n) => `<option value="${n}">${n}</option>`).join("")}</select></label>
-      <label>Population<input id="population" data-path="optimizer.population" type="number" value="100" min="2"></label>
-      <label>Iterations<input id="iterations" data-path="optimizer.iterations" type="number" value="250" min="1"></label>
-      <label>Seed<input id="seed" data-path="optimizer.seed" type="number" value="1" min="0"></label>
+      <label data-for="optimize compare">Population<input id="population" data-path="optimizer.population" type="number" value="100" min="2"></label>
+      <label data-for="optimize compare">Iterations<input id="iterations" data-path="optimizer.iterations" type="number" value="250" min="1"></label>
+      <label data-for="optimize compare">Seed<input id="seed" data-path="optimizer.seed" type="number" value="1" min="0"></label>
+      <label data-for="benchmark" hidden>Dimensions<input id="bench-dims" data-path="dims" value="2,3,5"></label>
+      <label data-for="benchmark" hidden>Instances<input id="bench-instances" data-path="instances" value="1-5"></label>
+      <label data-for="benchmark" hidden>Budget per dimension<input id="bench-budget" data-path="budget_per_dim" type="number" value="100" min="1"></label>
       <label data-for="compare" hidden>Seeds<input id="seeds" data-path="seeds" type="number" value="10" min="1"></label>
       <p id="algorithm-about" class="muted" data-for="optimize"></p>
-      <fieldset class="algos" data-for="compare" hidden data-path="algorithms"><legend>Algorithms to compare</legend>${names.filter((n) => n !== "nsga2").map((n) => `<label title="${esc(describe(n))}"><input type="checkbox" value="${n}" ${["da", "pso", "cmaes", "crs2"].includes(n) ? "checked" : ""}>${n}</label>`).join("")}</fieldset>
+      <fieldset class="algos" data-for="compare benchmark" hidden data-path="algorithms"><legend>Algorithms to compare</legend>${names.filter((n) => n !== "nsga2").map((n) => `<label title="${esc(describe(n))}"><input type="checkbox" value="${n}" ${["da", "pso", "cmaes", "crs2"].includes(n) ? "checked" : ""}>${n}</label>`).join("")}</fieldset>
       <p id="budget" class="muted" aria-live="polite"></p>
     </div>
     <div class="card"><label for="document" class="block">The job document</label><p class="muted" id="document-about">The fields above write into it; edit anything else here. Every field: <a href="#/reference" target="_blank" rel="noopener">the job-document reference</a>.</p>
@@ -307,10 +312,15 @@ async function submitView(gen) {
     let doc = structuredClone(preset.doc);
     if (!fresh) { try { doc = JSON.parse(editor.value); } catch { return; } }
     const kind = $("kind").value;
+    // A benchmark runs no job document: its own fields only ("1-5" and "2,3,5" as lists).
+    const list = (text) => text.split(",").flatMap((p) => { const [a, b] = p.split("-").map(Number); return b >= a ? Array.from({ length: b - a + 1 }, (_, i) => a + i) : [a]; }).filter(Number.isFinite);
+    if (kind === "benchmark") doc = { kind, suite: "bbob", algorithms: [...view.querySelectorAll(".algos input:checked")].map((c) => c.value),
+      dims: list($("bench-dims").value), instances: list($("bench-instances").value), budget_per_dim: +$("bench-budget").value };
     for (const [field, input] of [["name", "job-name-input"], ["description", "job-description"]]) {
       const v = $(input).value.trim();
       if (v) doc[field] = v; else delete doc[field];
     }
+    if (kind === "benchmark") { editor.value = JSON.stringify(doc, null, 2); estimate(doc); return; }
     doc.optimizer = { ...(doc.optimizer || {}), population: +$("population").value, iterations: +$("iterations").value, seed: +$("seed").value };
     if (kind === "optimize") {
       doc.optimizer.algorithm = $("algorithm").value;
@@ -326,6 +336,12 @@ async function submitView(gen) {
   }
   // The budget in evaluations (and rollouts), and a time at the rate of the newest finished job.
   function estimate(doc) {
+    if (doc.kind === "benchmark") {
+      const runs = (doc.algorithms || []).length * (doc.functions || []).length || (doc.algorithms || []).length * 24;
+      const evals = runs * (doc.instances || []).length * (doc.dims || []).reduce((s, d) => s + d, 0) * (doc.budget_per_dim || 0);
+      $("budget").textContent = `Budget: ${evals.toLocaleString("en-US")} evaluations of bbob functions (microseconds each: the algorithms' own work dominates).`;
+      return;
+    }
     const o = doc.optimizer || {}, P = o.population ?? 100, I = o.iterations ?? 250;
     const runs = doc.kind === "compare" ? (doc.algorithms || []).length * (doc.seeds || 10) : 1;
     const evals = Math.min(o.max_evaluations ?? Infinity, P * I) * runs, scen = Array.isArray(doc.scenarios) ? doc.scenarios.length : 1;
@@ -341,8 +357,8 @@ async function submitView(gen) {
     $("seed").value = o.seed ?? 1;
   });
   view.querySelectorAll("select, input, #job-description").forEach((i) => i.addEventListener("change", () => {
-    view.querySelectorAll("[data-for]").forEach((x) => { x.hidden = x.dataset.for !== $("kind").value; });
-    compose(i.id === "preset");
+    view.querySelectorAll("[data-for]").forEach((x) => { x.hidden = !x.dataset.for.split(" ").includes($("kind").value); });
+    compose(i.id === "preset" || i.id === "kind");  // (another kind starts from its own fields)
   }));
   compose(true);
   entered("Submit a job");
@@ -413,6 +429,7 @@ async function jobView(id, gen) {
   let job = await api(`/v1/jobs/${encodeURIComponent(id)}`);
   if (stale(gen)) return;
   if (job.kind === "compare") return compareView(job, controller, gen);
+  if (job.kind === "benchmark") return benchmarkView(job, controller, gen);
   view.innerHTML = `<h1>Job <code>${esc(id)}</code> <span id="job-status">${statusBadge(job.status)}</span></h1>
     <p class="muted" id="job-name">${job.name ? `<strong>${esc(job.name)}</strong> · ` : ""}${esc(job.kind)}: ${esc(jobName(job))}</p>
     ${job.description ? `<p id="job-description-text" class="description">${esc(job.description)}</p>` : ""}
@@ -655,14 +672,15 @@ async function series(job, result, index, gen) {
   linePlot(box, { title: "cable tensions", x: tt, xlabel: "t [s]", ylabel: "N", series: lines });
 }
 
-// ---------- A comparison ----------
-async function compareView(job, controller, gen) {
+// A job of many runs (a comparison, a benchmark): its heading, then its progress polled until it
+// finishes; returns the finished job (null: the view was left), with #job-result to fill.
+async function manyRunsView(job, controller, gen, title) {
   const id = job.id;
-  view.innerHTML = `<h1>Comparison <code>${esc(id)}</code> <span id="job-status">${statusBadge(job.status)}</span></h1>
+  view.innerHTML = `<h1>${title} <code>${esc(id)}</code> <span id="job-status">${statusBadge(job.status)}</span></h1>
     <p class="muted" id="job-name">${job.name ? `<strong>${esc(job.name)}</strong> · ` : ""}${esc(jobName(job))}</p>
     ${job.description ? `<p id="job-description-text" class="description">${esc(job.description)}</p>` : ""}
-    <div class="card"><span class="bar"><span id="job-bar"></span></span> <span id="job-progress" class="muted" role="status" aria-live="polite"></span><div id="job-connection" role="alert"></div></div><div id="compare-result"></div>`;
-  entered(`Comparison ${id}`);
+    <div class="card"><span class="bar"><span id="job-bar"></span></span> <span id="job-progress" class="muted" role="status" aria-live="polite"></span><div id="job-connection" role="alert"></div></div><div id="job-result"></div>`;
+  entered(`${title} ${id}`);
   while (!controller.signal.aborted && (job.status === "queued" || job.status === "running")) {
     view.querySelector("#job-bar").style.width = `${(100 * fraction(job.progress)).toFixed(1)}%`;
     view.querySelector("#job-progress").textContent = job.progress ? `${job.progress.evaluations} of ${job.progress.budget} evaluations · ETA ${seconds(job.progress.eta_s)}` : "queued";
@@ -675,13 +693,52 @@ async function compareView(job, controller, gen) {
       view.querySelector("#job-connection").innerHTML = `<div class="error">${esc(lost(e))}</div>`;
       continue;
     }
-    if (stale(gen)) return;
+    if (stale(gen)) return null;
   }
-  if (stale(gen)) return;
+  if (stale(gen)) return null;
   view.querySelector("#job-status").innerHTML = statusBadge(job.status);
   view.querySelector("#job-bar").style.width = job.status === "succeeded" ? "100%" : view.querySelector("#job-bar").style.width;
-  const box = view.querySelector("#compare-result");
-  if (!job.result) { box.innerHTML = `<div class="error">${esc(job.error || job.status)}</div>`; return; }
+  if (!job.result) { view.querySelector("#job-result").innerHTML = `<div class="error">${esc(job.error || job.status)}</div>`; return null; }
+  return job;
+}
+
+// ---------- A benchmark (COCO's bbob suite) ----------
+// Runtime ECDFs per dimension, for all functions or a group, one curve per algorithm, and the
+// fraction of targets reached at the budget.
+async function benchmarkView(job, controller, gen) {
+  job = await manyRunsView(job, controller, gen, "Benchmark");
+  if (!job) return;
+  const r = job.result, box = view.querySelector("#job-result");
+  const groups = ["all", ...new Set(r.ecdf.map((c) => c.group).filter((g) => g !== "all"))];
+  view.querySelector("#job-progress").textContent = `${r.algorithms.length} algorithms × ${r.functions.length} functions × ${r.dims.length} dimensions × ${r.instances.length} instances, ${r.budget_per_dim} × d evaluations a run`;
+  const at = (a, d, g) => { const c = r.ecdf.find((x) => x.algorithm === a && x.dim === d && x.group === g); return c ? c.y[c.y.length - 1] : null; };
+  box.innerHTML = `<div class="card"><label>Functions<select id="ecdf-group">${groups.map((g) => `<option value="${esc(g)}">${esc(g)}</option>`).join("")}</select></label>
+      <p class="muted">COCO's runtime ECDF: the fraction of (function, instance, target) triples solved within the evaluations, over COCO's 51 targets Δf = f − f_opt ≤ 10², …, 10⁻⁸.</p>
+      <div id="ecdfs" class="slices"></div></div>
+    <div class="card"><h2>Fraction of targets reached at the budget (all functions)</h2><div class="scroll" tabindex="0"><table id="benchmark-table"><thead><tr><th>Algorithm</th>${r.dims.map((d) => `<th class="num">${d}-D</th>`).join("")}</tr></thead><tbody>
+      ${r.algorithms.slice().sort((a, b) => r.dims.reduce((s, d) => s + at(b, d, "all"), 0) - r.dims.reduce((s, d) => s + at(a, d, "all"), 0))
+        .map((a) => `<tr data-algorithm="${esc(a)}"><td>${esc(a)}</td>${r.dims.map((d) => `<td class="num">${num(at(a, d, "all"), 3)}</td>`).join("")}</tr>`).join("")}</tbody></table></div>
+      <p><button id="download-benchmark">Download the summary (JSON)</button> <span class="muted">COCO's data format for cocopp: <code>cdpr-tune benchmark --out</code>.</span></p></div>`;
+  const draw = () => {
+    const g = box.querySelector("#ecdf-group").value, el = box.querySelector("#ecdfs");
+    el.innerHTML = r.dims.map((d) => `<div id="ecdf-${d}" data-dim="${d}"></div>`).join("");
+    for (const d of r.dims) {
+      const curves = r.algorithms.map((a) => r.ecdf.find((c) => c.algorithm === a && c.dim === d && c.group === g)).filter(Boolean);
+      if (!curves.length) continue;
+      linePlot(el.querySelector(`#ecdf-${d}`), { title: `${d}-D, ${g === "all" ? "all functions" : g}`, x: curves[0].x, xlabel: "log₁₀(evaluations / d)",
+        ylabel: "fraction solved", series: curves.map((c) => ({ label: c.algorithm, values: c.y })), height: 280 });
+    }
+  };
+  box.querySelector("#ecdf-group").addEventListener("change", draw);
+  box.querySelector("#download-benchmark").addEventListener("click", () => download(`benchmark-${job.id}.json`, JSON.stringify(r) + "\n", "application/json"));
+  draw();
+}
+
+// ---------- A comparison ----------
+async function compareView(job, controller, gen) {
+  job = await manyRunsView(job, controller, gen, "Comparison");
+  if (!job) return;
+  const id = job.id, box = view.querySelector("#job-result");
   const r = job.result;
   // Best median first (failures last); the winner marked, with the way to its gains.
   const rows = r.algorithms.slice().sort((a, b) => (a.median ?? Infinity) - (b.median ?? Infinity));

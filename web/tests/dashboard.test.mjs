@@ -59,6 +59,14 @@ async function downloaded(selector) {
   return { name: d.suggestedFilename(), text: readFileSync(file, "utf8") };
 }
 
+// The form's algorithm boxes: exactly these ticked.
+async function pickAlgorithms(names) {
+  for (const box of await page.$$(".algos input")) {
+    const name = await box.getAttribute("value");
+    if ((await box.isChecked()) !== names.includes(name)) await box.click();
+  }
+}
+
 // The page fits its width: nothing scrolls sideways but what sits in a scroll box.
 async function fitsWidth(what, p = page) {
   const width = await p.evaluate(() => document.documentElement.scrollWidth);
@@ -287,10 +295,7 @@ test("a small compare shows one box per algorithm, the table and the CSV", async
   await openSubmit();
   await page.selectOption("#kind", "compare");
   await page.dispatchEvent("#kind", "change");
-  for (const box of await page.$$(".algos input")) {
-    const name = await box.getAttribute("value");
-    if ((await box.isChecked()) !== ["da", "pso", "random"].includes(name)) await box.click();
-  }
+  await pickAlgorithms(["da", "pso", "random"]);
   await page.fill("#seeds", "2");
   await page.dispatchEvent("#seeds", "change");
   await fillSmallJob({ population: 6, iterations: 4, seconds: 1 });
@@ -325,6 +330,34 @@ test("a small compare shows one box per algorithm, the table and the CSV", async
   const rerun = (await apiGet(base, "/v1/jobs/" + page.url().split("/").pop())).result;
   assert.equal(rerun.algorithm, winner.algorithm);
   assert.equal(rerun.best_cost, Math.min(...winner.final_costs), "the winner's best run, bit for bit");
+});
+
+test("a benchmark job from the form draws its runtime ECDFs", async () => {
+  await openSubmit();
+  await page.selectOption("#kind", "benchmark");
+  await page.dispatchEvent("#kind", "change");
+  await pickAlgorithms(["da", "random"]);
+  for (const [id, value] of [["#bench-dims", "2,3"], ["#bench-instances", "1-2"], ["#bench-budget", "30"]]) {
+    await page.fill(id, value);
+    await page.dispatchEvent(id, "change");
+  }
+  const doc = JSON.parse(await page.inputValue("#document"));
+  assert.deepEqual(doc, { kind: "benchmark", suite: "bbob", algorithms: ["da", "random"], dims: [2, 3], instances: [1, 2], budget_per_dim: 30 });
+  assert.match(await page.textContent("#budget"), /^Budget: 14,400 evaluations/);  // 2 × 24 × 2 × (2 + 3) × 30
+  await page.click("#submit");
+  await page.waitForURL(/#\/jobs\/[^/]+$/);
+  await page.waitForSelector("[data-status='succeeded']", { timeout: 120_000 });
+  await page.waitForSelector("#ecdf-3 canvas");
+  assert.equal(await page.$$eval("#ecdfs canvas", (c) => c.length) >= 2, true);
+  assert.equal(await page.$$eval("#benchmark-table tbody tr", (r) => r.length), 2);
+  const result = (await apiGet(base, "/v1/jobs/" + page.url().split("/").pop())).result;
+  const da2 = result.ecdf.find((c) => c.algorithm === "da" && c.dim === 2 && c.group === "all");
+  assert.equal(await page.textContent("#benchmark-table tr[data-algorithm='da'] td:nth-child(2)"), da2.y[da2.y.length - 1].toPrecision(3));
+  await page.selectOption("#ecdf-group", "multi-modal");
+  await page.dispatchEvent("#ecdf-group", "change");
+  assert.equal(await page.evaluate(() => document.querySelector("#ecdf-2").plot.series.length), 3);
+  await shot("benchmark");
+  await accessible("a benchmark");
 });
 
 test("the submit form describes each algorithm and estimates the budget", async () => {
