@@ -1,6 +1,7 @@
 #include "job/optimize.hpp"
 
 #include <algorithm>
+#include <span>
 #include <iomanip>
 #include <ostream>
 
@@ -42,7 +43,49 @@ json per_thread_json(const std::vector<opt::BatchEvaluator::ThreadWork>& work) {
   return out;
 }
 
+// The document's `controller` with x's values written in: put it in the job document to run
+// (simulate) that loop. Every tuned group is written whole (all three axes).
+json controller_at(const JobDocument& job, const TuningProblem& problem, std::span<const double> x) {
+  ControllerModel at = problem.controller_at(x), rotation = problem.rotation_at(x);
+  ControllerModel* const rot = problem.platform() ? &rotation : nullptr;
+  json controller = job.source.is_object() && job.source.contains("controller") && job.source["controller"].is_object()
+                        ? job.source["controller"]
+                        : json::object();
+  for (const GainGroup& g : controller_info(at.type).groups) {
+    const bool tuned = std::any_of(job.optimizer.parameters.begin(), job.optimizer.parameters.end(),
+                                   [&](const TunedParameter& t) { return t.group == &g; });
+    if (!tuned) continue;
+    json& section = *g.section ? controller[g.section] : controller;
+    section[g.name] = g.per_axis ? json(axis_values(g, at, rot)) : json(*g.slot(at, 0));
+  }
+  return controller;
+}
+
+// Each scenario's metrics at x (and its constraints: holds, and by what margin).
+json metrics_at(const JobDocument& job, const TuningProblem& problem, std::span<const double> x) {
+  json metrics = json::array();
+  for (std::size_t i = 0; i < job.scenarios.size(); ++i) {
+    const PlatformMetrics pm = problem.platform() ? problem.platform_metrics(x, static_cast<int>(i)) : PlatformMetrics{};
+    const Metrics m = problem.platform() ? pm.position : problem.metrics(x, static_cast<int>(i));
+    json entry = {{"name", job.scenarios[i].name}, {"metrics", problem.platform() ? metrics_json(pm) : metrics_json(m)}};
+    if (job.cost.constraints.any()) {
+      json checks = json::array();
+      for (const ConstraintCheck& c : check_constraints(m, job.cost.constraints))
+        checks.push_back({{"name", c.name}, {"value", c.value}, {"limit", c.limit}, {"margin", c.margin}, {"holds", c.holds()}});
+      entry["constraints"] = checks;
+    }
+    metrics.push_back(entry);
+  }
+  return metrics;
+}
+
 }  // namespace
+
+json candidate_json(const JobDocument& job, std::span<const double> x) {
+  if (job.problem.function) return {{"controller", nullptr}, {"metrics", json::array()}};
+  const TuningProblem problem(job);
+  return {{"controller", controller_at(job, problem, x)}, {"metrics", metrics_at(job, problem, x)}};
+}
 
 std::vector<opt::BatchEvaluator::ThreadWork> thread_work_since(const opt::EvaluationBroker& broker,
                                                                const std::vector<opt::BatchEvaluator::ThreadWork>& before) {
@@ -160,34 +203,8 @@ json optimize_json(const JobDocument& job, const opt::Summary& s, const Executio
       if (!t.group->per_axis) gains[t.name] = s.best_x[i];
     }
     out["gains"] = gains;
-    // The document's `controller` with the best values written in: put it in the job document to run
-    // (simulate) the tuned loop. Every tuned group is written whole (all three axes).
-    json controller = job.source.is_object() && job.source.contains("controller") && job.source["controller"].is_object()
-                          ? job.source["controller"]
-                          : json::object();
-    for (const GainGroup& g : controller_info(best.type).groups) {
-      const bool tuned = std::any_of(job.optimizer.parameters.begin(), job.optimizer.parameters.end(),
-                                     [&](const TunedParameter& t) { return t.group == &g; });
-      if (!tuned) continue;
-      json& section = *g.section ? controller[g.section] : controller;
-      section[g.name] = g.per_axis ? json(axis_values(g, at, rot)) : json(*g.slot(at, 0));
-    }
-    out["best_controller"] = controller;
-    json metrics = json::array();
-    for (std::size_t i = 0; i < job.scenarios.size(); ++i) {
-      const PlatformMetrics pm = problem.platform() ? problem.platform_metrics(s.best_x, static_cast<int>(i)) : PlatformMetrics{};
-      const Metrics m = problem.platform() ? pm.position : problem.metrics(s.best_x, static_cast<int>(i));
-      json entry = {{"name", job.scenarios[i].name}, {"metrics", problem.platform() ? metrics_json(pm) : metrics_json(m)}};
-      if (job.cost.constraints.any()) {  // each constraint at the best point: holds, and by what margin
-        json checks = json::array();
-        for (const ConstraintCheck& c : check_constraints(m, job.cost.constraints))
-          checks.push_back({{"name", c.name}, {"value", c.value}, {"limit", c.limit}, {"margin", c.margin},
-                            {"holds", c.holds()}});
-        entry["constraints"] = checks;
-      }
-      metrics.push_back(entry);
-    }
-    out["metrics"] = metrics;
+    out["best_controller"] = controller_at(job, problem, s.best_x);
+    out["metrics"] = metrics_at(job, problem, s.best_x);
     // A tuned parameter that ends on its bound (within 1e-6 of the box's width) is a finding: the
     // optimum may lie outside the box the user gave.
     json at_bounds = json::array();

@@ -4,6 +4,7 @@
 #include <functional>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <span>
 
 #include "job/job_document.hpp"
 #include "optimizer/algorithms.hpp"
@@ -57,6 +58,11 @@ std::string problem_description(const JobDocument& job);
 nlohmann::json optimize_json(const JobDocument& job, const opt::Summary& summary, const Execution& execution);
 
 nlohmann::json convergence_json(const std::vector<opt::ConvergencePoint>& curve);
+
+/// One candidate x of the document's tuning problem as a result reports its best: {"controller"
+/// (the document's controller with x written in, as best_controller), "metrics" (per scenario, as
+/// the result's metrics; at the best x, the same bits)}; a test function: no controller, no metrics.
+nlohmann::json candidate_json(const JobDocument& job, std::span<const double> x);
 void write_curve_csv(std::ostream& out, const std::vector<opt::ConvergencePoint>& curve);
 
 }  // namespace cdpr

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <climits>
 #include <cmath>
 #include <limits>
 #include <span>
@@ -316,7 +317,10 @@ void JobRunner::execute(const JobRecord& rec) {
         resume = state_from_json(*cp);
         if (const auto points = store_.convergence(id, 0); !points.empty()) resumed_at = points.back();
       }
-    if (resumed_at) {
+    if (request.kind == "benchmark") {  // progress in runs and their evaluations, from the start
+      const Work w = benchmark_work(request.benchmark);
+      store_.mark_running(id, now_utc(), progress_json(0, static_cast<int>(std::min<long long>(w.runs, INT_MAX)), 0, w.evaluations, NAN, 0));
+    } else if (resumed_at) {
       const auto& p = *resumed_at;
       store_.mark_running(id, now_utc(), progress_json(p.iteration, d.iterations, p.evaluations, budget, p.best_cost, p.elapsed_s));
     } else {

@@ -68,6 +68,11 @@ const std::vector<Route>& route_table() {
                   "run": {"type": "object", "description": "compare jobs: the run (index, algorithm, seed); evaluation is counted in it",
                           "properties": {"index": {"type": "integer"}, "algorithm": {"type": "string"}, "seed": {"type": "integer"}}}}}}}}},
               "text/csv": {"schema": {"type": "string"}}}}}})J"},
+      {"GET", "/v1/jobs/{id}/candidates/{evaluation}", "One candidate of an optimize job with its metrics: the rollouts of its "
+       "gains run again (deterministic: the same bits the run saw; at the best, the result's metrics), at most --max-simulate-steps",
+       false, false, &Service::job_candidate, "400 404",
+       R"J({"responses": {"200": {"description": "The candidate", "content": {"application/json": {"schema": {"type": "object",
+              "required": ["evaluation", "iteration", "cost", "x", "controller", "metrics"]}}}}}})J"},
       {"GET", "/v1/jobs/{id}/events", "Server-Sent Events: one progress event per iteration (id = iteration), a final status event, then the stream ends",
        false, false, &Service::job_events, "400 404",
        R"J({"parameters": [{"name": "Last-Event-ID", "in": "header", "schema": {"type": "integer"}, "description": "resume after this iteration"}],

@@ -105,6 +105,7 @@ class Service {
   void cancel_job(const Req& req, Res& res, const Body& body);
   void job_convergence(const Req& req, Res& res, const Body& body);
   void job_candidates(const Req& req, Res& res, const Body& body);
+  void job_candidate(const Req& req, Res& res, const Body& body);
   void job_events(const Req& req, Res& res, const Body& body);
   // server/handlers/simulate.cpp
   void simulate(const Req& req, Res& res, const Body& body);

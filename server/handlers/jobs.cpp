@@ -15,6 +15,7 @@
 
 #include "job/evaluate.hpp"
 #include "job/optimize.hpp"
+#include "job/work.hpp"
 #include "job/report.hpp"
 #include "server/events.hpp"
 #include "server/job_request.hpp"
@@ -281,6 +282,40 @@ void Service::job_candidates(const Req& req, Res& res, const Body&) {
   send_json(res, 200, {{"id", job->id}, {"status", to_string(job->status)}, {"kind", job->kind}, {"parameters", params},
                        {"stored", store_.candidate_count(job->id)}, {"evaluations", evaluations}, {"candidates", reading.rows_json(page)},
                        {"next_after", more ? json(page.back().evaluation) : json(nullptr)}});
+}
+
+// One candidate of an optimize job with its metrics, its rollouts run again (issue 28): the same
+// bits the run saw, since a rollout depends on the document and x alone.
+void Service::job_candidate(const Req& req, Res& res, const Body&) {
+  const auto job = store_.get(req.matches[1]);
+  if (!job) return send_error(res, 404, "", "no job " + printable_utf8(req.matches[1].str()));
+  const auto evaluation = parse_whole(req.matches[2].str(), 10);
+  if (!evaluation || *evaluation < 1)
+    return send_error(res, 400, "evaluation", "expected an evaluation number (1 or more), found \"" + printable_utf8(req.matches[2].str().substr(0, 40)) + "\"");
+  if (job->kind != "optimize") return send_error(res, 404, "", "job " + job->id + " is a " + job->kind + " job: its candidates have no metrics here");
+  const auto rows = store_.candidates(job->id, *evaluation - 1, 1);
+  if (rows.empty() || rows[0].evaluation != *evaluation || rows[0].corrupt)
+    return send_error(res, 404, "", "job " + job->id + " stored no readable candidate " + std::to_string(*evaluation));
+  JobDocument doc;
+  try {
+    doc = parse_job_document(read_request(job->request).document);
+  } catch (const JobError& e) {
+    return send_error(res, 404, "", "job " + job->id + "'s document no longer reads (" + std::string(e.what()) + ")");
+  }
+  const StoredCandidate& k = rows[0];
+  if (!doc.problem.function) {  // one rollout per scenario: a synchronous simulation's cap
+    const long long steps = saturating_mul(saturating_mul(saturating_mul(doc.model.simulation.steps(), doc.model.simulation.substeps),
+                                                          static_cast<long long>(doc.scenarios.size())), doc.platform ? kPlatformStepCost : 1);
+    if (steps > options_.max_simulate_steps)
+      return send_error(res, 400, "evaluation", "this job's rollouts take " + std::to_string(steps) + " steps, more than --max-simulate-steps (" +
+                                                    std::to_string(options_.max_simulate_steps) + ")");
+  }
+  json out = candidate_json(doc, k.x);
+  out["evaluation"] = k.evaluation;
+  out["iteration"] = k.iteration;
+  out["cost"] = std::isfinite(k.cost) ? json(k.cost) : json(nullptr);
+  out["x"] = k.x;
+  send_json(res, 200, out);
 }
 
 void Service::job_events(const Req& req, Res& res, const Body&) {

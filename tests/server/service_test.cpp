@@ -117,6 +117,17 @@ TEST(Service, EveryCandidateIsStoredPagedAndEqualToTheRunsOwn) {
   std::getline(lines, line);
   std::getline(lines, line);
   EXPECT_EQ(std::stod(line.substr(line.find(',', line.find(',') + 1) + 1)), all[0]["cost"].get<double>());
+  // One candidate with its metrics, its rollouts run again: at the best, the result's own.
+  std::size_t best_at = 0;
+  for (std::size_t i = 0; i < all.size(); ++i)
+    if (all[i]["cost"].get<double>() < all[best_at]["cost"].get<double>()) best_at = i;
+  const json one = get(c, "/v1/jobs/" + id + "/candidates/" + std::to_string(best_at + 1));
+  EXPECT_EQ(one["x"], all[best_at]["x"]);
+  EXPECT_EQ(one["metrics"], result["metrics"]);
+  EXPECT_EQ(one["controller"], result["best_controller"]);
+  EXPECT_EQ(one["metrics"][0]["metrics"]["itae"], one["cost"]);  // (the paper's cost: ITAE of one scenario)
+  get(c, "/v1/jobs/" + id + "/candidates/49", 404);
+  get(c, "/v1/jobs/" + id + "/candidates/x", 400);
   get(c, "/v1/jobs/" + id + "/candidates?page_size=0", 400);
   get(c, "/v1/jobs/" + id + "/candidates?after=x", 400);
   get(c, "/v1/jobs/nope/candidates", 404);
@@ -651,7 +662,7 @@ TEST(Service, OpenApiDescribesEveryRouteAndEveryDescribedRouteAnswers) {
   const std::vector<std::pair<std::string, std::string>> served = {
       {"get", "/healthz"}, {"get", "/metrics"}, {"get", "/openapi.json"}, {"post", "/v1/jobs"}, {"get", "/v1/jobs"},
       {"get", "/v1/jobs/{id}"}, {"delete", "/v1/jobs/{id}"}, {"post", "/v1/jobs/{id}:cancel"},
-      {"get", "/v1/jobs/{id}/convergence"}, {"get", "/v1/jobs/{id}/candidates"}, {"get", "/v1/jobs/{id}/events"}, {"post", "/v1/simulate"},
+      {"get", "/v1/jobs/{id}/convergence"}, {"get", "/v1/jobs/{id}/candidates"}, {"get", "/v1/jobs/{id}/candidates/{evaluation}"}, {"get", "/v1/jobs/{id}/events"}, {"post", "/v1/simulate"},
       {"get", "/v1/presets"}, {"post", "/v1/workspace"}, {"get", "/v1/ranks"}, {"get", "/"}, {"get", "/assets/{file}"}};
   for (const auto& [method, path] : served) EXPECT_TRUE(doc["paths"][path].contains(method)) << method << " " << path;
   std::size_t described = 0;

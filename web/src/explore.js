@@ -47,7 +47,7 @@ function rankColour(r) {
  * The views in `box` for data = loadCandidates(); costLabel names the cost and its unit;
  * atBounds: the result's at_bounds (parameters the best ended on).
  */
-export function exploreView(box, data, { costLabel, atBounds = [] }) {
+export function exploreView(box, data, { costLabel, atBounds = [], onPick = null }) {
   const { candidates } = data;
   const rows = candidates.filter((k) => !k.corrupt && Number.isFinite(k.cost));
   // (a document this build no longer reads comes without names: x1, x2, …, and no box but the data's)
@@ -76,7 +76,9 @@ export function exploreView(box, data, { costLabel, atBounds = [] }) {
       <label>Cost at most<input id="filter-cost" type="number" step="any" placeholder="any"></label>
       <label>From iteration<input id="filter-iteration" type="number" min="0" placeholder="any"></label>
       <div class="scroll" tabindex="0"><table id="candidate-table"><thead></thead><tbody></tbody></table></div>
-      <p><button id="page-prev">Previous</button> <span id="page-info" class="muted" aria-live="polite"></span> <button id="page-next">Next</button></p></div>`;
+      <p><button id="page-prev">Previous</button> <span id="page-info" class="muted" aria-live="polite"></span> <button id="page-next">Next</button>
+      ${onPick ? `<span class="muted">Pick a candidate's evaluation number for its metrics and gains.</span>` : ""}</p>
+      <div id="candidate-detail" aria-live="polite"></div></div>`;
   const $ = (id) => box.querySelector("#" + id);
   $("download-candidates").addEventListener("click", () => download(`candidates-${data.id || "job"}.csv`, candidatesCsv(data), "text/csv"));
 
@@ -158,12 +160,15 @@ export function exploreView(box, data, { costLabel, atBounds = [] }) {
     page = Math.min(page, pages - 1);
     $("candidate-table").querySelector("thead").innerHTML = `<tr>${columns.map((col, i) => `<th class="num" aria-sort="${i === sortBy ? (ascending ? "ascending" : "descending") : "none"}"><button class="sort" data-column="${i}">${esc(col.label)}${i === sortBy ? (ascending ? " ▲" : " ▼") : ""}</button></th>`).join("")}</tr>`;
     $("candidate-table").querySelector("tbody").innerHTML = shown.slice(page * PAGE, (page + 1) * PAGE).map((k) =>
-      `<tr data-evaluation="${k.evaluation}">${columns.map((col) => `<td class="num">${typeof col.key === "number" || col.key === "cost" ? fmt(value(k, col)) : value(k, col)}</td>`).join("")}</tr>`).join("");
+      `<tr data-evaluation="${k.evaluation}">${columns.map((col) => `<td class="num">${col.key === "evaluation" && onPick ? `<button class="sort pick" data-pick="${k.evaluation}">${k.evaluation}</button>`
+        : typeof col.key === "number" || col.key === "cost" ? fmt(value(k, col)) : value(k, col)}</td>`).join("")}</tr>`).join("");
     $("page-info").textContent = `${shown.length.toLocaleString("en-US")} candidates · page ${page + 1} of ${pages}`;
     $("page-prev").disabled = page === 0;
     $("page-next").disabled = page >= pages - 1;
   };
   $("candidate-table").addEventListener("click", (e) => {
+    const pick = e.target.closest("button.pick");
+    if (pick) { onPick(+pick.dataset.pick, $("candidate-detail")); return; }
     const b = e.target.closest("button.sort");
     if (!b) return;
     const i = +b.dataset.column;

@@ -575,7 +575,22 @@ async function candidatesTab(job, gen) {
   data.id = job.id;
   const fresh = await api(`/v1/jobs/${encodeURIComponent(job.id)}`).catch(() => job);
   if (stale(gen)) return;
-  exploreView(box, data, { costLabel: costLabel(job.document), atBounds: (fresh.result && fresh.result.at_bounds) || [] });
+  // A picked candidate: its rollouts run again by the service (GET /v1/jobs/{id}/candidates/{n}).
+  const onPick = async (evaluation, out) => {
+    out.innerHTML = `<p class="muted">Simulating candidate ${evaluation}…</p>`;
+    try {
+      const k = await api(`/v1/jobs/${encodeURIComponent(job.id)}/candidates/${evaluation}`);
+      if (stale(gen)) return;
+      out.innerHTML = `<h3 id="candidate-heading">Candidate ${k.evaluation} (iteration ${k.iteration}): cost ${num(k.cost, 8)}</h3>
+        ${k.metrics.length ? metricsTable(k.metrics) : `<p class="muted">A test function: its cost is all there is.</p>`}
+        ${k.controller ? `<p><button id="download-candidate">Download its gains (JSON)</button></p>` : ""}`;
+      if (k.controller) out.querySelector("#download-candidate").addEventListener("click", () =>
+        download(`gains-${job.id}-${k.evaluation}.json`, JSON.stringify({ controller: k.controller, cost: k.cost, evaluation: k.evaluation }, null, 2) + "\n", "application/json"));
+    } catch (e) {
+      if (!stale(gen)) out.innerHTML = `<div class="error" role="alert">${esc(lost(e, false))}</div>`;
+    }
+  };
+  exploreView(box, data, { costLabel: costLabel(job.document), atBounds: (fresh.result && fresh.result.at_bounds) || [], onPick });
 }
 
 // The Workspace tab: the frame's wrench-feasible workspace (POST /v1/workspace) for the job's

@@ -180,6 +180,13 @@ test("a job submitted from the form converges live and shows its gains and tensi
   await page.fill("#filter-iteration", "12");
   assert.match(await page.textContent("#page-info"), /^8 candidates/);
   await page.fill("#filter-iteration", "");
+  // A candidate picked: its metrics, simulated again by the service (the best: the result's).
+  await page.click("#candidate-table button.sort[data-column='2']");  // by cost again
+  await page.click("#candidate-table tbody tr:first-child button.pick");
+  await page.waitForSelector("#candidate-detail table.metrics");
+  const shown = (v, digits = 4) => (Math.abs(v) >= 1e4 || Math.abs(v) < 1e-3 ? v.toExponential(digits - 1) : v.toPrecision(digits));  // the page's num()
+  assert.match(await page.textContent("#candidate-heading"), new RegExp(`cost ${shown(job.result.best_cost, 8)}$`));
+  assert.equal(await page.textContent("#candidate-detail table.metrics tbody td:nth-child(2)"), shown(job.result.metrics[0].metrics.itae));
   const csv = await downloaded("#download-candidates");
   const rows = csv.text.trim().split("\n");
   assert.equal(rows[0], "evaluation,iteration,cost,v1,v2,v3,w1,w2,w3");
