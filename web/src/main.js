@@ -741,7 +741,7 @@ async function benchmarkView(job, controller, gen) {
       const curves = r.algorithms.map((a) => r.ecdf.find((c) => c.algorithm === a && c.dim === d && c.group === g)).filter(Boolean);
       if (!curves.length) continue;
       linePlot(el.querySelector(`#ecdf-${d}`), { title: `${d}-D, ${g === "all" ? "all functions" : g}`, x: curves[0].x, xlabel: "log₁₀(evaluations / d)",
-        ylabel: "fraction solved", series: curves.map((c) => ({ label: c.algorithm, values: c.y })), height: 280 });
+        ylabel: "fraction solved", series: curves.map((c) => ({ label: c.algorithm, values: c.y })), height: 280, yRange: [0, 1] });
     }
   };
   box.querySelector("#ecdf-group").addEventListener("change", draw);

@@ -49,13 +49,14 @@ export function yScale(values, log) {
 
 /**
  * A line plot in `el`: x values and series [{label, values, color?, dash?, points?}] (points: a
- * scatter, no line); log: a log y axis where the data spans a decade. Hovering shows the values at
+ * scatter, no line); log: a log y axis where the data spans a decade (yRange: a fixed y range). Hovering shows the values at
  * the cursor in the legend. Returns the uPlot (setData to update; rescale() after new data).
  */
-export function linePlot(el, { title, x, series, xlabel, ylabel, log = false, height = 260 }) {
+export function linePlot(el, { title, x, series, xlabel, ylabel, log = false, height = 260, yRange = null }) {
   el.innerHTML = "";
   const width = Math.max(300, el.clientWidth || 600);
-  const y = yScale(series.flatMap((s) => s.values), log);
+  // yRange: a fixed [lo, hi] (a share, 0 to 1), else the data's.
+  const y = yRange ? { scale: { range: () => yRange }, log: false } : yScale(series.flatMap((s) => s.values), log);
   const opts = {
     title, width, height,
     scales: { x: { time: false }, y: y.scale },

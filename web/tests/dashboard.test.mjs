@@ -363,6 +363,7 @@ test("a benchmark job from the form draws its runtime ECDFs", async () => {
   await page.selectOption("#ecdf-group", "multi-modal");
   await page.dispatchEvent("#ecdf-group", "change");
   assert.equal(await page.evaluate(() => document.querySelector("#ecdf-2").plot.series.length), 3);
+  assert.deepEqual(await page.evaluate(() => { const u = document.querySelector("#ecdf-2").plot; return [u.scales.y.min, u.scales.y.max]; }), [0, 1], "a share: 0 to 1");
   await shot("benchmark");
   await accessible("a benchmark");
 });
