@@ -36,6 +36,20 @@ bool solve_one(const StructureMatrix& W, const Vec3& tau, TensionVector& T, Vec3
   return d.ok[0] != 0.0;
 }
 
+// A command answered both ways: by the general method (the reference) and by one lane.
+struct BothAnswers {
+  TensionDistribution general;
+  TensionVector T;
+  Vec3 F;
+  bool ok = false;
+};
+BothAnswers answer_both(const StructureMatrix& W, const Vec3& tau) {
+  BothAnswers a;
+  tension_distribution(W, tau, kLo, kHi, a.general, TensionMethod::general);
+  a.ok = solve_one(W, tau, a.T, a.F);
+  return a;
+}
+
 // The general method's answer (tension_distribution.cpp's BVLS and active set: another algorithm):
 // the same force to 1e-8 and the same minimum-norm tensions to 1e-6.
 void expect_general_answer(const TensionVector& T, const Vec3& F, const TensionDistribution& general,
@@ -58,11 +72,7 @@ TEST(NearestForce, IsTheProjectionOntoTheFeasibleForcesAndTheGeneralMethodsAnswe
       const Frame f = test::random_frame(n, rng);
       const StructureMatrix W = structure_at(f, test::random_pose(rng));
       const Vec3 tau = random_command(rng);
-      TensionDistribution general;
-      tension_distribution(W, tau, kLo, kHi, general, TensionMethod::general);
-      TensionVector T;
-      Vec3 F;
-      const bool ok = solve_one(W, tau, T, F);
+      const auto [general, T, F, ok] = answer_both(W, tau);
       if (general.feasible) {
         EXPECT_FALSE(ok) << "N=" << n << " trial " << trial << ": a feasible command is not answered";
         continue;
@@ -123,11 +133,7 @@ TEST(NearestForce, ThreeCablesInOnePlaneGetTheMinimumNormTensions) {
   for (int trial = 0; trial < 1000; ++trial) {
     const StructureMatrix W = structure_at(f, Vec3(x(rng), y(rng), z(rng)));
     const Vec3 tau = random_command(rng);
-    TensionDistribution general;
-    tension_distribution(W, tau, kLo, kHi, general, TensionMethod::general);
-    TensionVector T;
-    Vec3 F;
-    const bool ok = solve_one(W, tau, T, F);
+    const auto [general, T, F, ok] = answer_both(W, tau);
     if (general.feasible) continue;
     ++infeasible;
     if (!ok) continue;
@@ -152,11 +158,8 @@ TEST(NearestForce, ParallelCablesGiveTheGeneralMethodsAnswerOrNone) {
     f.anchors[1] = P + 1.7 * (f.anchors[0] - P);  // the same direction as cable 0, further out
     const StructureMatrix W = structure_at(f, P);
     const Vec3 tau = random_command(rng);
-    TensionDistribution general;
-    tension_distribution(W, tau, kLo, kHi, general, TensionMethod::general);
-    TensionVector T;
-    Vec3 F;
-    if (!solve_one(W, tau, T, F)) continue;
+    const auto [general, T, F, ok] = answer_both(W, tau);
+    if (!ok) continue;
     ++answered;
     ASSERT_FALSE(general.feasible);
     expect_general_answer(T, F, general, tau, "trial " + std::to_string(trial));
