@@ -125,6 +125,11 @@ void BM_PlatformBatchedRollout(benchmark::State& state, const char* document) {
     benchmark::DoNotOptimize(costs[0]);
   }
   steps_counter(state, n, job.model.simulation.steps());
+  // How often the command is infeasible, and how often it still leaves the lanes for the general
+  // nearest_wrench() (per lane-step; the one-lane rollout's, which is every lane's here).
+  const PlatformMetrics m = problem.platform_metrics(kPlatformGains, 0);
+  state.counters["infeasible_fraction"] = m.position.infeasible_fraction;
+  state.counters["scalar_tension_fraction"] = scalar_tension_steps(m.position) / static_cast<double>(job.model.simulation.steps());
 }
 BENCHMARK_CAPTURE(BM_PlatformBatchedRollout, cogiro, R"({"plant": {"preset": "cogiro"}})")
     ->Arg(kLanes)->Unit(benchmark::kMillisecond);
@@ -138,6 +143,13 @@ BENCHMARK_CAPTURE(BM_PlatformBatchedRollout, cogiro_realistic,
                   R"({"plant": {"preset": "cogiro", "motor": {"time_constant": 0.005}}, "simulation": {"delay_steps": 2},
                       "sensing": {"position_noise": 2e-05, "position_resolution": 1e-05, "velocity": "difference",
                                   "velocity_cutoff": 50, "orientation_noise": 1e-4}})")
+    ->Arg(kLanes)->Unit(benchmark::kMillisecond);
+// IPAnema 2 measured so (its orientation noise 20 µm over ℓ, as scripts/platform-tuning.py's realistic
+// job): most of its commands leave the wrench-feasible set, the nearest wrench's cost.
+BENCHMARK_CAPTURE(BM_PlatformBatchedRollout, ipanema_2_realistic,
+                  R"({"plant": {"preset": "ipanema-2", "motor": {"time_constant": 0.005}}, "simulation": {"delay_steps": 2},
+                      "sensing": {"position_noise": 2e-05, "position_resolution": 1e-05, "velocity": "difference",
+                                  "velocity_cutoff": 50, "orientation_noise": 2.5e-05}})")
     ->Arg(kLanes)->Unit(benchmark::kMillisecond);
 
 // The workspace check a platform job passes before it runs (model.md §9: the 6-D capacity margin at

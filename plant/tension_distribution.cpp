@@ -3,6 +3,7 @@
 #include "plant/closed_form_four.hpp"
 #include "plant/dual_newton.hpp"
 #include "plant/nearest_force.hpp"
+#include "plant/nearest_wrench.hpp"
 #include "plant/wrench_newton.hpp"
 
 #include <Eigen/Dense>
@@ -292,30 +293,65 @@ void minimum_norm_tensions(const StructureMatrix& W, double lo, double hi, Tensi
   least_norm_tensions<3>(W, lo, hi, T);
 }
 
+// (GCC 12 reports near.T as maybe uninitialised where nearest_wrench_lanes reads it, though every
+// entry is written first: a false positive of its inlined lane loops.)
+#if !defined(__clang__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
 void wrench_distribution(const WrenchMatrix& W, const Vec6& tau, double lo, double hi, double radius,
                          WrenchDistribution& out, WrenchStart* start) {
   const int n = static_cast<int>(W.cols());
   out.tensions.resize(n);
-  // The batched platform rollout's method, on one lane (plant/wrench_newton.hpp): the same bits. Warm
-  // from the previous step's y (one or two Newton steps where it moved little); where that does not
-  // converge, cold, so that the start never decides feasibility.
+  // The batched platform rollout's methods, in its order, on one lane: the same bits
+  // (rollout/platform_rollout.cpp, command()).
   WrenchNewtonLanes<1> d;
+  NearestWrenchLanes<1> near;
+  for (int i = 0; i < kMaxCables; ++i) near.T[i][0] = near.bound[i][0] = 0.0;
   for (int i = 0; i < n; ++i)
     for (int r = 0; r < 6; ++r) d.w[i][r][0] = W(r, i);
   for (int r = 0; r < 6; ++r) d.tau[r][0] = tau(r), d.y[r][0] = start ? start->y(r) : 0.0;
-  d.warm[0] = start && start->valid ? 1.0 : 0.0;
-  d.run[0] = 1.0;
-  wrench_newton_lanes<1>(d, n, lo, hi);
-  const bool solved = d.ok[0] != 0.0;
+  // The last command proven outside the set: the nearest wrench first, warm from its answer (proven
+  // outside again, the dual Newton method could not converge).
+  bool outside = false;
+  if (start && start->outside) {
+    for (int i = 0; i < n; ++i) near.T[i][0] = start->tensions[i], near.bound[i][0] = start->bound[i];
+    near.run[0] = 1.0;
+    nearest_wrench_lanes<1>(d.w, d.tau, near, n, lo, hi, radius);
+    outside = near.ok[0] != 0.0;
+  }
+  // The dual Newton method, warm from the previous step's y (one or two Newton steps where it moved
+  // little); where that does not converge, cold, so that the start never decides feasibility.
+  bool solved = false;
+  if (!outside) {
+    d.warm[0] = start && start->valid ? 1.0 : 0.0;
+    d.run[0] = 1.0;
+    wrench_newton_lanes<1>(d, n, lo, hi);
+    solved = d.ok[0] != 0.0;
+  }
+  if (!outside && !solved) {  // the nearest wrench from the dual's last clamps
+    for (int i = 0; i < n; ++i) {
+      const double s = d.s[i][0];
+      near.T[i][0] = d.T[i][0], near.bound[i][0] = s <= lo ? -1.0 : (s >= hi ? 1.0 : 0.0);
+    }
+    near.run[0] = 1.0;
+    nearest_wrench_lanes<1>(d.w, d.tau, near, n, lo, hi, radius);
+    outside = near.ok[0] != 0.0;
+  }
   if (start) {
     for (int r = 0; r < 6; ++r) start->y(r) = solved ? d.y[r][0] : 0.0;
     start->valid = solved;
+    start->outside = outside;
+    for (int i = 0; i < n && outside; ++i) start->tensions[i] = near.T[i][0], start->bound[i] = near.bound[i][0];
   }
-  if (!solved) return nearest_wrench(W, tau, lo, hi, radius, out);
-  for (int i = 0; i < n; ++i) out.tensions(i) = d.T[i][0];
-  out.feasible = true;
+  if (!solved && !outside) return nearest_wrench(W, tau, lo, hi, radius, out);
+  for (int i = 0; i < n; ++i) out.tensions(i) = solved ? d.T[i][0] : near.T[i][0];
+  out.feasible = solved;
   out.wrench = W * out.tensions;
 }
+#if !defined(__clang__)
+#pragma GCC diagnostic pop
+#endif
 
 void nearest_wrench(const WrenchMatrix& W, const Vec6& tau, double lo, double hi, double radius,
                     WrenchDistribution& out) {

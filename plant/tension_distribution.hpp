@@ -2,6 +2,8 @@
 // model.md §3, "Tension distribution": minimum 2-norm tensions T with W T = τ and
 // T_min ≤ T ≤ T_max; where none exists, the feasible force nearest to τ
 // (T = argmin ‖W T − τ‖₂ over the box, the minimum-norm such T) and the step is infeasible.
+#include <array>
+
 #include "plant/frame.hpp"
 #include "plant/platform.hpp"
 
@@ -55,16 +57,21 @@ struct WrenchDistribution {
   Vec6 wrench;             // W T: the force [N] and moment about the CoM [N·m] the cables apply
   bool feasible = true;
 };
-/// A step's warm start for the next (the dual variable y that converged), as DualStart for 3 rows.
+/// A step's warm start for the next, as DualStart for 3 rows: the dual variable y that converged, or
+/// the last answer proven outside the set (plant/nearest_wrench.hpp: its tensions and bound pattern,
+/// −1 at t_min, 0 free, +1 at t_max), with which the next step tries the nearest wrench first.
 struct WrenchStart {
   Vec6 y = Vec6::Zero();
   bool valid = false;
+  std::array<double, kMaxCables> tensions{}, bound{};
+  bool outside = false;
 };
 void wrench_distribution(const WrenchMatrix& W, const Vec6& tau, double t_min, double t_max, double radius,
                          WrenchDistribution& out, WrenchStart* start = nullptr);
-/// The step's answer where the dual Newton method (plant/wrench_newton.hpp) finds none: the nearest
-/// wrench in ‖S (W T − τ)‖₂ (BVLS), the minimum-norm tensions that give it (active set); feasible when
-/// that wrench is τ to rounding.
+/// The general method for the step's answer where neither the dual Newton method
+/// (plant/wrench_newton.hpp) nor the lockstep nearest wrench (plant/nearest_wrench.hpp) gives one: the
+/// nearest wrench in ‖S (W T − τ)‖₂ (BVLS), the minimum-norm tensions that give it (active set);
+/// feasible when that wrench is τ to rounding.
 void nearest_wrench(const WrenchMatrix& W, const Vec6& tau, double t_min, double t_max, double radius,
                     WrenchDistribution& out);
 

@@ -10,6 +10,7 @@
 #include <string>
 
 #include "controller/fuzzy_axis.hpp"
+#include "plant/nearest_wrench.hpp"
 #include "plant/target_clones.hpp"
 #include "plant/tension_distribution.hpp"
 #include "plant/wrench_newton.hpp"
@@ -80,6 +81,9 @@ struct alignas(64) PlatformLanes {
   double Pm[3][L], qm[4][L], qm_prev[4][L], Vh[6][L];  // (Pm holds P̃_{k−1} until measure writes P̃_k)
   double yvalid[L];   // the dual Newton method's warm start (in dual.y) is valid
   WrenchNewtonLanes<L> dual;
+  double nwarm[L];    // the last command was proven outside the set: its answer (in nearest) starts the next
+  NearestWrenchLanes<L> nearest;
+  double scalar[L];   // steps left to the general nearest_wrench() (Metrics::scalar_tension_steps)
   // RK4: the stage state and the four rates
   double xs[13][L], k[4][13][L];
   double Rk[3][3][L], Pk[3][L], f[6][L];  // the stage's R, P and W T
@@ -230,11 +234,12 @@ void start_lanes(const PlatformLoop& c, const ControllerModel* ctrl, const Platf
     s.tmax[l] = -std::numeric_limits<double>::infinity();
     s.max_dT[l] = s.diverged_at[l] = 0.0;
     s.live[l] = 1.0;
-    s.samples[l] = s.steps[l] = s.infeasible[l] = 0.0;
+    s.samples[l] = s.steps[l] = s.infeasible[l] = s.scalar[l] = 0.0;
     for (int i = 0; i < kMaxCables; ++i) {  // T^a_{−1} = T_h; every array a padding copy or a dead lane reads
       s.T[i][l] = i < c.NT ? c.hover[i] : 0.0;
-      s.Tnew[i][l] = s.dual.T[i][l] = s.dual.s[i][l] = 0.0;
+      s.Tnew[i][l] = s.dual.T[i][l] = s.dual.s[i][l] = s.nearest.T[i][l] = s.nearest.bound[i][l] = 0.0;
     }
+    s.nwarm[l] = 0.0;
     for (int r = 0; r < 6; ++r) s.dual.y[r][l] = 0.0;
     s.yvalid[l] = 0.0;  // the first step starts cold
     for (int r = 0; r < 3; ++r) s.Pm[r][l] = 0.0;
@@ -436,10 +441,13 @@ inline void copy_to_padding(double (&x)[L], int n) {
   for (int l = std::max(n, 1); l < L; ++l) x[l] = x[n - 1];
 }
 
-// §9, Tension distribution: W(P̃_k, R̃_k) (§8.3: the measured geometry) and every live lane's tensions for τ by the lockstep 6-D dual
-// Newton method (plant/wrench_newton.hpp), warm from the lane's previous step as wrench_distribution()
-// is by its WrenchStart; where it finds none, nearest_wrench() on that lane (the step is infeasible
-// unless that wrench is τ), into s.Tnew; the step's infeasibility counted.
+// §9, Tension distribution: W(P̃_k, R̃_k) (§8.3: the measured geometry) and every live lane's tensions
+// for τ into s.Tnew, each lane as wrench_distribution() with its WrenchStart: a lane whose last command
+// was proven outside the set tries the lockstep nearest wrench first (plant/nearest_wrench.hpp), warm
+// from that answer; the others, and those it does not prove outside again, the lockstep 6-D dual Newton
+// method (plant/wrench_newton.hpp), warm from their last y; where that finds no answer, the nearest
+// wrench from its clamps; where neither answers, nearest_wrench() on that lane (counted). The step's
+// infeasibility counted.
 template <int L>
 [[gnu::always_inline]] inline void command(const PlatformLoop& c, PlatformLanes<L>& s, const double (*Pc)[L]) {
   if (!c.cables) {  // ideal actuation: the command is τ itself, always met
@@ -448,6 +456,7 @@ template <int L>
     return;
   }
   WrenchNewtonLanes<L>& d = s.dual;
+  NearestWrenchLanes<L>& nw = s.nearest;
   const int N = c.N;
   for (int i = 0; i < N; ++i) {
     const V3 A{c.A[i][0], c.A[i][1], c.A[i][2]}, b{c.b[i][0], c.b[i][1], c.b[i][2]};
@@ -457,36 +466,56 @@ template <int L>
       d.w[i][3][l] = w.m.x, d.w[i][4][l] = w.m.y, d.w[i][5][l] = w.m.z;
     }
   }
+  double outside[L], lanes = 0.0;
   CDPR_LANES {
 #pragma GCC unroll 6
     for (int r = 0; r < 6; ++r) d.tau[r][l] = s.tau[r][l];
+    nw.run[l] = (s.live[l] != 0.0) & (s.nwarm[l] != 0.0) ? 1.0 : 0.0;
+  }
+  for (int l = 0; l < L; ++l) lanes += nw.run[l];  // a plain reduction after the lane loop, which has none
+  if (lanes != 0.0) nearest_wrench_lanes<L>(d.w, d.tau, nw, N, c.lo, c.hi, c.radius);
+  CDPR_LANES {
+    outside[l] = (lanes != 0.0) & (nw.ok[l] != 0.0) ? 1.0 : 0.0;  // proven outside: no minimum-norm T to find
     d.warm[l] = s.yvalid[l];
-    d.run[l] = s.live[l];
+    d.run[l] = (s.live[l] != 0.0) & (outside[l] == 0.0) ? 1.0 : 0.0;
   }
   wrench_newton_lanes<L>(d, N, c.lo, c.hi);
+  lanes = 0.0;
+  CDPR_LANES nw.run[l] = (s.live[l] != 0.0) & (outside[l] == 0.0) & (d.ok[l] == 0.0) ? 1.0 : 0.0;
+  for (int i = 0; i < N; ++i)
+    CDPR_LANES {  // the dual's last clamps: the cables it holds at a bound, and T
+      const bool run = nw.run[l] != 0.0;
+      const double si = d.s[i][l];
+      nw.T[i][l] = run ? d.T[i][l] : nw.T[i][l];
+      nw.bound[i][l] = run ? (si <= c.lo ? -1.0 : (si >= c.hi ? 1.0 : 0.0)) : nw.bound[i][l];
+    }
+  for (int l = 0; l < L; ++l) lanes += nw.run[l];
+  if (lanes != 0.0) nearest_wrench_lanes<L>(d.w, d.tau, nw, N, c.lo, c.hi, c.radius);
   CDPR_LANES {
+    const bool near = (outside[l] != 0.0) | ((lanes != 0.0) & (nw.ok[l] != 0.0));
     s.yvalid[l] = d.ok[l];
-    s.stepinf[l] = 0.0;
+#pragma GCC unroll 6
+    for (int r = 0; r < 6; ++r) d.y[r][l] = d.ok[l] != 0.0 ? d.y[r][l] : 0.0;  // as wrench_distribution() leaves its start
+    s.nwarm[l] = near ? 1.0 : 0.0;
+    s.stepinf[l] = near ? 1.0 : 0.0;
   }
-  for (int i = 0; i < N; ++i) CDPR_LANES s.Tnew[i][l] = d.T[i][l];
+  for (int i = 0; i < N; ++i) CDPR_LANES s.Tnew[i][l] = s.nwarm[l] != 0.0 ? nw.T[i][l] : d.T[i][l];
   bool scalar = false;
   for (int l = 0; l < c.n; ++l) {
-    if (s.live[l] == 0.0 || d.ok[l] != 0.0) continue;
+    if (s.live[l] == 0.0 || d.ok[l] != 0.0 || s.nwarm[l] != 0.0) continue;
     scalar = true;
     WrenchMatrix W(6, N);
     Vec6 tau;
     for (int i = 0; i < N; ++i)
       for (int r = 0; r < 6; ++r) W(r, i) = d.w[i][r][l];
-    for (int r = 0; r < 6; ++r) tau(r) = s.tau[r][l], d.y[r][l] = 0.0;  // as wrench_distribution() leaves its start
+    for (int r = 0; r < 6; ++r) tau(r) = s.tau[r][l];
     WrenchDistribution out;
     nearest_wrench(W, tau, c.lo, c.hi, c.radius, out);
     for (int i = 0; i < N; ++i) s.Tnew[i][l] = out.tensions(i);
     s.stepinf[l] = out.feasible ? 0.0 : 1.0;
+    s.scalar[l] += 1.0;
   }
-  if (scalar) {
-    copy_to_padding(s.Tnew, c.n), copy_to_padding(s.stepinf, c.n), copy_to_padding(d.y, c.n);
-    copy_to_padding(s.yvalid, c.n);
-  }
+  if (scalar) copy_to_padding(s.Tnew, c.n), copy_to_padding(s.stepinf, c.n);
   CDPR_LANES {
     const bool on = s.live[l] != 0.0;
     s.infeasible[l] += on & (s.stepinf[l] != 0.0) ? 1.0 : 0.0;
@@ -630,6 +659,7 @@ void write_metrics(const PlatformLoop& c, const PlatformLanes<L>& s, PlatformMet
       m.min_tension = s.tmin[l], m.max_tension = s.tmax[l];
       m.infeasible_fraction = s.infeasible[l] / s.steps[l];
     }
+    m.scalar_tension_steps = static_cast<int>(s.scalar[l]);
     o.itae_orientation = s.itae_o[l], o.iae_orientation = s.iae_o[l], o.mae_orientation = s.mae_o[l];
     o.rmse_orientation = m.samples > 0 ? std::sqrt(s.sumsq_o[l] / m.samples) : 0.0;
   }
