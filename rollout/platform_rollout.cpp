@@ -482,15 +482,17 @@ template <int L>
   wrench_newton_lanes<L>(d, N, c.lo, c.hi);
   lanes = 0.0;
   CDPR_LANES nw.run[l] = (s.live[l] != 0.0) & (outside[l] == 0.0) & (d.ok[l] == 0.0) ? 1.0 : 0.0;
-  for (int i = 0; i < N; ++i)
-    CDPR_LANES {  // the dual's last clamps: the cables it holds at a bound, and T
-      const bool run = nw.run[l] != 0.0;
-      const double si = d.s[i][l];
-      nw.T[i][l] = run ? d.T[i][l] : nw.T[i][l];
-      nw.bound[i][l] = run ? (si <= c.lo ? -1.0 : (si >= c.hi ? 1.0 : 0.0)) : nw.bound[i][l];
-    }
   for (int l = 0; l < L; ++l) lanes += nw.run[l];
-  if (lanes != 0.0) nearest_wrench_lanes<L>(d.w, d.tau, nw, N, c.lo, c.hi, c.radius);
+  if (lanes != 0.0) {
+    for (int i = 0; i < N; ++i)
+      CDPR_LANES {  // from the dual's last clamps: the cables it holds at a bound, and T
+        const bool run = nw.run[l] != 0.0;
+        const double si = d.s[i][l];
+        nw.T[i][l] = run ? d.T[i][l] : nw.T[i][l];
+        nw.bound[i][l] = run ? (si <= c.lo ? -1.0 : (si >= c.hi ? 1.0 : 0.0)) : nw.bound[i][l];
+      }
+    nearest_wrench_lanes<L>(d.w, d.tau, nw, N, c.lo, c.hi, c.radius);
+  }
   CDPR_LANES {
     const bool near = (outside[l] != 0.0) | ((lanes != 0.0) & (nw.ok[l] != 0.0));
     s.yvalid[l] = d.ok[l];

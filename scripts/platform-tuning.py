@@ -17,6 +17,7 @@ usage: scripts/platform-tuning.py [path/to/cdpr-tune] [--population N --iteratio
 """
 import csv
 import json
+import time
 import os
 import platform
 import subprocess
@@ -30,6 +31,7 @@ from svgplot import line_plot  # noqa: E402
 args = result_args.parse(__doc__, population=40, iterations=50,
                          extra=[("--duration", float, 20.0), ("--seeds", int, 5)])
 
+STARTED = time.monotonic()
 folder = os.path.join(args.out, "platform-tuning")
 os.makedirs(folder, exist_ok=True)
 PUSHED = {"name": "pushed", "mass_scale": 1.1,
@@ -67,9 +69,8 @@ md = ["# Rigid platforms tuned from job documents (model.md §9)", "",
       f"({args.duration / 20:g} × one lap of the preset's circle), seed 1. Why not the paper's 100 × 250: a platform "
       "rollout runs in the batched kernel at 13–15× the point mass's cost per candidate (results/platforms.md, "
       "\"Speed\"; rollouts/s per job in \"Tuning time\" below), so 25 000 evaluations are minutes per job, and this "
-      "page runs nine jobs and a 20-run comparison; at this budget it takes about 13 minutes on two cores (the realistic "
-      "jobs on the IPAnemas most of it: there most steps are infeasible, and those steps take the nearest-wrench "
-      "method lane by lane).", "",
+      "page runs nine jobs and a 20-run comparison; at this budget it takes WALL_MINUTES minutes on two cores, and "
+      "stays comparable with its earlier versions.", "",
       "Gains: AFSC, the 12 parameters `v1..v6`, `w1..w6` (translation x, y, z, then rotation about x, y, z) in the "
       "paper's box [0.1, 100]; the cost is §9's `itae + λ·itae_orientation` with λ = ℓ, the attachments' radius. "
       "Scenario `pushed`: mass and inertia × 1.1, a force [20, 10, 20] N and a moment [4, 4, 2] N·m at 10 rad/s. "
@@ -205,6 +206,7 @@ for name, job, r in summary:
     rollouts = r["evaluations"] * (1 if job == "nominal" else 2)
     md.append(f"| {name} | {job} | {r['evaluations']} | {r['wall_s']:.1f} | {rollouts / r['wall_s']:.1f} |")
 md.append("")
+md = [line.replace("WALL_MINUTES", f"{(time.monotonic() - STARTED) / 60:.1f}") for line in md]
 with open(os.path.join(args.out, "platform-tuning.md"), "w") as f:
     f.write("\n".join(md) + "\n")
 print("\n".join(md))
