@@ -12,13 +12,17 @@
 // bound cable whose gradient g = c − G T most wants to leave its bound is freed (none: KKT holds, the
 // lane is done); where it does not, T moves toward z as far as the box allows and the cables that stop
 // it are bound. A lane starts from the bound pattern it is given (its previous step's answer, or the
-// dual Newton method's clamps) and, where that pattern's free columns are dependent (a pivot ≤ 1e-10 of
-// its diagonal), once more from every cable at lo.
+// dual Newton method's clamps) and, the first time a free set's columns are dependent (a pivot ≤ 1e-10
+// of its diagonal), once more from every cable at lo; the second time it has failed. A cable freed and
+// bound again at once (α = 0: rounding, which would cycle) fails the lane too.
 //
-// Every answer is then checked, not trusted. A lane is ok where
+// Every answer is then checked, not trusted. With tol = 1e-12 (1 + ‖S τ‖ + N max(|lo|, |hi|)), the
+// scale of the gradient's rounding, a lane is ok where
 //   - it converged within kNearestWrenchIterations(N) with independent free columns;
-//   - no bound cable has |g_i| ≤ tol: then T* is unique, so it is also the minimum-norm T that gives
-//     W T*, which §9 applies ({T : W T = W T*} in the box is the set of minimisers);
+//   - KKT holds with room: |g_i| ≤ tol on the free cables, and on every bound cable g_i points out of
+//     the box by more than tol. No bound cable can then move, so T* is unique, and so it is also the
+//     minimum-norm T that gives W T*, which §9 applies ({T : W T = W T*} in the box is the set of
+//     minimisers);
 //   - τ is outside the wrench-feasible set by more than rounding: ρ = ‖S (W T* − τ)‖ > 1e-9 max(1, ‖S τ‖)
 //     (nearest_wrench()'s infeasible), and the unscaled distance that proves, ρ / max(1, 1/ℓ), is
 //     > 1e-10 max(1, ‖τ‖), which the dual Newton method's 1e-12 max(1, ‖τ‖) can never meet: a lane
@@ -60,6 +64,8 @@ struct Work {
   double z[kMaxCables][L];    // the free set's least-squares point (= T on bound cables)
   double g[kMaxCables][L];    // c − G T
   double bnorm[L], tnorm[L];  // ‖S τ‖, ‖τ‖
+  double tol[L];              // 1e-12 (1 + ‖S τ‖ + N max(|lo|, |hi|))
+  double freed[L];            // the cable the last iteration freed (−1: none)
   double active[L], done[L], restarted[L], pivots[L];
 };
 
@@ -159,8 +165,8 @@ template <int L>
 template <int L>
 [[gnu::always_inline]] inline void iterate(NearestWrenchLanes<L>& d, Work<L>& x, int n, double lo, double hi) {
   free_least_squares(d, x, n);
-  double inside[L], alpha[L], blocker[L], tol[L];
-  CDPR_NEAREST_WRENCH_LANES inside[l] = 1.0, alpha[l] = 1.0, blocker[l] = -1.0, tol[l] = 1.0 + x.bnorm[l];
+  double inside[L], alpha[L], blocker[L];
+  CDPR_NEAREST_WRENCH_LANES inside[l] = 1.0, alpha[l] = 1.0, blocker[l] = -1.0;
   for (int i = 0; i < n; ++i) {
     const double cable = i;
     CDPR_NEAREST_WRENCH_LANES {  // the largest step toward z that stays in the box, and the cable it binds
@@ -172,7 +178,6 @@ template <int L>
       const bool first = ratio < alpha[l];
       alpha[l] = first ? ratio : alpha[l];
       blocker[l] = first ? cable : blocker[l];
-      tol[l] += ti < 0.0 ? -ti : ti;
     }
   }
   // Where z is in the box, T = z, and the gradient there.
@@ -180,7 +185,7 @@ template <int L>
   for (int i = 0; i < n; ++i) CDPR_NEAREST_WRENCH_LANES t[i][l] = inside[l] != 0.0 ? x.z[i][l] : d.T[i][l];
   gradient(t, x, n);
   double worst[L], release[L], restart[L], update[L];
-  CDPR_NEAREST_WRENCH_LANES worst[l] = 1e-12 * tol[l], release[l] = -1.0;
+  CDPR_NEAREST_WRENCH_LANES worst[l] = x.tol[l], release[l] = -1.0;
   for (int i = 0; i < n; ++i) {
     const double cable = i;
     CDPR_NEAREST_WRENCH_LANES {  // the bound cable whose gradient points furthest into the box
@@ -193,14 +198,18 @@ template <int L>
   }
   CDPR_NEAREST_WRENCH_LANES {
     const bool on = x.active[l] != 0.0, solved = x.pivots[l] != 0.0;
-    const bool converged = on & solved & (inside[l] != 0.0) & (release[l] < 0.0);
-    // A dependent free set: once more from every cable at lo; twice, the lane has failed.
+    const bool in = inside[l] != 0.0;
+    const bool converged = on & solved & in & (release[l] < 0.0);
+    // A dependent free set: once more from every cable at lo; twice, the lane has failed. So has one
+    // whose freed cable is bound again at once.
     const bool again = on & !solved & (x.restarted[l] == 0.0);
+    const bool cycles = solved & !in & (alpha[l] == 0.0) & (blocker[l] == x.freed[l]);
     restart[l] = again ? 1.0 : 0.0;
-    update[l] = on & solved ? 1.0 : 0.0;
+    update[l] = on & solved & !cycles ? 1.0 : 0.0;
     x.restarted[l] = again ? 1.0 : x.restarted[l];
     x.done[l] = converged ? 1.0 : x.done[l];
-    x.active[l] = on & !converged & (solved | again) ? 1.0 : 0.0;
+    x.active[l] = on & !converged & !cycles & (solved | again) ? 1.0 : 0.0;
+    x.freed[l] = on & solved & in ? release[l] : (on ? -1.0 : x.freed[l]);
   }
   for (int i = 0; i < n; ++i) {
     const double cable = i;
@@ -230,24 +239,20 @@ template <int L>
 [[gnu::always_inline]] inline void check(const double (&w)[kMaxCables][6][L], const double (&tau)[6][L],
                                          NearestWrenchLanes<L>& d, Work<L>& x, int n, double inv_radius) {
   gradient(d.T, x, n);
-  double scale[L], unique[L], r[6][L];
+  double kkt[L], r[6][L];
   CDPR_NEAREST_WRENCH_LANES {
-    scale[l] = 1.0 + x.bnorm[l], unique[l] = 1.0;
+    kkt[l] = 1.0;
 #pragma GCC unroll 6
     for (int c = 0; c < 6; ++c) r[c][l] = 0.0;
   }
   for (int i = 0; i < n; ++i)
     CDPR_NEAREST_WRENCH_LANES {
-      const double t = d.T[i][l];
-      scale[l] += t < 0.0 ? -t : t;
+      const double t = d.T[i][l], b = d.bound[i][l], gi = x.g[i][l], tol = x.tol[l];
 #pragma GCC unroll 6
       for (int c = 0; c < 6; ++c) r[c][l] += w[i][c][l] * t;
-    }
-  for (int i = 0; i < n; ++i)
-    CDPR_NEAREST_WRENCH_LANES {
-      const double gi = x.g[i][l];
-      const bool flat = (d.bound[i][l] != 0.0) & ((gi < 0.0 ? -gi : gi) <= 1e-12 * scale[l]);
-      unique[l] = flat ? 0.0 : unique[l];
+      // Free: g_i = 0 to rounding; at lo: g_i < −tol (T_i would fall); at hi: g_i > tol. (False for NaN.)
+      const bool holds = b < 0.0 ? gi < -tol : (b > 0.0 ? gi > tol : (gi <= tol) & (gi >= -tol));
+      kkt[l] = holds ? kkt[l] : 0.0;
     }
   const double stretch = inv_radius > 1.0 ? inv_radius : 1.0;  // max(1, 1/ℓ)
   CDPR_NEAREST_WRENCH_LANES {
@@ -260,7 +265,7 @@ template <int L>
     const double rho = std::sqrt(rr);
     const bool outside = (rho > 1e-9 * (x.bnorm[l] > 1.0 ? x.bnorm[l] : 1.0)) &
                          (rho / stretch > 1e-10 * (x.tnorm[l] > 1.0 ? x.tnorm[l] : 1.0));
-    d.ok[l] = (x.done[l] != 0.0) & (unique[l] != 0.0) & outside ? 1.0 : 0.0;
+    d.ok[l] = (x.done[l] != 0.0) & (kkt[l] != 0.0) & outside ? 1.0 : 0.0;
   }
 }
 
@@ -280,6 +285,7 @@ template <int L>
   CDPR_NEAREST_WRENCH_LANES {
     x.active[l] = d.run[l] != 0.0 ? 1.0 : 0.0;
     x.done[l] = x.restarted[l] = 0.0;
+    x.freed[l] = -1.0;
     d.ok[l] = 0.0;
   }
   for (int l = 0; l < L; ++l) any += x.active[l];  // a plain reduction after the lane loop, which has none
@@ -287,11 +293,14 @@ template <int L>
   for (int i = 0; i < n; ++i)
     CDPR_NEAREST_WRENCH_LANES {  // the start, made consistent: bound cables at their bound, free ones in the box
       const double b = d.bound[i][l], t = d.T[i][l];
-      const double in_box = t < lo ? lo : (t > hi ? hi : t);
+      const double in_box = t >= lo ? (t <= hi ? t : hi) : lo;  // (NaN: lo)
       const double start = b < 0.0 ? lo : (b > 0.0 ? hi : in_box);
       d.T[i][l] = x.active[l] != 0.0 ? start : t;
     }
   normal_equations(w, tau, x, n, inv_radius);
+  const double lo_abs = lo < 0.0 ? -lo : lo, hi_abs = hi < 0.0 ? -hi : hi;
+  const double box = n * (lo_abs > hi_abs ? lo_abs : hi_abs);
+  CDPR_NEAREST_WRENCH_LANES x.tol[l] = 1e-12 * (1.0 + x.bnorm[l] + box);
   for (int iteration = 0; iteration < kNearestWrenchIterations(n); ++iteration) {
     iterate(d, x, n, lo, hi);
     double running = 0.0;

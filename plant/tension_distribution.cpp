@@ -293,8 +293,9 @@ void minimum_norm_tensions(const StructureMatrix& W, double lo, double hi, Tensi
   least_norm_tensions<3>(W, lo, hi, T);
 }
 
-// (GCC 12 reports near.T as maybe uninitialised where nearest_wrench_lanes reads it, though every
-// entry is written first: a false positive of its inlined lane loops.)
+// (GCC 12 reports near.T as maybe uninitialised where nearest_wrench_lanes reads it, though `near` is
+// zero-initialised below and every entry read is written before: a false positive of the inlined
+// lane loops.)
 #if !defined(__clang__)
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
@@ -305,9 +306,8 @@ void wrench_distribution(const WrenchMatrix& W, const Vec6& tau, double lo, doub
   out.tensions.resize(n);
   // The batched platform rollout's methods, in its order, on one lane: the same bits
   // (rollout/platform_rollout.cpp, command()).
-  WrenchNewtonLanes<1> d;
-  NearestWrenchLanes<1> near;
-  for (int i = 0; i < kMaxCables; ++i) near.T[i][0] = near.bound[i][0] = 0.0;
+  WrenchNewtonLanes<1> d{};  // (every entry defined, as the kernel's lanes are from start_lanes)
+  NearestWrenchLanes<1> near{};
   for (int i = 0; i < n; ++i)
     for (int r = 0; r < 6; ++r) d.w[i][r][0] = W(r, i);
   for (int r = 0; r < 6; ++r) d.tau[r][0] = tau(r), d.y[r][0] = start ? start->y(r) : 0.0;

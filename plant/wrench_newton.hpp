@@ -124,6 +124,7 @@ template <int L>
   for (int l = 0; l < L; ++l) cold += d.run[l] != 0.0 && d.warm[l] == 0.0 ? 1.0 : 0.0;
   if (cold == 0.0) return;
   gram<L, false>(d, n, lo, hi, m);
+  double rejected[L];
   CDPR_WRENCH_LANES {
     double a[21], b[6], y0[6];
 #pragma GCC unroll 21
@@ -135,7 +136,14 @@ template <int L>
 #pragma GCC unroll 6
     for (int r = 0; r < 6; ++r) d.y[r][l] = cold_lane ? y0[r] : d.y[r][l];
     d.run[l] = (d.run[l] != 0.0) & (ok | !cold_lane) ? 1.0 : 0.0;  // W of rank < 6: no cold start
+    rejected[l] = cold_lane & !ok ? 1.0 : 0.0;
   }
+  for (int i = 0; i < n; ++i)  // a rejected lane's s = T = lo: a defined answer for the caller to start from
+    CDPR_WRENCH_LANES {
+      const bool r = rejected[l] != 0.0;
+      d.s[i][l] = r ? lo : d.s[i][l];
+      d.T[i][l] = r ? lo : d.T[i][l];
+    }
 }
 
 // g = τ − W T(y) = ∇ψ on every lane; a running lane with ‖g‖ ≤ tol is done (ok = 1, run = 0). True when

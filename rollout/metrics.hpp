@@ -20,8 +20,9 @@ struct Metrics {
   bool diverged = false;
   double diverged_at = 0;  // t of the first non-finite state or ε > divergence limit (when diverged)
   int samples = 0;         // samples k that entered the metrics
-  /// Steps whose command the batched kernel left to the one-lane tension_distribution() (the slow
-  /// path: N = 3, and commands no lockstep method answered). A count for benchmarks, in no result.
+  /// Steps whose command the batched kernel left to a one-lane general method: tension_distribution()
+  /// for a point mass (N = 3, and commands no lockstep method answered), nearest_wrench() for a
+  /// platform. A count for benchmarks, in no result.
   int scalar_tension_steps = 0;
 };
 

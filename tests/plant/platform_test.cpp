@@ -23,6 +23,7 @@
 #include "plant/platform_presets.hpp"
 #include "plant/tension_distribution.hpp"
 #include "plant/workspace.hpp"
+#include "plant/wrench_newton.hpp"
 #include "rollout/platform_rollout.hpp"
 #include "platform_support.hpp"
 
@@ -284,85 +285,123 @@ TEST(PlatformTensions, MinimumNormOrNearestWrenchAgreeWithAnLpAndTheirOptimality
 }
 
 // The lockstep nearest wrench (plant/nearest_wrench.hpp) against the general method (nearest_wrench():
-// BVLS and a least-norm active set on Eigen's decompositions), on the draws above: where it answers
-// (ok), its tensions are the general method's to 1e-6 T_max and its scaled residual to 1e-9 relative;
-// it answers on ≥ 95 % of the infeasible draws from a cold start (every cable at T_min) and from a warm
-// one on the wrong facet (the previous draw's answer); it never answers a feasible τ (that is the dual
-// Newton method's, the minimum-norm T); and each of 8 lanes equals the same problem alone (L = 1) to the bit.
+// BVLS and a least-norm active set on Eigen's decompositions), on the draws above, from three starts: cold
+// (every cable at T_min), warm on the wrong facet (the previous draw's answer) and the dual Newton
+// method's last clamps (what the rollout passes). Where it answers (ok), its tensions are the general
+// method's to 1e-6 T_max and its scaled residual to 1e-9 relative; it answers ≥ 95 % of the infeasible
+// draws from every start; it never answers a feasible τ (that is the dual Newton method's minimum-norm
+// T); each of 8 lanes equals the same problem alone (L = 1) to the bit; a lane not asked is left as it
+// was; and a start with a NaN is either answered correctly or not at all. Then the same with cable 0
+// duplicated (a facet whose tensions are not unique where both copies are free).
+struct NearestWrenchTally {
+  int infeasible = 0, feasible_answered = 0, answered[3] = {0, 0, 0}, asked[3] = {0, 0, 0};
+};
+void check_nearest_wrench_lanes(const PlatformPreset& p, const std::vector<WrenchMatrix>& Ws, const std::vector<Vec6>& taus,
+                                NearestWrenchTally& tally) {
+  const double lo = p.frame.tension_min, hi = p.frame.tension_max, l = p.platform.radius();
+  const int n = static_cast<int>(Ws[0].cols());
+  Vec6 sc = Vec6::Ones();
+  sc.tail<3>().setConstant(1.0 / l);
+  std::array<double, kMaxCables> previous_T{}, previous_bound{};
+  for (std::size_t batch = 0; batch + 8 <= Ws.size(); batch += 8) {
+    NearestWrenchLanes<8> d[3];  // the three starts
+    WrenchNewtonLanes<8> dual;
+    double w[kMaxCables][6][8] = {}, tau[6][8] = {};
+    WrenchDistribution general[8];
+    for (int k = 0; k < 8; ++k) {
+      const WrenchMatrix& W = Ws[batch + k];
+      for (int i = 0; i < n; ++i)
+        for (int r = 0; r < 6; ++r) w[i][r][k] = dual.w[i][r][k] = W(r, i);
+      for (int r = 0; r < 6; ++r) tau[r][k] = dual.tau[r][k] = taus[batch + k](r);
+      nearest_wrench(W, taus[batch + k], lo, hi, l, general[k]);
+      tally.infeasible += !general[k].feasible;
+      for (int i = 0; i < n; ++i) {
+        d[0].T[i][k] = lo, d[0].bound[i][k] = -1.0;
+        d[1].T[i][k] = previous_T[i], d[1].bound[i][k] = previous_bound[i];
+        previous_T[i] = general[k].tensions(i);
+        previous_bound[i] = previous_T[i] <= lo ? -1.0 : (previous_T[i] >= hi ? 1.0 : 0.0);
+      }
+      d[0].run[k] = d[1].run[k] = d[2].run[k] = 1.0;
+      dual.run[k] = 1.0, dual.warm[k] = 0.0;
+    }
+    wrench_newton_lanes<8>(dual, n, lo, hi);
+    for (int k = 0; k < 8; ++k)
+      for (int i = 0; i < n; ++i) {
+        const double s = dual.s[i][k];
+        d[2].T[i][k] = dual.T[i][k], d[2].bound[i][k] = s <= lo ? -1.0 : (s >= hi ? 1.0 : 0.0);
+      }
+    // Lane 7 of the cold start is not asked (its NaN must stay), lane 6 of the warm one starts with a NaN.
+    const double nan = std::nan("");
+    for (int i = 0; i < n; ++i) d[0].T[i][7] = nan;
+    d[0].run[7] = 0.0;
+    d[1].T[0][6] = nan, d[1].bound[0][6] = 0.0;
+    for (int start = 0; start < 3; ++start) {
+      NearestWrenchLanes<8> lanes = d[start];
+      nearest_wrench_lanes<8>(w, tau, lanes, n, lo, hi, l);
+      for (int k = 0; k < 8; ++k) {
+        NearestWrenchLanes<1> one;
+        double w1[kMaxCables][6][1] = {}, tau1[6][1];
+        for (int i = 0; i < n; ++i) {
+          one.T[i][0] = d[start].T[i][k], one.bound[i][0] = d[start].bound[i][k];
+          for (int r = 0; r < 6; ++r) w1[i][r][0] = w[i][r][k];
+        }
+        for (int r = 0; r < 6; ++r) tau1[r][0] = tau[r][k];
+        one.run[0] = d[start].run[k];
+        nearest_wrench_lanes<1>(w1, tau1, one, n, lo, hi, l);
+        ASSERT_EQ(std::bit_cast<std::uint64_t>(one.ok[0]), std::bit_cast<std::uint64_t>(lanes.ok[k])) << p.name;
+        for (int i = 0; i < n; ++i)
+          ASSERT_EQ(std::bit_cast<std::uint64_t>(one.T[i][0]), std::bit_cast<std::uint64_t>(lanes.T[i][k]))
+              << p.name << " start " << start << " lane " << k << " cable " << i;
+        if (d[start].run[k] == 0.0) {  // not asked: left as it was
+          EXPECT_EQ(lanes.ok[k], 0.0);
+          for (int i = 0; i < n; ++i) EXPECT_TRUE(std::isnan(lanes.T[i][k])) << p.name << " cable " << i;
+          continue;
+        }
+        const bool counted = !general[k].feasible && !(start == 1 && k == 6);  // (the NaN start: not counted)
+        tally.asked[start] += counted;
+        if (lanes.ok[k] == 0.0) continue;
+        if (general[k].feasible) {
+          ++tally.feasible_answered;
+          continue;
+        }
+        tally.answered[start] += counted;
+        Eigen::VectorXd T(n);
+        for (int i = 0; i < n; ++i) T(i) = lanes.T[i][k];
+        const WrenchMatrix& W = Ws[batch + k];
+        const Vec6& t6 = taus[batch + k];
+        const double rho = sc.cwiseProduct(W * T - t6).norm(), rho_general = sc.cwiseProduct(general[k].wrench - t6).norm();
+        EXPECT_NEAR(rho, rho_general, 1e-9 * rho_general) << p.name << " batch " << batch << " lane " << k;
+        EXPECT_LE((T - general[k].tensions).cwiseAbs().maxCoeff(), 1e-6 * hi)
+            << p.name << " batch " << batch << " start " << start << " lane " << k;
+      }
+    }
+  }
+}
+
 TEST(PlatformTensions, TheLockstepNearestWrenchIsTheGeneralMethodsAnswer) {
   std::mt19937_64 rng(43);
   for (const PlatformPreset& p : platform_presets()) {
-    const double lo = p.frame.tension_min, hi = p.frame.tension_max, l = p.platform.radius();
-    const int n = p.frame.cables();
-    Vec6 sc = Vec6::Ones();
-    sc.tail<3>().setConstant(1.0 / l);
-    int infeasible = 0, answered[2] = {0, 0}, feasible_answered = 0;
-    std::array<double, kMaxCables> previous_T{}, previous_bound{};
-    for (int batch = 0; batch < 125; ++batch) {
-      NearestWrenchLanes<8> d[2];  // [0] cold, [1] warm from the previous draw's answer
-      double w[kMaxCables][6][8] = {}, tau[6][8] = {};
-      WrenchDistribution general[8];
-      bool outside[8];
-      for (int k = 0; k < 8; ++k) {
-        const PoseAndWrench x = draw(p, rng);
-        WrenchMatrix W;
-        wrench_matrix(p.frame, p.platform, x.P, x.R, W);
-        for (int i = 0; i < n; ++i)
-          for (int r = 0; r < 6; ++r) w[i][r][k] = W(r, i);
-        for (int r = 0; r < 6; ++r) tau[r][k] = x.tau(r);
-        nearest_wrench(W, x.tau, lo, hi, l, general[k]);
-        outside[k] = !general[k].feasible;
-        infeasible += outside[k];
-        for (int i = 0; i < n; ++i) {
-          d[0].T[i][k] = lo, d[0].bound[i][k] = -1.0;
-          d[1].T[i][k] = previous_T[i], d[1].bound[i][k] = previous_bound[i];
-          previous_T[i] = general[k].tensions(i);
-          previous_bound[i] = previous_T[i] <= lo ? -1.0 : (previous_T[i] >= hi ? 1.0 : 0.0);
-        }
-        d[0].run[k] = d[1].run[k] = 1.0;
-      }
-      for (int start = 0; start < 2; ++start) {
-        NearestWrenchLanes<8> lanes = d[start];
-        nearest_wrench_lanes<8>(w, tau, lanes, n, lo, hi, l);
-        for (int k = 0; k < 8; ++k) {
-          NearestWrenchLanes<1> one;
-          double w1[kMaxCables][6][1] = {}, tau1[6][1];
-          for (int i = 0; i < n; ++i) {
-            one.T[i][0] = d[start].T[i][k], one.bound[i][0] = d[start].bound[i][k];
-            for (int r = 0; r < 6; ++r) w1[i][r][0] = w[i][r][k];
-          }
-          for (int r = 0; r < 6; ++r) tau1[r][0] = tau[r][k];
-          one.run[0] = 1.0;
-          nearest_wrench_lanes<1>(w1, tau1, one, n, lo, hi, l);
-          ASSERT_EQ(std::bit_cast<std::uint64_t>(one.ok[0]), std::bit_cast<std::uint64_t>(lanes.ok[k])) << p.name;
-          for (int i = 0; i < n; ++i)
-            ASSERT_EQ(std::bit_cast<std::uint64_t>(one.T[i][0]), std::bit_cast<std::uint64_t>(lanes.T[i][k]))
-                << p.name << " lane " << k << " cable " << i;
-          if (lanes.ok[k] == 0.0) continue;
-          if (!outside[k]) {
-            ++feasible_answered;
-            continue;
-          }
-          ++answered[start];
-          Eigen::VectorXd T(n);
-          for (int i = 0; i < n; ++i) T(i) = lanes.T[i][k];
-          WrenchMatrix W(6, n);
-          for (int i = 0; i < n; ++i)
-            for (int r = 0; r < 6; ++r) W(r, i) = w[i][r][k];
-          Vec6 t6;
-          for (int r = 0; r < 6; ++r) t6(r) = tau[r][k];
-          const double rho = sc.cwiseProduct(W * T - t6).norm(), rho_general = sc.cwiseProduct(general[k].wrench - t6).norm();
-          EXPECT_NEAR(rho, rho_general, 1e-9 * rho_general) << p.name << " batch " << batch << " lane " << k;
-          EXPECT_LE((T - general[k].tensions).cwiseAbs().maxCoeff(), 1e-6 * hi) << p.name << " batch " << batch << " lane " << k;
-        }
-      }
+    std::vector<WrenchMatrix> Ws, twins;
+    std::vector<Vec6> taus;
+    for (int k = 0; k < 1000; ++k) {
+      const PoseAndWrench x = draw(p, rng);
+      WrenchMatrix W;
+      wrench_matrix(p.frame, p.platform, x.P, x.R, W);
+      WrenchMatrix twin(6, W.cols() + 1);
+      twin << W, W.col(0);
+      Ws.push_back(W), twins.push_back(twin), taus.push_back(x.tau);
     }
-    std::printf("%-10s 1000 draws, %d infeasible: the lanes answer %d cold, %d warm from another facet\n",
-                p.name.c_str(), infeasible, answered[0], answered[1]);
-    EXPECT_EQ(feasible_answered, 0) << p.name;
-    EXPECT_GE(answered[0], 0.95 * infeasible) << p.name;
-    EXPECT_GE(answered[1], 0.95 * infeasible) << p.name;
-    EXPECT_GT(infeasible, 200) << p.name;
+    NearestWrenchTally plain, doubled;
+    check_nearest_wrench_lanes(p, Ws, taus, plain);
+    check_nearest_wrench_lanes(p, twins, taus, doubled);
+    std::printf("%-10s 1000 draws, %d infeasible; the lanes answer, cold %d of %d, warm from another facet %d of "
+                "%d, from the dual's clamps %d of %d; with cable 0 twice: %d, %d, %d of %d, %d, %d\n",
+                p.name.c_str(), plain.infeasible, plain.answered[0], plain.asked[0], plain.answered[1], plain.asked[1],
+                plain.answered[2], plain.asked[2], doubled.answered[0], doubled.answered[1], doubled.answered[2],
+                doubled.asked[0], doubled.asked[1], doubled.asked[2]);
+    EXPECT_EQ(plain.feasible_answered + doubled.feasible_answered, 0) << p.name;
+    for (int start = 0; start < 3; ++start) EXPECT_GE(plain.answered[start], 0.95 * plain.asked[start]) << p.name;
+    EXPECT_GT(plain.infeasible, 200) << p.name;
   }
 }
 
