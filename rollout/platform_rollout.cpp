@@ -447,7 +447,8 @@ inline void copy_to_padding(double (&x)[L], int n) {
 // from that answer; the others, and those it does not prove outside again, the lockstep 6-D dual Newton
 // method (plant/wrench_newton.hpp), warm from their last y; where that finds no answer, the nearest
 // wrench from its clamps; where neither answers, nearest_wrench() on that lane (counted). The step's
-// infeasibility counted.
+// infeasibility counted. (One function: split into inlined stages, the same code ran the CoGiRo batch
+// 7 % slower, from placement alone.)
 template <int L>
 [[gnu::always_inline]] inline void command(const PlatformLoop& c, PlatformLanes<L>& s, const double (*Pc)[L]) {
   if (!c.cables) {  // ideal actuation: the command is τ itself, always met

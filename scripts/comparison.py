@@ -95,7 +95,36 @@ def paper_jobs(args):
              {"scenarios": [{"name": "nominal"}, {"name": "two", "mass_scale": 1.1, "disturbance": {"type": "sinusoid"}}],
               "optimizer": opt}),
             ("realistic", "the realistic lab CDPR (examples/realistic-lab-cdpr.json: noise, quantisation, "
-             "differenced velocity, 2-period delay, motor lag, constraints; scenarios one and two)", realistic)]
+             "differenced velocity, 2-period delay, motor lag, constraints; scenarios one and two)", realistic),
+            # The same at a tenth of the iterations: what a shorter budget changes (render_budget_change).
+            ("realistic-tenth", "the realistic lab CDPR at a tenth of the iterations",
+             dict(realistic, optimizer=dict(opt, iterations=max(1, args.iterations // 10))))]
+
+
+def render_budget_change(base):
+    """The realistic example's ranking at the full budget beside the one at a tenth of it."""
+    runs = {}
+    for name in ("realistic", "realistic-tenth"):
+        path = os.path.join(base, name, "result.json")
+        if not os.path.exists(path):
+            return
+        with open(path) as f:
+            runs[name] = {r["algorithm"]: r for r in json.load(f)["algorithms"]}
+    rank = {name: {a: i + 1 for i, a in enumerate(sorted(rs, key=lambda a: (rs[a]["median"] is None, rs[a]["median"] or 0)))}
+            for name, rs in runs.items()}
+    full, tenth = runs["realistic"], runs["realistic-tenth"]
+    print("### the realistic lab CDPR: the full budget against a tenth of it\n")
+    print("From the two jobs above (`realistic` and `realistic-tenth`, the same document and seeds, separate runs). "
+          "Change: the median at the full budget relative to the one at a tenth.\n")
+    print("| algorithm | rank, full | median, full | rank, tenth | median, tenth | change | p vs DA, full | p vs DA, tenth |")
+    print("|---|---|---|---|---|---|---|---|")
+    for a in sorted(full, key=lambda a: rank["realistic"][a]):
+        m1, m0 = full[a]["median"], tenth[a]["median"] if a in tenth else None
+        change = "—" if m1 is None or not m0 else f"{(m1 - m0) / m0:+.2%}"
+        print(f"| {a} | {rank['realistic'][a]} | {m1:.7g} | {rank['realistic-tenth'].get(a, '—')} | "
+              f"{'—' if m0 is None else f'{m0:.7g}'} | {change} | {fmt(full[a]['p_value_vs_da'])} | "
+              f"{fmt(tenth[a]['p_value_vs_da']) if a in tenth else '—'} |")
+    print()
 
 
 def paper(args):
@@ -137,6 +166,7 @@ def paper(args):
                   f"{fmt(r['p_value_vs_da'])} | {statistics.median(evals) if evals else float('nan'):.0f} | "
                   f"{len(r['failures'])} |")
         print()
+    render_budget_change(base)
 
 
 ap = argparse.ArgumentParser()
@@ -146,7 +176,7 @@ ap.add_argument("--population", type=int, default=100)
 ap.add_argument("--iterations", type=int, default=250)
 ap.add_argument("--jobs", type=int, default=2)
 ap.add_argument("--out", default="results")
-ap.add_argument("--only", help="paper: the jobs to run (scenario-one, robust-ensemble, realistic)")
+ap.add_argument("--only", help="paper: the jobs to run (scenario-one, robust-ensemble, realistic, realistic-tenth)")
 ap.add_argument("--render", action="store_true", help="paper: print the page from the saved results only")
 a = ap.parse_args()
 if a.seeds is None:
