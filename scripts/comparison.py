@@ -101,6 +101,16 @@ def paper_jobs(args):
              dict(realistic, optimizer=dict(opt, iterations=max(1, args.iterations // 10))))]
 
 
+def fine(v):
+    """A median or cost to 7 digits (the optima differ in the 5th), or — where there is none."""
+    return "—" if v is None else f"{v:.7g}"
+
+
+def by_median(rows):
+    """The algorithms' rows best median first, those with none last."""
+    return sorted(rows, key=lambda r: (r["median"] is None, r["median"] or 0))
+
+
 def render_budget_change(base):
     """The realistic example's ranking at the full budget beside the one at a tenth of it."""
     runs = {}
@@ -110,8 +120,7 @@ def render_budget_change(base):
             return
         with open(path) as f:
             runs[name] = {r["algorithm"]: r for r in json.load(f)["algorithms"]}
-    rank = {name: {a: i + 1 for i, a in enumerate(sorted(rs, key=lambda a: (rs[a]["median"] is None, rs[a]["median"] or 0)))}
-            for name, rs in runs.items()}
+    rank = {name: {r["algorithm"]: i + 1 for i, r in enumerate(by_median(rs.values()))} for name, rs in runs.items()}
     full, tenth = runs["realistic"], runs["realistic-tenth"]
     print("### the realistic lab CDPR: the full budget against a tenth of it\n")
     print("From the two jobs above (`realistic` and `realistic-tenth`, the same document and seeds, separate runs). "
@@ -121,8 +130,8 @@ def render_budget_change(base):
     for a in sorted(full, key=lambda a: rank["realistic"][a]):
         m1, m0 = full[a]["median"], tenth[a]["median"] if a in tenth else None
         change = "—" if m1 is None or not m0 else f"{(m1 - m0) / m0:+.2%}"
-        print(f"| {a} | {rank['realistic'][a]} | {m1:.7g} | {rank['realistic-tenth'].get(a, '—')} | "
-              f"{'—' if m0 is None else f'{m0:.7g}'} | {change} | {fmt(full[a]['p_value_vs_da'])} | "
+        print(f"| {a} | {rank['realistic'][a]} | {fine(m1)} | {rank['realistic-tenth'].get(a, '—')} | "
+              f"{fine(m0)} | {change} | {fmt(full[a]['p_value_vs_da'])} | "
               f"{fmt(tenth[a]['p_value_vs_da']) if a in tenth else '—'} |")
     print()
 
@@ -159,8 +168,7 @@ def paper(args):
         # elapsed time says how long it waited beside the others, not what it cost.
         print("| algorithm | median cost | IQR | min | max | p vs DA | median evaluations | failed runs |")
         print("|---|---|---|---|---|---|---|---|")
-        fine = lambda v: "—" if v is None else f"{v:.7g}"  # the optima differ in the 5th digit
-        for r in sorted(res["algorithms"], key=lambda r: (r["median"] is None, r["median"] or 0)):
+        for r in by_median(res["algorithms"]):
             evals = [e for e in r["evaluations"] if e is not None]
             print(f"| {r['algorithm']} | {fine(r['median'])} | {fmt(r['iqr'])} | {fine(r['min'])} | {fine(r['max'])} | "
                   f"{fmt(r['p_value_vs_da'])} | {statistics.median(evals) if evals else float('nan'):.0f} | "

@@ -17,11 +17,11 @@ usage: scripts/platform-tuning.py [path/to/cdpr-tune] [--population N --iteratio
 """
 import csv
 import json
-import time
 import os
 import platform
 import subprocess
 import sys
+import time
 
 sys.path.insert(0, os.path.dirname(__file__))
 import result_args  # noqa: E402
