@@ -434,9 +434,10 @@ int run(std::vector<std::string> args) {
       if (!args.empty() && !details) throw UsageError("algorithms takes no arguments but --details");
       for (const auto& a : cdpr::opt::algorithm_registry()) {
         std::cout << a.name;
-        if (details)  // name, library, checkpoints?, objectives, what it is (tab-separated)
+        if (details)  // name, library, checkpoints?, objectives, what it is, early stop (tab-separated)
           std::cout << '\t' << a.library << '\t' << (a.checkpoints ? "checkpoints" : "-") << '\t'
-                    << (a.multi_objective ? "multi-objective" : "single-objective") << '\t' << a.description;
+                    << (a.multi_objective ? "multi-objective" : "single-objective") << '\t' << a.description
+                    << "\tearly-stop:" << cdpr::opt::to_string(a.early_stop);
         std::cout << '\n';
       }
       return 0;

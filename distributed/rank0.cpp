@@ -148,7 +148,8 @@ class MpiRanks final : public Rank0 {
     if (pub == published_problems_.end() || !pub->second.ready)
       throw std::logic_error("remote evaluate: the problem is not published");
     const long long id = next_id_++;
-    wire::Bytes m = wire::encode_evaluate(id, pub->second.id, request.first_term, request.last_term, request.objectives, request.xs);
+    wire::Bytes m = wire::encode_evaluate(id, pub->second.id, request.first_term, request.last_term, request.objectives, request.xs,
+                                          request.bounds);
     const bool idle = w.outstanding++ == 0;
     if (idle) w.heard = Clock::now();
     Pending& p = pending_[id];

@@ -105,8 +105,8 @@ Retire decode_retire(const Bytes& bytes) {
 }
 
 Bytes encode_evaluate(long long request, long long problem, int first_term, int last_term, int objectives,
-                      std::span<const double> xs) {
-  return Writer().put(request).put(problem).put(first_term).put(last_term).put(objectives).put(xs).bytes;
+                      std::span<const double> xs, std::span<const double> bounds) {
+  return Writer().put(request).put(problem).put(first_term).put(last_term).put(objectives).put(xs).put(bounds).bytes;
 }
 Evaluate decode_evaluate(const Bytes& bytes) {
   Reader in(bytes);
@@ -117,6 +117,7 @@ Evaluate decode_evaluate(const Bytes& bytes) {
   m.last_term = in.get<int>();
   m.objectives = in.get<int>();
   m.xs = in.doubles();
+  m.bounds = in.doubles();
   return m;
 }
 

@@ -62,10 +62,11 @@ struct Evaluate {
   long long request = 0, problem = 0;
   int first_term = 0, last_term = 1, objectives = 1;
   std::vector<double> xs;
+  std::vector<double> bounds;  // early stop: empty, or one a candidate (RemoteEvaluator::Request)
 };
 /// (From the request's own span: rank 0 sends without a copy into an Evaluate.)
 Bytes encode_evaluate(long long request, long long problem, int first_term, int last_term, int objectives,
-                      std::span<const double> xs);
+                      std::span<const double> xs, std::span<const double> bounds = {});
 Evaluate decode_evaluate(const Bytes& bytes);
 
 /// A candidate whose evaluation threw, at its lowest failing term.

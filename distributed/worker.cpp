@@ -33,6 +33,7 @@ struct Task {
   std::shared_ptr<const opt::Problem> problem;
   int first_term = 0, last_term = 1, objectives = 1;
   std::vector<double> xs;
+  std::vector<double> bounds;  // early stop: empty, or one a candidate
 };
 
 // A task's values and failures, as the result message (BatchEvaluator's semantics: a chunk that
@@ -44,7 +45,8 @@ std::vector<char> evaluate_task(const Task& t, int rank) {
   std::vector<double> values(static_cast<std::size_t>(count * terms * M)), scratch(static_cast<std::size_t>(std::max(1, count) * M));
   std::vector<std::pair<int, std::string>> failed(static_cast<std::size_t>(count), {-1, {}});
   const auto started = Clock::now();
-  const std::span<const double> xs(t.xs);
+  const std::span<const double> xs(t.xs), bounds(t.bounds);
+  const auto bound_of = [&](int i) { return bounds.empty() ? bounds : bounds.subspan(static_cast<std::size_t>(i), 1); };
   for (int term = t.first_term; term < t.last_term; ++term) {
     const auto keep = [&](int first, int n) {
       for (int i = 0; i < n; ++i)
@@ -52,11 +54,12 @@ std::vector<char> evaluate_task(const Task& t, int rank) {
                     values.data() + static_cast<std::size_t>(((first + i) * terms + (term - t.first_term)) * M));
     };
     try {
-      opt::evaluate_chunk(p, xs, count, term, M, scratch);
+      opt::evaluate_chunk(p, xs, count, term, M, scratch, bounds);
       keep(0, count);
     } catch (...) {
       for (int i = 0; i < count; ++i) try {
-          opt::evaluate_chunk(p, xs.subspan(static_cast<std::size_t>(i * d), static_cast<std::size_t>(d)), 1, term, M, scratch);
+          opt::evaluate_chunk(p, xs.subspan(static_cast<std::size_t>(i * d), static_cast<std::size_t>(d)), 1, term, M, scratch,
+                              bound_of(i));
           keep(i, 1);
         } catch (const std::exception& e) {
           if (failed[static_cast<std::size_t>(i)].first < 0)
@@ -113,6 +116,7 @@ void handle_message(int tag, const std::vector<char>& bytes, const ProblemFactor
     t.id = m.request;
     t.first_term = m.first_term, t.last_term = m.last_term, t.objectives = m.objectives;
     t.xs = std::move(m.xs);
+    t.bounds = std::move(m.bounds);
     if (const auto it = problems.find(m.problem); it != problems.end()) t.problem = it->second;
     if (!t.problem) {  // cannot happen: rank 0 sends only what every rank has built
       sends.start(0, tag_result, wire::encode_result(t.id, 0.0, 0, {}, {}));

@@ -138,7 +138,7 @@ bool run_one(const opt::Problem& problem, opt::EvaluationBroker& broker, const o
     long long evaluated = 0;
     double best = std::numeric_limits<double>::infinity();
     if (record)
-      control.on_evaluated = [&](std::span<const double> xs, std::span<const double> costs) {
+      control.on_evaluated = [&](std::span<const double> xs, std::span<const double> costs, std::span<const char>) {
         const std::size_t d = xs.size() / std::max<std::size_t>(1, costs.size());
         for (std::size_t i = 0; i < costs.size(); ++i, ++evaluated)
           if (costs[i] < best) {

@@ -413,6 +413,10 @@ void parse_optimizer(ObjectReader r, JobDocument& job) {
     d.stop.max_seconds = read_number(*m, r.path("max_seconds"));
     if (!(*d.stop.max_seconds > 0)) fail(r.path("max_seconds"), "a number > 0 or null", *m);
   }
+  if (const json* e = r.get("early_stop")) {
+    if (!e->is_boolean()) fail(r.path("early_stop"), "true or false", *e);
+    d.stop.early_stop = e->get<bool>();
+  }
   o.threads = r.integer("threads", o.threads, 0, 1024);
 
   // Multi-objective runs: the algorithm (registry) and the objectives go together.
@@ -445,6 +449,16 @@ void parse_optimizer(ObjectReader r, JobDocument& job) {
     if (job.problem.function) throw JobError(r.path("algorithm"), "expected a single-objective algorithm for a test function, found \"" + o.algorithm + "\"");
     if (job.cost.constraints.any())
       throw JobError("cost.constraints", "expected no constraints with a multi-objective algorithm (make the quantity an objective instead)");
+  }
+  if (d.stop.early_stop) {  // issue 26: a bound from the algorithm, a running metric to compare it with
+    const std::string path = r.path("early_stop");
+    if (algorithm->early_stop == opt::EarlyStopKind::none)
+      throw JobError(path, "expected false for \"" + o.algorithm + "\", which supplies no bound to stop a candidate under (" +
+                               opt::early_stop_list() + " do), found true");
+    if (job.problem.function) throw JobError(path, "expected false for a test function (early stop cuts rollouts), found true");
+    if (!EarlyStop::qualifies(job.cost.metric))
+      throw JobError(path, std::string("expected false with cost.metric \"") + to_string(job.cost.metric) +
+                               "\" (only itae, iae and ise are running sums a partial rollout bounds), found true");
   }
   if (algorithm->validate)  // the algorithm's own rules (its registry entry), at optimizer.<field>
     if (const auto err = algorithm->validate(o.algorithm_options())) throw JobError(r.path(err->field), err->message);

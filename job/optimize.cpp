@@ -150,6 +150,7 @@ json optimize_json(const JobDocument& job, const opt::Summary& s, const Executio
   json out = {{"algorithm", job.optimizer.algorithm},
               {"best_cost", s.best_cost},
               {"evaluations", s.evaluations},
+              {"early_stopped", s.early_stopped},
               {"iterations", s.iterations},
               {"wall_s", s.wall_s},
               {"threads", execution.threads},

@@ -77,7 +77,7 @@ Metrics TuningProblem::combined(const PlatformMetrics& m) const {
 double TuningProblem::term_cost(const PlatformMetrics& m) const { return term_cost(combined(m)); }
 
 void TuningProblem::platform_batch(std::span<const double> xs, int count, int term,
-                                   std::span<PlatformMetrics> metrics) const {
+                                   std::span<PlatformMetrics> metrics, const EarlyStop& stop) const {
   const int d = dimension();
   std::array<ControllerModel, kLanes> controllers;
   std::array<PlatformGains, kLanes> gains;
@@ -88,7 +88,7 @@ void TuningProblem::platform_batch(std::span<const double> xs, int count, int te
     gains[i] = platform_gains(controllers[i], r);
   }
   platform_rollout_batch(*platform_, std::span(controllers).first(count), std::span(gains).first(count),
-                         scenarios_[static_cast<std::size_t>(term)], metrics.first(count));
+                         scenarios_[static_cast<std::size_t>(term)], metrics.first(count), stop);
 }
 
 double TuningProblem::combine(std::span<const double> costs) const {
@@ -102,19 +102,45 @@ double TuningProblem::evaluate_term(std::span<const double> x, int term) const {
 }
 
 void TuningProblem::evaluate_term_batch(std::span<const double> xs, int count, int term, std::span<double> out) const {
+  costs_batch(xs, count, term, out, {});
+}
+
+double TuningProblem::term_bound(double bound) const {
+  const double inf = std::numeric_limits<double>::infinity();
+  const double S = cost_.aggregate == Aggregate::mean ? static_cast<double>(terms()) : 1.0;
+  const double b = S * bound * (1.0 + 1e-12);
+  const double ceiling = (1.0 - 1e-9) * metric_bound(cost_.metric, limit_, model_.simulation.duration);
+  return b < ceiling ? b : inf;  // (a NaN bound: never)
+}
+
+void TuningProblem::evaluate_term_batch_bounded(std::span<const double> xs, int count, int term,
+                                                std::span<const double> bounds, std::span<double> out) const {
+  std::array<double, kLanes> lanes;
+  bool any = false;
+  for (int i = 0; i < count; ++i) {
+    lanes[static_cast<std::size_t>(i)] = term_bound(bounds[static_cast<std::size_t>(i)]);
+    any = any || lanes[static_cast<std::size_t>(i)] < std::numeric_limits<double>::infinity();
+  }
+  if (!any) return costs_batch(xs, count, term, out, {});  // nothing can stop: the plain lanes
+  costs_batch(xs, count, term, out, EarlyStop{cost_.metric, orientation_weight_, std::span(lanes).first(count)});
+}
+
+void TuningProblem::costs_batch(std::span<const double> xs, int count, int term, std::span<double> out,
+                                const EarlyStop& stop) const {
+  const double stopped = std::numeric_limits<double>::infinity();  // Problem's mark of a stopped term
   const int d = dimension();
   if (platform_) {  // §9's closed loop, the candidates in lockstep
     std::array<PlatformMetrics, kLanes> metrics;
-    platform_batch(xs, count, term, metrics);
-    for (int i = 0; i < count; ++i) out[i] = term_cost(metrics[i]);
+    platform_batch(xs, count, term, metrics, stop);
+    for (int i = 0; i < count; ++i) out[i] = metrics[i].position.stopped ? stopped : term_cost(metrics[i]);
     return;
   }
   std::array<ControllerModel, kLanes> controllers;
   std::array<Metrics, kLanes> metrics;
   for (int i = 0; i < count; ++i) controllers[i] = controller_at(xs.subspan(static_cast<std::size_t>(i) * d, d));
   rollout_batch(model_, tables_[static_cast<std::size_t>(term)], std::span(controllers).first(count),
-                std::span(metrics).first(count));
-  for (int i = 0; i < count; ++i) out[i] = term_cost(metrics[i]);
+                std::span(metrics).first(count), stop);
+  for (int i = 0; i < count; ++i) out[i] = metrics[i].stopped ? stopped : term_cost(metrics[i]);
 }
 
 void TuningProblem::evaluate_term_objectives_batch(std::span<const double> xs, int count, int term,

@@ -33,6 +33,16 @@ class TuningProblem : public opt::Problem {
   /// lockstep, each with exactly the cost evaluate_term gives it (lanes are independent).
   int batch_width() const override { return kLanes; }
   void evaluate_term_batch(std::span<const double> xs, int count, int term, std::span<double> out) const override;
+  /// Early stop (optimizer.early_stop): with cost.metric itae, iae or ise and one objective.
+  bool stops_early() const override { return objectives_.empty() && EarlyStop::qualifies(cost_.metric); }
+  /// The same lanes with each candidate's term_bound(bounds[i]): a lane that passes it ends (+∞).
+  void evaluate_term_batch_bounded(std::span<const double> xs, int count, int term, std::span<const double> bounds,
+                                   std::span<double> out) const override;
+  /// What one scenario's partial metric must exceed to prove the combined cost above `bound`:
+  /// S·bound (mean over S scenarios) or bound (max), raised by 1e-12 relative so that the rounding of
+  /// the combine cannot bring the cost back to `bound`; +∞ (never) from (1 − 1e-9) × the metric's
+  /// bound up, where a constrained cost may sit at that bound itself (constrained_cost).
+  double term_bound(double bound) const;
 
   /// Multi-objective documents (optimizer.objectives): one value per objective and scenario, from
   /// the same batched rollouts; each objective aggregated over scenarios like the cost.
@@ -55,7 +65,10 @@ class TuningProblem : public opt::Problem {
 
  private:
   // §9: the platform metrics of count ≤ kLanes candidates of xs in scenario `term`, in lockstep.
-  void platform_batch(std::span<const double> xs, int count, int term, std::span<PlatformMetrics> metrics) const;
+  void platform_batch(std::span<const double> xs, int count, int term, std::span<PlatformMetrics> metrics,
+                      const EarlyStop& stop = {}) const;
+  // The cost of count ≤ kLanes candidates in scenario `term` (a stopped one: +∞).
+  void costs_batch(std::span<const double> xs, int count, int term, std::span<double> out, const EarlyStop& stop) const;
 
   RolloutModel model_;
   ControllerModel controller_;

@@ -26,12 +26,14 @@ Summary run_random(const Problem& problem, Evaluator& evaluator, const Algorithm
   Tracker tracker(problem, evaluator, budget, o.run.stop, control, n);
   Random rng(o.run.seed);
   const auto lb = problem.lower_bounds(), ub = problem.upper_bounds();
-  std::vector<double> xs(static_cast<std::size_t>(n) * d), costs(static_cast<std::size_t>(n));
+  std::vector<double> xs(static_cast<std::size_t>(n) * d), costs(static_cast<std::size_t>(n)), bounds;
   try {
     while (tracker.remaining() > 0) {
       for (int i = 0; i < n; ++i)
         for (int j = 0; j < d; ++j) xs[static_cast<std::size_t>(i) * d + j] = rng.uniform(lb[j], ub[j]);
-      tracker.evaluate(xs, costs);
+      // Early stop, exact: only a cost below the best so far enters the result.
+      if (tracker.early_stop()) bounds.assign(static_cast<std::size_t>(n), tracker.best_cost());
+      tracker.evaluate(xs, costs, bounds);
     }
   } catch (const StopRun& stop) {
     return tracker.summary(stop.reason, "random");
@@ -149,9 +151,9 @@ const std::vector<AlgorithmInfo>& algorithm_registry() {
   // name, library, description, checkpoints, multi-objective, factory, own cost (, own rules)
   static const std::vector<AlgorithmInfo> registry = {
       {"da", "cdpr-tune", "Dragonfly Algorithm (dragonfly.md), the paper's optimizer",
-       true, false, make<DragonflyAlgorithm>, da_cost},
+       true, false, make<DragonflyAlgorithm>, da_cost, nullptr, EarlyStopKind::approximate},
       {"random", "cdpr-tune", "uniform random sampling in batches of the population: the floor",
-       false, false, make<OneShot<run_random>>, per_evaluation<100, 5>},
+       false, false, make<OneShot<run_random>>, per_evaluation<100, 5>, nullptr, EarlyStopKind::exact},
       {"crs2", "NLopt", "controlled random search with local mutation (GN_CRS2_LM)",
        false, false, make<OneShot<run_nlopt>>, per_evaluation<1000, 250>},
       {"direct", "NLopt", "DIRECT, Lipschitzian box division (GN_DIRECT)",
@@ -169,13 +171,13 @@ const std::vector<AlgorithmInfo>& algorithm_registry() {
       {"bobyqa", "NLopt", "BOBYQA, local quadratic models, from the box centre (LN_BOBYQA)",
        false, false, make<OneShot<run_nlopt>>, bobyqa_cost},
       {"pso", "pagmo2", "particle swarm, generational, batch-evaluated (pso_gen)",
-       false, false, make<OneShot<run_pso>>, per_evaluation<1000, 70>},
+       false, false, make<OneShot<run_pso>>, per_evaluation<1000, 70>, nullptr, EarlyStopKind::exact},
       {"cmaes", "pagmo2", "covariance matrix adaptation evolution strategy",
        false, false, make<OneShot<run_cmaes>>, cmaes_cost},
       {"de", "pagmo2", "differential evolution (rand/1/exp)",
-       false, false, make<OneShot<run_de>>, per_evaluation<1000, 25>},
+       false, false, make<OneShot<run_de>>, per_evaluation<1000, 25>, nullptr, EarlyStopKind::exact},
       {"sade", "pagmo2", "self-adaptive differential evolution (jDE)",
-       false, false, make<OneShot<run_sade>>, per_evaluation<1000, 25>},
+       false, false, make<OneShot<run_sade>>, per_evaluation<1000, 25>, nullptr, EarlyStopKind::exact},
       {"abc", "pagmo2", "artificial bee colony",
        false, false, make<OneShot<run_abc>>, per_evaluation<1500, 10>},
       {"gwo", "pagmo2", "grey wolf optimizer",
@@ -208,6 +210,18 @@ std::string algorithm_list() {
   return list;
 }
 
+const char* to_string(EarlyStopKind k) {
+  return k == EarlyStopKind::exact ? "exact" : k == EarlyStopKind::approximate ? "approximate" : "none";
+}
+
+std::string early_stop_list() {
+  std::string list;
+  for (const AlgorithmInfo& a : algorithm_registry())
+    if (a.early_stop != EarlyStopKind::none)
+      list += (list.empty() ? "" : ", ") + std::string(a.name) + " (" + to_string(a.early_stop) + ")";
+  return list;
+}
+
 std::unique_ptr<Algorithm> make_algorithm(const Problem& problem, const AlgorithmOptions& o) {
   if (const auto err = o.run.validate()) throw std::invalid_argument(err->field + ": " + err->message);
   const AlgorithmInfo* info = find_algorithm(o.algorithm);
@@ -218,6 +232,11 @@ std::unique_ptr<Algorithm> make_algorithm(const Problem& problem, const Algorith
     throw std::invalid_argument(std::string("algorithm: ") + info->name +
                                 (info->multi_objective ? " needs 2 or more objectives (optimizer.objectives)"
                                                        : " takes one objective; use nsga2 for several"));
+  if (o.run.stop.early_stop && info->early_stop == EarlyStopKind::none)
+    throw std::invalid_argument(std::string("early_stop: ") + info->name + " supplies no bound to stop a candidate under (" +
+                                early_stop_list() + " do)");
+  if (o.run.stop.early_stop && !problem.stops_early())
+    throw std::invalid_argument("early_stop: this problem cannot stop a candidate early (a tuning problem scored by itae, iae or ise can)");
   return info->make(problem, o);
 }
 

@@ -63,6 +63,12 @@ struct OwnCost {
   long long generation_ns = 0;  // between two batches of evaluations: how long a cancel may wait
 };
 
+/// What optimizer.early_stop (StopOptions::early_stop) does with an algorithm: it supplies no bound
+/// (the option is refused), or bounds under which its run is exactly the run without (the tests
+/// compare them bit for bit), or bounds that change the run (documented where they are made).
+enum class EarlyStopKind { none, exact, approximate };
+const char* to_string(EarlyStopKind k);
+
 struct AlgorithmInfo {
   const char* name;         // optimizer.algorithm, compare --algorithms
   const char* library;      // "cdpr-tune", "NLopt", "pagmo2"
@@ -75,6 +81,7 @@ struct AlgorithmInfo {
   /// field named as in the job document's `optimizer`; nullptr: none. make_algorithm() and the job
   /// document both ask it, so each rule is written once.
   std::optional<OptionError> (*validate)(const AlgorithmOptions& options) = nullptr;
+  EarlyStopKind early_stop = EarlyStopKind::none;  // what optimizer.early_stop does with it
 };
 
 /// The registry, in the order lists show it.
@@ -87,6 +94,8 @@ const AlgorithmInfo* find_algorithm(std::string_view name);
 const std::vector<std::string>& algorithm_names();
 /// The same names joined by ", " for messages.
 std::string algorithm_list();
+/// The names of the algorithms that take early stop, with its kind: "da (approximate), random (exact), …".
+std::string early_stop_list();
 
 
 /// Validates the options and the name (std::invalid_argument naming the field) and binds the

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <limits>
 
 #include "optimizer/remote.hpp"
 #include "optimizer/tracker.hpp"
@@ -82,9 +83,18 @@ void EvaluationBroker::Client::evaluate_objectives(const Problem& problem, std::
   submit(problem, xs, fs, problem.objectives());
 }
 
+void EvaluationBroker::Client::evaluate_bounded(const Problem& problem, std::span<const double> xs,
+                                                std::span<const double> bounds, std::span<double> costs,
+                                                std::span<char> stopped) {
+  if (bounds.size() != costs.size() || stopped.size() != costs.size())
+    throw std::invalid_argument("batch: bounds and stopped need one entry a candidate");
+  submit(problem, xs, costs, 1, bounds, stopped);
+}
+
 // Hands the request to the broker's threads and blocks until every candidate of it has been
 // evaluated (or skipped, once cancelled).
-void EvaluationBroker::Client::submit(const Problem& problem, std::span<const double> xs, std::span<double> out, int M) {
+void EvaluationBroker::Client::submit(const Problem& problem, std::span<const double> xs, std::span<double> out, int M,
+                                      std::span<const double> bounds, std::span<char> stopped) {
   if (cancel_ && cancel_->load()) throw StopRun{Termination::cancelled};
   if (M < 1 || out.size() % static_cast<std::size_t>(M) != 0)
     throw std::invalid_argument("batch: output size is not count × objectives");
@@ -96,6 +106,8 @@ void EvaluationBroker::Client::submit(const Problem& problem, std::span<const do
   problem_ = &problem;
   xs_ = xs;
   out_ = out;
+  bounds_ = bounds;
+  stopped_ = stopped;
   objectives_ = M;
   count_ = count;
   taken_ = done_ = 0;
@@ -164,10 +176,19 @@ bool EvaluationBroker::take(Chunk& chunk, bool remote) {
   std::erase_if(pending_, [](const Client* c) { return c->taken_ == c->count_; });
   const long long n = width - room;
   chunk.out.assign(static_cast<std::size_t>(n * M), 0.0);
+  chunk.bounds.clear();  // early stop: only when some piece's run asks for it
+  if (std::any_of(chunk.pieces.begin(), chunk.pieces.end(), [](const Piece& p) { return !p.client->bounds_.empty(); }))
+    for (const Piece& p : chunk.pieces)
+      for (long long i = 0; i < p.count; ++i)
+        chunk.bounds.push_back(p.client->bounds_.empty() ? std::numeric_limits<double>::infinity()
+                                                         : p.client->bounds_[static_cast<std::size_t>(p.first + i)]);
+  chunk.stopped.assign(chunk.bounds.size(), 0);
   BatchEvaluator::Segment& seg = chunk.segment;
   seg.problem = &problem;
   seg.xs = chunk.xs;
   seg.out = chunk.out;
+  seg.bounds = chunk.bounds;
+  seg.stopped = chunk.stopped;
   seg.objectives = M;
   seg.cancel = chunk.key.cancel;
   seg.cancelled = false;
@@ -193,6 +214,7 @@ void EvaluationBroker::evaluate_remotely(int slot, Chunk& chunk) {
   request.problem = &problem;
   request.xs = chunk.xs;
   request.first_term = 0, request.last_term = terms, request.objectives = M;
+  request.bounds = chunk.bounds;
   request.values = chunk.term_values;
   remote_->evaluate(slot, request);
   for (std::size_t i = 0; i < count; ++i) {
@@ -203,8 +225,9 @@ void EvaluationBroker::evaluate_remotely(int slot, Chunk& chunk) {
       seg.failed_terms[i] = request.failed_terms[i];
       continue;
     }
-    combine_terms(problem, M, std::span<const double>(chunk.term_values).subspan(i * terms * M, static_cast<std::size_t>(terms * M)),
-                  std::span<double>(chunk.out).subspan(i * M, static_cast<std::size_t>(M)));
+    const auto values = std::span<const double>(chunk.term_values).subspan(i * terms * M, static_cast<std::size_t>(terms * M));
+    if (!chunk.bounds.empty()) chunk.stopped[i] = combine_bounded(problem, values, chunk.bounds[i], chunk.out[i]) ? 1 : 0;
+    else combine_terms(problem, M, values, std::span<double>(chunk.out).subspan(i * M, static_cast<std::size_t>(M)));
   }
 }
 
@@ -249,6 +272,7 @@ void EvaluationBroker::work(int thread) {
         c.cancelled_ = true;
       } else {
         std::copy_n(chunk.out.begin() + p.at * M, p.count * M, c.out_.begin() + p.first * M);
+        if (!c.stopped_.empty()) std::copy_n(chunk.stopped.begin() + p.at, p.count, c.stopped_.begin() + p.first);
         for (long long i = 0; i < p.count && !seg.failures.empty(); ++i)
           if (const auto& f = seg.failures[static_cast<std::size_t>(p.at + i)]; f && (c.failed_at_ < 0 || p.first + i < c.failed_at_))
             c.failure_ = f, c.failed_at_ = p.first + i;

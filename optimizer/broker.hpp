@@ -86,6 +86,9 @@ class EvaluationBroker {
 
     void evaluate(const Problem& problem, std::span<const double> xs, std::span<double> costs) override;
     void evaluate_objectives(const Problem& problem, std::span<const double> xs, std::span<double> fs) override;
+    /// Its candidates share chunks with unbounded ones (bound +∞ there): the same bits either way.
+    void evaluate_bounded(const Problem& problem, std::span<const double> xs, std::span<const double> bounds,
+                          std::span<double> costs, std::span<char> stopped) override;
 
    private:
     friend class EvaluationBroker;
@@ -97,7 +100,8 @@ class EvaluationBroker {
       bool operator==(const Group&) const = default;
     };
     Group group() const { return {problem_, cancel_, account_, objectives_}; }
-    void submit(const Problem& problem, std::span<const double> xs, std::span<double> out, int M);
+    void submit(const Problem& problem, std::span<const double> xs, std::span<double> out, int M,
+                std::span<const double> bounds = {}, std::span<char> stopped = {});
     bool waiting() const { return done_ < count_; }  // a request in flight (under the mutex)
 
     EvaluationBroker& broker_;
@@ -107,6 +111,8 @@ class EvaluationBroker {
     const Problem* problem_ = nullptr;
     std::span<const double> xs_;
     std::span<double> out_;
+    std::span<const double> bounds_;  // early stop: empty, or one a candidate (and stopped_)
+    std::span<char> stopped_;
     int objectives_ = 1;
     long long count_ = 0, taken_ = 0, done_ = 0;
     bool cancelled_ = false;
@@ -130,6 +136,8 @@ class EvaluationBroker {
   struct Chunk {  // what a thread evaluates at once: one group's candidates, at most batch_width()
     Client::Group key{};
     std::vector<double> xs, out;
+    std::vector<double> bounds;  // early stop: empty, or one a candidate (+∞ for a run without)
+    std::vector<char> stopped;
     std::vector<double> term_values;  // a remote slot's: the candidates' values before combine
     std::vector<Piece> pieces;
     BatchEvaluator::Segment segment;

@@ -160,6 +160,28 @@ void Dragonfly::move_agent(int i, double w, double s, double a, double c, double
   for (int d = 0; d < q_; ++d) xi[d] = std::clamp(xi[d], lb_[d], ub_[d]);  // ΔX is left as it is
 }
 
+bool Dragonfly::inside(const double* x) const {
+  for (int d = 0; d < q_; ++d)
+    if (!(x[d] < ub_[d] && x[d] > lb_[d])) return false;
+  return true;
+}
+
+// Early stop (approximate for DA): an agent's cost matters only if it beats Food or, strictly inside
+// the bounds, if it is worse than the Enemy. One on a bound is stopped above Food (exact); one inside
+// above the Enemy's cost, where it still becomes the Enemy, but the first such agent of the batch
+// rather than the worst, at stopped_cost(Enemy): the run differs from the one without from there on.
+// Before any Enemy (its cost −∞) nothing stops.
+std::span<const double> Dragonfly::early_stop_bounds() {
+  const int n = static_cast<int>(state_.positions.size()) / q_;
+  bounds_.resize(static_cast<std::size_t>(n));
+  const bool enemy = state_.enemy_cost > -std::numeric_limits<double>::infinity();
+  for (int i = 0; i < n; ++i)
+    bounds_[static_cast<std::size_t>(i)] = !inside(state_.positions.data() + static_cast<std::size_t>(i) * q_) ? state_.food_cost
+                                           : enemy ? state_.enemy_cost
+                                                   : std::numeric_limits<double>::infinity();
+  return bounds_;
+}
+
 void Dragonfly::iterate(Tracker& tracker) {
   const int n = options_.population;
   const int k = state_.iteration + 1;
@@ -176,7 +198,8 @@ void Dragonfly::iterate(Tracker& tracker) {
 
   // Step 2: one batch, all agents, counted by the tracker like every algorithm's (a NaN cost is an
   // error there, before Food or Enemy could miss it; the state is left as it was).
-  tracker.evaluate_batch(state_.positions, fitness_);
+  if (tracker.early_stop()) tracker.evaluate_batch(state_.positions, fitness_, early_stop_bounds());
+  else tracker.evaluate_batch(state_.positions, fitness_);
   state_.evaluations = tracker.evaluations();
   for (int i = 0; i < n; ++i) {
     const double* xi = state_.positions.data() + i * q_;
@@ -185,9 +208,7 @@ void Dragonfly::iterate(Tracker& tracker) {
       std::copy(xi, xi + q_, state_.food.begin());
     }
     if (fitness_[i] > state_.enemy_cost) {
-      bool inside = true;
-      for (int d = 0; d < q_; ++d) inside = inside && xi[d] < ub_[d] && xi[d] > lb_[d];
-      if (inside) {
+      if (inside(xi)) {
         state_.enemy_cost = fitness_[i];
         std::copy(xi, xi + q_, state_.enemy.begin());
       }

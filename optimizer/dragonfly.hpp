@@ -61,6 +61,8 @@ class Dragonfly {
   void iterate(Tracker& tracker);
   void move_agent(int i, double w, double s, double a, double c, double f, double e, const std::vector<double>& r);
   void levy(std::vector<double>& out);
+  bool inside(const double* x) const;  // strictly inside the bounds: may become the Enemy
+  std::span<const double> early_stop_bounds();
 
   const Problem& problem_;
   DragonflyOptions options_;
@@ -69,7 +71,7 @@ class Dragonfly {
   DragonflyState state_;
   Random random_;
   // Work buffers, allocated once.
-  std::vector<double> fitness_, radius_, sum_x_, sum_dx_, separation_, alignment_, cohesion_, food_term_, enemy_term_, levy_;
+  std::vector<double> fitness_, bounds_, radius_, sum_x_, sum_dx_, separation_, alignment_, cohesion_, food_term_, enemy_term_, levy_;
 };
 
 }  // namespace cdpr::opt

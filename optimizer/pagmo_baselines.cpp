@@ -13,6 +13,9 @@
 
 #include <algorithm>
 #include <climits>
+#include <cmath>
+#include <limits>
+#include <span>
 #include <stdexcept>
 
 #include "optimizer/baselines.hpp"
@@ -22,16 +25,57 @@ namespace cdpr::opt {
 
 namespace {
 
-// pagmo's user-defined problem: every fitness, single or batched, goes through our Tracker.
+// Early stop for an algorithm whose every candidate after the first population competes with one
+// slot's best so far and nothing else: pagmo's de and sade (trial i against target i: replaced when
+// trial ≤ target) and pso_gen with a ring topology (particle i's new position against its memory:
+// replaced when ≤). The run evaluates the population (slots 0..P−1), then candidate k ≥ P for slot
+// (k − P) mod P. Each slot's best is mirrored here from the costs pagmo sees, so that candidate k's
+// bound is its slot's best: a stopped candidate, at stopped_cost(bound) > bound, loses as its true
+// cost would have. Exact, as the tests check bit for bit against the run without early stop.
+class SlotBounds {
+ public:
+  explicit SlotBounds(unsigned slots) : best_(slots, std::numeric_limits<double>::infinity()) {}
+  // The bounds of the next `count` candidates.
+  std::span<const double> next(std::size_t count) {
+    bounds_.resize(count);
+    for (std::size_t i = 0; i < count; ++i) bounds_[i] = seen_ + i < best_.size() ? std::numeric_limits<double>::infinity() : best_[slot(seen_ + i)];
+    return bounds_;
+  }
+  // Their costs, once evaluated (a stopped one's is above its slot's best, so no slot changes for it).
+  void saw(std::span<const double> costs) {
+    for (double c : costs) {
+      double& b = best_[slot(seen_++)];
+      b = std::min(b, c);
+    }
+  }
+
+ private:
+  std::size_t slot(long long k) const { return static_cast<std::size_t>(k) % best_.size(); }
+  std::vector<double> best_, bounds_;
+  std::size_t seen_ = 0;
+};
+
+// pagmo's user-defined problem: every fitness, single or batched, goes through our Tracker (with
+// early stop's bounds when the tracker asks for them and the algorithm has a slot rule).
 struct TrackedProblem {
   Tracker* tracker = nullptr;
   pagmo::vector_double lower, upper;
+  SlotBounds* slots = nullptr;
 
-  pagmo::vector_double fitness(const pagmo::vector_double& x) const { return {tracker->evaluate_one(x)}; }
+  pagmo::vector_double fitness(const pagmo::vector_double& x) const {
+    pagmo::vector_double cost(1);
+    evaluate(x, cost);
+    return cost;
+  }
   pagmo::vector_double batch_fitness(const pagmo::vector_double& xs) const {
     pagmo::vector_double costs(xs.size() / lower.size());
-    tracker->evaluate(xs, costs);
+    evaluate(xs, costs);
     return costs;
+  }
+  void evaluate(std::span<const double> xs, std::span<double> costs) const {
+    if (!slots) return tracker->evaluate(xs, costs);
+    tracker->evaluate(xs, costs, slots->next(costs.size()));  // (a StopRun ends the run: nothing to mirror)
+    slots->saw(costs);
   }
   std::pair<pagmo::vector_double, pagmo::vector_double> get_bounds() const { return {lower, upper}; }
 };
@@ -89,6 +133,7 @@ struct PagmoRecipe {
   pagmo::algorithm (*build)(unsigned generations, unsigned seed);
   unsigned populations_per_generation = 1;
   bool stops_on_tolerance = false;
+  bool slot_rule = false;  // early stop by SlotBounds (exact); false: the algorithm takes none
 };
 
 // P = DA's population (at most the budget), generations so that the initial population and the
@@ -102,7 +147,9 @@ Summary evolve(const PagmoRecipe& recipe, const Problem& problem, Evaluator& eva
   const unsigned per_gen = recipe.populations_per_generation * P;
   const unsigned gens = static_cast<unsigned>(std::clamp<long long>((budget - P) / per_gen, 0, UINT_MAX));
   const pagmo::algorithm algo = recipe.build(gens, seed);
-  const pagmo::problem prob(TrackedProblem{&tracker, problem.lower_bounds(), problem.upper_bounds()});
+  SlotBounds slots(P);
+  const bool bounded = recipe.slot_rule && tracker.early_stop();
+  const pagmo::problem prob(TrackedProblem{&tracker, problem.lower_bounds(), problem.upper_bounds(), bounded ? &slots : nullptr});
   Termination t = Termination::iterations;
   try {
     pagmo::population pop(prob, pagmo::bfe(pagmo::member_bfe{}), P, seed);
@@ -133,13 +180,17 @@ pagmo::algorithm build_gwo(unsigned gens, unsigned seed) { return pagmo::algorit
 }  // namespace
 
 // de, sade and cmaes stop on their own tolerances; abc evaluates 2P a generation (employed and onlooker bees).
-Summary run_pso(const Problem& p, Evaluator& e, const AlgorithmOptions& o, const RunControl& c) { return evolve({build_pso}, p, e, o, c); }
+Summary run_pso(const Problem& p, Evaluator& e, const AlgorithmOptions& o, const RunControl& c) {
+  return evolve({build_pso, 1, false, true}, p, e, o, c);
+}
 Summary run_cmaes(const Problem& p, Evaluator& e, const AlgorithmOptions& o, const RunControl& c) {
   return evolve({build_cmaes, 1, true}, p, e, o, c);
 }
-Summary run_de(const Problem& p, Evaluator& e, const AlgorithmOptions& o, const RunControl& c) { return evolve({build_de, 1, true}, p, e, o, c); }
+Summary run_de(const Problem& p, Evaluator& e, const AlgorithmOptions& o, const RunControl& c) {
+  return evolve({build_de, 1, true, true}, p, e, o, c);
+}
 Summary run_sade(const Problem& p, Evaluator& e, const AlgorithmOptions& o, const RunControl& c) {
-  return evolve({build_sade, 1, true}, p, e, o, c);
+  return evolve({build_sade, 1, true, true}, p, e, o, c);
 }
 Summary run_abc(const Problem& p, Evaluator& e, const AlgorithmOptions& o, const RunControl& c) { return evolve({build_abc, 2}, p, e, o, c); }
 Summary run_gwo(const Problem& p, Evaluator& e, const AlgorithmOptions& o, const RunControl& c) { return evolve({build_gwo}, p, e, o, c); }

@@ -8,7 +8,9 @@
 #include <condition_variable>
 #include <thread>
 #include <exception>
+#include <limits>
 #include <mutex>
+#include <cmath>
 #include <stdexcept>
 
 namespace cdpr::opt {
@@ -54,7 +56,8 @@ void BatchEvaluator::take_items(int taker, const Batch& batch) {
     };
     const auto evaluate = [&](int first, int last, bool keep) {
       const auto chunk = seg.xs.subspan(static_cast<std::size_t>(first) * d, static_cast<std::size_t>(last - first) * d);
-      evaluate_chunk(problem, chunk, last - first, item.term, M, scratch);
+      const auto bounds = seg.bounds.empty() ? seg.bounds : seg.bounds.subspan(static_cast<std::size_t>(first));
+      evaluate_chunk(problem, chunk, last - first, item.term, M, scratch, bounds);
       if (keep) for (int i = first; i < last; ++i) std::copy_n(scratch.data() + static_cast<std::size_t>(i - first) * M, M, values_of(i));
     };
     const double started = omp_get_wtime();
@@ -105,6 +108,9 @@ void BatchEvaluator::take_items(int taker, const Batch& batch) {
     request.problem = &problem;
     request.xs = seg.xs.subspan(static_cast<std::size_t>(item.first) * d, static_cast<std::size_t>(item.last - item.first) * d);
     request.first_term = item.term, request.last_term = item.term + 1, request.objectives = M;
+    request.bounds = seg.bounds.empty() ? seg.bounds
+                                        : seg.bounds.subspan(static_cast<std::size_t>(item.first),
+                                                             static_cast<std::size_t>(item.last - item.first));
     request.values = scratch.first(static_cast<std::size_t>(item.last - item.first) * M);
     request.claim = &batch.claimed[n];
     batch.inflight[remote_slot].since = omp_get_wtime();
@@ -237,9 +243,23 @@ BatchEvaluator::~BatchEvaluator() {
   for (auto& thread : takers_->threads) thread.join();
 }
 
-void evaluate_chunk(const Problem& problem, std::span<const double> xs, int count, int term, int M, std::span<double> out) {
+void evaluate_chunk(const Problem& problem, std::span<const double> xs, int count, int term, int M, std::span<double> out,
+                    std::span<const double> bounds) {
   if (M > 1) problem.evaluate_term_objectives_batch(xs, count, term, out);
-  else problem.evaluate_term_batch(xs, count, term, out);
+  else if (!bounds.empty()) {
+    if (bounds.size() < static_cast<std::size_t>(count)) throw std::invalid_argument("batch: fewer bounds than candidates");
+    problem.evaluate_term_batch_bounded(xs, count, term, bounds.first(static_cast<std::size_t>(count)), out);
+  } else problem.evaluate_term_batch(xs, count, term, out);
+}
+
+double stopped_cost(double bound) { return std::nextafter(bound, std::numeric_limits<double>::infinity()); }
+
+bool combine_bounded(const Problem& problem, std::span<const double> term_values, double bound, double& out) {
+  const bool stopped =
+      std::find(term_values.begin(), term_values.end(), std::numeric_limits<double>::infinity()) != term_values.end();
+  if (stopped) out = stopped_cost(bound);
+  else combine_terms(problem, 1, term_values, std::span(&out, 1));
+  return stopped;
 }
 
 void combine_terms(const Problem& problem, int M, std::span<const double> term_values, std::span<double> out) {
@@ -260,14 +280,24 @@ void BatchEvaluator::evaluate_objectives(const Problem& problem, std::span<const
   run(problem, xs, fs, problem.objectives());
 }
 
+void BatchEvaluator::evaluate_bounded(const Problem& problem, std::span<const double> xs, std::span<const double> bounds,
+                                      std::span<double> costs, std::span<char> stopped) {
+  if (bounds.size() != costs.size() || stopped.size() != costs.size())
+    throw std::invalid_argument("batch: bounds and stopped need one entry a candidate");
+  run(problem, xs, costs, 1, bounds, stopped);
+}
+
 // A run alone: one segment; the first failed candidate's exception, if any, is rethrown.
-void BatchEvaluator::run(const Problem& problem, std::span<const double> xs, std::span<double> out, int M) {
+void BatchEvaluator::run(const Problem& problem, std::span<const double> xs, std::span<double> out, int M,
+                         std::span<const double> bounds, std::span<char> stopped) {
   one_.resize(1);
   Segment& s = one_[0];
   s.problem = &problem;
   s.xs = xs;
   s.out = out;
   s.objectives = M;
+  s.bounds = bounds;
+  s.stopped = stopped;
   s.cancel = nullptr;
   s.cancelled = false;
   s.failures.clear();
@@ -296,6 +326,9 @@ void BatchEvaluator::evaluate_segments(std::span<Segment> segments) {
       throw std::invalid_argument("batch: output size is not count × objectives");
     const long long count = static_cast<long long>(seg.out.size()) / M;
     if (static_cast<long long>(seg.xs.size()) != count * d) throw std::invalid_argument("batch: xs.size() != count * dimension");
+    if (!seg.bounds.empty() && (M != 1 || static_cast<long long>(seg.bounds.size()) != count ||
+                                static_cast<long long>(seg.stopped.size()) != count))
+      throw std::invalid_argument("batch: early stop needs one objective, one bound and one flag a candidate");
     const int width = std::max(1, seg.problem->batch_width());
     offsets_.push_back(values);
     values += static_cast<std::size_t>(count * terms * M);
@@ -344,6 +377,11 @@ void BatchEvaluator::evaluate_segments(std::span<Segment> segments) {
       if (!seg.failures.empty() && seg.failures[static_cast<std::size_t>(i)]) continue;
       const auto values = std::span<const double>(term_values_).subspan(offsets_[k] + static_cast<std::size_t>(i * terms * M),
                                                                         static_cast<std::size_t>(terms * M));
+      if (!seg.bounds.empty()) {  // early stop: a term marked +∞ proves the cost above the bound
+        const auto at = static_cast<std::size_t>(i);
+        seg.stopped[at] = combine_bounded(*seg.problem, values, seg.bounds[at], seg.out[at]) ? 1 : 0;
+        continue;
+      }
       combine_terms(*seg.problem, M, values, seg.out.subspan(static_cast<std::size_t>(i * M), static_cast<std::size_t>(M)));
     }
     evaluations_ += count;

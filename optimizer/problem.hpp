@@ -32,6 +32,20 @@ class Problem {
     for (int i = 0; i < count; ++i) out[i] = evaluate_term(xs.subspan(static_cast<std::size_t>(i) * d, d), term);
   }
 
+  /// Early stop (optimizer.early_stop, issue 26): whether evaluate_term_batch_bounded can stop a
+  /// candidate before its evaluation ends. A problem that says so keeps its term values ≥ 0.
+  virtual bool stops_early() const { return false; }
+  /// As evaluate_term_batch, except that candidate i may stop as soon as its partial value under this
+  /// term alone proves its combined cost above bounds[i] (count entries; +∞: never). out[i] is then
+  /// +∞, the mark of a stopped term: the evaluator reports such a candidate's cost as
+  /// nextafter(bounds[i], +∞), a lower bound on its true cost. Candidates that do not stop get
+  /// exactly evaluate_term_batch's values. Default: none stops.
+  virtual void evaluate_term_batch_bounded(std::span<const double> xs, int count, int term,
+                                           std::span<const double> bounds, std::span<double> out) const {
+    (void)bounds;
+    evaluate_term_batch(xs, count, term, out);
+  }
+
   // Multi-objective problems (nsga2). A problem with objectives() = M > 1 gives, per term, M values
   // per candidate, and combines a candidate's terms × M values into its M objectives.
   virtual int objectives() const { return 1; }
@@ -47,8 +61,15 @@ class Problem {
 };
 
 /// One chunk of `count` candidates under one term: M values each (evaluate_term_objectives_batch
-/// when M > 1, else evaluate_term_batch). out is count × M.
-void evaluate_chunk(const Problem& problem, std::span<const double> xs, int count, int term, int M, std::span<double> out);
+/// when M > 1, else evaluate_term_batch, or evaluate_term_batch_bounded with `bounds`). out is count × M.
+void evaluate_chunk(const Problem& problem, std::span<const double> xs, int count, int term, int M, std::span<double> out,
+                    std::span<const double> bounds = {});
+/// Early stop: the cost of a candidate whose evaluation stopped under `bound`, the least double above
+/// it (an algorithm that keeps a candidate only when its cost is ≤ bound never keeps it).
+double stopped_cost(double bound);
+/// Early stop's combine of one candidate's terms: stopped (a term marked +∞): out = stopped_cost(bound),
+/// true; else out = combine_terms' cost, false.
+bool combine_bounded(const Problem& problem, std::span<const double> term_values, double bound, double& out);
 /// A candidate's M values from its terms × M term values (combine_objectives when M > 1, else combine).
 void combine_terms(const Problem& problem, int M, std::span<const double> term_values, std::span<double> out);
 
@@ -67,6 +88,11 @@ class Evaluator {
   virtual void evaluate(const Problem& problem, std::span<const double> xs, std::span<double> costs) = 0;
   /// fs[i·M + j] = objective j of candidate i (M = problem.objectives()); otherwise as evaluate().
   virtual void evaluate_objectives(const Problem& problem, std::span<const double> xs, std::span<double> fs) = 0;
+  /// As evaluate(), with early stop (Problem::evaluate_term_batch_bounded): candidate i may stop once
+  /// its cost is proven above bounds[i]; its cost is then stopped_cost(bounds[i]) and stopped[i] = 1
+  /// (else 0). bounds[i] = +∞: it never stops. The other candidates' costs are evaluate()'s, bit for bit.
+  virtual void evaluate_bounded(const Problem& problem, std::span<const double> xs, std::span<const double> bounds,
+                                std::span<double> costs, std::span<char> stopped) = 0;
 };
 
 /// Evaluates batches of candidates in parallel with OpenMP over (chunk of candidates × term) items.
@@ -89,6 +115,8 @@ class BatchEvaluator final : public Evaluator {
 
   void evaluate(const Problem& problem, std::span<const double> xs, std::span<double> costs) override;
   void evaluate_objectives(const Problem& problem, std::span<const double> xs, std::span<double> fs) override;
+  void evaluate_bounded(const Problem& problem, std::span<const double> xs, std::span<const double> bounds,
+                        std::span<double> costs, std::span<char> stopped) override;
 
   /// One problem's part of a gathered batch (EvaluationBroker): `out` is count × objectives
   /// (objectives = 1: the costs, as evaluate(); problem.objectives(): as evaluate_objectives()).
@@ -97,6 +125,10 @@ class BatchEvaluator final : public Evaluator {
     std::span<const double> xs;
     std::span<double> out;
     int objectives = 1;
+    /// Early stop (objectives = 1 only): empty, or one bound a candidate (Evaluator::evaluate_bounded),
+    /// and then `stopped`, one flag a candidate, written with `out`.
+    std::span<const double> bounds;
+    std::span<char> stopped;
     /// Set before a chunk of this segment starts: the chunk is skipped and `cancelled` set.
     const std::atomic<bool>* cancel = nullptr;
     bool cancelled = false;
@@ -125,7 +157,8 @@ class BatchEvaluator final : public Evaluator {
   const std::vector<ThreadWork>& thread_work() const { return thread_work_; }
 
  private:
-  void run(const Problem& problem, std::span<const double> xs, std::span<double> out, int M);
+  void run(const Problem& problem, std::span<const double> xs, std::span<double> out, int M,
+           std::span<const double> bounds = {}, std::span<char> stopped = {});
 
   struct Item {  // a chunk of one segment under one term
     int segment, first, last, term;

@@ -76,6 +76,9 @@ class RemoteEvaluator {
     const Problem* problem = nullptr;
     std::span<const double> xs;
     int first_term = 0, last_term = 1, objectives = 1;
+    /// Early stop: empty, or one bound a candidate (Problem::evaluate_term_batch_bounded; a stopped
+    /// term's value comes back as +∞).
+    std::span<const double> bounds;
     std::span<double> values;
     std::vector<std::string> failures;
     std::vector<int> failed_terms;

@@ -16,6 +16,11 @@ struct StopOptions {
   std::optional<long long> max_evaluations;  // never evaluate more candidates than this
   std::optional<double> target_cost;         // stop once best cost <= target
   std::optional<double> max_seconds;         // stop once wall time >= this (checked between batches)
+  /// optimizer.early_stop (off by default): a candidate's evaluation stops once its partial cost
+  /// proves it above the bound its algorithm needs it under (AlgorithmInfo::early_stop says which
+  /// algorithms supply one, and whether their run stays exactly as without); it is counted with
+  /// cost stopped_cost(bound) and flagged (Summary::early_stopped, RunControl::on_evaluated).
+  bool early_stop = false;
 };
 
 /// `converged`: the algorithm stopped on its own tolerance before its iterations or budget ran out.
@@ -42,7 +47,9 @@ struct RunControl {
   /// Called after every counted batch with its candidates (count × dimension, row-major) and their
   /// costs (a multi-objective run's first objective), in the run's own evaluation order: what a
   /// record of every candidate needs (the service's store, issue 28). Never for an uncounted batch.
-  std::function<void(std::span<const double> xs, std::span<const double> costs)> on_evaluated;
+  /// `stopped`: empty, or one flag a candidate: 1 where early stop cut its evaluation (its cost is
+  /// then a lower bound, StopOptions::early_stop).
+  std::function<void(std::span<const double> xs, std::span<const double> costs, std::span<const char> stopped)> on_evaluated;
 };
 
 /// The best cost became `cost` at evaluation number `evaluation` (1-based, in the run's own order).
@@ -63,6 +70,7 @@ struct Summary {
   std::vector<double> best_x;
   double best_cost = 0;
   long long evaluations = 0;
+  long long early_stopped = 0;  // evaluations that early stop cut (StopOptions::early_stop)
   int iterations = 0;
   double wall_s = 0;
   Termination termination = Termination::iterations;

@@ -29,7 +29,7 @@ std::optional<Termination> Tracker::should_stop(long long next_batch) const {
 }
 
 // NaN first, for the whole batch: a failed batch leaves the counts and the best as they were.
-void Tracker::count(std::span<const double> xs, std::span<const double> costs) {
+void Tracker::count(std::span<const double> xs, std::span<const double> costs, std::span<const char> stopped) {
   const int d = problem_.dimension();
   for (std::size_t i = 0; i < costs.size(); ++i)
     if (std::isnan(costs[i]))
@@ -41,12 +41,21 @@ void Tracker::count(std::span<const double> xs, std::span<const double> costs) {
       if (control_.record_improvements) improvements_.push_back({evaluations_ + static_cast<long long>(i) + 1, costs[i]});
     }
   evaluations_ += static_cast<long long>(costs.size());
-  if (control_.on_evaluated) control_.on_evaluated(xs, costs);
+  early_stopped_ += std::count(stopped.begin(), stopped.end(), char{1});
+  if (control_.on_evaluated) control_.on_evaluated(xs, costs, stopped);
 }
 
 void Tracker::evaluate_batch(std::span<const double> xs, std::span<double> costs) {
   evaluator_.evaluate(problem_, xs, costs);
   count(xs, costs);
+}
+
+void Tracker::evaluate_batch(std::span<const double> xs, std::span<double> costs, std::span<const double> bounds) {
+  if (!stop_.early_stop) return evaluate_batch(xs, costs);
+  if (bounds.size() != costs.size()) throw std::invalid_argument("early stop: one bound a candidate");
+  stopped_.assign(costs.size(), 0);
+  evaluator_.evaluate_bounded(problem_, xs, bounds, costs, stopped_);
+  count(xs, costs, stopped_);
 }
 
 const ConvergencePoint& Tracker::end_iteration(int iteration) {
@@ -62,13 +71,17 @@ void Tracker::record() {
 
 void Tracker::evaluate(std::span<const double> xs, std::span<double> costs) { evaluate_stopping(xs, costs, 1); }
 
+void Tracker::evaluate(std::span<const double> xs, std::span<double> costs, std::span<const double> bounds) {
+  evaluate_stopping(xs, costs, 1, bounds);
+}
+
 void Tracker::evaluate_objectives(std::span<const double> xs, std::span<double> fs) {
   evaluate_stopping(xs, fs, problem_.objectives());
 }
 
 // The library-callback way (evaluate, evaluate_objectives): stop conditions first, then what the
 // budget allows of the batch, a curve point every record_every evaluations, StopRun once it must stop.
-void Tracker::evaluate_stopping(std::span<const double> xs, std::span<double> out, int M) {
+void Tracker::evaluate_stopping(std::span<const double> xs, std::span<double> out, int M, std::span<const double> bounds) {
   if (control_.cancel && control_.cancel->load()) throw StopRun{Termination::cancelled};
   if (stop_.max_seconds && elapsed() >= *stop_.max_seconds) throw StopRun{Termination::max_seconds};
   const int d = problem_.dimension();
@@ -77,7 +90,8 @@ void Tracker::evaluate_stopping(std::span<const double> xs, std::span<double> ou
   if (allowed > 0) {
     const auto x = xs.first(static_cast<std::size_t>(allowed * d));
     const auto f = out.first(static_cast<std::size_t>(allowed * M));
-    if (M == 1) evaluate_batch(x, f);
+    if (M == 1 && !bounds.empty()) evaluate_batch(x, f, bounds.first(static_cast<std::size_t>(allowed)));
+    else if (M == 1) evaluate_batch(x, f);
     else count_objectives(x, f, M);
     while (evaluations_ >= next_record_) {
       record();
@@ -126,7 +140,7 @@ void Tracker::count_objectives(std::span<const double> x, std::span<double> f, i
   if (control_.on_evaluated) {
     std::vector<double> first(static_cast<std::size_t>(n));
     for (long long i = 0; i < n; ++i) first[static_cast<std::size_t>(i)] = f[static_cast<std::size_t>(i * M)];
-    control_.on_evaluated(x, first);
+    control_.on_evaluated(x, first, {});
   }
 }
 
@@ -145,6 +159,7 @@ Summary Tracker::summary(Termination termination, const std::string& algorithm) 
   s.best_x = best_x_;
   s.best_cost = best_cost_;
   s.evaluations = evaluations_;
+  s.early_stopped = early_stopped_;
   s.iterations = static_cast<int>(curve_.size());
   s.wall_s = elapsed();
   s.termination = termination;

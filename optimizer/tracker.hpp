@@ -49,6 +49,9 @@ class Tracker {
   /// (the caller asked should_stop), no curve point recorded. A NaN cost: std::runtime_error, and
   /// nothing of the batch is counted.
   void evaluate_batch(std::span<const double> xs, std::span<double> costs);
+  /// The same with a bound a candidate for early stop (used when StopOptions::early_stop is set;
+  /// ignored otherwise): a stopped candidate's cost is stopped_cost(bound), counted as stopped.
+  void evaluate_batch(std::span<const double> xs, std::span<double> costs, std::span<const double> bounds);
   /// Records the curve point of iteration `iteration` and calls RunControl::on_iteration with it.
   const ConvergencePoint& end_iteration(int iteration);
 
@@ -56,6 +59,11 @@ class Tracker {
   /// than asked for, evaluates those and throws StopRun. A NaN cost is an error (std::runtime_error).
   void evaluate(std::span<const double> xs, std::span<double> costs);
   double evaluate_one(std::span<const double> x);
+  /// evaluate() with a bound a candidate, as evaluate_batch's (a prefix of them if the budget cuts it).
+  void evaluate(std::span<const double> xs, std::span<double> costs, std::span<const double> bounds);
+  /// Whether early stop is on: the algorithm should supply bounds.
+  bool early_stop() const { return stop_.early_stop; }
+  long long early_stopped() const { return early_stopped_; }
   /// The same for a multi-objective problem: fs is count × M; the first objective is the "cost" of
   /// the curve, the best point and target_cost; every evaluated point enters the Pareto archive.
   void evaluate_objectives(std::span<const double> xs, std::span<double> fs);
@@ -71,9 +79,9 @@ class Tracker {
 
  private:
   void record();
-  void count(std::span<const double> xs, std::span<const double> costs);
+  void count(std::span<const double> xs, std::span<const double> costs, std::span<const char> stopped = {});
   void archive(std::span<const double> x, std::span<const double> f);
-  void evaluate_stopping(std::span<const double> xs, std::span<double> out, int M);
+  void evaluate_stopping(std::span<const double> xs, std::span<double> out, int M, std::span<const double> bounds = {});
   void count_objectives(std::span<const double> x, std::span<double> f, int M);
 
   const Problem& problem_;
@@ -83,6 +91,8 @@ class Tracker {
   RunControl control_;
   long long record_every_, next_record_;
   long long evaluations_ = 0;
+  long long early_stopped_ = 0;
+  std::vector<char> stopped_;  // the last bounded batch's flags (capacity kept)
   std::vector<double> best_x_;
   double best_cost_;
   std::vector<ConvergencePoint> curve_;

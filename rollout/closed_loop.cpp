@@ -30,7 +30,8 @@ struct alignas(64) LaneState {
   double adaptation[L];               // Ts·Γ (eq. 26)
   double itae[L], iae[L], ise[L], sumsq[L], mae[L], prev_eps[L];
   double tmin[L], tmax[L], diverged_at[L];
-  double live[L];  // 1 while the lane has not diverged
+  double live[L];  // 1 while the lane has neither diverged nor stopped
+  double bound[L], stopped[L];  // EarlyStop: the lane's bound (+∞: none); 1 once it stopped
   double samples[L], steps[L];  // counts, as doubles so they vectorise
   int infeasible[L];
   int scalar_tension_steps[L];  // steps that needed scalar_command (Metrics::scalar_tension_steps)
@@ -69,8 +70,10 @@ struct Loop {
   double alpha, q, beta;
   int d;
   MembershipConstants basis;
+  const EarlyStop& stop;
+  bool stops;  // some lane has a bound
 
-  Loop(const RolloutModel& model_, const ScenarioTables& tab_, const ControllerModel& c0, int n_)
+  Loop(const RolloutModel& model_, const ScenarioTables& tab_, const ControllerModel& c0, int n_, const EarlyStop& stop_)
       : model(model_), frame(model_.frame), tab(tab_), n(n_), K(tab_.steps), S(model_.simulation.substeps),
         Ts(model_.simulation.control_period), h(Ts / S), type(c0.type),
         law{c0.nominal_mass, c0.gain_convention == GainConvention::rate}, g(c0.gravity), m(tab_.mass),
@@ -83,7 +86,8 @@ struct Loop {
         lag(frame.motor.time_constant > 0),
         alpha(filtered ? lowpass_alpha(*model_.sensing.velocity_cutoff, Ts) : 0.0),
         q(model_.sensing.position_resolution), beta(lag ? 1.0 - std::exp(-Ts / frame.motor.time_constant) : 0.0),
-        d(model_.simulation.delay_steps), basis(membership_constants(c0.fuzzy)) {}
+        d(model_.simulation.delay_steps), basis(membership_constants(c0.fuzzy)), stop(stop_),
+        stops(!stop_.bounds.empty()) {}
 };
 
 // F̂ for the three axes of lane l, added to τ; φ updated (fuzzy_axis.hpp).
@@ -307,6 +311,9 @@ void start_lanes(const Loop& c, const ControllerModel* ctrl, LaneState<L>& s) {
     s.tmax[l] = -std::numeric_limits<double>::infinity();
     s.diverged_at[l] = 0.0;
     s.live[l] = 1.0;
+    s.bound[l] = c.stops ? c.stop.bounds[static_cast<std::size_t>(std::min(l, c.n - 1))]
+                         : std::numeric_limits<double>::infinity();
+    s.stopped[l] = 0.0;
     s.samples[l] = s.steps[l] = 0.0;
     s.infeasible[l] = s.scalar_tension_steps[l] = 0;
     s.max_dT[l] = 0.0;
@@ -319,8 +326,22 @@ void start_lanes(const Loop& c, const ControllerModel* ctrl, LaneState<L>& s) {
   }
 }
 
+// EarlyStop: a live lane whose partial metric passed its bound stops (its cost is proven above it).
+// It is no longer live, so that the loop ends once no lane is.
+template <int L>
+inline void stop_lanes(const Loop& c, LaneState<L>& s, double t) {
+  const Metric m = c.stop.metric;
+  const double(&sum)[L] = m == Metric::iae ? s.iae : m == Metric::ise ? s.ise : s.itae;
+  CDPR_LANES {
+    const bool stop = (s.live[l] != 0.0) & (sum[l] > s.bound[l]);
+    s.stopped[l] = stop ? 1.0 : s.stopped[l];
+    s.diverged_at[l] = stop ? t : s.diverged_at[l];
+    s.live[l] = stop ? 0.0 : s.live[l];
+  }
+}
+
 // model.md §6 at t_k on the true state: e = P_d − P, ε_k, divergence, the trapezoid sums. False when
-// every lane has diverged.
+// no lane is live (every lane has diverged or stopped).
 template <int L>
 [[gnu::always_inline]] inline bool score(const Loop& c, LaneState<L>& s, const double* ref, int k, double t,
                                          double prev_t) {
@@ -358,6 +379,7 @@ template <int L>
     s.prev_eps[l] = on ? ep : pe;
   }
   CDPR_LANES s.samples[l] += s.live[l];
+  if (c.stops) stop_lanes(c, s, t);
   return true;
 }
 
@@ -521,8 +543,9 @@ void write_metrics(const Loop& c, const LaneState<L>& s, Metrics* out) {
     r.itae = s.itae[l], r.iae = s.iae[l], r.ise = s.ise[l], r.mae = s.mae[l];
     r.samples = static_cast<int>(s.samples[l]);
     r.rmse = r.samples > 0 ? std::sqrt(s.sumsq[l] / r.samples) : 0.0;
-    r.diverged = s.live[l] == 0.0;
-    r.diverged_at = s.diverged_at[l];
+    r.stopped = s.stopped[l] != 0.0;
+    r.diverged = s.live[l] == 0.0 && !r.stopped;
+    (r.stopped ? r.stopped_at : r.diverged_at) = s.diverged_at[l];  // (the time it stopped living)
     r.scalar_tension_steps = s.scalar_tension_steps[l];
     r.max_tension_rate = s.max_dT[l] / c.Ts;  // max |ΔT|/Ts = (max |ΔT|)/Ts: division by Ts > 0 is monotone
     if (c.cables && s.steps[l] > 0) {
@@ -569,8 +592,8 @@ template <int L, class Observer>
 template <int L, class Observer, bool Dual>
 CDPR_TARGET_CLONES("arch=x86-64-v4", "arch=x86-64-v3", "default") void kernel(
     const RolloutModel& model, const ScenarioTables& tab, const ControllerModel* ctrl, int n, Metrics* out,
-    LaneState<L>& s, Observer& observer) {
-  const Loop c(model, tab, ctrl[0], n);
+    LaneState<L>& s, Observer& observer, const EarlyStop& stop) {
+  const Loop c(model, tab, ctrl[0], n, stop);
   std::vector<double> own_delay_line;  // §8.4: d + 1 commands per lane
   double* const line =
       delay_line(c.effects && c.d > 0 ? static_cast<std::size_t>(c.d + 1) * c.NT * L : 0, own_delay_line);
@@ -622,10 +645,12 @@ const char* lane_mismatch(const ControllerModel& a, const ControllerModel& b) {
 }
 
 void rollout_batch(const RolloutModel& model, const ScenarioTables& tables, std::span<const ControllerModel> controllers,
-                   std::span<Metrics> out) {
+                   std::span<Metrics> out, const EarlyStop& stop) {
   const int n = static_cast<int>(controllers.size());
   if (n == 0) return;
   if (n > kLanes) throw std::invalid_argument("rollout_batch: more than kLanes controllers");
+  if (!stop.bounds.empty() && (stop.bounds.size() != controllers.size() || !EarlyStop::qualifies(stop.metric)))
+    throw std::invalid_argument("rollout_batch: early stop needs one bound a controller, on itae, iae or ise");
   for (int l = 1; l < n; ++l)
     if (const char* field = lane_mismatch(controllers[0], controllers[l]))
       throw std::invalid_argument(std::string("rollout_batch: lane ") + std::to_string(l) + " differs from lane 0 in " +
@@ -634,12 +659,12 @@ void rollout_batch(const RolloutModel& model, const ScenarioTables& tables, std:
   NoObserver none;
   if (n <= kLanes / 2) {  // a half-width kernel for small tails: same operations per lane, half the work
     LaneState<kLanes / 2> state;
-    if (dual) kernel<kLanes / 2, NoObserver, true>(model, tables, controllers.data(), n, out.data(), state, none);
-    else kernel<kLanes / 2, NoObserver, false>(model, tables, controllers.data(), n, out.data(), state, none);
+    if (dual) kernel<kLanes / 2, NoObserver, true>(model, tables, controllers.data(), n, out.data(), state, none, stop);
+    else kernel<kLanes / 2, NoObserver, false>(model, tables, controllers.data(), n, out.data(), state, none, stop);
   } else {
     LaneState<kLanes> state;
-    if (dual) kernel<kLanes, NoObserver, true>(model, tables, controllers.data(), n, out.data(), state, none);
-    else kernel<kLanes, NoObserver, false>(model, tables, controllers.data(), n, out.data(), state, none);
+    if (dual) kernel<kLanes, NoObserver, true>(model, tables, controllers.data(), n, out.data(), state, none, stop);
+    else kernel<kLanes, NoObserver, false>(model, tables, controllers.data(), n, out.data(), state, none, stop);
   }
 }
 
@@ -653,8 +678,8 @@ Metrics rollout(const RolloutModel& model, const ScenarioTables& tables, const C
   series->reserve(series->size() + static_cast<std::size_t>(tables.steps) + 1);
   LaneState<1> state;
   SeriesObserver observer{series};
-  if (uses_dual_newton(model.frame)) kernel<1, SeriesObserver, true>(model, tables, &controller, 1, &m, state, observer);
-  else kernel<1, SeriesObserver, false>(model, tables, &controller, 1, &m, state, observer);
+  if (uses_dual_newton(model.frame)) kernel<1, SeriesObserver, true>(model, tables, &controller, 1, &m, state, observer, {});
+  else kernel<1, SeriesObserver, false>(model, tables, &controller, 1, &m, state, observer, {});
   return m;
 }
 

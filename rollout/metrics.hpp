@@ -24,6 +24,10 @@ struct Metrics {
   /// for a point mass (N = 3, and commands no lockstep method answered), nearest_wrench() for a
   /// platform. A count for benchmarks, in no result.
   int scalar_tension_steps = 0;
+  /// optimizer.early_stop (EarlyStop): the rollout stopped at stopped_at, once its partial metric
+  /// passed the lane's bound; every value above is then partial (diverged is false).
+  bool stopped = false;
+  double stopped_at = 0;
 };
 
 enum class Metric { itae, iae, ise, rmse, mae };
@@ -41,6 +45,19 @@ inline constexpr std::pair<const char*, Objective> kObjectiveNames[] = {
     {"infeasible_fraction", Objective::infeasible_fraction}};
 const char* to_string(Objective o);
 enum class Aggregate { mean, max };
+
+/// optimizer.early_stop at the lanes (issue 26): lane l stops once its partial `metric` — on a
+/// platform the position's + orientation_weight × the orientation's, as the cost adds them — exceeds
+/// bounds[l]. Only running sums that never decrease qualify (itae, iae, ise): a rollout's metric, and
+/// its cost (constrained_cost: a diverged or violating rollout costs more than any metric), are then
+/// at least the partial sum. bounds empty: no lane stops, and the rollout is exactly as without.
+struct EarlyStop {
+  Metric metric = Metric::itae;
+  double orientation_weight = 0;
+  std::span<const double> bounds;  // one per candidate (padding lanes take the last one's)
+
+  static bool qualifies(Metric m) { return m == Metric::itae || m == Metric::iae || m == Metric::ise; }
+};
 
 /// The metric's value in a converged rollout.
 double metric_value(const Metrics& m, Metric metric);

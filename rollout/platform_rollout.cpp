@@ -72,6 +72,7 @@ struct alignas(64) PlatformLanes {
   double itae_o[L], iae_o[L], sumsq_o[L], mae_o[L], prev_theta[L];
   double tmin[L], tmax[L], max_dT[L], diverged_at[L];
   double live[L], samples[L], steps[L], infeasible[L];  // counts as doubles, so they vectorise
+  double bound[L], stopped[L];  // EarlyStop: the lane's bound (+∞: none); 1 once it stopped
   double T[kMaxCables][L];  // T^a_k, held over [t_k, t_{k+1}); until record_tensions, T^a_{k−1}
   double Tnew[kMaxCables][L];
   // per-step scratch
@@ -111,8 +112,11 @@ struct PlatformLoop {
   bool sensing, noisy, differencing, filtered;
   double resolution, alpha, sp, sv, so;  // q; the low-pass's α; σ_p, σ_v ("exact" only), σ_θ
   std::uint64_t seed;
+  const EarlyStop& stop;
+  bool stops;  // some lane has a bound
 
-  PlatformLoop(const PlatformModel& model_, const ControllerModel& c0, const Scenario& scenario_, int n_)
+  PlatformLoop(const PlatformModel& model_, const ControllerModel& c0, const Scenario& scenario_, int n_,
+               const EarlyStop& stop_)
       : model(model_), scenario(scenario_), n(n_), N(model_.frame.cables()), K(model_.simulation.steps()),
         S(model_.simulation.substeps), cables(model_.frame.actuation == Actuation::cables), NT(cables ? N : 6), Ts(model_.simulation.control_period), h(Ts / S),
         lo(model_.frame.tension_min), hi(model_.frame.tension_max), limit(model_.simulation.divergence_limit),
@@ -127,7 +131,7 @@ struct PlatformLoop {
         filtered(model_.sensing.velocity_cutoff.has_value()), resolution(model_.sensing.position_resolution),
         alpha(filtered ? lowpass_alpha(*model_.sensing.velocity_cutoff, Ts) : 0.0), sp(model_.sensing.position_noise),
         sv(differencing ? 0.0 : model_.sensing.velocity_noise), so(model_.sensing.orientation_noise),
-        seed(scenario_.noise_seed) {
+        seed(scenario_.noise_seed), stop(stop_), stops(!stop_.bounds.empty()) {
     const Quat& q0 = model_.initial_state.orientation;
     Vec6 hover_wrench = Vec6::Zero();
     hover_wrench(2) = model_.frame.mass * model_.frame.gravity;
@@ -234,6 +238,8 @@ void start_lanes(const PlatformLoop& c, const ControllerModel* ctrl, const Platf
     s.tmax[l] = -std::numeric_limits<double>::infinity();
     s.max_dT[l] = s.diverged_at[l] = 0.0;
     s.live[l] = 1.0;
+    s.bound[l] = c.stops ? c.stop.bounds[static_cast<std::size_t>(from)] : std::numeric_limits<double>::infinity();
+    s.stopped[l] = 0.0;
     s.samples[l] = s.steps[l] = s.infeasible[l] = s.scalar[l] = 0.0;
     for (int i = 0; i < kMaxCables; ++i) {  // T^a_{−1} = T_h; every array a padding copy or a dead lane reads
       s.T[i][l] = i < c.NT ? c.hover[i] : 0.0;
@@ -270,6 +276,24 @@ template <int L>
   for (int l = 0; l < L; ++l) factor[l] = sv[l] < 1e-12 ? 2.0 / ew[l] : 2.0 * std::atan2(sv[l], ew[l]) / sv[l];
   CDPR_LANES {
     out[0][l] = factor[l] * out[0][l], out[1][l] = factor[l] * out[1][l], out[2][l] = factor[l] * out[2][l];
+  }
+}
+
+// EarlyStop: a live lane whose partial cost metric, the position's + λ × the orientation's (as
+// TuningProblem::combined adds them), passed its bound stops; no lane live ends the loop.
+template <int L>
+void stop_lanes(const PlatformLoop& c, PlatformLanes<L>& s, double t) {
+  const Metric m = c.stop.metric;
+  const double w = c.stop.orientation_weight;
+  const double(&pos)[L] = m == Metric::iae ? s.iae : m == Metric::ise ? s.ise : s.itae;
+  const double(&ori)[L] = m == Metric::iae ? s.iae_o : s.itae_o;
+  const bool oriented = m != Metric::ise;  // (ise has no orientation counterpart)
+  CDPR_LANES {
+    const double sum = oriented ? pos[l] + w * ori[l] : pos[l];
+    const bool stop = (s.live[l] != 0.0) & (sum > s.bound[l]);
+    s.stopped[l] = stop ? 1.0 : s.stopped[l];
+    s.diverged_at[l] = stop ? t : s.diverged_at[l];
+    s.live[l] = stop ? 0.0 : s.live[l];
   }
 }
 
@@ -324,6 +348,7 @@ bool score(const PlatformLoop& c, PlatformLanes<L>& s, const Reference& ref, con
     s.prev_theta[l] = on ? th : pt;
     s.samples[l] += s.live[l];
   }
+  if (c.stops) stop_lanes(c, s, t);
   return true;
 }
 
@@ -655,8 +680,9 @@ void write_metrics(const PlatformLoop& c, const PlatformLanes<L>& s, PlatformMet
     m.itae = s.itae[l], m.iae = s.iae[l], m.ise = s.ise[l], m.mae = s.mae[l];
     m.samples = static_cast<int>(s.samples[l]);
     m.rmse = m.samples > 0 ? std::sqrt(s.sumsq[l] / m.samples) : 0.0;
-    m.diverged = s.live[l] == 0.0;
-    m.diverged_at = s.diverged_at[l];
+    m.stopped = s.stopped[l] != 0.0;
+    m.diverged = s.live[l] == 0.0 && !m.stopped;
+    (m.stopped ? m.stopped_at : m.diverged_at) = s.diverged_at[l];  // (the time it stopped living)
     m.max_tension_rate = s.max_dT[l] / c.Ts;
     if (c.cables && s.steps[l] > 0) {  // (ideal actuation: no tensions, no infeasible step)
       m.min_tension = s.tmin[l], m.max_tension = s.tmax[l];
@@ -692,8 +718,8 @@ void observe(const PlatformLoop& c, const PlatformLanes<L>& s, std::vector<Platf
 template <int L>
 CDPR_TARGET_CLONES("arch=x86-64-v4", "arch=x86-64-v3", "default") void platform_kernel(
     const PlatformModel& model, const ControllerModel* ctrl, const PlatformGains* gains, const Scenario& scenario, int n,
-    PlatformMetrics* out, PlatformLanes<L>& s, std::vector<PlatformSample>* series) {
-  const PlatformLoop c(model, ctrl[0], scenario, n);
+    PlatformMetrics* out, PlatformLanes<L>& s, std::vector<PlatformSample>* series, const EarlyStop& stop) {
+  const PlatformLoop c(model, ctrl[0], scenario, n, stop);
   std::vector<double> own_line;
   double* const line = delay_line(static_cast<std::size_t>(c.d > 0 ? c.d + 1 : 0) * c.NT * L, own_line);
   start_lanes(c, ctrl, gains, s);
@@ -735,21 +761,23 @@ CDPR_TARGET_CLONES("arch=x86-64-v4", "arch=x86-64-v3", "default") void platform_
 
 void platform_rollout_batch(const PlatformModel& model, std::span<const ControllerModel> controllers,
                             std::span<const PlatformGains> gains, const Scenario& scenario,
-                            std::span<PlatformMetrics> out) {
+                            std::span<PlatformMetrics> out, const EarlyStop& stop) {
   const int n = static_cast<int>(controllers.size());
   if (n == 0) return;
   if (n > kLanes || gains.size() != controllers.size() || out.size() < controllers.size())
     throw std::invalid_argument("platform_rollout_batch: 1..kLanes controllers, one gain set and one result each");
+  if (!stop.bounds.empty() && (stop.bounds.size() != controllers.size() || !EarlyStop::qualifies(stop.metric)))
+    throw std::invalid_argument("platform_rollout_batch: early stop needs one bound a controller, on itae, iae or ise");
   for (int l = 1; l < n; ++l)
     if (const char* field = lane_mismatch(controllers[0], controllers[l]))
       throw std::invalid_argument(std::string("platform_rollout_batch: lane ") + std::to_string(l) +
                                   " differs from lane 0 in " + field + " (only gains may differ between lanes)");
   if (n <= kLanes / 2) {  // a half-width kernel for small tails: same operations per lane, half the work
     PlatformLanes<kLanes / 2> state;
-    platform_kernel<kLanes / 2>(model, controllers.data(), gains.data(), scenario, n, out.data(), state, nullptr);
+    platform_kernel<kLanes / 2>(model, controllers.data(), gains.data(), scenario, n, out.data(), state, nullptr, stop);
   } else {
     PlatformLanes<kLanes> state;
-    platform_kernel<kLanes>(model, controllers.data(), gains.data(), scenario, n, out.data(), state, nullptr);
+    platform_kernel<kLanes>(model, controllers.data(), gains.data(), scenario, n, out.data(), state, nullptr, stop);
   }
 }
 
@@ -759,7 +787,7 @@ PlatformMetrics platform_rollout(const PlatformModel& model, const ControllerMod
   PlatformMetrics m;
   if (series) series->reserve(series->size() + static_cast<std::size_t>(model.simulation.steps()) + 1);
   PlatformLanes<1> state;
-  platform_kernel<1>(model, &controller, &gains, scenario, 1, &m, state, series);
+  platform_kernel<1>(model, &controller, &gains, scenario, 1, &m, state, series, {});
   return m;
 }
 

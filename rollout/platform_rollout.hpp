@@ -81,6 +81,6 @@ PlatformMetrics platform_rollout(const PlatformModel& model, const ControllerMod
 /// thread's delay line, once (rollout/actuation.hpp).
 void platform_rollout_batch(const PlatformModel& model, std::span<const ControllerModel> controllers,
                             std::span<const PlatformGains> gains, const Scenario& scenario,
-                            std::span<PlatformMetrics> out);
+                            std::span<PlatformMetrics> out, const EarlyStop& stop = {});
 
 }  // namespace cdpr

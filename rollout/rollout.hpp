@@ -102,9 +102,10 @@ const char* lane_mismatch(const ControllerModel& a, const ControllerModel& b);
 /// Rollouts of controllers[0..n) (n ≤ kLanes, bound to the model; only gains may differ between
 /// them, else std::invalid_argument) under `tables`, metrics into out[0..n). Allocates nothing.
 /// Lanes are independent: a lane's result does not depend on the other lanes or on n. Never throws
-/// for a diverging plant: that is reported in Metrics.
+/// for a diverging plant: that is reported in Metrics. With stop.bounds, a lane stops early
+/// (EarlyStop, Metrics::stopped); the batch ends once every lane has stopped or diverged.
 void rollout_batch(const RolloutModel& model, const ScenarioTables& tables, std::span<const ControllerModel> controllers,
-                   std::span<Metrics> out);
+                   std::span<Metrics> out, const EarlyStop& stop = {});
 
 /// One rollout: the one-lane case of rollout_batch, the same bits. With `series` non-null, appends
 /// one Sample per k (this allocates; without a series nothing does).

@@ -41,14 +41,17 @@ std::string checkpointing_algorithms() {
 // An optimize job's candidates on their way to the store (issue 28): every one up to `cap`, then
 // only those that improve the best cost (a long run's views still span all of it). They wait here
 // until the next convergence point, which stamps them with its iteration and is written with them.
+// A candidate that early stop cut (optimizer.early_stop) is not stored: its cost is only a lower bound
+// (the result's early_stopped counts them; their evaluation numbers are the gaps).
 class CandidateLog {
  public:
   CandidateLog(long long cap, long long stored, long long evaluations, double best)
       : cap_(cap), stored_(stored), next_(evaluations + 1), best_(best) {}
-  void add(std::span<const double> xs, std::span<const double> costs) {
+  void add(std::span<const double> xs, std::span<const double> costs, std::span<const char> stopped) {
     if (costs.empty()) return;
     const std::size_t d = xs.size() / costs.size();
     for (std::size_t i = 0; i < costs.size(); ++i, ++next_) {
+      if (!stopped.empty() && stopped[i]) continue;  // (never an improvement: its cost is above a kept one)
       const bool improves = costs[i] < best_;
       if (improves) best_ = costs[i];
       if (stored_ >= cap_ && !improves) continue;
@@ -260,7 +263,8 @@ json JobRunner::execute_optimize(const std::string& id, const JobDocument& job, 
   store_.forget_candidates_after(id, resumed_evals);
   CandidateLog log(max_candidates_, store_.candidate_count(id), resumed_evals,
                    resume && resumed_at ? resumed_at->best_cost : std::numeric_limits<double>::infinity());
-  hooks.control.on_evaluated = [&](std::span<const double> xs, std::span<const double> costs) { log.add(xs, costs); };
+  hooks.control.on_evaluated = [&](std::span<const double> xs, std::span<const double> costs,
+                                   std::span<const char> stopped) { log.add(xs, costs, stopped); };
   if (checkpoints(job)) {
     if (resume) {
       last_evals = resumed_evals;

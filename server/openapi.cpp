@@ -28,7 +28,7 @@ std::string frame_document() {
       "Status": {"type": "string", "enum": ["queued", "running", "succeeded", "failed", "cancelled"]},
       "Error": {"type": "object", "required": ["error"], "properties": {"error": {"type": "object", "required": ["message"],
                 "properties": {"field": {"type": ["string", "null"], "description": "JSON path of the offending field"}, "message": {"type": "string"}}}}},
-      "JobDocument": {"type": "object", "description": "shared/spec/job-document.md: plant (with motor, preset and, for a rigid platform of model.md §9, platform: attachments and inertia), sensing, trajectory (a platform's orientation and rotation), initial_state (a platform's orientation and angular_velocity), simulation (with delay_steps), controller (a platform's per-axis gains with 6 entries), scenarios (with noise_seed; a platform's disturbance.moment_amplitude), cost (with constraints; a platform's orientation_weight), optimizer (with objectives for nsga2), problem, checks (workspace: error, warn or off; force_box); every field optional, unknown fields rejected"},
+      "JobDocument": {"type": "object", "description": "shared/spec/job-document.md: plant (with motor, preset and, for a rigid platform of model.md §9, platform: attachments and inertia), sensing, trajectory (a platform's orientation and rotation), initial_state (a platform's orientation and angular_velocity), simulation (with delay_steps), controller (a platform's per-axis gains with 6 entries), scenarios (with noise_seed; a platform's disturbance.moment_amplitude), cost (with constraints; a platform's orientation_weight), optimizer (with objectives for nsga2; early_stop), problem, checks (workspace: error, warn or off; force_box); every field optional, unknown fields rejected"},
       "Algorithm": {"description": "x-cdpr-algorithms: the registry (cdpr-tune algorithms --details)", "x-cdpr-algorithms": @ALGORITHM_DETAILS@},
       "JobRequest": {"allOf": [{"$ref": "#/components/schemas/JobDocument"}, {"type": "object", "properties": {
                       "kind": {"enum": ["optimize", "compare", "benchmark"], "default": "optimize",
@@ -67,7 +67,7 @@ std::string frame_document() {
   nlohmann::json details = nlohmann::json::array();
   for (const opt::AlgorithmInfo& a : opt::algorithm_registry())
     details.push_back({{"name", a.name}, {"library", a.library}, {"description", a.description}, {"checkpoints", a.checkpoints},
-                       {"multi_objective", a.multi_objective}});
+                       {"multi_objective", a.multi_objective}, {"early_stop", opt::to_string(a.early_stop)}});
   text.replace(text.find("@ALGORITHM_DETAILS@"), 19, details.dump());
   return text;
 }

@@ -56,7 +56,8 @@ cdpr_test(optimizer_tests optimizer/dragonfly_test.cpp optimizer/test_functions_
 # COCO's published bbob values (tests/optimizer/data/bbob_coco_values.csv names their source).
 target_compile_definitions(optimizer_tests PRIVATE
   CDPR_BBOB_COCO_VALUES="${CMAKE_CURRENT_SOURCE_DIR}/optimizer/data/bbob_coco_values.csv")
-cdpr_test(tuning_tests job/tuning_problem_test.cpp job/compare_test.cpp job/benchmark_test.cpp job/coco_data_test.cpp)
+cdpr_test(tuning_tests job/tuning_problem_test.cpp job/compare_test.cpp job/benchmark_test.cpp job/coco_data_test.cpp
+  job/early_stop_test.cpp)
 cdpr_test(allocation_tests rollout/allocation_test.cpp)
 cdpr_test(server_tests server/service_test.cpp server/hardening_test.cpp server/hardening_round2_test.cpp server/crash_test.cpp)
 target_link_libraries(server_tests PRIVATE cdpr_server)

@@ -276,6 +276,9 @@ TEST(Cli, AlgorithmsListsTheRegistry) {
   EXPECT_EQ(d.out.rfind("da\tcdpr-tune\tcheckpoints\tsingle-objective\t", 0), 0u) << d.out;
   EXPECT_NE(d.out.find("\npso\tpagmo2\t-\tsingle-objective\t"), std::string::npos) << d.out;
   EXPECT_NE(d.out.find("\nnsga2\tpagmo2\t-\tmulti-objective\t"), std::string::npos) << d.out;
+  EXPECT_NE(d.out.find("Dragonfly Algorithm (dragonfly.md), the paper's optimizer\tearly-stop:approximate\n"), std::string::npos) << d.out;
+  EXPECT_NE(d.out.find("(rand/1/exp)\tearly-stop:exact\n"), std::string::npos) << d.out;
+  EXPECT_NE(d.out.find("strategy\tearly-stop:none\n"), std::string::npos) << d.out;
   EXPECT_EQ(run("algorithms --json", "").code, 2);
 }
 

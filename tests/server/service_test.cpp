@@ -30,7 +30,7 @@ using namespace cdpr::test;
 json candidates_in_process(const json& doc) {
   cdpr::OptimizeHooks hooks;
   json out = json::array();
-  hooks.control.on_evaluated = [&](std::span<const double> xs, std::span<const double> costs) {
+  hooks.control.on_evaluated = [&](std::span<const double> xs, std::span<const double> costs, std::span<const char>) {
     const std::size_t d = xs.size() / costs.size();
     for (std::size_t i = 0; i < costs.size(); ++i)
       out.push_back({{"evaluation", out.size() + 1}, {"cost", costs[i]},
