@@ -76,7 +76,7 @@ json checkpoint_json(const opt::DragonflyState& s) {
           {"steps", vec(s.steps)},   {"food", vec(s.food)},           {"food_cost", bits(s.food_cost)},
           {"enemy", vec(s.enemy)},   {"enemy_cost", bits(s.enemy_cost)}, {"random", rng},
           {"stale_neighbours", vec(s.stale_neighbours)}, {"first_stale_iteration", s.first_stale_iteration},
-          {"convergence", curve},    {"elapsed_s", bits(s.elapsed_s)}};
+          {"convergence", curve},    {"elapsed_s", bits(s.elapsed_s)}, {"early_stopped", s.early_stopped}};
 }
 
 opt::DragonflyState checkpoint_from_json(const json& j) {
@@ -103,6 +103,7 @@ opt::DragonflyState checkpoint_from_json(const json& j) {
       s.convergence.push_back({whole<int>(p[0], "iteration"), whole<long long>(p[1], "evaluations"), unbits(p[2]), unbits(p[3])});
     }
     s.elapsed_s = unbits(j.at("elapsed_s"));
+    if (j.contains("early_stopped")) s.early_stopped = whole<long long>(j.at("early_stopped"), "early_stopped");  // (older checkpoints: 0)
     return s;
   } catch (const json::exception& e) {
     throw JobError("checkpoint", std::string("unreadable: ") + e.what());

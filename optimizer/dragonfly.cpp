@@ -201,6 +201,7 @@ void Dragonfly::iterate(Tracker& tracker) {
   if (tracker.early_stop()) tracker.evaluate_batch(state_.positions, fitness_, early_stop_bounds());
   else tracker.evaluate_batch(state_.positions, fitness_);
   state_.evaluations = tracker.evaluations();
+  state_.early_stopped = tracker.early_stopped();
   for (int i = 0; i < n; ++i) {
     const double* xi = state_.positions.data() + i * q_;
     if (fitness_[i] < state_.food_cost) {
@@ -230,7 +231,7 @@ Summary Dragonfly::run(Evaluator& evaluator, const RunControl& control) {
     state_.elapsed_s = p.elapsed_s;
     if (control.on_iteration) control.on_iteration(p);
   };
-  TrackerStart start{state_.evaluations, {}, state_.food_cost, state_.convergence, state_.elapsed_s};
+  TrackerStart start{state_.evaluations, {}, state_.food_cost, state_.convergence, state_.elapsed_s, state_.early_stopped};
   if (state_.evaluations > 0) start.best_x = state_.food;
   Tracker tracker(problem_, evaluator, budget, stop, tracked, options_.population, std::move(start));
   Termination termination = Termination::iterations;

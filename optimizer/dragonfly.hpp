@@ -30,6 +30,7 @@ struct DragonflyOptions : RunOptions, DragonflyOwnOptions {};
 struct DragonflyState {
   int iteration = 0;                 // iterations completed
   long long evaluations = 0;
+  long long early_stopped = 0;       // of them, cut by early stop (StopOptions::early_stop)
   std::vector<double> positions;     // X, n × q row-major
   std::vector<double> steps;         // ΔX, n × q
   std::vector<double> food;          // best position ever evaluated

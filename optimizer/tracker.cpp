@@ -11,7 +11,7 @@ Tracker::Tracker(const Problem& problem, Evaluator& evaluator, long long budget,
                  const RunControl& control, long long record_every, TrackerStart start)
     : problem_(problem), evaluator_(evaluator), budget_(budget), stop_(stop), control_(control),
       record_every_(std::max(1LL, record_every)), next_record_(start.evaluations + record_every_),
-      evaluations_(start.evaluations), best_x_(std::move(start.best_x)), best_cost_(start.best_cost),
+      evaluations_(start.evaluations), early_stopped_(start.early_stopped), best_x_(std::move(start.best_x)), best_cost_(start.best_cost),
       curve_(std::move(start.curve)), start_(std::chrono::steady_clock::now()), elapsed_before_(start.elapsed_s) {
   if (budget_ < 1) throw std::invalid_argument("budget: expected at least one evaluation");
 }

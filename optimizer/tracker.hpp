@@ -34,6 +34,7 @@ struct TrackerStart {
   double best_cost = std::numeric_limits<double>::infinity();
   std::vector<ConvergencePoint> curve;
   double elapsed_s = 0;  // wall time already spent
+  long long early_stopped = 0;
 };
 
 class Tracker {

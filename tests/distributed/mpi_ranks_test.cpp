@@ -3,6 +3,8 @@
 // ctest runs it with 3 ranks (--oversubscribe on 2 cores); LostRank.* runs on its own (it stops
 // ranks, and the session then exits without MPI_Finalize: a lost rank may never reach it).
 #include <gtest/gtest.h>
+
+#include <algorithm>
 #include <signal.h>
 
 #include <atomic>
@@ -57,6 +59,14 @@ class TestProblem final : public Problem {
       out[static_cast<std::size_t>(i * m_)] = f;
       for (int j = 1; j < m_; ++j) out[static_cast<std::size_t>(i * m_ + j)] = std::sqrt(std::abs(f)) * j;
     }
+  }
+  // Early stop's plumbing ("stopping"): a term whose value exceeds the candidate's bound is marked +∞.
+  bool stops_early() const override { return true; }
+  void evaluate_term_batch_bounded(std::span<const double> xs, int count, int term, std::span<const double> bounds,
+                                   std::span<double> out) const override {
+    evaluate_term_batch(xs, count, term, out);
+    for (int i = 0; i < count; ++i)
+      if (out[static_cast<std::size_t>(i)] > bounds[static_cast<std::size_t>(i)]) out[static_cast<std::size_t>(i)] = INFINITY;
   }
   void combine_objectives(std::span<const double> v, std::span<double> out) const override {
     for (int j = 0; j < m_; ++j) out[static_cast<std::size_t>(j)] = v[static_cast<std::size_t>(j)] + v[static_cast<std::size_t>(m_ + j)] * v[static_cast<std::size_t>(2 * m_ + j)];
@@ -188,6 +198,42 @@ TEST(MpiRanks, BrokerGivesTheBitsOfOneProcess) {
   for (auto& r : runs) r.join();
   EXPECT_EQ(wrong, 0);
   EXPECT_GT(remote_evaluations(), before);
+}
+
+// Early stop's bounds go to the ranks with the candidates and its marks come back: the costs and the
+// stopped flags are one process's, through the batch evaluator and the broker (where a run without
+// bounds shares the chunks).
+TEST(MpiRanks, EarlyStopBoundsTravelToo) {
+  const auto problem = build("sphere");
+  const int n = 37;
+  const auto xs = candidates(n, 3, 9);
+  std::vector<double> full(n);
+  BatchEvaluator(1).evaluate(*problem, xs, full);
+  std::vector<double> bounds(n);
+  for (int i = 0; i < n; ++i) bounds[static_cast<std::size_t>(i)] = i % 3 == 0 ? INFINITY : full[static_cast<std::size_t>(i)] - 1.0;
+  std::vector<double> alone(n), spread(n), shared(n), plain(n);
+  std::vector<char> stopped_alone(n), stopped_spread(n), stopped_shared(n);
+  BatchEvaluator(1).evaluate_bounded(*problem, xs, bounds, alone, stopped_alone);
+  EXPECT_GT(std::count(stopped_alone.begin(), stopped_alone.end(), char{1}), 0);
+  const cdpr::opt::Publication published(ranks, *problem, "sphere");
+  const long long sent = bytes_to_ranks();
+  BatchEvaluator(1, ranks).evaluate_bounded(*problem, xs, bounds, spread, stopped_spread);
+  EXPECT_TRUE(same_bits(alone, spread));
+  EXPECT_EQ(stopped_alone, stopped_spread);
+  EXPECT_GT(bytes_to_ranks(), sent);
+  EvaluationBroker broker(1, {}, ranks);
+  std::thread other([&] {
+    EvaluationBroker::Client client(broker, nullptr, nullptr, problem.get());
+    client.evaluate(*problem, xs, plain);
+  });
+  {
+    EvaluationBroker::Client client(broker, nullptr, nullptr, problem.get());
+    client.evaluate_bounded(*problem, xs, bounds, shared, stopped_shared);
+  }
+  other.join();
+  EXPECT_TRUE(same_bits(alone, shared));
+  EXPECT_EQ(stopped_alone, stopped_shared);
+  EXPECT_TRUE(same_bits(full, plain)) << "the run without bounds in the same chunks is not cut";
 }
 
 // A candidate that throws on another rank fails as it would here: the first failed candidate's

@@ -84,6 +84,35 @@ TEST(Service, SubmitPollResultEqualsTheCli) {
   get(c, "/v1/jobs/" + accepted["id"].get<std::string>(), 404);
 }
 
+// Issue 26: an early-stop job's result is the run's without (random search: exact) plus the count
+// it stopped; the store keeps only the candidates it did not stop (their costs are lower bounds), at
+// their own evaluation numbers.
+TEST(Service, AnEarlyStopJobStoresOnlyTheCandidatesItDidNotStop) {
+  Server s = Server::start(fresh_dir("early-stop"));
+  auto c = s.client();
+  json doc = kSmall;
+  doc["optimizer"]["algorithm"] = "random";
+  json early = doc;
+  early["optimizer"]["early_stop"] = true;
+  const std::string id = post(c, "/v1/jobs", early, 202)["id"];
+  const json done = wait_finished(c, id);
+  ASSERT_EQ(done["status"], "succeeded") << done.dump();
+  const json without = cdpr::run_optimize(cdpr::parse_job_document(doc));
+  EXPECT_EQ(done["result"]["best_cost"], without["best_cost"]);
+  EXPECT_EQ(done["result"]["gains"], without["gains"]);
+  EXPECT_EQ(without["early_stopped"], 0);
+  const long long stopped = done["result"]["early_stopped"];
+  EXPECT_GT(stopped, 0);
+  const json stored = candidates_over_http(c, id, 50);
+  EXPECT_EQ(static_cast<long long>(stored.size()), 48 - stopped);
+  const json all = candidates_in_process(doc);  // every candidate with its true cost
+  for (const json& k : stored) {
+    const json& same = all[k["evaluation"].get<std::size_t>() - 1];
+    EXPECT_EQ(k["x"], same["x"]);
+    EXPECT_EQ(k["cost"], same["cost"]) << "a stored candidate's cost is its true cost";
+  }
+}
+
 // Issue 28: every candidate an optimize job evaluates, stored with its iteration, paged as JSON and
 // CSV, equal to what the run evaluates in process; past --max-candidates only those that improve.
 TEST(Service, EveryCandidateIsStoredPagedAndEqualToTheRunsOwn) {

@@ -276,6 +276,7 @@ async function submitView(gen) {
   const [algos, frames, rate] = await Promise.all([algorithms(), api("/v1/presets").catch(() => ({ presets: [] })), measuredRate()]);
   const names = algos.map((a) => a.name);
   const describe = (n) => { const a = algos.find((x) => x.name === n); return a ? `${a.description} (${a.library})` : ""; };
+  const stopsEarly = (n) => (algos.find((x) => x.name === n) || {}).early_stop || "none";
   if (stale(gen)) return;
   const presets = [...PRESETS, ...frames.presets.filter((p) => p.name !== "paper-4").map((p) => ({
     id: "frame-" + p.name, label: `${p.plant.platform ? "Rigid platform" : "Frame"} ${p.name}: ${p.description}`,
@@ -291,6 +292,7 @@ async function submitView(gen) {
       <label data-for="optimize compare">Population<input id="population" data-path="optimizer.population" type="number" value="100" min="2"></label>
       <label data-for="optimize compare">Iterations<input id="iterations" data-path="optimizer.iterations" type="number" value="250" min="1"></label>
       <label data-for="optimize compare">Seed<input id="seed" data-path="optimizer.seed" type="number" value="1" min="0"></label>
+      <label data-for="optimize" title="optimizer.early_stop: cut a candidate's rollouts once its ITAE, IAE or ISE so far proves it worse than the algorithm's bound (exact for random, de, sade, pso; approximate for da)">Early stop<input id="early-stop" data-path="optimizer.early_stop" type="checkbox"></label>
       <label data-for="benchmark" hidden>Dimensions<input id="bench-dims" data-path="dims" value="2,3,5"></label>
       <label data-for="benchmark" hidden>Instances<input id="bench-instances" data-path="instances" value="1-5"></label>
       <label data-for="benchmark" hidden>Budget per dimension<input id="bench-budget" data-path="budget_per_dim" type="number" value="100" min="1"></label>
@@ -324,9 +326,12 @@ async function submitView(gen) {
     doc.optimizer = { ...(doc.optimizer || {}), population: +$("population").value, iterations: +$("iterations").value, seed: +$("seed").value };
     if (kind === "optimize") {
       doc.optimizer.algorithm = $("algorithm").value;
+      $("early-stop").disabled = stopsEarly($("algorithm").value) === "none";
+      if ($("early-stop").checked && !$("early-stop").disabled) doc.optimizer.early_stop = true; else delete doc.optimizer.early_stop;
       for (const k of ["kind", "algorithms", "seeds"]) delete doc[k];
     } else {
       delete doc.optimizer.algorithm;
+      delete doc.optimizer.early_stop;
       doc.kind = "compare";
       doc.algorithms = [...view.querySelectorAll(".algos input:checked")].map((c) => c.value);
       doc.seeds = +$("seeds").value;
@@ -347,7 +352,8 @@ async function submitView(gen) {
     const evals = Math.min(o.max_evaluations ?? Infinity, P * I) * runs, scen = Array.isArray(doc.scenarios) ? doc.scenarios.length : 1;
     const time = rate ? ` · ≈ ${seconds(evals / rate.rate)} at the rate of job ${rate.from.id} (${rate.rate.toFixed(0)} evaluations/s; a longer simulation or more cables is slower)` : "";
     $("budget").textContent = `Budget: ${evals.toLocaleString("en-US")} evaluations (${(evals * scen).toLocaleString("en-US")} rollouts)${time}.`;
-    $("algorithm-about").textContent = describe($("algorithm").value);
+    const stop = stopsEarly($("algorithm").value);
+    $("algorithm-about").textContent = describe($("algorithm").value) + (stop === "none" ? " · no early stop" : ` · early stop: ${stop}`);
   }
   // A preset with its own budget fills the fields with it.
   $("preset").addEventListener("change", () => {
@@ -544,6 +550,7 @@ async function jobView(id, gen) {
       <div class="card"><h2>Run</h2><dl class="kv">
         <dt>algorithm</dt><dd>${esc(r.algorithm)}</dd><dt>best cost</dt><dd id="best-cost">${num(r.best_cost, 8)}</dd>
         <dt>evaluations</dt><dd>${r.evaluations}</dd><dt>iterations</dt><dd>${r.iterations}</dd>
+        ${r.early_stopped ? `<dt>stopped early</dt><dd id="early-stopped">${r.early_stopped} (optimizer.early_stop: their rollouts were cut once their cost was proven too high; not in the candidates)</dd>` : ""}
         <dt>termination</dt><dd>${esc(r.termination)}</dd><dt>wall time</dt><dd>${seconds(r.wall_s)}</dd>
         ${(r.per_rank || []).length > 1 ? `<dt>MPI ranks</dt><dd id="ranks">${r.per_rank.map((w) => `rank ${w.rank}: ${w.term_evaluations} rollouts${w.alive === false ? " (lost)" : ""}`).map(esc).join("; ")}</dd>` : ""}
         <dt>workspace check</dt><dd>${check ? esc(check.status) + (check.min_margin !== undefined && check.min_margin !== null ? `, smallest margin ${num(check.min_margin)} N` : "") : "—"}</dd>

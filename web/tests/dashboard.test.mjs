@@ -376,6 +376,17 @@ test("the submit form describes each algorithm and estimates the budget", async 
   await page.selectOption("#algorithm", "pso");
   await page.dispatchEvent("#algorithm", "change");
   assert.match(await page.textContent("#algorithm-about"), /swarm/i);
+  assert.match(await page.textContent("#algorithm-about"), /early stop: exact/);
+  // Early stop (optimizer.early_stop) writes into the document, only for an algorithm that takes it.
+  await page.check("#early-stop");
+  await page.dispatchEvent("#early-stop", "change");
+  assert.equal(JSON.parse(await page.inputValue("#document")).optimizer.early_stop, true);
+  await page.selectOption("#algorithm", "cmaes");
+  await page.dispatchEvent("#algorithm", "change");
+  assert.ok(await page.isDisabled("#early-stop"), "cmaes supplies no bound");
+  assert.equal(JSON.parse(await page.inputValue("#document")).optimizer.early_stop, undefined);
+  await page.selectOption("#algorithm", "pso");
+  await page.dispatchEvent("#algorithm", "change");
   // The estimate uses the newest finished optimize job that ran over half a second (the paper's job, earlier).
   const timed = (await apiGet(base, "/v1/jobs?status=succeeded&page_size=20")).jobs.find((j) => j.kind === "optimize" && j.progress.elapsed_s > 0.5);
   assert.ok(timed, "an earlier test ran a timed job");
