@@ -192,6 +192,8 @@ int compare(const std::vector<std::string>& args) {
                          "expected " + e->expected + ", found " +
                              (e->found_text.empty() ? std::to_string(static_cast<long long>(e->found.at(0))) : e->found_text));
   const cdpr::JobDocument job = cdpr::parse_job_text(read_input(file));
+  if (const auto e = options.validate_early_stop(job.optimizer.run.stop.early_stop))
+    throw cdpr::JobError("--algorithms", "expected " + e->expected + ", found " + e->found_text);
   std::vector<cdpr::CompareRun> runs;
   const bool tty = ::isatty(STDERR_FILENO);
   const auto result = cdpr::run_compare(

@@ -121,6 +121,15 @@ std::optional<FieldError> CompareOptions::validate() const {
   return std::nullopt;
 }
 
+std::optional<FieldError> CompareOptions::validate_early_stop(bool early_stop) const {
+  if (!early_stop) return std::nullopt;
+  for (std::size_t i = 0; i < algorithms.size(); ++i)
+    if (const opt::AlgorithmInfo* a = opt::find_algorithm(algorithms[i]); a && a->early_stop == opt::EarlyStopKind::none)
+      return FieldError{"algorithms[" + std::to_string(i) + "]",
+                        "an algorithm that takes optimizer.early_stop (" + opt::early_stop_list() + ")", {}, "\"" + algorithms[i] + "\""};
+  return std::nullopt;
+}
+
 namespace {
 
 // One run of `run.algorithm` with its seed through its own broker client, the whole budget; a run
@@ -276,6 +285,7 @@ json compare_on(const opt::Problem& problem, const opt::AlgorithmOptions& base_o
                 const json& description, const CompareOptions& options, std::vector<CompareRun>* runs_out,
                 const std::function<void(const CompareRun&)>& progress) {
   check_field(options.validate());
+  check_field(options.validate_early_stop(base_options.run.stop.early_stop));
   const auto started = std::chrono::steady_clock::now();
   opt::AlgorithmOptions base = base_options;
   const auto target = base.run.stop.target_cost;

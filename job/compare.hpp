@@ -36,6 +36,9 @@ struct CompareOptions {
   /// algorithm, each a name of the registry; seeds ≥ 1; concurrency ≥ 0. The service's bounds on a
   /// request (seeds ≤ 1000, concurrency ≤ 256) are its caps, not these rules.
   std::optional<FieldError> validate() const;
+  /// With optimizer.early_stop: every algorithm must take it (a comparison where some runs are cut
+  /// and some are not would compare their wall times unfairly), or its `algorithms[i]` is named.
+  std::optional<FieldError> validate_early_stop(bool early_stop) const;
 };
 
 /// One algorithm × seed. A run that threw (or met a NaN) has ok = false and the reason.

@@ -135,6 +135,7 @@ JobDocument parse_checked(const Request& request, const WorkCaps& caps) {
     return job;
   }
   const bool compare = request.kind == "compare";
+  if (compare) check_field(request.compare.validate_early_stop(job.optimizer.run.stop.early_stop));
   check_work(estimate_work(job, compare ? request.compare.algorithms : std::vector<std::string>{job.optimizer.algorithm},
                            compare ? request.compare.seeds : 1),
              caps);

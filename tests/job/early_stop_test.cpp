@@ -9,6 +9,7 @@
 #include <random>
 #include <thread>
 
+#include "job/compare.hpp"
 #include "job/job_document.hpp"
 #include "job/tuning_problem.hpp"
 #include "optimizer/algorithms.hpp"
@@ -234,6 +235,28 @@ TEST(EarlyStop, DragonflysApproximateRunIsDeterministic) {
   EXPECT_EQ(one.best_x, broker.best_x);
   EXPECT_EQ(one.early_stopped, broker.early_stopped);
   EXPECT_GE(one.best_cost, 0.0);
+}
+
+// compare with early stop: every algorithm must take it (algorithms[i] named); the exact ones' final
+// costs are those of the comparison without.
+TEST(EarlyStop, ACompareTakesItOnlyWhenEveryAlgorithmDoes) {
+  JobDocument job = short_job(R"(, "optimizer": {"early_stop": true, "population": 10, "iterations": 6})");
+  CompareOptions o;
+  o.algorithms = {"random", "cmaes"};
+  o.seeds = 2;
+  try {
+    run_compare(job, o);
+    FAIL() << "cmaes takes no early stop";
+  } catch (const JobError& e) {
+    EXPECT_EQ(e.path(), "algorithms[1]") << e.what();
+  }
+  o.algorithms = {"random", "de", "pso"};
+  const nlohmann::json with = run_compare(job, o);
+  job.optimizer.run.stop.early_stop = false;
+  const nlohmann::json without = run_compare(job, o);
+  ASSERT_EQ(with["algorithms"].size(), 3u);
+  for (std::size_t k = 0; k < 3; ++k)
+    EXPECT_EQ(with["algorithms"][k]["final_costs"], without["algorithms"][k]["final_costs"]) << with["algorithms"][k]["algorithm"];
 }
 
 void expect_refused(const std::string& text, const std::string& path, const std::string& words) {

@@ -105,6 +105,13 @@ TEST(Service, AnEarlyStopJobStoresOnlyTheCandidatesItDidNotStop) {
   EXPECT_GT(stopped, 0);
   const json stored = candidates_over_http(c, id, 50);
   EXPECT_EQ(static_cast<long long>(stored.size()), 48 - stopped);
+  // A compare job takes it only when every algorithm does: refused before it is queued.
+  json compare = early;
+  compare["kind"] = "compare";
+  compare["algorithms"] = {"da", "cmaes"};
+  compare["optimizer"].erase("algorithm");
+  const json refused = post(c, "/v1/jobs", compare, 400);
+  EXPECT_EQ(refused["error"]["field"], "algorithms[1]") << refused.dump();
   const json all = candidates_in_process(doc);  // every candidate with its true cost
   for (const json& k : stored) {
     const json& same = all[k["evaluation"].get<std::size_t>() - 1];
