@@ -47,6 +47,13 @@ std::vector<char> evaluate_task(const Task& t, int rank) {
   const auto started = Clock::now();
   const std::span<const double> xs(t.xs), bounds(t.bounds);
   const auto bound_of = [&](int i) { return bounds.empty() ? bounds : bounds.subspan(static_cast<std::size_t>(i), 1); };
+  if (!bounds.empty() && bounds.size() != static_cast<std::size_t>(count)) {  // (rank 0 sends one a candidate)
+    std::vector<wire::Failure> all;
+    for (int i = 0; i < count; ++i)
+      all.push_back({i, t.first_term, "malformed request: " + std::to_string(bounds.size()) + " early-stop bounds for " +
+                                          std::to_string(count) + " candidates"});
+    return wire::encode_result(t.id, 0.0, 0, values, all);
+  }
   for (int term = t.first_term; term < t.last_term; ++term) {
     const auto keep = [&](int first, int n) {
       for (int i = 0; i < n; ++i)

@@ -459,6 +459,9 @@ void parse_optimizer(ObjectReader r, JobDocument& job) {
     if (!EarlyStop::qualifies(job.cost.metric))
       throw JobError(path, std::string("expected false with cost.metric \"") + to_string(job.cost.metric) +
                                "\" (only itae, iae and ise are running sums a partial rollout bounds), found true");
+    const double limit = job.model.simulation.divergence_limit + (job.platform ? job.platform->orientation_weight * M_PI : 0.0);
+    if (!std::isfinite(metric_bound(job.cost.metric, limit, job.model.simulation.duration)))
+      throw JobError(path, "expected false where the metric's ceiling (simulation.divergence_limit, duration) overflows a double, found true");
   }
   if (algorithm->validate)  // the algorithm's own rules (its registry entry), at optimizer.<field>
     if (const auto err = algorithm->validate(o.algorithm_options())) throw JobError(r.path(err->field), err->message);

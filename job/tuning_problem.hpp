@@ -4,6 +4,7 @@
 // scenario (model.md §6, diverged rollouts at their finite penalty), aggregated over scenarios.
 // A platform document (§9) scores metric + λ·metric_orientation of rollout/platform_rollout's loop,
 // its divergence penalty taken at the limit ε_max + λπ (θ ≤ π), so that no finite rollout exceeds it.
+#include <cmath>
 #include <memory>
 
 #include "job/job_document.hpp"
@@ -34,7 +35,11 @@ class TuningProblem : public opt::Problem {
   int batch_width() const override { return kLanes; }
   void evaluate_term_batch(std::span<const double> xs, int count, int term, std::span<double> out) const override;
   /// Early stop (optimizer.early_stop): with cost.metric itae, iae or ise and one objective.
-  bool stops_early() const override { return objectives_.empty() && EarlyStop::qualifies(cost_.metric); }
+  /// (Not where the metric's ceiling overflows: a cost could then be +∞, the mark of a stopped term.)
+  bool stops_early() const override {
+    return objectives_.empty() && EarlyStop::qualifies(cost_.metric) &&
+           std::isfinite(metric_bound(cost_.metric, limit_, model_.simulation.duration));
+  }
   /// The same lanes with each candidate's term_bound(bounds[i]): a lane that passes it ends (+∞).
   void evaluate_term_batch_bounded(std::span<const double> xs, int count, int term, std::span<const double> bounds,
                                    std::span<double> out) const override;

@@ -221,19 +221,27 @@ TEST(MpiRanks, EarlyStopBoundsTravelToo) {
   EXPECT_TRUE(same_bits(alone, spread));
   EXPECT_EQ(stopped_alone, stopped_spread);
   EXPECT_GT(bytes_to_ranks(), sent);
+  // Through the broker, two candidates a request (half a chunk): with both clients live, a part-full
+  // chunk waits for both, so every chunk holds a bounded and a plain run's candidates.
   EvaluationBroker broker(1, {}, ranks);
-  std::thread other([&] {
-    EvaluationBroker::Client client(broker, nullptr, nullptr, problem.get());
-    client.evaluate(*problem, xs, plain);
-  });
+  const long long before = bytes_to_ranks();
   {
-    EvaluationBroker::Client client(broker, nullptr, nullptr, problem.get());
-    client.evaluate_bounded(*problem, xs, bounds, shared, stopped_shared);
+    EvaluationBroker::Client bounded(broker, nullptr, nullptr, problem.get()), unbounded(broker, nullptr, nullptr, problem.get());
+    std::thread other([&] {
+      for (int i = 0; i + 2 <= n; i += 2)
+        unbounded.evaluate(*problem, std::span(xs).subspan(static_cast<std::size_t>(i) * 3, 6), std::span(plain).subspan(static_cast<std::size_t>(i), 2));
+    });
+    for (int i = 0; i + 2 <= n; i += 2)
+      bounded.evaluate_bounded(*problem, std::span(xs).subspan(static_cast<std::size_t>(i) * 3, 6), std::span(bounds).subspan(static_cast<std::size_t>(i), 2),
+                               std::span(shared).subspan(static_cast<std::size_t>(i), 2), std::span(stopped_shared).subspan(static_cast<std::size_t>(i), 2));
+    other.join();
   }
-  other.join();
-  EXPECT_TRUE(same_bits(alone, shared));
-  EXPECT_EQ(stopped_alone, stopped_shared);
-  EXPECT_TRUE(same_bits(full, plain)) << "the run without bounds in the same chunks is not cut";
+  EXPECT_GT(bytes_to_ranks(), before);
+  for (int i = 0; i + 2 <= n; ++i) {  // (candidate n − 1, odd, was not sent)
+    EXPECT_EQ(std::memcmp(&alone[i], &shared[i], sizeof(double)), 0) << i;
+    EXPECT_EQ(stopped_alone[i], stopped_shared[i]) << i;
+    EXPECT_EQ(std::memcmp(&full[i], &plain[i], sizeof(double)), 0) << "the run without bounds in the same chunks is not cut: " << i;
+  }
 }
 
 // A candidate that throws on another rank fails as it would here: the first failed candidate's

@@ -31,6 +31,9 @@ TEST(Wire, EveryMessageDecodesToWhatWasEncoded) {
   EXPECT_EQ(e.last_term, 4);
   EXPECT_EQ(e.objectives, 2);
   EXPECT_EQ(e.xs, xs);
+  EXPECT_TRUE(e.bounds.empty()) << "no bounds: none travel";
+  const std::vector<double> bounds = {0.5, INFINITY};
+  EXPECT_EQ(decode_evaluate(encode_evaluate(18, 3, 0, 1, 1, xs, bounds)).bounds, bounds);
   const std::vector<Failure> failures = {{0, 2, "diverged"}, {3, 1, ""}};
   const Result res = decode_result(encode_result(17, 0.125, 12, xs, failures));
   EXPECT_EQ(res.request, 17);

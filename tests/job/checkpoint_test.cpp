@@ -42,4 +42,22 @@ TEST(Checkpoint, DamagedWordsAreRefusedNotMisread) {
   EXPECT_TRUE(refused([](json& j) { j = json::array(); }));
 }
 
+
+// Early stop's count goes with the state (a resumed run reports the whole run's), and a checkpoint
+// written before it existed reads as none stopped.
+TEST(Checkpoint, TheEarlyStopCountTravelsWithTheState) {
+  cdpr::opt::DragonflyState state;
+  state.positions = {1.5};
+  state.steps = {0.0};
+  state.food = {1.5};
+  state.enemy = {0.0};
+  state.early_stopped = 7;
+  json j = cdpr::checkpoint_json(state);
+  EXPECT_EQ(cdpr::checkpoint_from_json(j).early_stopped, 7);
+  j.erase("early_stopped");
+  EXPECT_EQ(cdpr::checkpoint_from_json(j).early_stopped, 0);
+  j["early_stopped"] = -1;
+  EXPECT_THROW(cdpr::checkpoint_from_json(j), cdpr::JobError);
+}
+
 }  // namespace

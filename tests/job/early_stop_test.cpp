@@ -92,8 +92,9 @@ TEST(EarlyStop, ALaneStopsOnceItsPartialMetricPassesItsBoundAndOnlyThen) {
   }
 }
 
-// Every lane bounded below its first sums: the batch ends at once (no lane is live).
-TEST(EarlyStop, ABatchWhoseLanesAllStopEndsThere) {
+// Every lane bounded below its first sums stops within its first samples. (That the loop then ends,
+// no lane being live, shows in no result but in time: results/early-stop.md.)
+TEST(EarlyStop, EveryLaneBoundedBelowItsFirstSumsStopsAtOnce) {
   const JobDocument job = short_job();
   const TuningProblem p(job);
   const ScenarioTables tables = make_tables(job.model, job.scenarios[0]);
@@ -105,7 +106,8 @@ TEST(EarlyStop, ABatchWhoseLanesAllStopEndsThere) {
   rollout_batch(job.model, tables, controllers, got, EarlyStop{Metric::itae, 0, bounds});
   for (const Metrics& m : got) {
     EXPECT_TRUE(m.stopped);
-    EXPECT_LT(m.samples, 100) << "stopped within the first samples, not run to the end";
+    EXPECT_LT(m.samples, 100) << "stopped within the first samples";
+    EXPECT_LT(m.stopped_at, 0.1);
   }
 }
 
@@ -156,7 +158,7 @@ TEST(EarlyStop, APlatformLaneStopsOnItsCombinedPartialMetric) {
 TEST(EarlyStop, AStoppedCandidateTrulyCostsMoreThanItsBound) {
   for (const char* extra : {R"(, "scenarios": [{"name": "a"}, {"name": "b", "mass_scale": 1.2}])",
                             R"(, "scenarios": [{"name": "a"}, {"name": "b", "mass_scale": 1.2}], "cost": {"aggregate": "max"})",
-                            R"(, "cost": {"constraints": {"max_tension_rate": 2e5}})"}) {
+                            R"(, "cost": {"constraints": {"max_tension_rate": 3000}})"}) {
     const JobDocument job = short_job(extra);
     const TuningProblem p(job);
     ASSERT_TRUE(p.stops_early());
@@ -168,6 +170,11 @@ TEST(EarlyStop, AStoppedCandidateTrulyCostsMoreThanItsBound) {
     std::vector<double> sorted = costs;
     std::sort(sorted.begin(), sorted.end());
     for (int i = 0; i < n; ++i) bounds[i] = sorted[static_cast<std::size_t>(i % 4 * n / 4)];  // quartiles
+    if (std::string(extra).find("constraints") != std::string::npos) {  // the case must have both kinds
+      const double ceiling = metric_bound(job.cost.metric, job.model.simulation.divergence_limit, job.model.simulation.duration);
+      EXPECT_GT(std::count_if(costs.begin(), costs.end(), [&](double c) { return c > ceiling; }), 0) << "none violates";
+      EXPECT_GT(std::count_if(costs.begin(), costs.end(), [&](double c) { return c < ceiling; }), 0) << "all violate";
+    }
     std::vector<char> stopped(n);
     evaluator.evaluate_bounded(p, xs, bounds, bounded, stopped);
     int count = 0;
@@ -226,6 +233,8 @@ TEST(EarlyStop, TheExactAlgorithmsRunsAreTheRunsWithout) {
 }
 
 // DA's early stop is approximate, but deterministic: the same bits on one thread, two, the broker.
+// It stops agents, and a stopped one never becomes Food: every stopped cost is above the run's best,
+// and the best is a cost evaluated in full.
 TEST(EarlyStop, DragonflysApproximateRunIsDeterministic) {
   const JobDocument job = short_job();
   const opt::Summary one = run(job, "da", true, 1), two = run(job, "da", true, 2), broker = run(job, "da", true, 2, true);
@@ -234,7 +243,24 @@ TEST(EarlyStop, DragonflysApproximateRunIsDeterministic) {
   EXPECT_EQ(one.early_stopped, two.early_stopped);
   EXPECT_EQ(one.best_x, broker.best_x);
   EXPECT_EQ(one.early_stopped, broker.early_stopped);
-  EXPECT_GE(one.best_cost, 0.0);
+  EXPECT_GT(one.early_stopped, 0);
+  const TuningProblem p(job);
+  opt::AlgorithmOptions o = job.optimizer.algorithm_options();
+  o.run.population = 12, o.run.iterations = 12, o.run.stop.early_stop = true;
+  std::vector<double> stopped_costs;
+  opt::RunControl control;
+  control.on_evaluated = [&](std::span<const double>, std::span<const double> costs, std::span<const char> stopped) {
+    for (std::size_t i = 0; i < stopped.size(); ++i)
+      if (stopped[i]) stopped_costs.push_back(costs[i]);
+  };
+  opt::BatchEvaluator e(2);
+  const opt::Summary s = opt::run_algorithm(p, e, o, control);
+  EXPECT_EQ(s.best_cost, one.best_cost);
+  EXPECT_EQ(static_cast<long long>(stopped_costs.size()), s.early_stopped);
+  for (double c : stopped_costs) EXPECT_GT(c, s.best_cost);
+  std::vector<double> full(1);
+  e.evaluate(p, s.best_x, full);
+  EXPECT_EQ(full[0], s.best_cost) << "the best is a full evaluation";
 }
 
 // compare with early stop: every algorithm must take it (algorithms[i] named); the exact ones' final
