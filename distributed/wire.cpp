@@ -45,7 +45,8 @@ class Reader {
   }
   std::vector<double> doubles() {
     std::vector<double> v(count());
-    std::memcpy(v.data(), take(v.size() * sizeof(double)), v.size() * sizeof(double));
+    const char* from = take(v.size() * sizeof(double));
+    if (!v.empty()) std::memcpy(v.data(), from, v.size() * sizeof(double));  // (an empty vector's data() may be null)
     return v;
   }
 
