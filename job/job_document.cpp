@@ -15,6 +15,10 @@ namespace cdpr {
 using nlohmann::json;
 
 // The document only says where the field was; the rule is the struct's.
+double penalty_limit(const JobDocument& job) {
+  return job.model.simulation.divergence_limit + (job.platform ? job.platform->orientation_weight * M_PI : 0.0);
+}
+
 void check_field(const std::optional<FieldError>& error, const std::string& base) {
   if (!error) return;
   const FieldError e = error->within(base);
@@ -459,8 +463,7 @@ void parse_optimizer(ObjectReader r, JobDocument& job) {
     if (!EarlyStop::qualifies(job.cost.metric))
       throw JobError(path, std::string("expected false with cost.metric \"") + to_string(job.cost.metric) +
                                "\" (only itae, iae and ise are running sums a partial rollout bounds), found true");
-    const double limit = job.model.simulation.divergence_limit + (job.platform ? job.platform->orientation_weight * M_PI : 0.0);
-    if (!std::isfinite(metric_bound(job.cost.metric, limit, job.model.simulation.duration)))
+    if (!std::isfinite(metric_bound(job.cost.metric, penalty_limit(job), job.model.simulation.duration)))
       throw JobError(path, "expected false where the metric's ceiling (simulation.divergence_limit, duration) overflows a double, found true");
   }
   if (algorithm->validate)  // the algorithm's own rules (its registry entry), at optimizer.<field>

@@ -101,6 +101,10 @@ struct JobDocument {
 void apply_parameters(const std::vector<TunedParameter>& parameters, std::span<const double> x,
                       ControllerModel& controller, ControllerModel* rotation = nullptr);
 
+/// The ε bound of the cost's divergence penalty (rollout_cost, metric_bound): simulation.divergence_limit,
+/// + λπ on a platform (§9: θ ≤ π), so that no finite rollout's metric exceeds the penalty's.
+double penalty_limit(const JobDocument& job);
+
 /// §9: the platform loop's model of a platform document (job.platform set).
 PlatformModel platform_model(const JobDocument& job);
 /// §9: six entries per gain slot, the translational axes from `controller`, the rotational from

@@ -10,12 +10,11 @@ namespace cdpr {
 TuningProblem::TuningProblem(const JobDocument& job)
     : model_(job.model), controller_(job.controller), scenarios_(job.scenarios), cost_(job.cost),
       parameters_(job.optimizer.parameters), objectives_(job.optimizer.objectives),
-      limit_(job.model.simulation.divergence_limit) {
+      limit_(penalty_limit(job)) {
   if (job.platform) {
     platform_ = platform_model(job);
     rotation_ = job.platform->rotation;
     orientation_weight_ = job.platform->orientation_weight;
-    limit_ += orientation_weight_ * M_PI;
     return;  // the platform loop reads the model itself (no tables)
   }
   for (const Scenario& s : scenarios_) tables_.push_back(make_tables(model_, s));
