@@ -26,7 +26,6 @@ struct SynergeticLaw {
   static constexpr ControllerType type = ControllerType::synergetic;
   static constexpr bool adaptive = false;
   static constexpr bool force_law = false;  // τ_n / m̂ is an acceleration command (model.md §9)
-  static constexpr bool reads_convention = true;  // LawConstants::rate (the kernel makes it a constant)
   static constexpr int slots = 2;  // v, w
   static double gain(const ControllerModel& c, int slot, int ax) { return slot == 0 ? c.v(ax) : c.w(ax); }
   template <int L>
@@ -47,7 +46,6 @@ struct AfsmcLaw {
   static constexpr ControllerType type = ControllerType::afsmc;
   static constexpr bool adaptive = true;
   static constexpr bool force_law = false;
-  static constexpr bool reads_convention = false;
   static constexpr int slots = 4;  // λ, k, η, Φ
   static double gain(const ControllerModel& c, int slot, int ax) {
     const SlidingModeOptions& o = c.sliding;
@@ -68,7 +66,6 @@ struct PdLaw {
   static constexpr ControllerType type = ControllerType::pd;
   static constexpr bool adaptive = false;
   static constexpr bool force_law = true;  // τ_n is a force (a moment on a platform's rotational axes), no m̂
-  static constexpr bool reads_convention = false;
   static constexpr int slots = 2;  // kp, kd
   static double gain(const ControllerModel& c, int slot, int ax) { return slot == 0 ? c.pd.kp(ax) : c.pd.kd(ax); }
   template <int L>

@@ -72,7 +72,6 @@ struct Loop {
   MembershipConstants basis;
   const EarlyStop& stop;
   bool stops;  // some lane has a bound
-  double anchors4[4][3] = {};  // N = 4: A_i, so that a copy of the Loop holds them (see StepInputs)
 
   Loop(const RolloutModel& model_, const ScenarioTables& tab_, const ControllerModel& c0, int n_, const EarlyStop& stop_)
       : model(model_), frame(model_.frame), tab(tab_), n(n_), K(tab_.steps), S(model_.simulation.substeps),
@@ -88,23 +87,7 @@ struct Loop {
         alpha(filtered ? lowpass_alpha(*model_.sensing.velocity_cutoff, Ts) : 0.0),
         q(model_.sensing.position_resolution), beta(lag ? 1.0 - std::exp(-Ts / frame.motor.time_constant) : 0.0),
         d(model_.simulation.delay_steps), basis(membership_constants(c0.fuzzy)), stop(stop_),
-        stops(!stop_.bounds.empty()) {
-    if (four)
-      for (int i = 0; i < 4; ++i)
-        for (int r = 0; r < 3; ++r) anchors4[i][r] = frame.anchors[static_cast<std::size_t>(i)](r);
-  }
-};
-
-// What a lane loop reads that is the same on every lane: the Loop and this step's P_d, Ṗ_d, P̈_d, copied
-// into the step's own locals. Read through references instead, they could alias the lane state the
-// loop stores to, so the compiler would reload them after every store and leave the loop scalar.
-struct StepInputs {
-  Loop c;
-  double ref[9];
-  StepInputs(const Loop& loop, const double* r) : c(loop), ref{} {
-    if (r)
-      for (int i = 0; i < 9; ++i) ref[i] = r[i];
-  }
+        stops(!stop_.bounds.empty()) {}
 };
 
 // F̂ for the three axes of lane l, added to τ; φ updated (fuzzy_axis.hpp).
@@ -142,24 +125,18 @@ template <int L>
     for (int c = 0; c < 3; ++c) u[i][c] = s.u[i][c][l];
 }
 
-// u_i = (P − A_i)/‖P − A_i‖ of the four cables of lane l, as cable_geometry computes them.
+// u_i = (P − A_i)/‖P − A_i‖ of the four cables in every lane, as cable_geometry computes them.
 template <int L>
-[[gnu::always_inline]] inline void four_unit_vectors_lane(const double (&A)[4][3], const double (*P)[L],
-                                                          LaneState<L>& s, int l) {
-#pragma GCC unroll 4
+[[gnu::always_inline]] inline void four_unit_vectors(const Frame& frame, const double (*P)[L], LaneState<L>& s) {
   for (int i = 0; i < 4; ++i) {
-    const double rx = P[0][l] - A[i][0], ry = P[1][l] - A[i][1], rz = P[2][l] - A[i][2];
-    const double inv = 1.0 / std::sqrt(rx * rx + ry * ry + rz * rz);
-    s.u[i][0][l] = rx * inv, s.u[i][1][l] = ry * inv, s.u[i][2][l] = rz * inv;
+    const Vec3& A = frame.anchors[i];
+    const double ax0 = A.x(), ay0 = A.y(), az0 = A.z();
+    CDPR_LANES {
+      const double rx = P[0][l] - ax0, ry = P[1][l] - ay0, rz = P[2][l] - az0;
+      const double inv = 1.0 / std::sqrt(rx * rx + ry * ry + rz * rz);
+      s.u[i][0][l] = rx * inv, s.u[i][1][l] = ry * inv, s.u[i][2][l] = rz * inv;
+    }
   }
-}
-
-template <int L>
-[[gnu::always_inline]] inline void four_unit_vectors(const Loop& c, const double (*P)[L], LaneState<L>& s) {
-  double A[4][3];
-  for (int i = 0; i < 4; ++i)
-    for (int r = 0; r < 3; ++r) A[i][r] = c.anchors4[i][r];
-  CDPR_LANES four_unit_vectors_lane(A, P, s, l);
 }
 
 // F = W T for the four cables of lane l (closed_form_four.hpp), from the tensions T[0..3][l].
@@ -174,58 +151,36 @@ template <int L>
   for (int c = 0; c < 3; ++c) s.F[c][l] = F[c];
 }
 
-// model.md §3, N = 4, stage 1 on lane l (closed_form_four.hpp): the least-norm tensions T0 into s.T,
-// s.solved = 1 where the closed form found them, s.in_box = 1 where T0 is in the box (or the lane is
-// not live).
-template <int L>
-[[gnu::always_inline]] inline void four_least_norm_lane(LaneState<L>& s, int l, double lo, double hi) {
-  double u[4][3], T0[4];
-  load_u(s, l, u);
-  s.solved[l] = four_cable_least_norm(u, s.tau[0][l], s.tau[1][l], s.tau[2][l], T0);
-#pragma GCC unroll 4
-  for (int i = 0; i < 4; ++i) s.T[i][l] = T0[i];
-  s.in_box[l] = four_cable_in_box(T0, lo, hi) | (s.live[l] == 0.0) ? 1.0 : 0.0;
-}
-
-// Stage 2 on every lane, for when some lane's T0 left the box: the λ of closed_form_four.hpp.
-template <int L>
-inline void four_lambda(LaneState<L>& s, double lo, double hi) {
-  CDPR_LANES {
-    double u[4][3], T0[4], T[4];
-    load_u(s, l, u);
-#pragma GCC unroll 4
-    for (int i = 0; i < 4; ++i) T0[i] = s.T[i][l];
-    const bool ok = four_cable_lambda(u, T0, lo, hi, T);
-    // Lanes already in the box keep T0, as four_cable_tensions does, so that no lane's bits
-    // depend on whether a neighbour needed stage 2.
-    const bool keep = s.in_box[l] != 0.0;
-    s.solved[l] = (s.solved[l] != 0.0) & (keep | ok) ? 1.0 : 0.0;
-#pragma GCC unroll 4
-    for (int i = 0; i < 4; ++i) s.T[i][l] = keep ? T0[i] : T[i];
-  }
-}
-
-// Reductions over 0/1 flags, plain loops after the lane loops, which have none.
-template <int L>
-inline bool all_lanes(const double (&flag)[L]) {
-  double sum = 0.0;
-  for (int l = 0; l < L; ++l) sum += flag[l];
-  return sum == L;
-}
-
-template <int L>
-inline bool any_lane(const double (&flag)[L]) {
-  double sum = 0.0;
-  for (int l = 0; l < L; ++l) sum += flag[l];
-  return sum != 0.0;
-}
-
 // model.md §3, N = 4: the command tensions of every lane into s.T, s.solved = 1 where the closed form
-// found them. Stage 1 on every lane; stage 2 only when some live lane's T0 leaves the box.
+// found them. Stage 1 on every lane; stage 2 only when some live lane's T0 leaves the box
+// (closed_form_four.hpp).
 template <int L>
 [[gnu::always_inline]] inline void four_command(LaneState<L>& s, double lo, double hi) {
-  CDPR_LANES four_least_norm_lane(s, l, lo, hi);
-  if (!all_lanes(s.in_box)) four_lambda(s, lo, hi);
+  CDPR_LANES {
+    double u[4][3], T0[4];
+    load_u(s, l, u);
+    s.solved[l] = four_cable_least_norm(u, s.tau[0][l], s.tau[1][l], s.tau[2][l], T0);
+#pragma GCC unroll 4
+    for (int i = 0; i < 4; ++i) s.T[i][l] = T0[i];
+    s.in_box[l] = four_cable_in_box(T0, lo, hi) | (s.live[l] == 0.0) ? 1.0 : 0.0;
+  }
+  double in_box = 0.0;
+  for (int l = 0; l < L; ++l) in_box += s.in_box[l];
+  if (in_box != L) {
+    CDPR_LANES {
+      double u[4][3], T0[4], T[4];
+      load_u(s, l, u);
+#pragma GCC unroll 4
+      for (int i = 0; i < 4; ++i) T0[i] = s.T[i][l];
+      const bool ok = four_cable_lambda(u, T0, lo, hi, T);
+      // Lanes already in the box keep T0, as four_cable_tensions does, so that no lane's bits
+      // depend on whether a neighbour needed stage 2.
+      const bool keep = s.in_box[l] != 0.0;
+      s.solved[l] = (s.solved[l] != 0.0) & (keep | ok) ? 1.0 : 0.0;
+#pragma GCC unroll 4
+      for (int i = 0; i < 4; ++i) s.T[i][l] = keep ? T0[i] : T[i];
+    }
+  }
 }
 
 // model.md §3, N ≥ 5: every live lane's command tensions for τ on the geometry at Pc, by the
@@ -371,58 +326,61 @@ void start_lanes(const Loop& c, const ControllerModel* ctrl, LaneState<L>& s) {
   }
 }
 
-// model.md §6 at t_k on lane l's true state: e = P_d − P, ε_k, divergence, the trapezoid sums (a
-// lane that is not live keeps its metrics), then EarlyStop: a live lane whose partial metric passed
-// its bound stops, its cost proven above it (a lane without a bound has +∞ and never stops). A lane
-// that diverged or stopped is no longer live.
-// (stop_sum: the stop metric's running sum, s.itae, s.iae or s.ise, chosen outside the lane loop.)
+// EarlyStop: a live lane whose partial metric passed its bound stops (its cost is proven above it).
+// It is no longer live, so that the loop ends once no lane is.
 template <int L>
-[[gnu::always_inline]] inline void score_lane(const Loop& c, LaneState<L>& s, int l, const double* ref, int k,
-                                              double t, double prev_t, const double* stop_sum) {
-  // ε_k = ‖P_d − P‖₂ as Eigen's norm() sums it, sqrt((e0² + e1²) + e2²) (the oracle's order).
-  s.e[0][l] = ref[0] - s.P[0][l], s.e[1][l] = ref[1] - s.P[1][l], s.e[2][l] = ref[2] - s.P[2][l];
-  const double ep = std::sqrt(s.e[0][l] * s.e[0][l] + s.e[1][l] * s.e[1][l] + s.e[2][l] * s.e[2][l]);
-  s.eps[l] = ep;
-  // Divergence (model.md §6): a non-finite state (x − x ≠ 0 exactly when x is ±∞ or NaN) or ε > limit.
-  const bool finite = (s.P[0][l] - s.P[0][l] == 0.0) & (s.P[1][l] - s.P[1][l] == 0.0) &
-                      (s.P[2][l] - s.P[2][l] == 0.0) & (s.V[0][l] - s.V[0][l] == 0.0) &
-                      (s.V[1][l] - s.V[1][l] == 0.0) & (s.V[2][l] - s.V[2][l] == 0.0);
-  const bool bad = !(finite & (ep <= c.limit));
-  const bool was = s.live[l] != 0.0;
-  s.diverged_at[l] = was & bad ? t : s.diverged_at[l];
-  const bool on = was & !bad;
-  // Trapezoid rule.
-  const double Ts = c.Ts, half = 0.5 * Ts;
-  const bool add = on & (k > 0);
-  const double pe = s.prev_eps[l];
-  const double di = 0.5 * Ts * (prev_t * pe + t * ep), da = half * (pe + ep), ds = half * (pe * pe + ep * ep);
-  s.itae[l] = add ? s.itae[l] + di : s.itae[l];
-  s.iae[l] = add ? s.iae[l] + da : s.iae[l];
-  s.ise[l] = add ? s.ise[l] + ds : s.ise[l];
-  s.sumsq[l] = on ? s.sumsq[l] + ep * ep : s.sumsq[l];
-  s.mae[l] = on & (ep > s.mae[l]) ? ep : s.mae[l];
-  s.prev_eps[l] = on ? ep : pe;
-  s.samples[l] += on ? 1.0 : 0.0;
-  const bool stop = on & (stop_sum[l] > s.bound[l]);
-  s.stopped[l] = stop ? 1.0 : s.stopped[l];
-  s.diverged_at[l] = stop ? t : s.diverged_at[l];
-  s.live[l] = on & !stop ? 1.0 : 0.0;
-}
-
-// score_lane on every lane. False when no lane is live.
-template <int L>
-inline const double* stop_sum(const Loop& c, const LaneState<L>& s) {
+inline void stop_lanes(const Loop& c, LaneState<L>& s, double t) {
   const Metric m = c.stop.metric;
-  return m == Metric::iae ? s.iae : m == Metric::ise ? s.ise : s.itae;
+  const double(&sum)[L] = m == Metric::iae ? s.iae : m == Metric::ise ? s.ise : s.itae;
+  CDPR_LANES {
+    const bool stop = (s.live[l] != 0.0) & (sum[l] > s.bound[l]);
+    s.stopped[l] = stop ? 1.0 : s.stopped[l];
+    s.diverged_at[l] = stop ? t : s.diverged_at[l];
+    s.live[l] = stop ? 0.0 : s.live[l];
+  }
 }
 
+// model.md §6 at t_k on the true state: e = P_d − P, ε_k, divergence, the trapezoid sums. False when
+// no lane is live (every lane has diverged or stopped).
 template <int L>
 [[gnu::always_inline]] inline bool score(const Loop& c, LaneState<L>& s, const double* ref, int k, double t,
                                          double prev_t) {
-  const StepInputs in(c, ref);
-  const double* const sum = stop_sum(c, s);
-  CDPR_LANES score_lane(in.c, s, l, in.ref, k, t, prev_t, sum);
-  return any_lane(s.live);
+  // ε_k = ‖P_d − P‖₂ as Eigen's norm() sums it, sqrt((e0² + e1²) + e2²) (the oracle's order).
+  for (int ax = 0; ax < 3; ++ax) {
+    const double pd = ref[ax];
+    CDPR_LANES s.e[ax][l] = pd - s.P[ax][l];
+  }
+  CDPR_LANES s.eps[l] = std::sqrt(s.e[0][l] * s.e[0][l] + s.e[1][l] * s.e[1][l] + s.e[2][l] * s.e[2][l]);
+  // Divergence (model.md §6): a non-finite state (x − x ≠ 0 exactly when x is ±∞ or NaN) or ε > limit.
+  const double limit = c.limit;
+  CDPR_LANES {
+    const bool finite = (s.P[0][l] - s.P[0][l] == 0.0) & (s.P[1][l] - s.P[1][l] == 0.0) &
+                        (s.P[2][l] - s.P[2][l] == 0.0) & (s.V[0][l] - s.V[0][l] == 0.0) &
+                        (s.V[1][l] - s.V[1][l] == 0.0) & (s.V[2][l] - s.V[2][l] == 0.0);
+    const bool bad = !(finite & (s.eps[l] <= limit));
+    const bool was = s.live[l] != 0.0;
+    s.diverged_at[l] = was & bad ? t : s.diverged_at[l];
+    s.live[l] = was & !bad ? 1.0 : 0.0;
+  }
+  double alive = 0.0;  // a plain reduction after the lane loop, which has none
+  for (int l = 0; l < L; ++l) alive += s.live[l];
+  if (alive == 0.0) return false;
+  // Trapezoid rule; a diverged lane keeps its metrics.
+  const double Ts = c.Ts, half = 0.5 * Ts, w_prev = k > 0 ? 1.0 : 0.0;
+  CDPR_LANES {
+    const bool on = s.live[l] != 0.0;
+    const double ep = s.eps[l], pe = s.prev_eps[l];
+    const double di = 0.5 * Ts * (prev_t * pe + t * ep), da = half * (pe + ep), ds = half * (pe * pe + ep * ep);
+    s.itae[l] = on && w_prev != 0.0 ? s.itae[l] + di : s.itae[l];
+    s.iae[l] = on && w_prev != 0.0 ? s.iae[l] + da : s.iae[l];
+    s.ise[l] = on && w_prev != 0.0 ? s.ise[l] + ds : s.ise[l];
+    s.sumsq[l] = on ? s.sumsq[l] + ep * ep : s.sumsq[l];
+    s.mae[l] = on && ep > s.mae[l] ? ep : s.mae[l];
+    s.prev_eps[l] = on ? ep : pe;
+  }
+  CDPR_LANES s.samples[l] += s.live[l];
+  if (c.stops) stop_lanes(c, s, t);
+  return true;
 }
 
 // model.md §8.1–§8.2: what the controller measures, P̃_k and V̂_k; the control error becomes P_d − P̃.
@@ -444,77 +402,58 @@ template <int L>
   }
 }
 
-// The running control law's policy (controller/laws.hpp) with the two facts a lane loop must see as
-// constants: whether the fuzzy basis uses its recurrence (an adaptive law only) and the gain convention
-// (a law that reads it only). A lane-invariant choice left inside a long lane loop keeps the compiler
-// from vectorising it, so the choice is made once per step, outside the loops.
-template <class Law_, bool Recurrence_, bool Rate_>
-struct ControlPolicy {
-  using Law = Law_;
-  static constexpr bool recurrence = Recurrence_, rate = Rate_;
-};
-
-// Calls f.template operator()<ControlPolicy<…>>() for the running law, basis and convention.
-template <class F>
-[[gnu::always_inline]] inline void with_control_policy(const Loop& c, F&& f) {
-  with_control_law(c.type, [&]<class Law>() __attribute__((always_inline)) {
-    const auto by_convention = [&]<bool Recurrence>() __attribute__((always_inline)) {
-      if constexpr (Law::reads_convention) {
-        if (c.law.rate) f.template operator()<ControlPolicy<Law, Recurrence, true>>();
-        else f.template operator()<ControlPolicy<Law, Recurrence, false>>();
-      } else {
-        f.template operator()<ControlPolicy<Law, Recurrence, false>>();
-      }
-    };
-    if constexpr (Law::adaptive) {
-      if (c.basis.recurrence) by_convention.template operator()<true>();
-      else by_convention.template operator()<false>();
-    } else {
-      by_convention.template operator()<false>();
-    }
-  });
-}
-
-// model.md §3: the law's τ at t_k of lane l on every axis (controller/laws.hpp), then, for an adaptive
-// law, the shared compensator (eq. 18, 21, 26), all three axes at once.
-template <class Policy, int L>
-[[gnu::always_inline]] inline void control_lane(const Loop& c, LaneState<L>& s, int l, const double* ref,
-                                                const double (*Vc)[L]) {
-  using Law = typename Policy::Law;
-  const LawConstants law{c.law.nominal_mass, Policy::rate};
-#pragma GCC unroll 3
-  for (int ax = 0; ax < 3; ++ax) {
-    const double grav = ax == 2 ? law.nominal_mass * c.g : 0.0;
-    s.ed[ax][l] = ref[3 + ax] - Vc[ax][l];
-    s.tau[ax][l] = Law::template tau<L>(s.gains, ax, l, law, s.e[ax][l], s.ed[ax][l], ref[6 + ax], grav, s.sig[ax][l]);
-  }
-  if constexpr (Law::adaptive) fuzzy_lane<L, Policy::recurrence>(c.basis, s, l);
-}
-
-template <class Policy, int L>
+// model.md §3: the law's τ at t_k on every axis (controller/laws.hpp), then, for an adaptive law,
+// the shared compensator (eq. 18, 21, 26), all three axes at once, lane by lane.
+template <class Law, int L>
 [[gnu::always_inline]] inline void control(const Loop& c, LaneState<L>& s, const double* ref, const double (*Vc)[L]) {
-  const StepInputs in(c, ref);
-  CDPR_LANES control_lane<Policy>(in.c, s, l, in.ref, Vc);
+  const LawConstants law = c.law;
+  for (int ax = 0; ax < 3; ++ax) {
+    const double vd = ref[3 + ax], acc = ref[6 + ax];
+    const double grav = ax == 2 ? law.nominal_mass * c.g : 0.0;
+    CDPR_LANES {
+      s.ed[ax][l] = vd - Vc[ax][l];
+      s.tau[ax][l] = Law::template tau<L>(s.gains, ax, l, law, s.e[ax][l], s.ed[ax][l], acc, grav, s.sig[ax][l]);
+    }
+  }
+  if constexpr (Law::adaptive) {
+    if (c.basis.recurrence)
+      CDPR_LANES fuzzy_lane<L, true>(c.basis, s, l);
+    else
+      CDPR_LANES fuzzy_lane<L, false>(c.basis, s, l);
+  }
 }
 
-// model.md §3, N = 4: lane l's closed-form tensions (s.T, four_command) are its command; without
-// effects they are applied as they are, so their force W(P_k) T^c_k goes to s.F here.
-// (Effects: c.effects, made a constant outside the lane loop.)
-template <bool Effects, int L>
-[[gnu::always_inline]] inline void four_command_lane(LaneState<L>& s, int l) {
-#pragma GCC unroll 4
-  for (int i = 0; i < 4; ++i) s.Tap[i][l] = s.T[i][l];
-  if constexpr (!Effects) four_force(s, s.T, l);
-  s.stepinf[l] = 0.0;
-  s.solved[l] = (s.solved[l] != 0.0) | (s.live[l] == 0.0) ? 1.0 : 0.0;
-}
-
-// After a lockstep method (fast) or none: the live lanes it left unsolved (τ outside the
-// wrench-feasible set, almost always) by the nearest force across lanes, then the scalar method
-// where neither answered (and for N = 3); the step's infeasibility counted.
+// model.md §3 (§8.3 with effects): the command T^c_k for τ on the geometry at Pc into s.Tap (ideal
+// actuation: τ itself), the step's infeasibility counted. N = 4 by the closed form and N ≥ 5 by the
+// dual Newton method across lanes, then, for τ outside the set, the nearest force across lanes; the
+// scalar method where none of them answers (and for N = 3).
+// Without effects the command is applied as it is, so its force W(P_k) T^c_k goes to s.F here.
 template <int L, bool Dual>
-inline void command_fallbacks(const Loop& c, LaneState<L>& s, const double (*Pc)[L], ScalarTensions& x, bool fast) {
+[[gnu::always_inline]] inline void command(const Loop& c, LaneState<L>& s, const double (*Pc)[L], ScalarTensions& x) {
   const int n = c.n, NT = c.NT;
+  if (!c.cables) {
+    for (int ax = 0; ax < 3; ++ax) CDPR_LANES s.Tap[ax][l] = s.tau[ax][l];
+    return;
+  }
+  const bool fast = c.four || Dual;  // a lockstep method runs before the scalar one
+  if (c.four) {
+    four_command(s, c.lo, c.hi);  // on s.u, the directions at Pc
+    const bool effects = c.effects;
+    CDPR_LANES {
+#pragma GCC unroll 4
+      for (int i = 0; i < 4; ++i) s.Tap[i][l] = s.T[i][l];
+      if (!effects) four_force(s, s.T, l);
+      s.stepinf[l] = 0.0;
+      s.solved[l] = (s.solved[l] != 0.0) | (s.live[l] == 0.0) ? 1.0 : 0.0;
+    }
+  } else if constexpr (Dual) {
+    dual_command(c.frame, Pc, s, c.lo, c.hi, n);
+    for (int i = 0; i < NT; ++i) CDPR_LANES s.Tap[i][l] = s.dual.T[i][l];
+    CDPR_LANES {
+      for (int r = 0; r < 3; ++r) s.F[r][l] = s.dual.F[r][l];
+      s.stepinf[l] = 0.0;
+    }
+  }
   const bool nearest = fast && nearest_command(c.frame, s, c.lo, c.hi, n, c.four);
   bool scalar = false;  // whether any lane needed the scalar method
   for (int l = 0; l < n; ++l) {
@@ -532,50 +471,22 @@ inline void command_fallbacks(const Loop& c, LaneState<L>& s, const double (*Pc)
   CDPR_LANES s.infeasible[l] += s.live[l] != 0.0 && s.stepinf[l] != 0.0 ? 1 : 0;
 }
 
-// model.md §3 (§8.3 with effects): the command T^c_k for τ on the geometry at Pc into s.Tap (ideal
-// actuation: τ itself), the step's infeasibility counted. N = 4 by the closed form and N ≥ 5 by the
-// dual Newton method across lanes, then command_fallbacks.
-// Without effects the command is applied as it is, so its force W(P_k) T^c_k goes to s.F here.
-template <int L, bool Dual>
-[[gnu::always_inline]] inline void command(const Loop& c, LaneState<L>& s, const double (*Pc)[L], ScalarTensions& x) {
-  if (!c.cables) {
-    for (int ax = 0; ax < 3; ++ax) CDPR_LANES s.Tap[ax][l] = s.tau[ax][l];
-    return;
-  }
-  if (c.four) {
-    four_command(s, c.lo, c.hi);  // on s.u, the directions at Pc
-    if (c.effects) CDPR_LANES four_command_lane<true>(s, l);
-    else CDPR_LANES four_command_lane<false>(s, l);
-  } else if constexpr (Dual) {
-    dual_command(c.frame, Pc, s, c.lo, c.hi, c.n);
-    for (int i = 0; i < c.NT; ++i) CDPR_LANES s.Tap[i][l] = s.dual.T[i][l];
-    CDPR_LANES {
-      for (int r = 0; r < 3; ++r) s.F[r][l] = s.dual.F[r][l];
-      s.stepinf[l] = 0.0;
-    }
-  }
-  command_fallbacks<L, Dual>(c, s, Pc, x, c.four || Dual);
-}
-
-// model.md §6, §8: applied tension i of lane l into the range and the largest change per step
-// (max_tension_rate), and T^a_{k−1} for the next step.
-template <int L>
-[[gnu::always_inline]] inline void record_tension_lane(const Loop& c, LaneState<L>& s, int l, int i, int k) {
-  const bool range = c.cables;  // (ideal actuation: Tap holds forces, not tensions)
-  const double T = s.Tap[i][l];
-  const bool on = s.live[l] != 0.0, ranged = range & on;
-  s.tmin[l] = ranged & (T < s.tmin[l]) ? T : s.tmin[l];
-  s.tmax[l] = ranged & (T > s.tmax[l]) ? T : s.tmax[l];
-  const double change = std::abs(T - s.Tprev[i][l]);
-  const bool use = on & (k > 0) & (change > s.max_dT[l]);
-  s.max_dT[l] = use ? change : s.max_dT[l];
-  s.Tprev[i][l] = T;
-}
-
+// model.md §6, §8: the applied tensions' range, their largest change per step (max_tension_rate),
+// and T^a_{k−1} for the next step.
 template <int L>
 [[gnu::always_inline]] inline void record_tensions(const Loop& c, LaneState<L>& s, int k) {
-  const StepInputs in(c, nullptr);
-  for (int i = 0; i < c.NT; ++i) CDPR_LANES record_tension_lane(in.c, s, l, i, k);  // one pass: each T^a read once
+  const bool range = c.cables;  // (ideal actuation: Tap holds forces, not tensions)
+  for (int i = 0; i < c.NT; ++i)
+    CDPR_LANES {  // one pass: each T^a is read once
+      const double T = s.Tap[i][l];
+      const bool on = s.live[l] != 0.0, ranged = range & on;
+      s.tmin[l] = ranged & (T < s.tmin[l]) ? T : s.tmin[l];
+      s.tmax[l] = ranged & (T > s.tmax[l]) ? T : s.tmax[l];
+      const double change = std::abs(T - s.Tprev[i][l]);
+      const bool use = on & (k > 0) & (change > s.max_dT[l]);
+      s.max_dT[l] = use ? change : s.max_dT[l];
+      s.Tprev[i][l] = T;
+    }
 }
 
 // model.md §8.6: with effects the applied tensions act on the true geometry, F_k = W(P_k) T^a_k
@@ -588,7 +499,7 @@ template <int L>
   }
   if (!c.effects) return;  // command() applied T^c_k = T^a_k on W(P_k)
   if (c.four) {
-    four_unit_vectors(c, s.P, s);  // the true u_i
+    four_unit_vectors(c.frame, s.P, s);  // the true u_i
     CDPR_LANES four_force(s, s.Tap, l);
     return;
   }
@@ -603,95 +514,25 @@ template <int L>
   copy_to_padding(s.F, c.n);
 }
 
-// model.md §2, §4: lane l's F_k held over [t_k, t_{k+1}) on axis ax for one RK4 substep, D(t) from
-// the tables (D: that substep's row, null without a disturbance).
-// (Disturbed: c.disturbed, made a constant outside the lane loop.)
-template <bool Disturbed, int L>
-[[gnu::always_inline]] inline void integrate_lane(const Loop& c, LaneState<L>& s, int l, int ax, const double* D) {
-  constexpr bool disturbed = Disturbed;
-  const double gz = ax == 2 ? c.g : 0.0;
-  const double d0 = disturbed ? D[ax] : 0.0, d_mid = disturbed ? D[3 + ax] : 0.0, d1 = disturbed ? D[6 + ax] : 0.0;
-  const double f = s.F[ax][l], m = c.m;
-  rk4_held_force_step(s.P[ax][l], s.V[ax][l], plant_acceleration(f, disturbed, d0, m, gz),
-                      plant_acceleration(f, disturbed, d_mid, m, gz), plant_acceleration(f, disturbed, d1, m, gz), c.h);
-}
-
-template <int L>
-inline const double* disturbance_row(const Loop& c, int k, int sub) {
-  return c.disturbed ? &c.tab.disturbance[(static_cast<std::size_t>(k) * c.S + sub) * 9] : nullptr;
-}
-
-// S substeps of integrate_lane on every lane and axis.
+// model.md §2, §4: F_k held over [t_k, t_{k+1}), S RK4 substeps, D(t) from the tables.
 template <int L>
 [[gnu::always_inline]] inline void integrate(const Loop& c, LaneState<L>& s, int k) {
-  const StepInputs in(c, nullptr);
+  const bool disturbed = c.disturbed;
+  const double m = c.m, h = c.h;
   for (int sub = 0; sub < c.S; ++sub) {
-    const double* const row = disturbance_row<L>(c, k, sub);
-    double D[9] = {};
-    if (row)
-      for (int i = 0; i < 9; ++i) D[i] = row[i];
+    const double* D = disturbed ? &c.tab.disturbance[(static_cast<std::size_t>(k) * c.S + sub) * 9] : nullptr;
     for (int ax = 0; ax < 3; ++ax) {
-      if (c.disturbed) CDPR_LANES integrate_lane<true>(in.c, s, l, ax, D);
-      else CDPR_LANES integrate_lane<false>(in.c, s, l, ax, D);
+      const double gz = ax == 2 ? c.g : 0.0;
+      const double d0 = D ? D[ax] : 0.0, d_mid = D ? D[3 + ax] : 0.0, d1 = D ? D[6 + ax] : 0.0;
+      CDPR_LANES {
+        const double f = s.F[ax][l];
+        rk4_held_force_step(s.P[ax][l], s.V[ax][l], plant_acceleration(f, disturbed, d0, m, gz),
+                            plant_acceleration(f, disturbed, d_mid, m, gz), plant_acceleration(f, disturbed, d1, m, gz),
+                            h);
+      }
     }
   }
   CDPR_LANES s.steps[l] += s.live[l];
-}
-
-// One control step k < K of the four-cable frame without effects, its stages fused into two lane
-// loops, so that a lane's state stays in registers from one stage to the next: score, directions,
-// control and the closed form's stage 1; then, when every lane's T0 is in the box (a feasible step),
-// command, record_tensions and integrate. A step that needs a method across lanes or one lane at a
-// time finishes stage by stage, as the general loop does. The stages are the same per-lane functions
-// in the same order, so a lane's bits are those of the general loop. False when no lane is live.
-template <class Policy, int L>
-[[gnu::always_inline]] inline bool fused_four_step(const Loop& c, LaneState<L>& s, const double* ref, int k,
-                                                   double t, double prev_t, ScalarTensions& x) {
-  const StepInputs in(c, ref);
-  const double* const sum = stop_sum(c, s);
-  CDPR_LANES {
-    score_lane(in.c, s, l, in.ref, k, t, prev_t, sum);
-    four_unit_vectors_lane(in.c.anchors4, s.P, s, l);
-    control_lane<Policy>(in.c, s, l, in.ref, s.V);
-    four_least_norm_lane(s, l, in.c.lo, in.c.hi);
-  }
-  if (!any_lane(s.live)) return false;
-  double ready = 0.0;  // lanes in the box whose closed form answered (or not live)
-  for (int l = 0; l < L; ++l) ready += s.in_box[l] != 0.0 && (s.solved[l] != 0.0 || s.live[l] == 0.0) ? 1.0 : 0.0;
-  if (ready == L && c.S == 1) {
-    const double* const row = disturbance_row<L>(c, k, 0);
-    double D[9] = {};
-    if (row)
-      for (int i = 0; i < 9; ++i) D[i] = row[i];
-    const auto tail = [&]<bool Disturbed>() __attribute__((always_inline)) {
-      CDPR_LANES {
-        four_command_lane<false>(s, l);
-        record_tension_lane(in.c, s, l, 0, k), record_tension_lane(in.c, s, l, 1, k);
-        record_tension_lane(in.c, s, l, 2, k), record_tension_lane(in.c, s, l, 3, k);
-        integrate_lane<Disturbed>(in.c, s, l, 0, D), integrate_lane<Disturbed>(in.c, s, l, 1, D);
-        integrate_lane<Disturbed>(in.c, s, l, 2, D);
-        s.steps[l] += s.live[l];
-      }
-    };
-    if (c.disturbed) tail.template operator()<true>();
-    else tail.template operator()<false>();
-    return true;
-  }
-  if (ready == L) {  // S > 1 substeps: integrate's loops
-    CDPR_LANES {
-      four_command_lane<false>(s, l);
-      record_tension_lane(in.c, s, l, 0, k), record_tension_lane(in.c, s, l, 1, k);
-      record_tension_lane(in.c, s, l, 2, k), record_tension_lane(in.c, s, l, 3, k);
-    }
-    integrate(c, s, k);
-    return true;
-  }
-  if (!all_lanes(s.in_box)) four_lambda(s, c.lo, c.hi);
-  CDPR_LANES four_command_lane<false>(s, l);
-  command_fallbacks<L, false>(c, s, s.P, x, true);
-  record_tensions(c, s, k);
-  integrate(c, s, k);
-  return true;
 }
 
 template <int L>
@@ -760,22 +601,10 @@ CDPR_TARGET_CLONES("arch=x86-64-v4", "arch=x86-64-v3", "default") void kernel(
   start_lanes(c, ctrl, s);
   const double (*const Pc)[L] = c.sensing ? s.Pm : s.P;  // what the controller believes P is
   const double (*const Vc)[L] = c.sensing ? s.Vh : s.V;
-  // Four cables without effects, unobserved (the tuning batch): the fused step. The observed one-lane
-  // rollout runs the stages one by one, so the tests that compare the two check the fusion to the bit.
-  const bool fused = !Observer::kActive && !Dual && c.four && !c.effects;
   double prev_t = 0.0;
   for (int k = 0; k <= c.K; ++k) {
     const double t = k * c.Ts;
     const double* ref = &tab.reference[static_cast<std::size_t>(k) * 9];
-    if (fused && k < c.K) {
-      bool live = false;
-      with_control_policy(c, [&]<class Policy>() __attribute__((always_inline)) {
-        live = fused_four_step<Policy>(c, s, ref, k, t, prev_t, scalar);
-      });
-      if (!live) break;
-      prev_t = t;
-      continue;
-    }
     if (!score(c, s, ref, k, t, prev_t)) break;
     prev_t = t;
     if (k == c.K) {
@@ -785,8 +614,8 @@ CDPR_TARGET_CLONES("arch=x86-64-v4", "arch=x86-64-v3", "default") void kernel(
     if (c.sensing) measure(c, s, ref, k);
     // N = 4: the cable directions depend only on P, so they are computed before the control law
     // (their square roots overlap with it).
-    if (c.four) four_unit_vectors(c, Pc, s);
-    with_control_policy(c, [&]<class Policy>() __attribute__((always_inline)) { control<Policy>(c, s, ref, Vc); });
+    if (c.four) four_unit_vectors(c.frame, Pc, s);
+    with_control_law(c.type, [&]<class Law>() __attribute__((always_inline)) { control<Law>(c, s, ref, Vc); });
     command<L, Dual>(c, s, Pc, scalar);
     if (c.effects && c.d > 0) delay_lanes(s.Tap, c.NT, c.tab.hover.data(), c.d, k, line);  // rollout/actuation.hpp
     if (c.effects && c.lag) motor_lag_lanes(s.Tap, s.Tprev, c.NT, c.beta);
