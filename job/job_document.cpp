@@ -14,11 +14,11 @@ namespace cdpr {
 
 using nlohmann::json;
 
-// The document only says where the field was; the rule is the struct's.
 double penalty_limit(const JobDocument& job) {
   return job.model.simulation.divergence_limit + (job.platform ? job.platform->orientation_weight * M_PI : 0.0);
 }
 
+// The document only says where the field was; the rule is the struct's.
 void check_field(const std::optional<FieldError>& error, const std::string& base) {
   if (!error) return;
   const FieldError e = error->within(base);
