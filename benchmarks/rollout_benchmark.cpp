@@ -3,6 +3,7 @@
 // Build and run: cmake --build build --target run-benchmarks
 #include <benchmark/benchmark.h>
 
+#include <chrono>
 #include <fstream>
 #include <iterator>
 #include <string>
@@ -268,6 +269,130 @@ void BM_CoreClock(benchmark::State& state) {
   state.counters["Gcycles"] = benchmark::Counter(1e-9 * kAdds * state.iterations(), benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_CoreClock)->Unit(benchmark::kMillisecond);
+
+// ---- What one 512-bit instruction costs on this core (results/performance.md, "Issue 26, item 5:
+// what holds the step"; scripts/step-mix.py reads these): blocks of 12 independent instructions (or
+// pairs, triples) of one kind, in cycles of BM_CoreClock's chain of adds timed in the same call, so
+// the figures are this machine's rather than a vendor's table. "phi" is the fuzzy compensator's φ
+// pass per weight (controller/fuzzy_axis.hpp): one load, two multiply-adds, one store, its row sums
+// spread over eight accumulators so that no chain limits it; it stores beside what it loads, as the
+// kernel's next load of a weight comes a step later. The plain stores write zmm30, set before the
+// loop, so that they wait for nothing.
+#define CDPR_X12(op) op(0) op(1) op(2) op(3) op(4) op(5) op(6) op(7) op(8) op(9) op(10) op(11)
+#define CDPR_X12P(op) \
+  op(0, 20) op(1, 21) op(2, 22) op(3, 23) op(4, 24) op(5, 25) op(6, 26) op(7, 27) op(8, 20) op(9, 21) op(10, 22) op(11, 23)
+#define CDPR_FMA(i) "vfmadd231pd %%zmm30, %%zmm31, %%zmm" #i "\n"
+#define CDPR_MUL(i) "vmulpd %%zmm30, %%zmm31, %%zmm" #i "\n"
+#define CDPR_ADD(i) "vaddpd %%zmm30, %%zmm31, %%zmm" #i "\n"
+#define CDPR_MOVE(i) "vmovapd %%zmm30, %%zmm" #i "\n"
+#define CDPR_BLEND(i) "vblendmpd %%zmm30, %%zmm31, %%zmm" #i "%{%%k1%}\n"
+#define CDPR_COMPARE(i) "vcmppd $1, %%zmm30, %%zmm31, %%k2\n"
+#define CDPR_LOAD(i) "vmovupd " #i "*64(%1), %%zmm" #i "\n"
+#define CDPR_STORE(i) "vmovupd %%zmm30, 768 + " #i "*64(%1)\n"
+#define CDPR_STORE_YMM(i) "vmovupd %%ymm30, 768 + " #i "*32(%1)\n"
+#define CDPR_DIV(i) "vdivpd %%zmm30, %%zmm31, %%zmm" #i "\n"
+#define CDPR_SQRT(i) "vsqrtpd %%zmm30, %%zmm" #i "\n"
+#define CDPR_FMA_ADD(i, r) CDPR_FMA(i) "vaddpd %%zmm30, %%zmm31, %%zmm" #r "\n"
+#define CDPR_FMA_MUL(i, r) CDPR_FMA(i) "vmulpd %%zmm30, %%zmm31, %%zmm" #r "\n"
+#define CDPR_FMA_COMPARE(i) CDPR_FMA(i) CDPR_COMPARE(i)
+#define CDPR_FMA_LOAD(i) "vfmadd231pd " #i "*64(%1), %%zmm31, %%zmm" #i "\n"
+#define CDPR_ADD_STORE(i) CDPR_ADD(i) CDPR_STORE(i)
+#define CDPR_FMA_STORE(i) CDPR_FMA(i) CDPR_STORE(i)
+#define CDPR_FMA_STORE_YMM(i) CDPR_FMA(i) CDPR_STORE_YMM(i)
+#define CDPR_FMA_FMA_STORE(i, r) CDPR_FMA(i) "vfmadd231pd %%zmm30, %%zmm31, %%zmm" #r "\n" CDPR_STORE(i)
+#define CDPR_PHI(i, r)                               \
+  "vmovupd " #i "*64(%1), %%zmm" #i "\n"             \
+  "vfmadd231pd %%zmm" #i ", %%zmm31, %%zmm" #r "\n"  \
+  "vfmadd231pd %%zmm30, %%zmm31, %%zmm" #i "\n"      \
+  "vmovupd %%zmm" #i ", 768 + " #i "*64(%1)\n"
+#define CDPR_ZMM_BLOCKS(body)                                                                                    \
+  __asm__ volatile("vbroadcastsd (%2), %%zmm30\n vbroadcastsd 8(%2), %%zmm31\n kxnorw %%k1, %%k1, %%k1\n"       \
+                   "1:\n" body "dec %0\n jnz 1b"                                                                \
+                   : "+r"(n)                                                                                    \
+                   : "r"(buf), "r"(operands)                                                                    \
+                   : "memory", "cc", "k1", "k2", "xmm0", "xmm1", "xmm2", "xmm3", "xmm4", "xmm5", "xmm6", "xmm7", \
+                     "xmm8", "xmm9", "xmm10", "xmm11", "xmm20", "xmm21", "xmm22", "xmm23", "xmm24", "xmm25",       \
+                     "xmm26", "xmm27", "xmm30", "xmm31")
+
+enum class Zmm {
+  fma, mul, add, move, blend, compare, load, store, store_ymm, div, sqrt,
+  fma_add, fma_mul, fma_compare, fma_load, add_store, fma_store, fma_store_ymm, fma_fma_store, phi
+};
+
+// n blocks of `op` on buf (2 × 768 bytes, 64-byte aligned).
+[[gnu::target("avx512f")]] void zmm_blocks(Zmm op, long n, double* buf) {
+  static const double operands[2] = {1.1, 0.7};  // no trivial operands for the divider
+  switch (op) {
+    case Zmm::fma: CDPR_ZMM_BLOCKS(CDPR_X12(CDPR_FMA)); break;
+    case Zmm::mul: CDPR_ZMM_BLOCKS(CDPR_X12(CDPR_MUL)); break;
+    case Zmm::add: CDPR_ZMM_BLOCKS(CDPR_X12(CDPR_ADD)); break;
+    case Zmm::move: CDPR_ZMM_BLOCKS(CDPR_X12(CDPR_MOVE)); break;
+    case Zmm::blend: CDPR_ZMM_BLOCKS(CDPR_X12(CDPR_BLEND)); break;
+    case Zmm::compare: CDPR_ZMM_BLOCKS(CDPR_X12(CDPR_COMPARE)); break;
+    case Zmm::load: CDPR_ZMM_BLOCKS(CDPR_X12(CDPR_LOAD)); break;
+    case Zmm::store: CDPR_ZMM_BLOCKS(CDPR_X12(CDPR_STORE)); break;
+    case Zmm::store_ymm: CDPR_ZMM_BLOCKS(CDPR_X12(CDPR_STORE_YMM)); break;
+    case Zmm::div: CDPR_ZMM_BLOCKS(CDPR_X12(CDPR_DIV)); break;
+    case Zmm::sqrt: CDPR_ZMM_BLOCKS(CDPR_X12(CDPR_SQRT)); break;
+    case Zmm::fma_add: CDPR_ZMM_BLOCKS(CDPR_X12P(CDPR_FMA_ADD)); break;
+    case Zmm::fma_mul: CDPR_ZMM_BLOCKS(CDPR_X12P(CDPR_FMA_MUL)); break;
+    case Zmm::fma_compare: CDPR_ZMM_BLOCKS(CDPR_X12(CDPR_FMA_COMPARE)); break;
+    case Zmm::fma_load: CDPR_ZMM_BLOCKS(CDPR_X12(CDPR_FMA_LOAD)); break;
+    case Zmm::add_store: CDPR_ZMM_BLOCKS(CDPR_X12(CDPR_ADD_STORE)); break;
+    case Zmm::fma_store: CDPR_ZMM_BLOCKS(CDPR_X12(CDPR_FMA_STORE)); break;
+    case Zmm::fma_store_ymm: CDPR_ZMM_BLOCKS(CDPR_X12(CDPR_FMA_STORE_YMM)); break;
+    case Zmm::fma_fma_store: CDPR_ZMM_BLOCKS(CDPR_X12P(CDPR_FMA_FMA_STORE)); break;
+    case Zmm::phi: CDPR_ZMM_BLOCKS(CDPR_X12P(CDPR_PHI)); break;
+  }
+}
+
+// Nanoseconds a cycle of this core now: BM_CoreClock's chain, 2·10⁷ dependent adds.
+double ns_per_cycle() {
+  long x = 0, n = 5'000'000;
+  const auto t0 = std::chrono::steady_clock::now();
+  __asm__ volatile("1: add $1, %0\n add $1, %0\n add $1, %0\n add $1, %0\n sub $1, %1\n jnz 1b" : "+r"(x), "+r"(n));
+  const auto t1 = std::chrono::steady_clock::now();
+  benchmark::DoNotOptimize(x);
+  return std::chrono::duration<double, std::nano>(t1 - t0).count() / 2e7;
+}
+
+// "cycles": per block element (one instruction, pair or triple).
+void BM_Zmm(benchmark::State& state, Zmm op) {
+  if (!__builtin_cpu_supports("avx512f")) {
+    state.SkipWithError("no AVX-512 on this core");
+    return;
+  }
+  alignas(64) static double buf[2 * 12 * 8];
+  for (double& b : buf) b = 1.0;
+  constexpr long kBlocks = 100'000;
+  const double cycle = ns_per_cycle();
+  const auto t0 = std::chrono::steady_clock::now();
+  for (auto _ : state) zmm_blocks(op, kBlocks, buf);
+  const auto t1 = std::chrono::steady_clock::now();
+  const double ns = std::chrono::duration<double, std::nano>(t1 - t0).count();
+  state.counters["cycles"] = ns / (12.0 * kBlocks * static_cast<double>(state.iterations())) / cycle;
+}
+#define CDPR_BM_ZMM(op) BENCHMARK_CAPTURE(BM_Zmm, op, Zmm::op)
+CDPR_BM_ZMM(fma);
+CDPR_BM_ZMM(mul);
+CDPR_BM_ZMM(add);
+CDPR_BM_ZMM(move);
+CDPR_BM_ZMM(blend);
+CDPR_BM_ZMM(compare);
+CDPR_BM_ZMM(load);
+CDPR_BM_ZMM(store);
+CDPR_BM_ZMM(store_ymm);
+CDPR_BM_ZMM(div);
+CDPR_BM_ZMM(sqrt);
+CDPR_BM_ZMM(fma_add);
+CDPR_BM_ZMM(fma_mul);
+CDPR_BM_ZMM(fma_compare);
+CDPR_BM_ZMM(fma_load);
+CDPR_BM_ZMM(add_store);
+CDPR_BM_ZMM(fma_store);
+CDPR_BM_ZMM(fma_store_ymm);
+CDPR_BM_ZMM(fma_fma_store);
+CDPR_BM_ZMM(phi);
 
 }  // namespace
 
