@@ -130,6 +130,7 @@ def main():
     p.add_argument("--skip", type=int, default=2000, help="loop heads to pass before tracing")
     p.add_argument("--core", type=int, default=1)
     p.add_argument("--json", help="write the counts, costs and bounds here")
+    p.add_argument("--trace", help="write one traced step here, an instruction a line (to diff two builds)")
     a = p.parse_args()
 
     symbols = subprocess.run(["nm", "-S", a.bench], check=True, capture_output=True, text=True).stdout.split("\n")
@@ -148,6 +149,10 @@ def main():
     if len(lengths) != 1:
         print(f"warning: the traced steps differ in length: {sorted(lengths)}", file=sys.stderr)
     steps = len(starts)
+    if a.trace:
+        with open(a.trace, "w") as f:
+            end = starts[1] if len(starts) > 1 else len(trace)
+            f.writelines(asm[pc] + "\n" for pc in trace[starts[0]:end])
     mix, folded = collections.Counter(), 0
     for pc in trace:
         k, f = classify(asm[pc])
