@@ -271,9 +271,10 @@ void BM_CoreClock(benchmark::State& state) {
 BENCHMARK(BM_CoreClock)->Unit(benchmark::kMillisecond);
 
 // ---- What one 512-bit instruction costs on this core (results/performance.md, "Issue 26, item 5:
-// what holds the step"; scripts/step-mix.py reads these): blocks of 12 independent instructions (or
-// pairs, triples) of one kind, in cycles of BM_CoreClock's chain of adds timed in the same call, so
-// the figures are this machine's rather than a vendor's table. "phi" is the fuzzy compensator's φ
+// what holds the step"; scripts/step-mix.py reads these): blocks of 12 instructions (or pairs,
+// triples) of one kind on 12 registers, so that no chain limits the throughput (a multiply-add
+// accumulates into its own register once a block), in cycles of BM_CoreClock's chain of adds timed
+// in the same call, so the figures are this machine's rather than a vendor's table. "phi" is the fuzzy compensator's φ
 // pass per weight (controller/fuzzy_axis.hpp): one load, two multiply-adds, one store, its row sums
 // spread over eight accumulators so that no chain limits it; it stores beside what it loads, as the
 // kernel's next load of a weight comes a step later. The plain stores write zmm30, set before the
@@ -307,7 +308,7 @@ BENCHMARK(BM_CoreClock)->Unit(benchmark::kMillisecond);
   "vmovupd %%zmm" #i ", 768 + " #i "*64(%1)\n"
 #define CDPR_ZMM_BLOCKS(body)                                                                                    \
   __asm__ volatile("vbroadcastsd (%2), %%zmm30\n vbroadcastsd 8(%2), %%zmm31\n kxnorw %%k1, %%k1, %%k1\n"       \
-                   "1:\n" body "dec %0\n jnz 1b"                                                                \
+                   "1:\n" body "dec %0\n jnz 1b\n vzeroupper"                                                  \
                    : "+r"(n)                                                                                    \
                    : "r"(buf), "r"(operands)                                                                    \
                    : "memory", "cc", "k1", "k2", "xmm0", "xmm1", "xmm2", "xmm3", "xmm4", "xmm5", "xmm6", "xmm7", \
@@ -346,7 +347,7 @@ enum class Zmm {
   }
 }
 
-// Nanoseconds a cycle of this core now: BM_CoreClock's chain, 2·10⁷ dependent adds.
+// Nanoseconds a cycle of this core now: BM_CoreClock's chain of dependent adds, 2·10⁷ of them.
 double ns_per_cycle() {
   long x = 0, n = 5'000'000;
   const auto t0 = std::chrono::steady_clock::now();
