@@ -3,9 +3,11 @@
 // Build and run: cmake --build build --target run-benchmarks
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <chrono>
 #include <fstream>
 #include <iterator>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -255,17 +257,19 @@ BENCHMARK_CAPTURE(BM_DaSearch, realistic, "realistic")->Iterations(3)->Unit(benc
 BENCHMARK_CAPTURE(BM_DaSearch, outside_workspace, "outside_workspace")->Iterations(3)->Unit(benchmark::kSecond)
     ->UseRealTime();
 
-// The core's clock, for turning times into cycles (results/performance.md): a chain of dependent
-// integer adds, one cycle each on every x86-64 core of the last decade. The VM does not expose its
-// clock otherwise. Pin it (taskset -c N) to measure one core.
+// A chain of `adds` dependent integer adds (a multiple of 4), one cycle each on every x86-64 core of
+// the last decade.
+void add_chain(long adds) {
+  long x = 0, n = adds / 4;
+  __asm__ volatile("1: add $1, %0\n add $1, %0\n add $1, %0\n add $1, %0\n sub $1, %1\n jnz 1b" : "+r"(x), "+r"(n));
+  benchmark::DoNotOptimize(x);
+}
+
+// The core's clock, for turning times into cycles (results/performance.md): add_chain. The VM does
+// not expose its clock otherwise. Pin it (taskset -c N) to measure one core.
 void BM_CoreClock(benchmark::State& state) {
   constexpr long kAdds = 100'000'000;
-  for (auto _ : state) {
-    long x = 0, n = kAdds / 4;
-    __asm__ volatile("1: add $1, %0\n add $1, %0\n add $1, %0\n add $1, %0\n sub $1, %1\n jnz 1b"
-                     : "+r"(x), "+r"(n));
-    benchmark::DoNotOptimize(x);
-  }
+  for (auto _ : state) add_chain(kAdds);
   state.counters["Gcycles"] = benchmark::Counter(1e-9 * kAdds * state.iterations(), benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_CoreClock)->Unit(benchmark::kMillisecond);
@@ -347,14 +351,18 @@ enum class Zmm {
   }
 }
 
-// Nanoseconds a cycle of this core now: BM_CoreClock's chain of dependent adds, 2·10⁷ of them.
+// Nanoseconds a cycle of this core now: BM_CoreClock's chain, 2·10⁷ adds, the fastest of 5 (a chain
+// the VM interrupts takes longer, never shorter).
 double ns_per_cycle() {
-  long x = 0, n = 5'000'000;
-  const auto t0 = std::chrono::steady_clock::now();
-  __asm__ volatile("1: add $1, %0\n add $1, %0\n add $1, %0\n add $1, %0\n sub $1, %1\n jnz 1b" : "+r"(x), "+r"(n));
-  const auto t1 = std::chrono::steady_clock::now();
-  benchmark::DoNotOptimize(x);
-  return std::chrono::duration<double, std::nano>(t1 - t0).count() / 2e7;
+  constexpr long kAdds = 20'000'000;
+  double best = std::numeric_limits<double>::infinity();
+  for (int i = 0; i < 5; ++i) {
+    const auto t0 = std::chrono::steady_clock::now();
+    add_chain(kAdds);
+    const auto t1 = std::chrono::steady_clock::now();
+    best = std::min(best, std::chrono::duration<double, std::nano>(t1 - t0).count());
+  }
+  return best / static_cast<double>(kAdds);
 }
 
 // "cycles": per block element (one instruction, pair or triple).
