@@ -1,5 +1,6 @@
 // Issue 2 and 6 benchmarks: one rollout (scalar and batched), a batch of 100 through the parallel
-// evaluator on 1 and 2 threads, DA's own update, the paper's full DA job, and the core's clock.
+// evaluator on 1 and 2 threads, DA's own update, the paper's full DA job, the core's clock, and what its
+// 512-bit instructions cost (BM_Zmm, issue 26 item 5).
 // Build and run: cmake --build build --target run-benchmarks
 #include <benchmark/benchmark.h>
 
